@@ -1,0 +1,41 @@
+# teleopd: every target bootstraps .venv itself, so a bare machine needs only python3.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: venv sim test test-fast bench soak soak-short lint clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[test,plot]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+sim: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(VENV)/bin/teleopd sim
+
+test: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -m "not slow and not integration"
+
+bench: $(STAMP)
+	$(VENV)/bin/teleopd bench lwpr --case cross --json
+	$(VENV)/bin/teleopd bench queue --json
+	$(VENV)/bin/teleopd bench engine --json
+
+soak: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(VENV)/bin/teleopd bench soak --sim-seconds 3600 --json
+
+soak-short: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(VENV)/bin/teleopd bench soak --sim-seconds 120 --json
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check intent vehicle daemon sim tests
+
+clean:
+	rm -rf $(VENV) build *.egg-info

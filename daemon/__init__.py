@@ -1,0 +1,1 @@
+"""daemon: the asyncio service (config, joystick, control loop, watchdogs, flight log, CLI). The only I/O layer."""

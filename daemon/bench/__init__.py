@@ -1,0 +1,1 @@
+"""daemon.bench: user-facing benchmarks (`teleopd bench ...`), each printing JSON on stdout."""

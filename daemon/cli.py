@@ -1,0 +1,90 @@
+"""The single `teleopd` entry point: dispatches to one module per subcommand.
+
+Each subcommand lives in its own module (``daemon.commands.<name>`` or, for
+benchmarks, ``daemon.bench.<name>``) exposing ``configure(parser)`` and
+``run(args) -> int``. Modules keep heavy imports (mavsdk, pygame, matplotlib)
+inside ``run`` so that ``teleopd --help`` stays fast.
+
+Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad config (nothing
+was started), 130 interrupted by a second SIGINT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("daemon.commands.run", "run the service against a vehicle (field or SITL)"),
+    "sim": ("daemon.commands.sim", "fly the mock vehicle with a simulated pilot (the embedded default)"),
+    "mock-vehicle": ("daemon.commands.mock_vehicle", "run the MAVLink mock autopilot (PX4 or ArduCopter flavour)"),
+    "replay": ("daemon.commands.replay", "replay recorded stick input through every condition"),
+    "experiment": ("daemon.commands.experiment", "closed-loop experiments reproducing the paper's figures"),
+    "check-config": ("daemon.commands.check_config", "validate a config file and print the resolved config"),
+    "joysticks": ("daemon.commands.joysticks", "list joysticks, or calibrate one (--calibrate)"),
+}
+
+BENCHMARKS: dict[str, tuple[str, str]] = {
+    "lwpr": ("daemon.bench.lwpr", "LWPR accuracy and speed on the reference library's test cases"),
+    "queue": ("daemon.bench.queue", "the batched LWPR model queue, per tick"),
+    "engine": ("daemon.bench.engine", "the intent engine's select and observe_and_prepare, per tick"),
+    "link": ("daemon.bench.link", "setpoint transport latency from the MAVSDK link to the mock"),
+    "daemon": ("daemon.bench.daemon", "the daemon in sim mode: tick jitter, deadline misses, latency, CPU"),
+    "faults": ("daemon.bench.faults", "run the fault scenarios and report detection and recovery"),
+    "soak": ("daemon.bench.soak", "long flight on a simulated clock: RSS, deadline misses, log size"),
+}
+
+
+def _load(module_name: str):
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name == module_name:
+            return None
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the full parser; subcommands whose module is absent are left out."""
+    parser = argparse.ArgumentParser(
+        prog="teleopd",
+        description="Assisted teleoperation daemon for multicopters.",
+        epilog="Exit codes: 0 ok, 1 runtime failure, 2 bad usage or config, 130 interrupted.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = _load(module_name)
+        if module is None:
+            continue
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.configure(p)
+        p.set_defaults(_run=module.run)
+    bench = sub.add_parser("bench", help="benchmarks that print JSON", description="Benchmarks that print JSON.")
+    bench_sub = bench.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
+    for name, (module_name, help_text) in BENCHMARKS.items():
+        module = _load(module_name)
+        if module is None:
+            continue
+        p = bench_sub.add_parser(name, help=help_text, description=help_text)
+        module.configure(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse arguments and run one subcommand; returns its exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args._run(args) or EXIT_OK)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

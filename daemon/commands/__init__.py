@@ -1,0 +1,1 @@
+"""daemon.commands: one module per `teleopd` subcommand, each with configure(parser) and run(args) -> exit code."""

@@ -1,0 +1,1 @@
+"""intent: the pure-numpy intent model (primitives, bases, LWPR, model queue, belief, selector, engine, metrics). No I/O, no clock."""

@@ -1,0 +1,1 @@
+"""sim: reference paths, human-like pilot models and closed-loop experiments."""

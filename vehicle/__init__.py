@@ -1,0 +1,1 @@
+"""vehicle: arc -> setpoint conversion and dynamics (pure), the MAVSDK link and the mock autopilot (edges)."""
