@@ -1,0 +1,1 @@
+"""Shared test helpers (virtual joystick, mock autopilot fixtures), each owned by the part it serves."""
