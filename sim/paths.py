@@ -1,0 +1,230 @@
+"""Reference paths for the closed-loop experiments, parametrized by arc length.
+
+A ``Path`` is a dense polyline in the horizontal NED plane (x north, y east, m),
+resampled evenly in arc length from an analytic curve, with heading (the NED
+yaw of the tangent, rad) and signed curvature (``dψ/ds``, 1/m, positive turns
+right, i.e. the yaw rate a vehicle at speed v needs is ``v * curvature``).
+
+Shapes (``make_path(name, **params)``):
+- ``lemniscate``: the lemniscate of Bernoulli of the paper, ``(x²+y²)² = a²(x²-y²)``,
+  length ≈ 5.244 a (a = 0.95 m: about 5 m); the tips have radius a/3.
+- ``circle``: radius ``radius_m``.
+- ``rounded_square``: side ``side_m`` with corner arcs of ``corner_radius_m``.
+- ``slalom``: an open sinusoidal weave of ``n_gates`` half-waves, ``amplitude_m``
+  either side over ``length_m``.
+
+Pure numpy, immutable after construction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from intent.params import Spec, validate
+
+_SAMPLE_SPACING_M = 0.0025
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """An arc-length parametrized polyline with heading and curvature per sample."""
+
+    name: str
+    points_m: np.ndarray  # (n, 2) NE positions, evenly spaced in arc length
+    s_m: np.ndarray  # (n,) arc length at each point
+    heading_rad: np.ndarray  # (n,) tangent yaw, unwrapped
+    curvature_1_m: np.ndarray  # (n,) signed curvature
+    closed: bool
+
+    @property
+    def length_m(self) -> float:
+        """Total arc length (one lap for a closed path)."""
+        return float(self.s_m[-1])
+
+    @property
+    def max_abs_curvature_1_m(self) -> float:
+        """The tightest turn on the path (1/m)."""
+        return float(np.max(np.abs(self.curvature_1_m)))
+
+    def _index(self, s_m: float | np.ndarray) -> np.ndarray:
+        s = np.asarray(s_m, dtype=float)
+        if self.closed:
+            s = np.mod(s, self.length_m)
+        else:
+            s = np.clip(s, 0.0, self.length_m)
+        return np.clip(np.rint(s / self.s_m[1]).astype(int), 0, self.s_m.size - 1)
+
+    def point_at(self, s_m: float | np.ndarray) -> np.ndarray:
+        """Position (2,) or (n, 2) at arc length ``s_m`` (wrapped on closed paths)."""
+        return self.points_m[self._index(s_m)]
+
+    def heading_at(self, s_m: float | np.ndarray) -> np.ndarray | float:
+        """Tangent yaw (rad, wrapped to [-π, π)) at arc length ``s_m``."""
+        h = self.heading_rad[self._index(s_m)]
+        return (h + math.pi) % (2.0 * math.pi) - math.pi
+
+    def curvature_at(self, s_m: float | np.ndarray) -> np.ndarray | float:
+        """Signed curvature (1/m) at arc length ``s_m``."""
+        return self.curvature_1_m[self._index(s_m)]
+
+    def distance_to(self, p_m: np.ndarray) -> np.ndarray | float:
+        """Shortest distance (m) from point(s) ``p_m`` (2,) or (n, 2) to the polyline."""
+        p = np.asarray(p_m, dtype=float)
+        single = p.ndim == 1
+        q = np.atleast_2d(p)[:, :2]
+        a = self.points_m[:-1]
+        ab = self.points_m[1:] - a
+        ab2 = np.einsum("ij,ij->i", ab, ab)
+        out = np.empty(q.shape[0])
+        for start in range(0, q.shape[0], 256):  # bounded memory for long runs
+            chunk = q[start : start + 256]
+            ap = chunk[:, None, :] - a[None, :, :]
+            t = np.clip(np.einsum("kij,ij->ki", ap, ab) / ab2, 0.0, 1.0)
+            d = ap - t[..., None] * ab[None, :, :]
+            out[start : start + 256] = np.sqrt(np.min(np.einsum("kij,kij->ki", d, d), axis=1))
+        return float(out[0]) if single else out
+
+    def project(
+        self, p_m: np.ndarray, s_hint_m: float, back_m: float = 0.3, ahead_m: float = 0.6
+    ) -> float:
+        """Arc length of the path point nearest ``p_m`` in ``[s_hint - back, s_hint + ahead]``.
+
+        Searching a window around the last known progress keeps the projection on
+        the right branch where a path crosses itself (the lemniscate's centre).
+        The result is unwrapped: on a closed path it keeps counting past one lap.
+        """
+        ds = self.s_m[1]
+        offsets = np.arange(-back_m, ahead_m + ds / 2, ds)
+        s = s_hint_m + offsets
+        pts = self.point_at(s)
+        d2 = np.sum((pts - np.asarray(p_m, dtype=float)[:2]) ** 2, axis=1)
+        best = float(s[int(np.argmin(d2))])
+        if not self.closed:
+            best = min(max(best, 0.0), self.length_m)
+        return best
+
+    def start_pose(self) -> tuple[np.ndarray, float]:
+        """Start position (2,) and the tangent yaw there."""
+        return self.points_m[0].copy(), float(self.heading_at(0.0))
+
+
+def _from_curve(name: str, xy: np.ndarray, closed: bool) -> Path:
+    """Resample a finely sampled curve (m, 2) evenly in arc length and derive heading/curvature."""
+    if closed and np.hypot(*(xy[-1] - xy[0])) > 1e-9:
+        xy = np.vstack([xy, xy[:1]])
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    s_raw = np.r_[0.0, np.cumsum(seg)]
+    length = s_raw[-1]
+    n = max(int(round(length / _SAMPLE_SPACING_M)), 8)
+    s = np.linspace(0.0, length, n + 1)
+    pts = np.column_stack([np.interp(s, s_raw, xy[:, 0]), np.interp(s, s_raw, xy[:, 1])])
+    if closed:
+        ext = np.vstack([pts[-3:-1], pts, pts[1:3]])  # wrap for central differences
+        d = (ext[2:] - ext[:-2])[1:-1]
+    else:
+        d = np.gradient(pts, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    ds = s[1]
+    if closed:
+        total_turn = heading[-1] - heading[0]
+        h_ext = np.r_[heading[-2] - total_turn, heading, heading[1] + total_turn]
+        curvature = (h_ext[2:] - h_ext[:-2]) / (2.0 * ds)
+    else:
+        curvature = np.gradient(heading, ds)
+    # light smoothing over ±5 samples (±1.25 cm) removes resampling kinks
+    kernel = np.ones(11) / 11.0
+    if closed:
+        curvature = np.convolve(np.r_[curvature[-6:-1], curvature, curvature[1:6]], kernel, "valid")
+    else:
+        curvature = np.convolve(np.pad(curvature, 5, mode="edge"), kernel, "valid")
+    for arr in (pts, s, heading, curvature):
+        arr.setflags(write=False)
+    return Path(name, pts, s, heading, curvature, closed)
+
+
+def lemniscate(a_m: float = 0.95) -> Path:
+    """Bernoulli lemniscate with half-width ``a_m``, starting at the crossing heading north-east."""
+    t = np.linspace(0.0, 2.0 * math.pi, 20001) + math.pi / 2.0
+    den = 1.0 + np.sin(t) ** 2
+    # x along north, the lobes to the north and south; start at the centre
+    north = a_m * np.cos(t) / den
+    east = a_m * np.sin(t) * np.cos(t) / den
+    xy = np.column_stack([-north, -east])
+    return _from_curve("lemniscate", xy, closed=True)
+
+
+def circle(radius_m: float = 0.8) -> Path:
+    """Circle of ``radius_m`` flown clockwise from above (right turns), starting north."""
+    t = np.linspace(0.0, 2.0 * math.pi, 8001)
+    xy = np.column_stack([radius_m * np.sin(t), radius_m * (1.0 - np.cos(t))])
+    return _from_curve("circle", xy, closed=True)
+
+
+def rounded_square(side_m: float = 1.6, corner_radius_m: float = 0.35) -> Path:
+    """Square of ``side_m`` with quarter-circle corners of ``corner_radius_m``, right turns.
+
+    Starts at the origin heading north along its first side; the centre is at
+    ``(side/2 - corner_radius, side/2)``.
+    """
+    if not 0.0 < corner_radius_m < side_m / 2.0:
+        raise ValueError(
+            f"corner_radius_m={corner_radius_m!r} must be in (0, side_m/2 = {side_m / 2.0:g})"
+        )
+    straight = side_m - 2.0 * corner_radius_m
+    pieces = []
+    pos = np.zeros(2)
+    heading = 0.0
+    for _ in range(4):
+        u = np.linspace(0.0, straight, 400, endpoint=False)
+        direction = np.array([math.cos(heading), math.sin(heading)])
+        pieces.append(pos + u[:, None] * direction)
+        pos = pos + straight * direction
+        centre = pos + corner_radius_m * np.array([-math.sin(heading), math.cos(heading)])
+        phi = np.linspace(0.0, math.pi / 2.0, 200, endpoint=False)
+        start_angle = heading - math.pi / 2.0
+        arc = centre + corner_radius_m * np.column_stack(
+            [np.cos(start_angle + phi), np.sin(start_angle + phi)]
+        )
+        pieces.append(arc)
+        heading += math.pi / 2.0
+        pos = centre + corner_radius_m * np.array(
+            [math.cos(start_angle + math.pi / 2), math.sin(start_angle + math.pi / 2)]
+        )
+    return _from_curve("rounded_square", np.vstack(pieces + [pieces[0][:1]]), closed=True)
+
+
+def slalom(length_m: float = 6.0, amplitude_m: float = 0.4, n_gates: int = 4) -> Path:
+    """Open weave north along ``length_m``, ``amplitude_m`` east/west, ``n_gates`` half-waves."""
+    x = np.linspace(0.0, length_m, 12001)
+    y = amplitude_m * np.sin(math.pi * n_gates * x / length_m)
+    return _from_curve("slalom", np.column_stack([x, y]), closed=False)
+
+
+_SHAPES = {
+    "lemniscate": (lemniscate, {"a_m": Spec(float, 0.1, 50.0, doc="half-width")}),
+    "circle": (circle, {"radius_m": Spec(float, 0.1, 50.0)}),
+    "rounded_square": (
+        rounded_square,
+        {"side_m": Spec(float, 0.2, 100.0), "corner_radius_m": Spec(float, 0.02, 50.0)},
+    ),
+    "slalom": (
+        slalom,
+        {
+            "length_m": Spec(float, 0.5, 200.0),
+            "amplitude_m": Spec(float, 0.0, 20.0, lo_open=True),
+            "n_gates": Spec(int, 1, 50),
+        },
+    ),
+}
+PATH_NAMES = tuple(_SHAPES)
+
+
+def make_path(name: str, **params: float) -> Path:
+    """Build a named path with validated parameters (see the module docstring)."""
+    if name not in _SHAPES:
+        raise ValueError(f"path={name!r} is not allowed: expected one of {', '.join(PATH_NAMES)}")
+    factory, table = _SHAPES[name]
+    return factory(**validate(table, params, f"path.{name}."))
