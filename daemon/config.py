@@ -1,0 +1,435 @@
+"""The daemon's configuration: YAML loaded once into frozen dataclasses, validated from one table.
+
+``TABLE`` below is the single statement of every daemon key: its type, range or choices,
+default and meaning. The ``engine``, ``setpoint`` and ``link`` sections are handed to
+their owners' validators (``EngineConfig.from_mapping``, ``SetpointConfig``,
+``LinkConfig``), so the whole file is checked before anything connects. Any problem
+raises :class:`ConfigError` (a ``ValueError``) naming the key path, the value and what
+is allowed; the CLI turns it into exit code 2.
+
+Public API: ``load_config(path)``, ``config_from_mapping(data, source)``,
+``default_mapping()``, ``resolved_mapping(cfg)``, ``SIM_CONFIG_PATH``, ``DaemonConfig``.
+Every section in ``REQUIRED_SECTIONS`` must be present in a file (keys inside a
+section default from the table); ``sim`` and ``faults`` are optional.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+REPO_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+SIM_CONFIG_PATH = REPO_CONFIGS / "sim.yaml"
+
+
+class ConfigError(ValueError):
+    """A config file or key is not acceptable; the message names the key path and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One config key: kind ('float', 'int', 'bool', 'str', 'choice', 'device', 'path'), range, default, doc."""
+
+    kind: str
+    default: Any
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[Any, ...] = ()
+    nullable: bool = False
+
+    def describe(self) -> str:
+        """Say what values are allowed, for error messages."""
+        if self.kind == "choice":
+            text = "one of " + ", ".join(repr(c) for c in self.choices)
+        elif self.kind == "bool":
+            text = "true or false"
+        elif self.kind in ("str", "path"):
+            text = "a non-empty string"
+        elif self.kind == "device":
+            text = "a joystick index (integer >= 0), a name or an SDL GUID string"
+        else:
+            name = "an integer" if self.kind == "int" else "a finite number"
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            text = f"{name} in [{lo}, {hi}]"
+        return text + (" or null" if self.nullable else "")
+
+    def check(self, path: str, value: Any) -> Any:
+        """Return the value normalised to this key's type, or raise ConfigError naming ``path``."""
+        bad = ConfigError(f"config key {path}: value {value!r} is not allowed; expected {self.describe()}")
+        if value is None:
+            if self.nullable:
+                return None
+            raise bad
+        if self.kind == "choice":
+            if isinstance(value, bool) or value not in self.choices:
+                raise bad
+            return value
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise bad
+            return value
+        if self.kind in ("str", "path"):
+            if not isinstance(value, str) or not value.strip() or "\x00" in value:
+                raise bad
+            return value
+        if self.kind == "device":
+            if isinstance(value, bool):
+                raise bad
+            if isinstance(value, int):
+                if value < 0:
+                    raise bad
+                return value
+            if isinstance(value, str) and value.strip() and "\x00" not in value:
+                return int(value) if value.isdigit() else value
+            raise bad
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad
+        if self.kind == "int":
+            if isinstance(value, float) and not value.is_integer():
+                raise bad
+            value = int(value)
+        else:
+            value = float(value)
+            if not math.isfinite(value):
+                raise bad
+        if (self.lo is not None and value < self.lo) or (self.hi is not None and value > self.hi):
+            raise bad
+        return value
+
+
+def _axis(axis: int, invert: bool, expo: float) -> dict[str, Key]:
+    return {
+        "axis": Key("int", axis, "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers)", 0, 15),
+        "invert": Key("bool", invert, "flip the sign after calibration (SDL reports stick-forward as negative)"),
+        "deadzone": Key("float", 0.05, "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection", 0.0, 0.5),
+        "expo": Key("float", expo, "PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic", 0.0, 1.0),
+    }
+
+
+# The one table: section -> key -> Key (nested once more for joystick axes).
+TABLE: dict[str, dict[str, Any]] = {
+    "control": {
+        "rate_hz": Key("float", 50.0, "control tick rate; setpoints are sent once per tick", 10.0, 200.0),
+        "deadline_ms": Key("float", 15.0, "the next available set must be ready this long after the tick started, else the tick flies raw (counted)", 1.0, 100.0),
+        "stall_ms": Key("float", 200.0, "the independent watchdog thread commands hover and stops offboard if no tick for this long", 20.0, 5000.0),
+        "input_loss_s": Key("float", 1.0, "after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile)", 0.0, 30.0),
+        "link_loss_s": Key("float", 1.0, "no heartbeat from the autopilot for this long is link loss (FAILSAFE)", 0.1, 30.0),
+        "centre_tolerance": Key("float", 0.05, "every axis within this of 0 (after shaping) counts as a centred stick for engaging", 0.0, 0.5),
+        "auto_engage": Key("bool", False, "engage offboard without a button press once READY and centred (sim only)"),
+        "lag_warn_ms": Key("float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0),
+        "realtime_priority": Key("int", 0, "SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone)", 0, 99),
+    },
+    "worker": {
+        "mode": Key("choice", "process", "where observe_and_prepare runs: its own process (default), a thread, or inline in the loop", choices=("process", "thread", "inline")),
+        "restart_after_misses": Key("int", 25, "a worker whose answer is this many ticks overdue is considered hung and restarted", 2, 10000),
+        "restart_backoff_s": Key("float", 0.5, "wait this long before starting a replacement worker", 0.0, 30.0),
+        "seed": Key("int", 0, "seed of the intent engine (deterministic given the seed)", 0, 2**31 - 1),
+    },
+    "joystick": {
+        "device": Key("device", 0, "which stick: SDL index, exact name, or SDL GUID"),
+        "mapping": Key("choice", "auto", "auto: SDL GameController mapping if SDL knows the stick, else raw axes", choices=("auto", "gamecontroller", "raw")),
+        "speed": _axis(3, True, 0.0),
+        "yaw": _axis(0, False, 0.0),
+        "climb": _axis(1, True, 0.0),
+        "engage_button": Key("int", 0, "hold to engage offboard, hold again to disengage (-1 none)", -1, 31),
+        "assist_button": Key("int", 1, "press to toggle assistance on/off (-1 none)", -1, 31),
+        "arm_button": Key("int", -1, "hold to arm/disarm (-1 = off, the default)", -1, 31),
+        "engage_hold_s": Key("float", 0.5, "how long the engage button must be held", 0.0, 5.0),
+        "arm_hold_s": Key("float", 1.0, "how long the arm button must be held", 0.0, 5.0),
+        "calibration_file": Key("path", None, "JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)", nullable=True),
+    },
+    "log": {
+        "enabled": Key("bool", True, "write a flight log (one gzip CSV per flight)"),
+        "dir": Key("path", "flightlogs", "directory for flight logs (created 0750; files 0640)"),
+        "max_file_mb": Key("float", 64.0, "rotate to a new file of the same flight past this size", 0.01, 4096.0),
+        "max_files": Key("int", 50, "keep at most this many log files; the oldest are deleted", 1, 100000),
+        "flush_every_ticks": Key("int", 50, "flush a complete gzip block every this many ticks (a SIGKILL loses at most one block)", 1, 100000),
+    },
+    "sim": {
+        "duration_s": Key("float", 60.0, "length of `teleopd sim` in seconds", 1.0, 86400.0),
+        "autopilot": Key("choice", "px4", "flavour of the mock autopilot", choices=("px4", "ardupilot")),
+        "pilot_profile": Key("str", "nominal", "simulated pilot profile (sim/pilot.py)"),
+        "path": Key("str", "lemniscate", "reference path the simulated pilot flies (sim/paths.py)"),
+        "seed": Key("int", 1, "seed of the simulated pilot", 0, 2**31 - 1),
+        "takeoff_alt_m": Key("float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0),
+    },
+    "faults": {
+        "worker_delay_ms": Key("float", 0.0, "fault hook: the worker sleeps this long per prepare in the delay window", 0.0, 60000.0),
+        "worker_delay_from_tick": Key("int", 0, "fault hook: first tick of the delay window", 0, 10**9),
+        "worker_delay_ticks": Key("int", 0, "fault hook: length of the delay window in ticks (0 = off)", 0, 10**9),
+        "worker_crash_at_tick": Key("int", -1, "fault hook: the worker raises at this tick (-1 = never)", -1, 10**9),
+        "worker_exit_at_tick": Key("int", -1, "fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)", -1, 10**9),
+        "loop_stall_at_tick": Key("int", -1, "fault hook: the event loop blocks at this tick (-1 = never)", -1, 10**9),
+        "loop_stall_ms": Key("float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0),
+    },
+}
+
+# Sections owned by other parts; validated by their own config classes.
+FOREIGN_SECTIONS = ("engine", "setpoint", "link")
+REQUIRED_SECTIONS = ("control", "worker", "joystick", "log", "engine", "setpoint", "link")
+OPTIONAL_SECTIONS = ("sim", "faults")
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Tick rate, deadlines and loss timeouts of the control loop."""
+
+    rate_hz: float
+    deadline_ms: float
+    stall_ms: float
+    input_loss_s: float
+    link_loss_s: float
+    centre_tolerance: float
+    auto_engage: bool
+    lag_warn_ms: float
+    realtime_priority: int
+
+    @property
+    def period_s(self) -> float:
+        """Tick period in seconds."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass(frozen=True)
+class WorkerConfig:
+    """Where the inference worker runs and when it is restarted."""
+
+    mode: str
+    restart_after_misses: int
+    restart_backoff_s: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class AxisConfig:
+    """Mapping and shaping of one stick axis."""
+
+    axis: int
+    invert: bool
+    deadzone: float
+    expo: float
+
+
+@dataclass(frozen=True)
+class JoystickConfig:
+    """Which stick, its axes (speed, yaw, climb) and its buttons."""
+
+    device: int | str
+    mapping: str
+    speed: AxisConfig
+    yaw: AxisConfig
+    climb: AxisConfig
+    engage_button: int
+    assist_button: int
+    arm_button: int
+    engage_hold_s: float
+    arm_hold_s: float
+    calibration_file: str | None
+
+    @property
+    def axes(self) -> tuple[AxisConfig, AxisConfig, AxisConfig]:
+        """The three axes in action order (speed, yaw, climb)."""
+        return (self.speed, self.yaw, self.climb)
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    """Flight-log location, rotation and flushing."""
+
+    enabled: bool
+    dir: str
+    max_file_mb: float
+    max_files: int
+    flush_every_ticks: int
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """What `teleopd sim` flies."""
+
+    duration_s: float
+    autopilot: str
+    pilot_profile: str
+    path: str
+    seed: int
+    takeoff_alt_m: float
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """Fault-injection seams for the fault suite (all off by default)."""
+
+    worker_delay_ms: float
+    worker_delay_from_tick: int
+    worker_delay_ticks: int
+    worker_crash_at_tick: int
+    worker_exit_at_tick: int
+    loop_stall_at_tick: int
+    loop_stall_ms: float
+
+    def worker_delay_s(self, tick: int) -> float:
+        """Injected worker delay for ``tick`` in seconds (0 outside the window)."""
+        start = self.worker_delay_from_tick
+        if self.worker_delay_ticks > 0 and start <= tick < start + self.worker_delay_ticks:
+            return self.worker_delay_ms / 1000.0
+        return 0.0
+
+
+@dataclass(frozen=True)
+class DaemonConfig:
+    """The whole resolved configuration; the engine, setpoint and link sections are their owners' types."""
+
+    control: ControlConfig
+    worker: WorkerConfig
+    joystick: JoystickConfig
+    log: LogConfig
+    sim: SimConfig
+    faults: FaultsConfig
+    engine: Any
+    setpoint: Any
+    link: Any
+    source: str = "<defaults>"
+
+
+_SECTION_TYPES = {
+    "control": ControlConfig,
+    "worker": WorkerConfig,
+    "joystick": JoystickConfig,
+    "log": LogConfig,
+    "sim": SimConfig,
+    "faults": FaultsConfig,
+}
+
+
+def _build(table: Mapping[str, Any], data: Any, path: str, cls: type) -> Any:
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config key {path}: value {data!r} is not allowed; expected a mapping of {', '.join(table)}")
+    unknown = sorted(str(k) for k in data if k not in table)
+    if unknown:
+        raise ConfigError(f"config key {path}.{unknown[0]}: unknown key; allowed keys are {', '.join(table)}")
+    values = {}
+    for name, spec in table.items():
+        sub = f"{path}.{name}"
+        if isinstance(spec, dict):
+            values[name] = _build(spec, data.get(name, {}), sub, AxisConfig)
+        else:
+            values[name] = spec.check(sub, data[name]) if name in data else spec.default
+    return cls(**values)
+
+
+def _defaults(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _defaults(v) if isinstance(v, dict) else v.default for k, v in table.items()}
+
+
+def _foreign(section: str, data: Any) -> Any:
+    """Validate one foreign section with its owner's class; errors are re-raised with the key path."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config key {section}: value {data!r} is not allowed; expected a mapping")
+    try:
+        if section == "engine":
+            from intent.config import EngineConfig
+
+            return EngineConfig.from_mapping(dict(data))
+        if section == "setpoint":
+            from vehicle.setpoints import SetpointConfig
+
+            return _from_mapping(SetpointConfig, dict(data))
+        from vehicle.link import LinkConfig
+
+        return _from_mapping(LinkConfig, dict(data))
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        text = str(exc)
+        raise ConfigError(f"config key {section}: {text}" if section in text else f"config key {section}.{text}") from None
+
+
+def _from_mapping(cls: type, data: dict[str, Any]) -> Any:
+    if hasattr(cls, "from_mapping"):
+        return cls.from_mapping(data)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}")
+    return cls(**data)
+
+
+def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
+    """Validate a whole config mapping (as read from YAML) into a DaemonConfig, or raise ConfigError."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config {source}: the top level must be a mapping of sections "
+                          f"({', '.join(REQUIRED_SECTIONS + OPTIONAL_SECTIONS)}), got {type(data).__name__}")
+    allowed = REQUIRED_SECTIONS + OPTIONAL_SECTIONS
+    unknown = sorted(str(k) for k in data if k not in allowed)
+    if unknown:
+        raise ConfigError(f"config key {unknown[0]}: unknown section; allowed sections are {', '.join(allowed)}")
+    missing = [s for s in REQUIRED_SECTIONS if s not in data]
+    if missing:
+        raise ConfigError(f"config key {missing[0]}: required section is missing; required sections are "
+                          f"{', '.join(REQUIRED_SECTIONS)}")
+    values: dict[str, Any] = {}
+    for section, cls in _SECTION_TYPES.items():
+        raw = data.get(section, {})
+        values[section] = _build(TABLE[section], {} if raw is None and section in OPTIONAL_SECTIONS else raw, section, cls)
+    for section in FOREIGN_SECTIONS:
+        raw = data[section]
+        values[section] = _foreign(section, {} if raw is None else raw)
+    return DaemonConfig(**values, source=source)
+
+
+def load_config(path: str | Path) -> DaemonConfig:
+    """Read and validate one YAML file; any problem (I/O, YAML, types, ranges) raises ConfigError."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ConfigError(f"config file {path}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path}: is not UTF-8 text (expected a YAML mapping)") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"config file {path}: is not valid YAML{where}") from None
+    if data is None:
+        raise ConfigError(f"config file {path}: is empty; expected a mapping with sections {', '.join(REQUIRED_SECTIONS)}")
+    return config_from_mapping(data, source=str(path))
+
+
+def default_mapping() -> dict[str, Any]:
+    """The daemon-owned sections at their table defaults (a plain dict, as YAML would give it)."""
+    return {section: _defaults(TABLE[section]) for section in TABLE}
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if hasattr(value, "item"):
+        return value.item()
+    return value
+
+
+def resolved_mapping(cfg: DaemonConfig) -> dict[str, Any]:
+    """The fully resolved config as plain data (what `check-config` prints)."""
+    out = {name: _plain(getattr(cfg, name)) for name in REQUIRED_SECTIONS + OPTIONAL_SECTIONS}
+    return out
+
+
+def build_section(section: str, data: Mapping[str, Any] | None = None) -> Any:
+    """Validate one daemon-owned section on its own (defaults for absent keys)."""
+    if section not in _SECTION_TYPES:
+        raise ConfigError(f"config key {section}: not a daemon section; allowed are {', '.join(_SECTION_TYPES)}")
+    return _build(TABLE[section], data or {}, section, _SECTION_TYPES[section])
