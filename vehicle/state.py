@@ -1,0 +1,215 @@
+"""Plain value types shared by every vehicle part: the vehicle's state and a body-rate setpoint.
+
+Frames and units: NED world frame, FRD body frame, SI units and radians. Euler angles are
+the aerospace ZYX sequence (yaw, then pitch, then roll), as MAVLink's ATTITUDE reports them.
+
+Public API
+----------
+- ``VehicleState`` (frozen): ``roll_rad, pitch_rad, yaw_rad``, body rates
+  ``roll_rate_rad_s, pitch_rate_rad_s, yaw_rate_rad_s`` (FRD), ``vel_body_m_s`` (3, FRD),
+  ``vel_ned_m_s`` (3), ``pos_ned_m`` (3), ``timestamp_s``. Vectors are read-only float
+  arrays. ``VehicleState.level_hover()`` is the default (level, at rest, at the origin);
+  ``VehicleState.from_ned(...)`` fills ``vel_body_m_s`` from the NED velocity and attitude
+  (what a telemetry reader has). ``is_finite()`` tells whether every field is finite.
+- ``RateSetpoint`` (frozen): ``roll_rate_rad_s, pitch_rate_rad_s, yaw_rate_rad_s`` (FRD)
+  and ``thrust`` in the autopilot's meaning (collective in [0, 1] for PX4, or ArduCopter's
+  climb-rate demand where 0.5 holds altitude).
+- ``rotation_body_to_ned(roll_rad, pitch_rad, yaw_rad)``: the 3x3 matrix taking FRD body
+  vectors to NED.
+- ``Range`` and ``validate_fields(obj, table)``: the small declarative range table that
+  ``QuadrotorParams`` and ``SetpointConfig`` validate against once, at construction (vehicle
+  must not import intent, so this is its own tiny equivalent of ``intent.params``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+GRAVITY_M_S2 = 9.80665
+"""Standard gravity, the value PX4 and ArduPilot use (CONSTANTS_ONE_G)."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """Allowed values of one config field: a finite number in ``[lo, hi]`` (or a choice set)."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    choices: tuple[str, ...] = ()
+    integer: bool = False
+
+    def describe(self) -> str:
+        """Human-readable statement of the allowed values, for error messages."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        kind = "an integer" if self.integer else "a finite number"
+        return f"{kind} in [{self.lo:g}, {self.hi:g}]"
+
+    def check(self, name: str, value: Any) -> Any:
+        """Return ``value`` normalised (float, int or str), or raise ValueError naming ``name``."""
+        bad = ValueError(f"{name}={value!r} is not allowed: expected {self.describe()}")
+        if self.choices:
+            if not isinstance(value, str) or value not in self.choices:
+                raise bad
+            return value
+        if isinstance(value, bool):
+            raise bad
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise bad from None
+        if not math.isfinite(number) or not (self.lo <= number <= self.hi):
+            raise bad
+        if self.integer:
+            if not number.is_integer():
+                raise bad
+            return int(number)
+        return number
+
+
+def validate_fields(obj: object, table: Mapping[str, Range], where: str = "") -> None:
+    """Check and normalise every field of the frozen dataclass ``obj`` against ``table``.
+
+    Raises ValueError naming the first bad field (prefixed by ``where``); the object is then
+    never handed out, so nothing changes.
+    """
+    for name, spec in table.items():
+        object.__setattr__(obj, name, spec.check(where + name, getattr(obj, name)))
+
+
+def check_mapping_keys(values: Mapping[str, Any], table: Mapping[str, Range], where: str) -> None:
+    """Raise ValueError for a key that is not in ``table`` (unknown keys are errors)."""
+    for key in values:
+        if key not in table:
+            allowed = ", ".join(sorted(table))
+            raise ValueError(f"unknown key {where}{key!r}: allowed keys are {allowed}")
+
+
+def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """Rotation matrix of the ZYX Euler angles: ``v_ned = R @ v_body``."""
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _vector3(name: str, value: object) -> np.ndarray:
+    """A read-only float copy of a 3-vector, or ValueError naming the field."""
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have 3 elements, got shape {np.shape(value)}")
+    arr.flags.writeable = False
+    return arr
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleState:
+    """The vehicle's attitude, body rates, velocity and position at one instant (NED/FRD, SI)."""
+
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+    roll_rate_rad_s: float = 0.0
+    pitch_rate_rad_s: float = 0.0
+    yaw_rate_rad_s: float = 0.0
+    vel_body_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel_ned_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    pos_ned_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    timestamp_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("vel_body_m_s", "vel_ned_m_s", "pos_ned_m"):
+            object.__setattr__(self, name, _vector3(name, getattr(self, name)))
+        for name in (
+            "roll_rad",
+            "pitch_rad",
+            "yaw_rad",
+            "roll_rate_rad_s",
+            "pitch_rate_rad_s",
+            "yaw_rate_rad_s",
+            "timestamp_s",
+        ):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def level_hover(cls, pos_ned_m: object = _ZERO3, yaw_rad: float = 0.0) -> VehicleState:
+        """Level, at rest, at ``pos_ned_m`` (the origin by default) facing ``yaw_rad``."""
+        return cls(yaw_rad=yaw_rad, pos_ned_m=pos_ned_m)
+
+    @classmethod
+    def from_ned(
+        cls,
+        *,
+        roll_rad: float,
+        pitch_rad: float,
+        yaw_rad: float,
+        roll_rate_rad_s: float,
+        pitch_rate_rad_s: float,
+        yaw_rate_rad_s: float,
+        vel_ned_m_s: object,
+        pos_ned_m: object,
+        timestamp_s: float,
+    ) -> VehicleState:
+        """Build a state from telemetry-style inputs; the body velocity is rotated from NED."""
+        vel_ned = _vector3("vel_ned_m_s", vel_ned_m_s)
+        rot = rotation_body_to_ned(roll_rad, pitch_rad, yaw_rad)
+        return cls(
+            roll_rad=roll_rad,
+            pitch_rad=pitch_rad,
+            yaw_rad=yaw_rad,
+            roll_rate_rad_s=roll_rate_rad_s,
+            pitch_rate_rad_s=pitch_rate_rad_s,
+            yaw_rate_rad_s=yaw_rate_rad_s,
+            vel_body_m_s=rot.T @ vel_ned,
+            vel_ned_m_s=vel_ned,
+            pos_ned_m=pos_ned_m,
+            timestamp_s=timestamp_s,
+        )
+
+    def is_finite(self) -> bool:
+        """True when every scalar and vector field is finite (no NaN or inf)."""
+        return all(bool(np.all(np.isfinite(getattr(self, f.name)))) for f in fields(self))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, VehicleState):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # holds arrays: compared by value, not hashed
+
+
+@dataclass(frozen=True)
+class RateSetpoint:
+    """Body-rate and thrust setpoint (FRD, rad/s); ``thrust`` in the autopilot's own meaning."""
+
+    roll_rate_rad_s: float = 0.0
+    pitch_rate_rad_s: float = 0.0
+    yaw_rate_rad_s: float = 0.0
+    thrust: float = 0.0
+
+    def is_finite(self) -> bool:
+        """True when all four fields are finite."""
+        return all(
+            math.isfinite(v)
+            for v in (self.roll_rate_rad_s, self.pitch_rate_rad_s, self.yaw_rate_rad_s, self.thrust)
+        )
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        """``(roll_rate_rad_s, pitch_rate_rad_s, yaw_rate_rad_s, thrust)``."""
+        return (self.roll_rate_rad_s, self.pitch_rate_rad_s, self.yaw_rate_rad_s, self.thrust)
