@@ -1,0 +1,224 @@
+"""Flight log: one gzip CSV per flight, one row per tick, written in self-contained gzip blocks.
+
+Layout: ``<dir>/flight-<UTC stamp>-<part>.csv.gz`` (directory 0750, files 0640). Every
+``flush_every_ticks`` rows are compressed as one complete gzip member and appended by a
+writer thread, so a SIGKILL leaves a file that any gzip reader decodes up to the last
+block (``read_flight_log`` also tolerates a torn final block). A part larger than
+``max_file_mb`` is closed and the flight continues in the next part (each part has the
+header row); beyond ``max_files`` the oldest logs are deleted. ``close()`` flushes and
+fsyncs. If the directory becomes unwritable the flight goes on: ``degraded`` turns True,
+rows are counted in ``rows_dropped``, and writing resumes when a new part can be opened.
+
+Schema (``CORE_COLUMNS``, then the intent engine's ``TickRecord.as_flat_dict()`` keys
+prefixed ``eng_``): see ``COLUMN_DOCS``. Booleans are 0/1, missing values are empty.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import logging
+import os
+import queue
+import threading
+import time
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from daemon.config import LogConfig
+
+log = logging.getLogger("teleopd.flightlog")
+
+COLUMN_DOCS: dict[str, str] = {
+    "t_s": "seconds since the daemon started (monotonic clock, at the tick's scheduled start)",
+    "tick": "tick number from 0",
+    "wall_time_s": "UNIX time of the tick",
+    "lag_ms": "how late the tick started against its schedule",
+    "tick_compute_ms": "time from the tick's start to the setpoint handed to MAVSDK",
+    "state": "state machine state (DISCONNECTED, CONNECTED, READY, OFFBOARD_ASSIST, OFFBOARD_RAW, FAILSAFE)",
+    "assist_on": "the pilot's assistance switch (0/1)",
+    "assisted": "this tick's selection used the adapted set (0/1)",
+    "deadline_miss": "the prepared set was not ready by the deadline: the tick flew raw (0/1)",
+    "worker_restarts": "inference worker restarts so far",
+    "stick_connected": "joystick plugged in (0/1)",
+    "stick_usable": "joystick plugged in and seen centred since it was plugged (0/1)",
+    "stick_speed": "shaped stick, speed axis, [-1, 1]",
+    "stick_yaw": "shaped stick, yaw axis, [-1, 1]",
+    "stick_climb": "shaped stick, climb axis, [-1, 1]",
+    "sel_speed": "selected action in stick units, speed",
+    "sel_yaw": "selected action in stick units, yaw",
+    "sel_climb": "selected action in stick units, climb",
+    "act_speed_m_s": "selected action, forward speed m/s",
+    "act_yaw_rate_rad_s": "selected action, yaw rate rad/s",
+    "act_climb": "selected action, climb (normalised)",
+    "sp_kind": "what was sent: pilot, hover or none",
+    "sp_roll_rate_rad_s": "setpoint roll rate (FRD)",
+    "sp_pitch_rate_rad_s": "setpoint pitch rate (FRD)",
+    "sp_yaw_rate_rad_s": "setpoint yaw rate (FRD)",
+    "sp_thrust": "setpoint thrust (autopilot meaning)",
+    "sp_events": "setpoint conversion events (clamps), separated by '|'",
+    "veh_roll_rad": "vehicle roll", "veh_pitch_rad": "vehicle pitch", "veh_yaw_rad": "vehicle yaw",
+    "veh_n_m": "vehicle position north", "veh_e_m": "vehicle position east", "veh_d_m": "vehicle position down",
+    "veh_vn_m_s": "velocity north", "veh_ve_m_s": "velocity east", "veh_vd_m_s": "velocity down",
+    "flight_mode": "autopilot flight mode", "armed": "vehicle armed (0/1)",
+    "link_ok": "autopilot heartbeat fresh (0/1)",
+    "infer_us": "inference (observe_and_prepare) compute time of the answer used this tick, microseconds",
+    "log_degraded": "the log could not be written for a while (0/1)",
+    "events": "daemon events this tick, separated by '|'",
+}
+CORE_COLUMNS: tuple[str, ...] = tuple(COLUMN_DOCS)
+ENGINE_PREFIX = "eng_"
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, float):
+        return f"{value:.9g}"
+    if hasattr(value, "item"):
+        return _fmt(value.item())
+    text = str(value)
+    if any(c in text for c in ',"\n\r'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+class FlightLog:
+    """Appends one row per tick; compression and writing happen on a writer thread."""
+
+    def __init__(self, cfg: LogConfig, extra_columns: Sequence[str] = (), stamp: str | None = None) -> None:
+        self.cfg = cfg
+        self.columns: tuple[str, ...] = CORE_COLUMNS + tuple(extra_columns)
+        self.directory = Path(cfg.dir)
+        self.stamp = stamp or time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        self.part = 0
+        self.paths: list[Path] = []
+        self.rows_written = 0
+        self.rows_dropped = 0
+        self.degraded = False
+        self._rows: list[str] = []
+        self._fd: int | None = None
+        self._size = 0
+        self._header = (",".join(self.columns) + "\n").encode()
+        self._queue: queue.SimpleQueue[tuple[bytes, int] | None] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._writer, name="teleopd-flightlog", daemon=True)
+        self._thread.start()
+
+    # ---- the loop side (cheap) ----
+    def append(self, row: Mapping[str, Any]) -> None:
+        """Add one tick's record (keys from ``columns``; absent keys are empty)."""
+        self._rows.append(",".join(_fmt(row.get(c)) for c in self.columns) + "\n")
+        if len(self._rows) >= self.cfg.flush_every_ticks:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the pending rows to the writer thread as one gzip block."""
+        if self._rows:
+            block = "".join(self._rows).encode()
+            self._queue.put((block, len(self._rows)))
+            self._rows = []
+
+    def close(self) -> None:
+        """Flush, wait for the writer, fsync and close (call once at shutdown)."""
+        self.flush()
+        self._queue.put(None)
+        self._thread.join(timeout=5.0)
+        with self._lock:
+            self._close_part()
+
+    # ---- the writer thread ----
+    def _writer(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            block, n = item
+            with self._lock:
+                self._write_block(block, n)
+
+    def _open_part(self) -> None:
+        self.directory.mkdir(mode=0o750, parents=True, exist_ok=True)
+        os.chmod(self.directory, 0o750)
+        self.part += 1
+        path = self.directory / f"flight-{self.stamp}-{self.part:03d}.csv.gz"
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o640)
+        os.fchmod(fd, 0o640)
+        self._fd = fd
+        self._size = 0
+        self.paths.append(path)
+        self._write(gzip.compress(self._header, compresslevel=6, mtime=0))
+        self._prune()
+
+    def _prune(self) -> None:
+        logs = sorted(self.directory.glob("flight-*.csv.gz"), key=lambda p: (p.stat().st_mtime, p.name))
+        for old in logs[: max(0, len(logs) - self.cfg.max_files)]:
+            if old not in self.paths[-1:]:
+                old.unlink(missing_ok=True)
+
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            n = os.write(self._fd, view)
+            view = view[n:]
+        self._size += len(data)
+
+    def _close_part(self) -> None:
+        if self._fd is not None:
+            try:
+                os.fsync(self._fd)
+            except OSError as exc:
+                log.warning("flight log fsync failed: %s", exc)
+            os.close(self._fd)
+            self._fd = None
+
+    def _write_block(self, block: bytes, n_rows: int) -> None:
+        try:
+            if self._fd is None or self._size > self.cfg.max_file_mb * 1e6:
+                self._close_part()
+                self._open_part()
+            self._write(gzip.compress(block, compresslevel=6, mtime=0))
+            self.rows_written += n_rows
+            if self.degraded:
+                log.warning("flight log writable again: %s", self.paths[-1])
+                self.degraded = False
+        except OSError as exc:
+            if not self.degraded:
+                log.warning("flight log degraded (%s); the flight continues without logging", exc)
+            self.degraded = True
+            self.rows_dropped += n_rows
+            if self._fd is not None:
+                try:
+                    os.close(self._fd)
+                except OSError:
+                    pass
+                self._fd = None
+
+
+def _members(data: bytes) -> Iterable[bytes]:
+    """Decompress concatenated gzip members, stopping quietly at a torn final member."""
+    while data:
+        d = zlib.decompressobj(wbits=31)
+        try:
+            out = d.decompress(data)
+        except zlib.error:
+            return
+        if not d.eof:
+            return
+        yield out
+        data = d.unused_data
+
+
+def read_flight_log(path: str | Path) -> tuple[list[str], list[dict[str, str]]]:
+    """Read one log part: (columns, rows as dicts of strings); a torn last block is skipped."""
+    import csv
+
+    text = b"".join(_members(Path(path).read_bytes())).decode()
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader, [])
+    rows = [dict(zip(header, r, strict=False)) for r in reader if r and r != header]
+    return header, rows
