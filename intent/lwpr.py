@@ -1,0 +1,930 @@
+"""Locally Weighted Projection Regression (LWPR), numpy only, as the reference C library does it.
+
+Vijayakumar, D'Souza & Schaal (2005), as implemented by Klanke, Vijayakumar & Schaal's library
+v1.2.6; the algorithm as implemented, with its departures, is written down in ``intent/LWPR.md``.
+
+Public API::
+
+    model = LWPR(n_in, n_out=1, **params)       # params by the reference's names, see PARAMS
+    model.update(x, y) -> ndarray (n_out,)       # one sample; returns the reference's update value
+    model.update_batch(X, Y)                     # sequential semantics, one call
+    model.predict(X, cutoff=0.001)               # (n,) for n_out == 1, else (n, n_out)
+    model.predict_conf(X, cutoff=0.001)          # (mean, conf), same shapes; conf >= 0
+    model.n_rfs, model.capacity_hits, model.to_dict(), LWPR.from_dict(d), model.copy()
+
+Every model's receptive fields (RFs) live in a preallocated bank ``(B, max_rfs, F)``: one packed
+row of ``F`` floats per RF. ``B`` independent sub-models (one per output here, one per queued model
+in :mod:`intent.model_queue`) share one vectorised update over all active RFs, so a sample costs a
+fixed number of numpy calls however many RFs or models there are.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from intent.params import Spec, validate
+
+#: Scalar parameters, the reference's names and defaults (``lwpr_init_model``).
+PARAMS: dict[str, Spec] = {
+    "init_alpha": Spec(float, 0.0, None, lo_open=True, doc="learning rate of the elements of M"),
+    "diag_only": Spec(bool, doc="learn only the diagonal of M"),
+    "meta": Spec(bool, doc="incremental delta-bar-delta adaptation of the learning rates"),
+    "meta_rate": Spec(float, 0.0, None, doc="meta learning rate"),
+    "penalty": Spec(float, 0.0, None, doc="weight of the penalty on the size of D"),
+    "w_gen": Spec(float, 0.0, 1.0, lo_open=True, doc="add an RF when no activation exceeds this"),
+    "w_prune": Spec(float, 0.0, 1.0, lo_open=True, doc="prune when two RFs are active above this"),
+    "init_lambda": Spec(float, 0.0, 1.0, lo_open=True, doc="initial forgetting factor"),
+    "final_lambda": Spec(float, 0.0, 1.0, lo_open=True, doc="final forgetting factor"),
+    "tau_lambda": Spec(float, 0.0, 1.0, doc="time constant of the forgetting schedule"),
+    "init_S2": Spec(float, 0.0, None, lo_open=True, doc="initial SSs2 of a projection"),
+    "add_threshold": Spec(float, 0.0, None, lo_open=True, doc="MSE ratio to add a projection"),
+    "kernel": Spec("choice", choices=("gaussian", "bisquare"), doc="activation kernel"),
+    "update_D": Spec(bool, doc="learn the distance metric at all"),
+    "norm_out": Spec(float, 0.0, None, lo_open=True, doc="outputs are divided by this"),
+    "max_rfs": Spec(
+        int, 1, 100_000, doc="capacity of receptive fields per output (bounded memory)"
+    ),
+    "metric_start": Spec(
+        float,
+        0.0,
+        1.0,
+        lo_open=True,
+        doc="departure knob: errors and metric learning start once n_data*(1-lambda) exceeds this "
+        "(reference 0.1, about 108 activations)",
+    ),
+}
+
+DEFAULTS: dict[str, Any] = {
+    "init_D": 25.0,
+    "init_alpha": 50.0,
+    "diag_only": True,
+    "meta": False,
+    "meta_rate": 250.0,
+    "penalty": 1e-6,
+    "w_gen": 0.1,
+    "w_prune": 1.0,
+    "init_lambda": 0.999,
+    "final_lambda": 0.99999,
+    "tau_lambda": 0.9999,
+    "init_S2": 1e-10,
+    "add_threshold": 0.5,
+    "kernel": "gaussian",
+    "update_D": True,
+    "norm_in": 1.0,
+    "norm_out": 1.0,
+    "max_rfs": 200,
+    "metric_start": 0.1,
+}
+
+#: Parameters given as arrays (checked by hand: shape, finiteness, definiteness).
+ARRAY_PARAMS = ("init_D", "norm_in")
+
+UPDATE_THRESHOLD = 0.001  # an RF with activation above this learns from the sample (reference)
+DEFAULT_CUTOFF = 0.001  # prediction cutoff of the reference's C++ wrapper and tests
+NO_PREDICTION_CONF = 1e20  # the reference's confidence where no RF qualifies
+
+
+@dataclass(frozen=True)
+class LWPRConfig:
+    """Validated, immutable hyper-parameters plus derived constants (init_M, fresh RF rows)."""
+
+    n_in: int
+    params: Mapping[str, Any]
+    init_D: np.ndarray
+    init_M: np.ndarray
+    norm_in: np.ndarray
+
+    @property
+    def p(self) -> Mapping[str, Any]:
+        """Shorthand for the scalar parameters."""
+        return self.params
+
+
+def _as_matrix(name: str, value: Any, n_in: int) -> np.ndarray:
+    """A scalar, a diagonal (n_in,) or a full (n_in, n_in) SPD matrix, as a float matrix."""
+    allowed = (
+        f"a positive scalar, a ({n_in},) vector or a symmetric positive definite "
+        f"({n_in}, {n_in}) matrix of finite numbers"
+    )
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}") from None
+    if arr.ndim == 0:
+        arr = np.eye(n_in) * float(arr)
+    elif arr.shape == (n_in,):
+        arr = np.diag(arr)
+    if arr.shape != (n_in, n_in) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}")
+    if not np.allclose(arr, arr.T) or np.any(np.linalg.eigvalsh(0.5 * (arr + arr.T)) <= 0.0):
+        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}")
+    return arr
+
+
+def make_config(n_in: int, params: Mapping[str, Any]) -> LWPRConfig:
+    """Validate ``params`` once (ValueError naming the parameter and its range) into a config."""
+    if isinstance(n_in, bool) or not isinstance(n_in, int | np.integer) or not 1 <= n_in <= 64:
+        raise ValueError(f"n_in={n_in!r} is not allowed: expected an integer in [1, 64]")
+    n_in = int(n_in)
+    params = dict(params)
+    arrays = {k: params.pop(k) for k in ARRAY_PARAMS if k in params}
+    scalars = {
+        **{k: v for k, v in DEFAULTS.items() if k not in ARRAY_PARAMS},
+        **validate(PARAMS, params),
+    }
+    init_D = _as_matrix("init_D", arrays.get("init_D", DEFAULTS["init_D"]), n_in)
+    init_D = 0.5 * (init_D + init_D.T)
+    init_M = np.linalg.cholesky(init_D).T  # upper triangular, D = M^T M
+    norm_in = np.array(arrays.get("norm_in", DEFAULTS["norm_in"]), dtype=float)
+    if norm_in.ndim == 0:
+        norm_in = np.full(n_in, float(norm_in))
+    if norm_in.shape != (n_in,) or not np.all(np.isfinite(norm_in)) or np.any(norm_in <= 0):
+        raise ValueError(f"norm_in must be a positive number or ({n_in},) positive finite numbers")
+    return LWPRConfig(n_in, scalars, init_D, init_M, norm_in)
+
+
+def config_to_params(cfg: LWPRConfig) -> dict[str, Any]:
+    """Plain (JSON-able) parameters that rebuild ``cfg`` exactly."""
+    out = dict(cfg.params)
+    out["init_D"] = cfg.init_D.tolist()
+    out["norm_in"] = cfg.norm_in.tolist()
+    return out
+
+
+class Layout:
+    """Column slices of one packed RF row for an input dimension ``n`` (R = n projections max)."""
+
+    # (name, shape as a function of n); order defines the packed row
+    FIELDS: tuple[tuple[str, str], ...] = (
+        ("c", "n"),
+        ("D", "nn"),
+        ("M", "nn"),
+        ("alpha", "nn"),
+        ("b", "nn"),
+        ("hM", "nn"),
+        ("mean_x", "n"),
+        ("var_x", "n"),
+        ("beta0", "1"),
+        ("U", "nn"),
+        ("P", "nn"),
+        ("SXresYres", "nn"),
+        ("SSXres", "nn"),
+        ("SSs2", "n"),
+        ("SSYres", "n"),
+        ("beta", "n"),
+        ("sum_w", "n"),
+        ("n_data", "n"),
+        ("lam", "n"),
+        ("sum_e_cv2", "n"),
+        ("H", "n"),
+        ("r", "n"),
+        ("sum_e2", "1"),
+        ("SSp", "1"),
+        ("n_reg", "1"),
+        ("trust", "1"),
+        ("err_ready", "1"),
+    )
+
+    def __init__(self, n: int):
+        self.n = n
+        self.slices: dict[str, slice] = {}
+        self.shapes: dict[str, tuple[int, ...]] = {}
+        off = 0
+        for name, kind in self.FIELDS:
+            shape = {"n": (n,), "nn": (n, n), "1": ()}[kind]
+            size = int(np.prod(shape)) if shape else 1
+            self.slices[name] = slice(off, off + size) if shape else slice(off, off + 1)
+            self.shapes[name] = shape
+            off += size
+        self.width = off
+
+    def view(self, rows: np.ndarray, name: str) -> np.ndarray:
+        """A view of field ``name`` of packed ``rows`` (..., F), shaped (..., *field_shape)."""
+        sl = self.slices[name]
+        shape = self.shapes[name]
+        if not shape:
+            return rows[..., sl.start]
+        return rows[..., sl].reshape(rows.shape[:-1] + shape)
+
+
+def fresh_row(cfg: LWPRConfig, layout: Layout, n_reg: int) -> np.ndarray:
+    """The packed row of a new RF with ``n_reg`` projections, init_D/init_M/init_alpha (no centre).
+
+    Unused projections keep U = P = 0 and SSs2 = 1 (an inert placeholder that keeps every division
+    finite; they are masked everywhere and set to the reference's values when added).
+    """
+    n = cfg.n_in
+    row = np.zeros(layout.width)
+    v = lambda name: layout.view(row, name)  # noqa: E731
+    v("D")[...] = cfg.init_D
+    v("M")[...] = cfg.init_M
+    v("alpha")[...] = cfg.p["init_alpha"]
+    upper = np.triu(np.ones((n, n), dtype=bool))
+    v("b")[...] = np.where(upper, np.log(v("alpha") + 1e-10), 0.0)
+    v("SSs2")[...] = 1.0
+    for r in range(n_reg):
+        v("U")[r, r] = 1.0
+        v("P")[r, r] = 1.0
+        v("SSs2")[r] = cfg.p["init_S2"]
+        v("sum_w")[r] = 1e-10
+        v("n_data")[r] = 1e-10
+        v("lam")[r] = cfg.p["init_lambda"]
+    row[layout.slices["n_reg"].start] = n_reg
+    return row
+
+
+class Bank:
+    """``B`` independent LWPR sub-models over the same inputs, their RFs packed in one array.
+
+    Sub-model ``b`` owns rows ``rows[b, :n_rfs[b]]`` in creation order (pruning moves the last RF
+    into the gap, as the reference does). ``update`` applies one sample to every sub-model.
+    """
+
+    def __init__(self, cfg: LWPRConfig, n_models: int):
+        self.cfg = cfg
+        self.layout = Layout(cfg.n_in)
+        self.n_models = n_models
+        self.capacity = cfg.p["max_rfs"]
+        self.rows = np.zeros((n_models, self.capacity, self.layout.width))
+        self.n_rfs = np.zeros(n_models, dtype=np.int64)
+        self.capacity_hits = np.zeros(n_models, dtype=np.int64)
+        self.n_pruned = np.zeros(n_models, dtype=np.int64)
+        self.n_data = np.zeros(n_models, dtype=np.int64)
+        self.mean_x = np.zeros((n_models, cfg.n_in))
+        self.var_x = np.zeros((n_models, cfg.n_in))
+        n = cfg.n_in
+        self._fresh = [fresh_row(cfg, self.layout, r) for r in range(n + 1)]
+        self._upper = np.triu(np.ones((n, n), dtype=bool))
+        self._learn_mask = np.eye(n, dtype=bool) if cfg.p["diag_only"] else self._upper
+        self._learn_f = self._learn_mask.astype(float)
+        self._eye = np.eye(n)
+        self._r_index = np.arange(n)
+        col = {
+            name: (sl.start if not self.layout.shapes[name] else sl)
+            for name, sl in self.layout.slices.items()
+        }
+        self._col = col
+
+    # ------------------------------------------------------------------ bookkeeping
+    def reset_model(self, b: int) -> None:
+        """Empty sub-model ``b`` (its rows are left as they are; they are masked by n_rfs)."""
+        self.n_rfs[b] = 0
+        self.capacity_hits[b] = 0
+        self.n_pruned[b] = 0
+        self.n_data[b] = 0
+        self.mean_x[b] = 0.0
+        self.var_x[b] = 0.0
+
+    def copy(self) -> Bank:
+        """A deep copy sharing only the immutable config."""
+        other = object.__new__(Bank)
+        other.__dict__.update(self.__dict__)
+        for name in ("rows", "n_rfs", "capacity_hits", "n_pruned", "n_data", "mean_x", "var_x"):
+            setattr(other, name, getattr(self, name).copy())
+        return other
+
+    def model_state(self, b: int) -> dict[str, Any]:
+        """Exact, JSON-able state of sub-model ``b``: model statistics and its RFs by field."""
+        n = int(self.n_rfs[b])
+        rows = self.rows[b, :n]
+        return {
+            "n_data": int(self.n_data[b]),
+            "mean_x": self.mean_x[b].tolist(),
+            "var_x": self.var_x[b].tolist(),
+            "capacity_hits": int(self.capacity_hits[b]),
+            "n_pruned": int(self.n_pruned[b]),
+            "rfs": {name: self.layout.view(rows, name).tolist() for name, _ in Layout.FIELDS},
+        }
+
+    def load_model_state(self, b: int, state: Mapping[str, Any]) -> None:
+        """Inverse of :meth:`model_state` (raises ValueError on a malformed state)."""
+        try:
+            rfs = state["rfs"]
+            n = len(rfs["c"])
+            if n > self.capacity:
+                raise ValueError(f"state holds {n} RFs, more than max_rfs={self.capacity}")
+            rows = np.zeros((n, self.layout.width))
+            for name, _ in Layout.FIELDS:
+                arr = np.array(rfs[name], dtype=float).reshape((n,) + self.layout.shapes[name])
+                sl = self.layout.slices[name]
+                rows[:, sl] = arr.reshape(n, -1)
+            mean_x = np.array(state["mean_x"], dtype=float).reshape(self.cfg.n_in)
+            var_x = np.array(state["var_x"], dtype=float).reshape(self.cfg.n_in)
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"malformed LWPR state: {exc!r}") from exc
+        self.rows[b, :n] = rows
+        self.n_rfs[b] = n
+        self.n_data[b] = int(state["n_data"])
+        self.mean_x[b] = mean_x
+        self.var_x[b] = var_x
+        self.capacity_hits[b] = int(state.get("capacity_hits", 0))
+        self.n_pruned[b] = int(state.get("n_pruned", 0))
+
+    # ------------------------------------------------------------------ kernel
+    def _kernel(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Activation w, dw/dq and d2w/dq2 of the quadratic form q."""
+        if self.cfg.p["kernel"] == "gaussian":
+            w = np.exp(-0.5 * q)
+            return w, -0.5 * w, 0.25 * w
+        base = 1.0 - 0.25 * q
+        inside = base >= 0.0
+        w = np.where(inside, base * base, 0.0)
+        return w, np.where(inside, -0.5 * base, 0.0), np.where(inside, 0.125, 0.0)
+
+    def activations(self, xn: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Quadratic forms q (B, m) and a validity mask of the RF slots for normalised input xn."""
+        m = int(self.n_rfs.max()) if self.n_models else 0
+        rows = self.rows[:, :m]
+        dx = xn - self.layout.view(rows, "c")
+        Ddx = np.einsum("bmij,bmj->bmi", self.layout.view(rows, "D"), dx)
+        q = np.einsum("bmi,bmi->bm", Ddx, dx)
+        valid = np.arange(m) < self.n_rfs[:, None]
+        return q, valid, m
+
+    # ------------------------------------------------------------------ update
+    def update(self, x: np.ndarray, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
+        """Learn one sample (raw x and normalised xn (N,), normalised yn (B,)) in every
+        sub-model; returns the reference's update value per sub-model (weighted post-update fits
+        of the trustworthy RFs, 0 without any)."""
+        L = self.layout
+        # model statistics of the raw input (not used for learning, kept as the reference does)
+        cnt = self.n_data.astype(float)
+        inv_n1 = 1.0 / (cnt + 1.0)
+        self.mean_x[...] = (self.mean_x * cnt[:, None] + x) * inv_n1[:, None]
+        dev = x - self.mean_x
+        self.var_x[...] = (self.var_x * cnt[:, None] + dev * dev) * inv_n1[:, None]
+        self.n_data += 1
+
+        q, valid, m = self.activations(xn)
+        w_all, dwdq_all, ddwdqdq_all = self._kernel(q)
+        w_all = np.where(valid, w_all, 0.0)
+        yp_out = np.zeros(self.n_models)
+        if m:
+            active = w_all > UPDATE_THRESHOLD
+            bi, ri = np.nonzero(active)
+            if bi.size:
+                flat = bi * self.capacity + ri
+                rows_flat = self.rows.reshape(-1, L.width)
+                rec = rows_flat[flat]
+                yp_n, trust = self._update_rows(
+                    rec, xn, yn[bi], w_all[bi, ri], dwdq_all[bi, ri], ddwdqdq_all[bi, ri]
+                )
+                rows_flat[flat] = rec
+                wt = w_all[bi, ri] * trust
+                num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
+                den = np.bincount(bi, weights=wt, minlength=self.n_models)
+                np.divide(num, den, out=yp_out, where=den > 0.0)
+        self._add_or_prune(xn, yn, w_all, m)
+        return yp_out
+
+    def _update_rows(self, rec, xn, y, w, dwdq, ddwdqdq):
+        """Update the packed rows ``rec`` (A, F) of the active RFs in place (steps a-e of
+        LWPR.md); returns each RF's post-update fit and whether it is trustworthy."""
+        cfg, L, p = self.cfg, self.layout, self.cfg.p
+        n_in = cfg.n_in
+        A = rec.shape[0]
+        ar = np.arange(A)
+        V = lambda name: L.view(rec, name)  # noqa: E731
+        col = self._col
+        n_reg = rec[:, col["n_reg"]].astype(np.int64)
+        R = int(n_reg.max())
+        lam = V("lam")
+        n_data = V("n_data")
+        lam0 = lam[:, 0].copy()
+        nd0 = n_data[:, 0].copy()
+
+        # a. weighted means with forgetting
+        swl = V("sum_w")[:, 0] * lam0
+        inv = 1.0 / (swl + w)
+        mean_x = V("mean_x")
+        mean_x[...] = (swl[:, None] * mean_x + w[:, None] * xn) * inv[:, None]
+        xmz = xn - mean_x
+        var_x = V("var_x")
+        var_x[...] = (swl[:, None] * var_x + w[:, None] * xmz * xmz) * inv[:, None]
+        beta0 = (swl * rec[:, col["beta0"]] + w * y) * inv
+        rec[:, col["beta0"]] = beta0
+        ymz = y - beta0
+
+        # b. PLS regression: project with the old U, P
+        U = V("U")[:, :R]
+        P = V("P")[:, :R]
+        xres = np.empty((A, R, n_in))
+        s_old = np.empty((A, R))
+        xr = xmz
+        for r in range(R):
+            xres[:, r] = xr
+            s = np.einsum("ai,ai->a", U[:, r], xr)
+            s_old[:, r] = s
+            xr = xr - P[:, r] * s[:, None]
+        beta = V("beta")[:, :R]
+        yres = np.cumsum(beta * s_old, axis=1)
+        act_r = self._r_index[:R] < n_reg[:, None]
+        lam_r = lam[:, :R]
+        lam_eff = np.where(act_r, lam_r, 1.0)
+        w_eff = w[:, None] * act_r
+        sum_w = V("sum_w")[:, :R]
+        sum_w[...] = sum_w * lam_eff + w_eff
+        e_cv = ymz[:, None] - yres
+        target = np.empty((A, R))
+        target[:, 0] = ymz
+        target[:, 1:] = e_cv[:, :-1]
+        lam_slow = 0.9 + 0.1 * lam_eff
+        SXY = V("SXresYres")[:, :R]
+        SXY[...] = SXY * lam_slow[..., None] + (w_eff * target)[..., None] * xres
+        unorm2 = np.einsum("ari,ari->ar", SXY, SXY)
+        u_ok = unorm2 > 1e-24
+        U[...] = np.where(u_ok[..., None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[..., None], U)
+        wsj = w_eff * s_old
+        SSs2 = V("SSs2")[:, :R]
+        SSs2[...] = lam_eff * SSs2 + s_old * wsj
+        SSY = V("SSYres")[:, :R]
+        SSY[...] = lam_eff * SSY + target * wsj
+        SSX = V("SSXres")[:, :R]
+        SSX[...] = lam_eff[..., None] * SSX + wsj[..., None] * xres
+        inv_s2 = 1.0 / SSs2
+        beta[...] = SSY * inv_s2
+        P[...] = SSX * inv_s2[..., None]
+        last = n_reg - 1
+        rec[:, col["SSp"]] = lam[ar, last] * rec[:, col["SSp"]] + np.sum(wsj * wsj * inv_s2, axis=1)
+
+        # project again with the new U, P
+        s_new = np.empty((A, R))
+        xr = xmz
+        for r in range(R):
+            s = np.einsum("ai,ai->a", U[:, r], xr)
+            s_new[:, r] = s
+            if r + 1 < R:
+                xr = xr - P[:, r] * s[:, None]
+        last_ok = n_data[ar, last] > 2.0 * n_in
+        n_use = n_reg - (~last_ok)
+        use_r = self._r_index[:R] < n_use[:, None]
+        ypred = np.sum(np.where(use_r, beta * s_new, 0.0), axis=1)
+        e_cv_R = e_cv[ar, np.maximum(n_use - 1, 0)]
+        e = ymz - ypred
+        start = p["metric_start"]
+        err_on = nd0 * (1.0 - lam0) > start
+        sum_e2_new = rec[:, col["sum_e2"]] * lam[ar, last] + w * e * e
+        rec[:, col["sum_e2"]] = np.where(err_on, sum_e2_new, rec[:, col["sum_e2"]])
+        sec = V("sum_e_cv2")[:, :R]
+        sec[...] = np.where(err_on[:, None] & act_r, sec * lam_r + w[:, None] * e_cv * e_cv, sec)
+        trust = (rec[:, col["trust"]] > 0.0) | (nd0 > 2.0 * n_in)
+        rec[:, col["trust"]] = trust
+        rec[:, col["err_ready"]] = np.maximum(rec[:, col["err_ready"]], err_on)
+        yp_n = ypred + beta0
+
+        # c. distance metric from the PRESS gradient
+        if p["update_D"] and err_on.any():
+            self._update_metric(
+                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, nd0, err_on, last_ok
+            )
+
+        # d. add a PLS direction
+        if n_in > 1:
+            self._maybe_add_projection(rec, n_reg)
+
+        # e. forgetting schedule over the directions in use (after a possible addition)
+        n_reg = rec[:, col["n_reg"]].astype(np.int64)
+        act_all = self._r_index < n_reg[:, None]
+        n_data[...] = np.where(act_all, n_data * lam + 1.0, n_data)
+        tau = p["tau_lambda"]
+        lam[...] = np.where(act_all, tau * lam + p["final_lambda"] * (1.0 - tau), lam)
+        return yp_n, trust
+
+    def _update_metric(
+        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, nd0, ok, last_ok
+    ):
+        """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning)."""
+        cfg, L, p = self.cfg, self.layout, self.cfg.p
+        n_in = cfg.n_in
+        A = rec.shape[0]
+        ar = np.arange(A)
+        V = lambda name: L.view(rec, name)  # noqa: E731
+        col = self._col
+        start = p["metric_start"]
+        dir_ok = V("n_data")[:, :R] * (1.0 - lam0)[:, None] > start  # (A, R)
+        SSs2 = V("SSs2")[:, :R]
+        Ps = np.where(dir_ok, s / SSs2, 0.0)
+        Pse = e[:, None] * Ps
+        h = w * np.sum(np.where(dir_ok, s * s / SSs2, 0.0), axis=1)
+        W = V("sum_w")[:, 0]
+        sec = V("sum_e_cv2")
+        if n_in == 1 or R == 1:
+            E = sec[:, 0].copy()
+        else:
+            E = np.where(
+                last_ok | (n_reg == 1), sec[ar, n_reg - 1], sec[ar, np.maximum(n_reg - 2, 0)]
+            )
+        trans = rec[:, col["sum_e2"]] / (E + 1e-10)
+        trans = trans * trans
+        trans = trans * trans  # to the 4th power, as the reference squares twice
+        trans = np.minimum(trans, 1.0) * ok  # RFs not yet collecting errors take no step
+        H = V("H")[:, :R]
+        rr = V("r")[:, :R]
+        e_cv2 = e_cv * e_cv
+        dJ1dw = (e_cv2 - E / W - np.sum(2.0 * Pse * H + 2.0 * Ps * Ps * rr, axis=1)) / W
+        wW = w / W
+        dx = xn - V("c")
+        M = V("M")
+        D = V("D")
+        alpha = V("alpha")
+        pen2 = 2.0 * p["penalty"] / n_in  # the penalty enters with a factor 2
+        meta = p["meta"]
+        if p["diag_only"]:
+            Md = np.diagonal(M, axis1=1, axis2=2)
+            Dd = np.diagonal(D, axis1=1, axis2=2)
+            aux = 2.0 * Md
+            dqdM = dx * dx * aux
+            dwdM = dqdM * dwdq[:, None]
+            dJ2dM = pen2 * Dd * aux
+            if meta:
+                ddwdMdM = ddwdqdq[:, None] * dqdM * dqdM + 2.0 * dwdq[:, None] * dx * dx
+                ddJ2dMdM = pen2 * (2.0 * Dd + aux * aux)
+            eye = self._eye
+
+            def full(v):  # noqa: E306
+                return v[:, :, None] * eye
+
+            dwdM, dJ2dM = full(dwdM), full(dJ2dM)
+            if meta:
+                ddwdMdM, ddJ2dMdM = full(ddwdMdM), full(ddJ2dMdM)
+        else:
+            Mdx = np.einsum("anj,aj->an", M, dx)
+            dqdM = 2.0 * Mdx[:, :, None] * dx[:, None, :]
+            dwdM = dqdM * dwdq[:, None, None]
+            dJ2dM = 2.0 * pen2 * np.einsum("ani,aim->anm", M, D)
+            if meta:
+                ddwdMdM = (
+                    ddwdqdq[:, None, None] * dqdM * dqdM
+                    + 2.0 * dwdq[:, None, None] * (dx * dx)[:, None, :]
+                )
+                row_sq = np.sum(M * M, axis=2)
+                Ddiag = np.diagonal(D, axis1=1, axis2=2)
+                ddJ2dMdM = 2.0 * pen2 * (Ddiag[:, None, :] + row_sq[:, :, None] + M * M)
+        mask = self._learn_f
+        dJdM = (wW[:, None, None] * dJ2dM + dwdM * dJ1dw[:, None, None]) * mask
+        maxM = np.max(np.abs(M) * mask, axis=(1, 2))
+        T = trans[:, None, None]
+        if meta:
+            sPse = np.sum(s * Pse, axis=1)
+            ddJ1dwdw = 2.0 * (e * e * h / w - e_cv2 / W) + E / (W * W)
+            ddJ1dwdw = (
+                ddJ1dwdw + np.sum(4.0 * (Pse / W[:, None] + Ps * sPse[:, None]) * H, axis=1)
+            ) / W
+            ddJdMdM = (
+                wW[:, None, None] * ddJ2dMdM
+                + ddwdMdM * dJ1dw[:, None, None]
+                + dwdM * dwdM * ddJ1dwdw[:, None, None]
+            )
+            bM = V("b")
+            hM = V("hM")
+            step_b = np.clip(p["meta_rate"] * T * dJdM * hM, -0.1, 0.1)
+            b_new = np.clip(bM - step_b, -10.0, 10.0)
+            upd = self._learn_mask & ok[:, None, None]
+            bM[...] = np.where(upd, b_new, bM)
+            alpha[...] = np.where(upd, np.exp(bM), alpha)
+            decay = np.maximum(1.0 - alpha * ddJdMdM * T, 0.0)
+            hM[...] = np.where(upd, hM * decay - alpha * T * dJdM, hM)
+        dM = alpha * T * dJdM
+        big = dM > 0.1 * maxM[:, None, None]
+        alpha[...] = np.where(big & (mask > 0), 0.5 * alpha, alpha)
+        M[...] = M - np.where(big, 0.0, dM)
+        changed = ok
+        if p["diag_only"]:
+            Md = np.diagonal(M, axis1=1, axis2=2)
+            idx = np.arange(n_in)
+            D[:, idx, idx] = np.where(changed[:, None], Md * Md, D[:, idx, idx])
+        else:
+            D[...] = np.where(changed[:, None, None], np.einsum("aki,akj->aij", M, M), D)
+        ratio = np.where(dir_ok, 1.0 / (1.0 - h)[:, None], 0.0) * trans[:, None]
+        H[...] = np.where(dir_ok, V("lam")[:, :R] * H + w[:, None] * ratio * s * e_cv[:, None], H)
+        rr[...] = np.where(
+            dir_ok, V("lam")[:, :R] * rr + (w * w * e_cv2)[:, None] * ratio * s * s, rr
+        )
+
+    def _maybe_add_projection(self, rec, n_reg):
+        """Step d: add a PLS direction where the MSE ratio test and the data counts say so."""
+        L, p = self.layout, self.cfg.p
+        n_in = self.cfg.n_in
+        can = n_reg < n_in
+        if not can.any():
+            return
+        ar = np.arange(rec.shape[0])
+        sec = L.view(rec, "sum_e_cv2")
+        sum_w = L.view(rec, "sum_w")
+        n_data = L.view(rec, "n_data")
+        lam = L.view(rec, "lam")
+        last = n_reg - 1
+        prev = np.maximum(n_reg - 2, 0)
+        mse_r = sec[ar, last] / sum_w[ar, last] + 1e-10
+        mse_r1 = sec[ar, prev] / sum_w[ar, prev] + 1e-10
+        add = (
+            can
+            & (mse_r < p["add_threshold"] * mse_r1)
+            & (n_data[ar, last] > 0.99 * n_data[:, 0])
+            & (n_data[ar, last] * (1.0 - lam[ar, last]) > 0.5)
+        )
+        for a in np.flatnonzero(add):
+            r = int(n_reg[a])
+            row = rec[a]
+            for name in ("U", "P", "SXresYres", "SSXres"):
+                L.view(row, name)[r] = 0.0
+            L.view(row, "U")[r, r] = 1.0
+            L.view(row, "P")[r, r] = 1.0
+            for name in ("SSYres", "beta", "n_data", "sum_e_cv2", "H", "r"):
+                L.view(row, name)[r] = 0.0
+            L.view(row, "SSs2")[r] = p["init_S2"]
+            L.view(row, "sum_w")[r] = 1e-10
+            L.view(row, "lam")[r] = p["init_lambda"]
+            row[self._col["n_reg"]] = r + 1
+            row[self._col["SSp"]] = 0.0
+
+    # ------------------------------------------------------------------ add / prune
+    def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all: np.ndarray, m: int) -> None:
+        """Step 4: a new RF where no RF is activated above w_gen; else prune an overlapping pair."""
+        p = self.cfg.p
+        col = self._col
+        L = self.layout
+        if m:
+            ind_max = np.argmax(w_all, axis=1)
+            w_max = w_all[np.arange(self.n_models), ind_max]
+        else:
+            ind_max = np.zeros(self.n_models, dtype=np.int64)
+            w_max = np.zeros(self.n_models)
+        need = w_max <= p["w_gen"]
+        for b in np.flatnonzero(need):
+            n = int(self.n_rfs[b])
+            if n >= self.capacity:
+                self.capacity_hits[b] += 1
+                continue
+            src = self.rows[b, ind_max[b]] if m else None
+            if src is not None and w_max[b] > 0.1 * p["w_gen"] and src[col["trust"]] > 0.0:
+                n_reg = int(src[col["n_reg"]])
+                row = self._fresh[n_reg].copy()
+                for name in ("D", "M", "alpha"):
+                    row[L.slices[name]] = src[L.slices[name]]
+                alpha = L.view(row, "alpha")
+                L.view(row, "b")[...] = np.where(self._upper, np.log(alpha + 1e-10), 0.0)
+                row[col["beta0"]] = src[col["beta0"]]
+            else:
+                row = self._fresh[min(2, self.cfg.n_in)].copy()
+                row[col["beta0"]] = yn[b]
+            row[L.slices["c"]] = xn
+            self.rows[b, n] = row
+            self.n_rfs[b] = n + 1
+        if p["w_prune"] < 1.0 and m >= 2:
+            prune = ~need & (self.n_rfs >= 2)
+            for b in np.flatnonzero(prune):
+                w = w_all[b].copy()
+                i_max = int(ind_max[b])
+                w[i_max] = -1.0
+                i_sec = int(np.argmax(w))
+                if w[i_sec] <= p["w_prune"]:
+                    continue
+                tr_max = np.trace(L.view(self.rows[b, i_max], "D"))
+                tr_sec = np.trace(L.view(self.rows[b, i_sec], "D"))
+                gone = i_max if tr_max < tr_sec else i_sec
+                last = int(self.n_rfs[b]) - 1
+                if gone < last:
+                    self.rows[b, gone] = self.rows[b, last]
+                self.n_rfs[b] = last
+                self.n_pruned[b] += 1
+
+    # ------------------------------------------------------------------ predict
+    def predict(self, b: int, Xn: np.ndarray, cutoff: float, with_conf: bool):
+        """Mean, confidence and 'trusted' flag (n,) of sub-model ``b`` at normalised rows Xn."""
+        L = self.layout
+        n_in = self.cfg.n_in
+        n = Xn.shape[0]
+        m = int(self.n_rfs[b])
+        if m == 0:
+            return np.zeros(n), np.full(n, NO_PREDICTION_CONF), np.zeros(n, dtype=bool)
+        rows = self.rows[b, :m]
+        col = self._col
+        dx = Xn[:, None, :] - L.view(rows, "c")[None]
+        Ddx = np.einsum("mij,nmj->nmi", L.view(rows, "D"), dx)
+        q = np.einsum("nmi,nmi->nm", Ddx, dx)
+        w = self._kernel(q)[0]
+        trust = rows[:, col["trust"]] > 0.0
+        sel = (w > cutoff) & trust[None, :]
+        n_reg = rows[:, col["n_reg"]].astype(np.int64)
+        ar = np.arange(m)
+        n_data = L.view(rows, "n_data")
+        n_use = n_reg - (n_data[ar, n_reg - 1] <= 2.0 * n_in)
+        n_use = np.maximum(n_use, 1)
+        R = int(n_use.max())
+        U = L.view(rows, "U")
+        P = L.view(rows, "P")
+        beta = L.view(rows, "beta")
+        SSs2 = L.view(rows, "SSs2")
+        xr = Xn[:, None, :] - L.view(rows, "mean_x")[None]
+        yk = np.broadcast_to(rows[:, col["beta0"]], (n, m)).copy()
+        s2 = np.zeros((n, m))
+        for r in range(R):
+            use = (r < n_use)[None, :]
+            s = np.einsum("mi,nmi->nm", U[:, r], xr)
+            yk += np.where(use, s * beta[:, r], 0.0)
+            if with_conf:
+                s2 += np.where(use, s * s / SSs2[:, r], 0.0)
+            if r + 1 < R:
+                xr = xr - P[:, r][None] * s[..., None]
+        ws = np.where(sel, w, 0.0)
+        sum_w = ws.sum(axis=1)
+        has = sum_w > 0.0
+        safe = np.where(has, sum_w, 1.0)
+        sum_wy = np.sum(ws * yk, axis=1)
+        mean = np.where(has, sum_wy / safe, 0.0)
+        if not with_conf:
+            return mean, None, None
+        err_ready = rows[:, col["err_ready"]] > 0.0
+        trusted = np.any(sel & err_ready[None, :], axis=1)
+        sec = L.view(rows, "sum_e_cv2")[ar, n_use - 1]
+        den = L.view(rows, "sum_w")[ar, n_use - 1] - rows[:, col["SSp"]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gamma = np.where(den != 0.0, sec / np.where(den != 0.0, den, 1.0), 0.0)
+        sigma2 = gamma[None, :] * (1.0 + w * s2)
+        total = np.sum(ws * sigma2, axis=1) + np.sum(ws * yk * yk, axis=1) - sum_wy * mean
+        conf = np.where(has, np.sqrt(np.abs(total)) / safe, NO_PREDICTION_CONF)
+        conf = np.where(np.isfinite(conf), conf, NO_PREDICTION_CONF)
+        mean = np.where(np.isfinite(mean), mean, 0.0)
+        return mean, conf, trusted
+
+
+def check_rows(X: Any, n_in: int, name: str = "X") -> tuple[np.ndarray, bool]:
+    """X as a float (n, n_in) array and whether a single row (n_in,) was given; ValueError if
+    the shape is wrong or any value is NaN/inf."""
+    arr = np.asarray(X, dtype=float)
+    single = arr.ndim == 1
+    if single:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != n_in:
+        raise ValueError(f"{name} must have shape (n, {n_in}) or ({n_in},), got {np.shape(X)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} holds NaN or inf")
+    return arr, single
+
+
+class LWPR:
+    """One LWPR model with ``n_out`` independent sub-models (one per output), as the reference.
+
+    >>> import numpy as np
+    >>> model = LWPR(1, init_D=20.0, init_alpha=40.0, penalty=1e-4)
+    >>> _ = model.update_batch(np.linspace(0, 1, 50)[:, None], np.linspace(0, 1, 50))
+    >>> model.n_rfs >= 1
+    True
+    """
+
+    def __init__(self, n_in: int, n_out: int = 1, **params: Any):
+        if (
+            isinstance(n_out, bool)
+            or not isinstance(n_out, int | np.integer)
+            or not 1 <= n_out <= 64
+        ):
+            raise ValueError(f"n_out={n_out!r} is not allowed: expected an integer in [1, 64]")
+        self.cfg = make_config(n_in, params)
+        self.n_in = self.cfg.n_in
+        self.n_out = int(n_out)
+        self._bank = Bank(self.cfg, self.n_out)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def params(self) -> dict[str, Any]:
+        """The hyper-parameters (validated, with defaults filled in)."""
+        return config_to_params(self.cfg)
+
+    @property
+    def n_rfs(self) -> int:
+        """Number of receptive fields (summed over outputs)."""
+        return int(self._bank.n_rfs.sum())
+
+    @property
+    def n_rfs_per_output(self) -> list[int]:
+        """Number of receptive fields of each output's sub-model."""
+        return [int(v) for v in self._bank.n_rfs]
+
+    @property
+    def capacity_hits(self) -> int:
+        """How often a new RF was needed but the sub-model held max_rfs already."""
+        return int(self._bank.capacity_hits.sum())
+
+    @property
+    def n_data(self) -> int:
+        """Number of samples learned."""
+        return int(self._bank.n_data[0])
+
+    # ------------------------------------------------------------------ learning
+    def _check_xy(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+        xa = np.asarray(x, dtype=float)
+        if xa.shape != (self.n_in,):
+            raise ValueError(f"x must have shape ({self.n_in},), got {np.shape(x)}")
+        ya = np.asarray(y, dtype=float).reshape(-1) if np.ndim(y) <= 1 else None
+        if ya is None or ya.shape != (self.n_out,):
+            raise ValueError(f"y must have shape ({self.n_out},) or be a scalar, got {np.shape(y)}")
+        if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(ya))):
+            raise ValueError("x and y must be finite (NaN or inf given)")
+        return xa, ya
+
+    def update(self, x: Any, y: Any) -> np.ndarray:
+        """Learn one sample; returns the reference's update value (n_out,) in output units.
+
+        A sample of the wrong shape or holding NaN/inf raises ValueError and changes nothing.
+        """
+        xa, ya = self._check_xy(x, y)
+        xn = xa / self.cfg.norm_in
+        yn = ya / self.cfg.p["norm_out"]
+        return self._bank.update(xa, xn, yn) * self.cfg.p["norm_out"]
+
+    def update_batch(self, X: Any, Y: Any) -> np.ndarray:
+        """Learn the rows of X (n, n_in) with targets Y (n,) or (n, n_out) in order.
+
+        Same result as calling update row by row; the whole batch is checked first, so a bad row
+        raises ValueError before anything is learned.
+        """
+        Xa, _ = check_rows(X, self.n_in)
+        Ya = np.asarray(Y, dtype=float)
+        if Ya.ndim == 1 and self.n_out == 1:
+            Ya = Ya[:, None]
+        if Ya.shape != (Xa.shape[0], self.n_out):
+            raise ValueError(f"Y must have shape ({Xa.shape[0]},) or ({Xa.shape[0]}, {self.n_out})")
+        if not np.all(np.isfinite(Ya)):
+            raise ValueError("Y holds NaN or inf")
+        Xn = Xa / self.cfg.norm_in
+        Yn = Ya / self.cfg.p["norm_out"]
+        out = np.empty_like(Yn)
+        for i in range(Xn.shape[0]):
+            out[i] = self._bank.update(Xa[i], Xn[i], Yn[i])
+        return out * self.cfg.p["norm_out"]
+
+    # ------------------------------------------------------------------ prediction
+    def _predict(self, X: Any, cutoff: float, with_conf: bool):
+        Xa, single = check_rows(X, self.n_in)
+        if not (isinstance(cutoff, int | float) and math.isfinite(cutoff) and cutoff >= 0.0):
+            raise ValueError(f"cutoff={cutoff!r} is not allowed: expected a finite number >= 0")
+        Xn = Xa / self.cfg.norm_in
+        scale = self.cfg.p["norm_out"]
+        means, confs = [], []
+        for b in range(self.n_out):
+            mean, conf, _ = self._bank.predict(b, Xn, float(cutoff), with_conf)
+            means.append(mean * scale)
+            confs.append(conf * scale if with_conf else None)
+
+        def shape(parts):  # noqa: E306
+            arr = np.stack(parts, axis=1)
+            if self.n_out == 1:
+                arr = arr[:, 0]
+            return arr[0] if single else arr
+
+        return shape(means), (shape(confs) if with_conf else None)
+
+    def predict(self, X: Any, cutoff: float = DEFAULT_CUTOFF) -> np.ndarray:
+        """Predictions for the rows of X: (n,) for one output, (n, n_out) otherwise.
+
+        A single row (n_in,) gives a scalar array (or (n_out,)). RFs count where their activation
+        exceeds ``cutoff`` and they are trustworthy; where none does, the prediction is 0.
+        """
+        return self._predict(X, cutoff, False)[0]
+
+    def predict_conf(self, X: Any, cutoff: float = DEFAULT_CUTOFF) -> tuple[np.ndarray, np.ndarray]:
+        """Predictions and the reference's one-sigma confidence bounds (>= 0; 1e20 where no
+        trustworthy RF is active), same shapes as :meth:`predict`."""
+        return self._predict(X, cutoff, True)
+
+    # ------------------------------------------------------------------ state
+    def to_dict(self) -> dict[str, Any]:
+        """Exact, JSON-able state (parameters and every RF); ``from_dict`` inverts it."""
+        return {
+            "kind": "LWPR",
+            "n_in": self.n_in,
+            "n_out": self.n_out,
+            "params": config_to_params(self.cfg),
+            "sub_models": [self._bank.model_state(b) for b in range(self.n_out)],
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LWPR:
+        """Rebuild a model from :meth:`to_dict` output (ValueError if it is malformed)."""
+        if d.get("kind") != "LWPR":
+            raise ValueError("not an LWPR state (kind != 'LWPR')")
+        model = cls(int(d["n_in"]), int(d["n_out"]), **d["params"])
+        subs = d["sub_models"]
+        if len(subs) != model.n_out:
+            raise ValueError("sub_models does not match n_out")
+        for b, state in enumerate(subs):
+            model._bank.load_model_state(b, state)
+        return model
+
+    def copy(self) -> LWPR:
+        """An independent deep copy."""
+        other = object.__new__(LWPR)
+        other.cfg = self.cfg
+        other.n_in = self.n_in
+        other.n_out = self.n_out
+        other._bank = self._bank.copy()
+        return other
+
+    def __repr__(self) -> str:
+        return f"LWPR(n_in={self.n_in}, n_out={self.n_out}, n_rfs={self.n_rfs})"
