@@ -87,7 +87,7 @@ def check_mapping_keys(values: Mapping[str, Any], table: Mapping[str, Range], wh
     for key in values:
         if key not in table:
             allowed = ", ".join(sorted(table))
-            raise ValueError(f"unknown key {where}{key!r}: allowed keys are {allowed}")
+            raise ValueError(f"unknown key '{where}{key}': allowed keys are {allowed}")
 
 
 def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
