@@ -1,0 +1,189 @@
+"""EngineConfig: every parameter of the intent engine, documented defaults, one range table.
+
+Defaults are the ones the closed-loop prototype found to work (design note
+intent-model.md, section 8): posterior selector, signed bases, label delay 5,
+Gaussian motion prior of std 0.02 around the last selected action. The paper's
+literal reading stays selectable (``selector="nearest"``, ``label_delay=1``,
+``bases="squared"``), as does learning switched off (``beta=0``).
+
+Build variants with ``dataclasses.replace(cfg, beta=0.0)``; build from a
+config file with ``EngineConfig.from_mapping(d)``, which validates every key
+against ``ENGINE_SPECS`` (unknown keys and out-of-range values raise
+``ValueError`` naming the key and the allowed values).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from intent.params import Spec, validate
+
+#: Names of the three action dimensions, in the order of every (3,) action array.
+DIMENSIONS: tuple[str, str, str] = ("speed", "yaw", "climb")
+#: Index of the yaw-rate dimension (the paper's adapted dimension).
+YAW = 1
+
+ENGINE_SPECS: dict[str, Spec] = {
+    # primitives and libraries (section 1)
+    "rate_hz": Spec(float, 1.0, 1000.0, doc="control tick rate [Hz]"),
+    "horizon_s": Spec(float, 0.0, 10.0, lo_open=True, doc="arc horizon T_h of a primitive [s]"),
+    "n_poses": Spec(int, 2, 100, doc="sampled poses P per arc"),
+    "n_primitives": Spec(int, 3, 4001, doc="dense primitives N per adapted dimension (odd)"),
+    "speed_levels": Spec(int, 1, 101, doc="library levels M of speed when not adapted (odd)"),
+    "climb_levels": Spec(int, 1, 101, doc="library levels L of climb when not adapted (odd)"),
+    "speed_max_m_s": Spec(float, 0.0, 30.0, lo_open=True, doc="speed at full stick [m/s]"),
+    "yaw_rate_max_rad_s": Spec(
+        float, 0.0, 10.0, lo_open=True, doc="yaw rate at full stick [rad/s]"
+    ),
+    "climb_rate_max_m_s": Spec(
+        float, 0.0, 10.0, lo_open=True, doc="climb rate of a full-climb arc [m/s]"
+    ),
+    "adapt": Spec(
+        "choice", choices=("yaw", "all"), doc="adapted dimensions: yaw rate only, or all three"
+    ),
+    # selector (section 2)
+    "selector": Spec(
+        "choice", choices=("posterior", "nearest"), doc="how the stick picks a primitive"
+    ),
+    "sigma_sel": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="stick noise of the posterior selector [stick]"
+    ),
+    "centre_band": Spec(
+        float, 0.0, 0.5, doc="|u| at or below this selects zero (besides half a grid step)"
+    ),
+    # hindsight bases (section 3)
+    "window": Spec(int, 1, 200, doc="window m of past selected primitives"),
+    "bases": Spec(
+        "choice",
+        choices=("signed", "squared"),
+        doc="LWPR inputs: signed offsets or the paper's squares",
+    ),
+    "candidate_input": Spec(bool, doc="append the candidate's own action as a fourth LWPR input"),
+    "speed_floor": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="floor of the mean speed in the time basis [stick]"
+    ),
+    # reward model (section 4)
+    "queue_length": Spec(int, 1, 100, doc="k: LWPR models in the queue; each lives k ticks"),
+    "label_delay": Spec(int, 1, 100, doc="H: ticks of stick input averaged into a hindsight label"),
+    "sigma_u": Spec(
+        float,
+        0.0,
+        2.0,
+        lo_open=True,
+        doc="width of the hindsight label around the mean stick [stick]",
+    ),
+    "train_samples": Spec(
+        int, 2, 200, doc="S: training candidates per tick (stratified draw + own action)"
+    ),
+    "lwpr_init_d": Spec(
+        float, 0.0, 1e6, lo_open=True, doc="init_D of new receptive fields (times identity)"
+    ),
+    "lwpr_init_alpha": Spec(
+        float, 0.0, 1e6, lo_open=True, doc="learning rate of the distance metric"
+    ),
+    "lwpr_init_lambda": Spec(float, 0.5, 1.0, doc="initial forgetting factor"),
+    "lwpr_final_lambda": Spec(float, 0.5, 1.0, doc="final forgetting factor"),
+    "lwpr_tau_lambda": Spec(float, 0.0, 1.0, doc="forgetting schedule constant"),
+    "lwpr_w_gen": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="activation below which a new field is created"
+    ),
+    "lwpr_w_prune": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="activation above which overlapping fields are pruned"
+    ),
+    "lwpr_max_rfs": Spec(int, 1, 10000, doc="receptive-field cap per queued model"),
+    "lwpr_update_d": Spec(bool, doc="learn the distance metric"),
+    "conf_cap": Spec(
+        float, 0.0, 10.0, lo_open=True, doc="cap on the predicted reward's confidence (std)"
+    ),
+    # belief and available set (section 5)
+    "beta": Spec(float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only"),
+    "prior": Spec(
+        "choice", choices=("gaussian", "uniform"), doc="motion prior around the last selection"
+    ),
+    "prior_std": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="std of the Gaussian motion prior [stick]"
+    ),
+    "eps": Spec(float, 0.0, 1.0, doc="floor of the importance weights"),
+    "n_available": Spec(int, 0, 100000, doc="primitives drawn into the available set; 0 = N"),
+}
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """All parameters of the intent engine; frozen, validated against ``ENGINE_SPECS``."""
+
+    rate_hz: float = 50.0
+    horizon_s: float = 1.0
+    n_poses: int = 10
+    n_primitives: int = 101
+    speed_levels: int = 11
+    climb_levels: int = 11
+    speed_max_m_s: float = 1.0
+    yaw_rate_max_rad_s: float = 2.0
+    climb_rate_max_m_s: float = 1.0
+    adapt: str = "yaw"
+    selector: str = "posterior"
+    sigma_sel: float = 0.05
+    centre_band: float = 0.0
+    window: int = 10
+    bases: str = "signed"
+    candidate_input: bool = False
+    speed_floor: float = 0.05
+    queue_length: int = 10
+    label_delay: int = 5
+    sigma_u: float = 0.05
+    train_samples: int = 12
+    lwpr_init_d: float = 25.0
+    lwpr_init_alpha: float = 50.0
+    lwpr_init_lambda: float = 0.95
+    lwpr_final_lambda: float = 0.999
+    lwpr_tau_lambda: float = 0.99
+    lwpr_w_gen: float = 0.2
+    lwpr_w_prune: float = 1.0
+    lwpr_max_rfs: int = 200
+    lwpr_update_d: bool = True
+    conf_cap: float = 0.5
+    beta: float = 8.0
+    prior: str = "gaussian"
+    prior_std: float = 0.02
+    eps: float = 0.05
+    n_available: int = 0
+
+    def __post_init__(self) -> None:
+        values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")
+        for name in ("n_primitives", "speed_levels", "climb_levels"):
+            if values[name] % 2 == 0:
+                raise ValueError(
+                    f"engine.{name}={values[name]!r} is not allowed: expected an odd integer "
+                    "(so that the zero action is a member)"
+                )
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any]) -> EngineConfig:
+        """Build from a plain mapping (a config file section); unknown keys raise ValueError."""
+        values = validate(ENGINE_SPECS, dict(d), where="engine.")
+        return cls(**values)
+
+    def to_mapping(self) -> dict[str, Any]:
+        """Plain dict of every parameter, the inverse of ``from_mapping``."""
+        return dataclasses.asdict(self)
+
+    @property
+    def adapted_dims(self) -> tuple[int, ...]:
+        """Indices of the adapted dimensions (each has its own dense set, queue and belief)."""
+        return (0, 1, 2) if self.adapt == "all" else (YAW,)
+
+    @property
+    def available_count(self) -> int:
+        """Number of draws into the available set (``n_available``, or N when it is 0)."""
+        return self.n_available or self.n_primitives
+
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        """Physical value at full stick, per dimension: (m/s, rad/s, normalised climb = 1)."""
+        return (self.speed_max_m_s, self.yaw_rate_max_rad_s, 1.0)
