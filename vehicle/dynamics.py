@@ -39,7 +39,7 @@ Public API
 - ``Quadrotor(params)``: ``step(setpoint, dt_s)``, ``state -> VehicleState``,
   ``reset(pos_ned_m=(0, 0, 0), yaw_rad=0, vel_ned_m_s=(0, 0, 0), armed=None)`` (armed and
   hovering when started in the air, disarmed when on the ground unless told), ``arm()``,
-  ``disarm()``, ``armed``, ``landed``, ``time_s``, ``quaternion_wxyz``,
+  ``disarm()``, ``armed`` (settable), ``landed``, ``time_s``, ``quaternion_wxyz``,
   ``specific_force_body_m_s2`` (what an accelerometer reads), ``thrust_actual``,
   ``rejected_setpoints``.
 """
@@ -314,8 +314,15 @@ class Quadrotor:
     # ------------------------------------------------------------------ read-outs
     @property
     def armed(self) -> bool:
-        """Whether the motors run."""
+        """Whether the motors run; assigning it arms or disarms (same as ``arm``/``disarm``)."""
         return self._armed
+
+    @armed.setter
+    def armed(self, value: bool) -> None:
+        if value:
+            self.arm()
+        else:
+            self.disarm()
 
     @property
     def landed(self) -> bool:

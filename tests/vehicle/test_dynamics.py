@@ -129,6 +129,11 @@ def test_cannot_sink_below_ground_and_lifts_off_above_hover():
     assert quad.landed
     end = fly(quad, RateSetpoint(thrust=0.6), 1.0)[-1]
     assert end.pos_ned_m[2] < -0.2 and not quad.landed
+    # the attribute form arms and disarms too (the mock assigns it)
+    quad.armed = False
+    assert not quad.armed and quad.thrust_actual == 0.0
+    quad.armed = True
+    assert quad.armed
 
 
 def test_disarmed_in_the_air_falls_and_lands_at_z_zero():
