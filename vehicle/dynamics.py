@@ -367,16 +367,24 @@ class Quadrotor:
         roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
         pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        vel_ned = np.array([self._vx, self._vy, self._vz])
-        return VehicleState(
-            roll_rad=roll,
-            pitch_rad=pitch,
-            yaw_rad=yaw,
-            roll_rate_rad_s=self._p,
-            pitch_rate_rad_s=self._q,
-            yaw_rate_rad_s=self._r,
-            vel_body_m_s=self._rotation().T @ vel_ned,
-            vel_ned_m_s=vel_ned,
-            pos_ned_m=np.array([self._px, self._py, self._pz]),
-            timestamp_s=self._t,
+        vx, vy, vz = self._vx, self._vy, self._vz
+        # body velocity = R^T v (columns of R are the body axes in NED)
+        vel_body = (
+            (1 - 2 * (qy * qy + qz * qz)) * vx
+            + 2 * (qx * qy + qw * qz) * vy
+            + 2 * (qx * qz - qw * qy) * vz,
+            2 * (qx * qy - qw * qz) * vx
+            + (1 - 2 * (qx * qx + qz * qz)) * vy
+            + 2 * (qy * qz + qw * qx) * vz,
+            2 * (qx * qz + qw * qy) * vx
+            + 2 * (qy * qz - qw * qx) * vy
+            + (1 - 2 * (qx * qx + qy * qy)) * vz,
+        )
+        return VehicleState._trusted(
+            (roll, pitch, yaw),
+            (self._p, self._q, self._r),
+            vel_body,
+            (vx, vy, vz),
+            (self._px, self._py, self._pz),
+            self._t,
         )

@@ -180,6 +180,36 @@ class VehicleState:
             timestamp_s=timestamp_s,
         )
 
+    @classmethod
+    def _trusted(
+        cls,
+        angles: tuple[float, float, float],
+        rates: tuple[float, float, float],
+        vel_body: tuple[float, float, float],
+        vel_ned: tuple[float, float, float],
+        pos_ned: tuple[float, float, float],
+        timestamp_s: float,
+    ) -> VehicleState:
+        """Fast path for producers that already hold Python floats (the dynamics' hot loop)."""
+        obj = object.__new__(cls)
+        put = object.__setattr__
+        put(obj, "roll_rad", angles[0])
+        put(obj, "pitch_rad", angles[1])
+        put(obj, "yaw_rad", angles[2])
+        put(obj, "roll_rate_rad_s", rates[0])
+        put(obj, "pitch_rate_rad_s", rates[1])
+        put(obj, "yaw_rate_rad_s", rates[2])
+        for name, values in (
+            ("vel_body_m_s", vel_body),
+            ("vel_ned_m_s", vel_ned),
+            ("pos_ned_m", pos_ned),
+        ):
+            arr = np.array(values, dtype=float)
+            arr.flags.writeable = False
+            put(obj, name, arr)
+        put(obj, "timestamp_s", timestamp_s)
+        return obj
+
     def is_finite(self) -> bool:
         """True when every scalar and vector field is finite (no NaN or inf)."""
         return all(bool(np.all(np.isfinite(getattr(self, f.name)))) for f in fields(self))
