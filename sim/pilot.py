@@ -1,0 +1,286 @@
+"""Human-like pilot models that fly a reference path by closing the loop on the vehicle.
+
+Each element is a standard piece of the human-operator literature, so the model
+is defensible on its own (nothing here was tuned to make any condition win):
+
+- Steering law: pure pursuit on a preview point (Coulter 1992, CMU-RI-TR-92-01;
+  the preview-point reading of human steering, Salvucci & Gray 2004, Perception
+  33:1233). Look-ahead = ``preview_s`` x speed, at least ``min_lookahead_m``;
+  the commanded curvature ``2 sin(eta) / L`` is turned into a yaw-rate stick
+  through the pilot's knowledge of the stick's full-scale rate.
+- Reaction delay ``reaction_delay_s`` (~0.2 s) and a first-order neuromuscular
+  lag ``neuromuscular_lag_s`` (~0.1 s): the crossover and precision models of
+  McRuer & Jex 1967 (IEEE Trans. HFE-8:231) and McRuer 1980 (Automatica 16:237).
+- Intermittent control: the intended command is revised only after a
+  refractory interval ``refractory_s`` (0.15 .. 0.5 s) and only when the
+  error exceeds ``revise_threshold`` (event-triggered), held in between
+  (Craik 1947, Br. J. Psychol. 38:56; Gawthrop, Loram, Lakie & Gollee 2011,
+  Biol. Cybern. 104:31; Loram & Lakie 2002, J. Physiol. 545:1041). Each revision
+  is over- or under-done by a log-normal gain error ``correction_gain_sd``.
+- Motor noise whose std grows with the command, ``noise_floor + sdn_gain |u|``,
+  band-limited to ``noise_bandwidth_hz`` (Harris & Wolpert 1998, Nature 394:780).
+- Physiological tremor, a narrow-band oscillation at ``tremor_hz`` (8-12 Hz) of
+  rms ``tremor_rms`` (Elble & Koller 1990, "Tremor"; McAuley & Marsden 2000,
+  Brain 123:1545), larger when fatigued (Lippold 1981, J. Physiol. 318:29).
+- Stick quantization to ``stick_resolution`` (a joystick's ADC steps).
+
+Altitude is held with a proportional climb stick; speed with a constant speed
+stick. Profiles ``expert``, ``novice``, ``fatigued``; every field can be set from
+YAML (``PilotProfile.from_mapping``). Seeded and deterministic; pure numpy.
+
+API: ``PilotModel(profile, seed, path=..., speed_max_m_s=..., yaw_rate_max_rad_s=...)``,
+``.reset()``, ``.stick(observation, t_s) -> np.ndarray (3,)`` in stick units
+(speed, yaw, climb), where ``observation`` has ``pos_ned_m`` (3,), ``yaw_rad`` and
+``vel_ned_m_s`` (3,) (a ``vehicle.state.VehicleState``). After each call
+``.intended_yaw_stick`` is the noise-free held intention and ``.progress_m`` the
+arc length flown.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from intent.params import Spec, validate
+from sim.paths import Path
+
+PILOT_PARAMS: dict[str, Spec] = {
+    "speed_m_s": Spec(float, 0.05, 20.0, doc="speed the pilot flies at"),
+    "reaction_delay_s": Spec(float, 0.0, 1.0),
+    "neuromuscular_lag_s": Spec(float, 0.0, 1.0),
+    "preview_s": Spec(float, 0.05, 5.0, doc="look-ahead time"),
+    "min_lookahead_m": Spec(float, 0.02, 10.0),
+    "steering_gain": Spec(float, 0.1, 5.0, doc="gain on the pure-pursuit yaw rate"),
+    "lead_s": Spec(float, 0.0, 2.0, doc="lead time constant T_L of the pilot's equalisation"),
+    "refractory_s": Spec(float, 0.0, 2.0, doc="minimum time between revisions"),
+    "revise_threshold": Spec(float, 0.0, 1.0, doc="error (stick units) that triggers a revision"),
+    "max_hold_s": Spec(float, 0.0, 5.0, doc="a revision is forced after this long"),
+    "correction_gain_sd": Spec(float, 0.0, 1.0, doc="log-normal sd of each revision's gain"),
+    "noise_floor": Spec(float, 0.0, 0.5, doc="motor noise std at zero command"),
+    "sdn_gain": Spec(float, 0.0, 1.0, doc="motor noise std per unit command"),
+    "noise_bandwidth_hz": Spec(float, 0.05, 25.0),
+    "tremor_rms": Spec(float, 0.0, 0.2),
+    "tremor_hz": Spec(float, 1.0, 20.0),
+    "stick_resolution": Spec(float, 0.0, 0.2, doc="quantization step (0 = none)"),
+    "altitude_gain_1_m": Spec(float, 0.0, 10.0, doc="climb stick per metre of height error"),
+}
+
+
+@dataclass(frozen=True)
+class PilotProfile:
+    """Every parameter of the pilot model (see the module docstring for the sources)."""
+
+    speed_m_s: float = 0.5
+    reaction_delay_s: float = 0.2
+    neuromuscular_lag_s: float = 0.1
+    preview_s: float = 1.0
+    min_lookahead_m: float = 0.3
+    steering_gain: float = 1.0
+    lead_s: float = 0.3
+    refractory_s: float = 0.2
+    revise_threshold: float = 0.04
+    max_hold_s: float = 0.6
+    correction_gain_sd: float = 0.15
+    noise_floor: float = 0.01
+    sdn_gain: float = 0.08
+    noise_bandwidth_hz: float = 2.0
+    tremor_rms: float = 0.008
+    tremor_hz: float = 10.0
+    stick_resolution: float = 2.0 / 1024.0
+    altitude_gain_1_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        validate(PILOT_PARAMS, asdict(self), "pilot.")
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], base: PilotProfile | None = None) -> PilotProfile:
+        """Build a profile from a YAML mapping; a ``profile: NAME`` key starts from that profile."""
+        values = dict(d)
+        start = base if base is not None else cls()
+        if "profile" in values:
+            start = profile(values.pop("profile"))
+        checked = validate(PILOT_PARAMS, values, "pilot.")
+        return replace(start, **checked)
+
+
+PROFILES: dict[str, PilotProfile] = {
+    # practised operator: short delay, long preview, small, rare corrections
+    "expert": PilotProfile(
+        reaction_delay_s=0.18,
+        neuromuscular_lag_s=0.08,
+        preview_s=1.0,
+        refractory_s=0.15,
+        revise_threshold=0.03,
+        correction_gain_sd=0.1,
+        noise_floor=0.006,
+        sdn_gain=0.05,
+        tremor_rms=0.005,
+    ),
+    # beginner: shorter preview, slower, larger over/under-corrections, more noise, coarser stick
+    "novice": PilotProfile(
+        reaction_delay_s=0.25,
+        neuromuscular_lag_s=0.12,
+        preview_s=0.9,
+        refractory_s=0.3,
+        revise_threshold=0.06,
+        correction_gain_sd=0.3,
+        noise_floor=0.015,
+        sdn_gain=0.12,
+        tremor_rms=0.01,
+        stick_resolution=2.0 / 256.0,
+    ),
+    # tired operator: longer delay and refractory period, more tremor and noise
+    "fatigued": PilotProfile(
+        reaction_delay_s=0.3,
+        neuromuscular_lag_s=0.14,
+        preview_s=1.0,
+        refractory_s=0.4,
+        revise_threshold=0.08,
+        max_hold_s=0.8,
+        correction_gain_sd=0.25,
+        noise_floor=0.02,
+        sdn_gain=0.15,
+        tremor_rms=0.025,
+        tremor_hz=9.0,
+        stick_resolution=2.0 / 256.0,
+    ),
+}
+PROFILE_NAMES = tuple(PROFILES)
+
+
+def profile(name: str) -> PilotProfile:
+    """The named built-in profile (``expert``, ``novice``, ``fatigued``)."""
+    if name not in PROFILES:
+        raise ValueError(
+            f"pilot profile={name!r} is not allowed: expected one of {', '.join(PROFILES)}"
+        )
+    return PROFILES[name]
+
+
+def profile_fields() -> tuple[str, ...]:
+    """Names of every settable pilot parameter."""
+    return tuple(f.name for f in fields(PilotProfile))
+
+
+class PilotModel:
+    """A seeded simulated pilot: observation of the vehicle in, three stick axes out."""
+
+    def __init__(
+        self,
+        profile: PilotProfile,
+        seed: int,
+        *,
+        path: Path,
+        dt_s: float,
+        speed_max_m_s: float,
+        yaw_rate_max_rad_s: float,
+        hold_altitude_m: float | None = None,
+    ) -> None:
+        if not (dt_s > 0.0 and speed_max_m_s > 0.0 and yaw_rate_max_rad_s > 0.0):
+            raise ValueError("dt_s, speed_max_m_s and yaw_rate_max_rad_s must be > 0")
+        self.profile = profile
+        self.seed = int(seed)
+        self.path = path
+        self.dt_s = float(dt_s)
+        self.speed_max_m_s = float(speed_max_m_s)
+        self.yaw_rate_max_rad_s = float(yaw_rate_max_rad_s)
+        self.hold_altitude_m = hold_altitude_m
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the start of a run: empty perception buffer, centred hand, same seed."""
+        p = self.profile
+        self._rng = np.random.default_rng(self.seed)
+        self._delay_ticks = int(round(p.reaction_delay_s / self.dt_s))
+        self._seen: deque = deque(maxlen=self._delay_ticks + 1)
+        self.progress_m = 0.0
+        self.intended_yaw_stick = 0.0
+        self._last_revision_s = -math.inf
+        self._hand = np.zeros(3)
+        self._noise = 0.0
+        self._tremor_phase = float(self._rng.uniform(0.0, 2.0 * math.pi))
+        self._tremor_amp = 0.0
+        self._altitude_ref_m = self.hold_altitude_m
+        self._last_desired: float | None = None
+        self._desired_rate = 0.0
+
+    def _desired_yaw_stick(self, pos_ne: np.ndarray, yaw_rad: float, speed_m_s: float) -> float:
+        p = self.profile
+        self.progress_m = self.path.project(pos_ne, self.progress_m)
+        lookahead = max(p.min_lookahead_m, p.preview_s * max(speed_m_s, p.speed_m_s))
+        target = self.path.point_at(self.progress_m + lookahead)
+        los = target - pos_ne
+        eta = math.atan2(los[1], los[0]) - yaw_rad
+        eta = (eta + math.pi) % (2.0 * math.pi) - math.pi
+        distance = max(float(np.hypot(*los)), 1e-3)
+        yaw_rate = p.steering_gain * p.speed_m_s * 2.0 * math.sin(eta) / distance
+        return float(np.clip(yaw_rate / self.yaw_rate_max_rad_s, -1.0, 1.0))
+
+    def _revise(self, desired: float, t_s: float) -> None:
+        """Intermittent revision of the held intention (event-triggered, refractory)."""
+        p = self.profile
+        since = t_s - self._last_revision_s
+        error = desired - self.intended_yaw_stick
+        if since < p.refractory_s:
+            return
+        if abs(error) < p.revise_threshold and since < p.max_hold_s:
+            return
+        gain = math.exp(p.correction_gain_sd * float(self._rng.standard_normal()))
+        self.intended_yaw_stick = float(np.clip(self.intended_yaw_stick + gain * error, -1.0, 1.0))
+        self._last_revision_s = t_s
+
+    def stick(self, observation: Any, t_s: float) -> np.ndarray:
+        """The three stick axes (speed, yaw, climb) in [-1, 1] the pilot holds at ``t_s``."""
+        p = self.profile
+        pos = np.asarray(observation.pos_ned_m, dtype=float)
+        vel = np.asarray(observation.vel_ned_m_s, dtype=float)
+        self._seen.append((pos.copy(), float(observation.yaw_rad), float(np.hypot(vel[0], vel[1]))))
+        seen_pos, seen_yaw, seen_speed = self._seen[0]  # what happened reaction_delay_s ago
+        if self._altitude_ref_m is None:
+            self._altitude_ref_m = -float(seen_pos[2])
+        desired = self._desired_yaw_stick(seen_pos[:2], seen_yaw, seen_speed)
+        if self._last_desired is not None:
+            # lead equalisation (T_L s + 1): the crossover model's compensation of a sluggish plant
+            raw_rate = (desired - self._last_desired) / self.dt_s
+            self._desired_rate += 0.2 * (raw_rate - self._desired_rate)
+        self._last_desired = desired
+        desired = float(np.clip(desired + p.lead_s * self._desired_rate, -1.0, 1.0))
+        self._revise(desired, t_s)
+
+        speed_cmd = min(p.speed_m_s / self.speed_max_m_s, 1.0)
+        climb_cmd = float(
+            np.clip(p.altitude_gain_1_m * (self._altitude_ref_m + seen_pos[2]), -1, 1)
+        )
+        command = np.array([speed_cmd, self.intended_yaw_stick, climb_cmd])
+
+        # band-limited signal-dependent motor noise on the steering axis
+        a_noise = 1.0 - math.exp(-2.0 * math.pi * p.noise_bandwidth_hz * self.dt_s)
+        std = p.noise_floor + p.sdn_gain * abs(self.intended_yaw_stick)
+        # scale so that the filtered noise has the stated std
+        white = float(self._rng.standard_normal()) * std * math.sqrt((2.0 - a_noise) / a_noise)
+        self._noise += a_noise * (white - self._noise)
+        command[1] += self._noise
+
+        # neuromuscular lag of the hand
+        a_hand = (
+            1.0 if p.neuromuscular_lag_s == 0.0 else self.dt_s / (p.neuromuscular_lag_s + self.dt_s)
+        )
+        self._hand += a_hand * (command - self._hand)
+
+        # narrow-band physiological tremor: random-walk phase and amplitude around tremor_hz
+        self._tremor_phase += 2.0 * math.pi * p.tremor_hz * self.dt_s + 0.3 * float(
+            self._rng.standard_normal()
+        )
+        self._tremor_amp += 0.2 * (p.tremor_rms * math.sqrt(2.0) - self._tremor_amp) + 0.05 * (
+            p.tremor_rms * float(self._rng.standard_normal())
+        )
+        out = self._hand.copy()
+        out[1] += self._tremor_amp * math.sin(self._tremor_phase)
+        if p.stick_resolution > 0.0:
+            out = np.round(out / p.stick_resolution) * p.stick_resolution
+        return np.clip(out, -1.0, 1.0)

@@ -1,0 +1,211 @@
+"""Closed-loop trials on a simulated clock, faster than real time.
+
+Pilot -> condition -> setpoint -> quadrotor.
+
+One tick at ``engine.rate_hz``:
+
+1. the pilot model (``sim.pilot``) looks at the vehicle state (delayed inside
+   the model) and holds the three stick axes; the sticks are already
+   calibrated, so the daemon's deadzone/expo shaping is the identity here;
+2. the condition (``sim.conditions``: raw, a filter, or the daemon's own
+   ``IntentEngine``) turns the raw stick into the selected primitive;
+3. ``vehicle.setpoints.arc_to_setpoint`` (the daemon's conversion) turns the
+   primitive's action into a body-rate + thrust setpoint from the state;
+4. ``vehicle.dynamics.Quadrotor`` (the mock autopilot's physics) flies it for
+   one tick.
+
+A trial ends when the vehicle's own progress along the path completes a lap
+(or reaches the end of an open path), or at ``timeout_factor`` times the
+nominal lap time. ``check_feasible`` refuses a path whose tightest turn needs
+more yaw rate than the stick's range gives at the pilot's speed.
+
+API: ``TrialSetup`` (frozen), ``run_trial(setup, condition, seed) -> TrialResult``,
+``TrialResult`` (per-tick arrays and lap/path metrics).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from intent.config import YAW, EngineConfig
+from intent.metrics import lap_time_s
+from sim.conditions import Condition
+from sim.paths import Path
+from sim.pilot import PilotModel, PilotProfile
+from vehicle.dynamics import Quadrotor, QuadrotorParams
+from vehicle.setpoints import SetpointConfig, arc_to_setpoint
+
+#: share of the full-stick yaw rate the tightest turn may need (headroom for corrections)
+FEASIBLE_YAW_SHARE = 0.9
+
+
+@dataclass(frozen=True)
+class TrialSetup:
+    """Everything a trial needs except the condition and the seed."""
+
+    path: Path
+    pilot: PilotProfile
+    engine: EngineConfig = field(default_factory=EngineConfig)
+    setpoint: SetpointConfig = field(default_factory=SetpointConfig)
+    dynamics: QuadrotorParams = field(default_factory=QuadrotorParams)
+    altitude_m: float = 2.0
+    timeout_factor: float = 3.0
+
+    @property
+    def dt_s(self) -> float:
+        """Tick period."""
+        return 1.0 / self.engine.rate_hz
+
+    @property
+    def max_ticks(self) -> int:
+        """Ticks after which an unfinished trial stops."""
+        nominal_s = self.path.length_m / self.pilot.speed_m_s
+        return int(math.ceil(self.timeout_factor * nominal_s / self.dt_s))
+
+
+def check_feasible(setup: TrialSetup) -> None:
+    """Raise ValueError, with the numbers, when the path cannot be flown in the stick's range."""
+    speed = setup.pilot.speed_m_s
+    if speed > setup.engine.speed_max_m_s:
+        raise ValueError(
+            f"pilot.speed_m_s={speed:g} exceeds engine.speed_max_m_s={setup.engine.speed_max_m_s:g}"
+        )
+    need = speed * setup.path.max_abs_curvature_1_m
+    have = FEASIBLE_YAW_SHARE * setup.engine.yaw_rate_max_rad_s
+    if need > have:
+        radius = 1.0 / setup.path.max_abs_curvature_1_m
+        raise ValueError(
+            f"path {setup.path.name!r} cannot be flown: its tightest turn (radius {radius:.2f} m) "
+            f"needs {need:.2f} rad/s at pilot.speed_m_s={speed:g}, but engine.yaw_rate_max_rad_s="
+            f"{setup.engine.yaw_rate_max_rad_s:g} leaves {have:.2f} rad/s "
+            f"({FEASIBLE_YAW_SHARE:.0%}); lower the speed or raise the yaw-rate range"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class TrialResult:
+    """Per-tick record of one closed-loop trial (arrays of length n_ticks)."""
+
+    condition: str
+    seed: int
+    dt_s: float
+    stick: np.ndarray  # (n, 3) raw stick from the pilot
+    intended_yaw: np.ndarray  # (n,) the pilot's noise-free held intention
+    selected: np.ndarray  # (n, 3) selected primitive, stick units
+    cmd_yaw_rate_rad_s: np.ndarray  # (n,) yaw rate of the setpoint sent
+    pos_ned_m: np.ndarray  # (n, 3) position after the tick
+    progress_m: np.ndarray  # (n,) arc length flown along the path
+    distance_m: np.ndarray  # (n,) distance to the path
+    belief_mean: np.ndarray  # (n,) yaw belief mean (stick units; selected for non-engine)
+    belief_lower: np.ndarray
+    belief_upper: np.ndarray
+    events: dict[str, int]
+    path_length_m: float
+
+    @property
+    def lap_s(self) -> float:
+        """Time to complete the lap (inf when the trial timed out)."""
+        return lap_time_s(self.progress_m, self.dt_s, self.path_length_m - 1e-6)
+
+    @property
+    def completed(self) -> bool:
+        """Whether the lap was completed before the timeout."""
+        return math.isfinite(self.lap_s)
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of ticks flown."""
+        return int(self.stick.shape[0])
+
+
+def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult:
+    """Fly one trial of ``condition`` with pilot and engine seeded by ``seed``."""
+    check_feasible(setup)
+    dt_s = setup.dt_s
+    path = setup.path
+    start_ne, start_yaw = path.start_pose()
+    quad = Quadrotor(setup.dynamics)
+    # start already moving at the pilot's speed along the path, as the paper's trials do
+    quad.reset(
+        pos_ned_m=(start_ne[0], start_ne[1], -setup.altitude_m),
+        yaw_rad=start_yaw,
+        vel_ned_m_s=(
+            setup.pilot.speed_m_s * math.cos(start_yaw),
+            setup.pilot.speed_m_s * math.sin(start_yaw),
+            0.0,
+        ),
+    )
+    cfg = condition.engine_config(setup.engine)
+    pilot = PilotModel(
+        setup.pilot,
+        seed,
+        path=path,
+        dt_s=dt_s,
+        speed_max_m_s=cfg.speed_max_m_s,
+        yaw_rate_max_rad_s=cfg.yaw_rate_max_rad_s,
+        hold_altitude_m=setup.altitude_m,
+    )
+    stepper = condition.start(setup.engine, seed)
+    n = setup.max_ticks
+    stick = np.zeros((n, 3))
+    intended = np.zeros(n)
+    selected = np.zeros((n, 3))
+    cmd_yaw = np.zeros(n)
+    pos = np.zeros((n, 3))
+    progress = np.zeros(n)
+    belief = np.zeros((n, 3))
+    events: dict[str, int] = {}
+    s_true = 0.0
+    state = quad.state
+    ticks = n
+    for k in range(n):
+        u = pilot.stick(state, k * dt_s)
+        selection, record = stepper.step(u)
+        result = arc_to_setpoint(selection.action, state, setup.setpoint)
+        for event in result.events:
+            events[event] = events.get(event, 0) + 1
+        quad.advance(result.setpoint, dt_s)
+        state = quad.state
+        s_true = path.project(state.pos_ned_m[:2], s_true)
+        stick[k] = u
+        intended[k] = pilot.intended_yaw_stick
+        selected[k] = selection.stick
+        cmd_yaw[k] = result.setpoint.yaw_rate_rad_s
+        pos[k] = state.pos_ned_m
+        progress[k] = s_true
+        if record is not None:
+            belief[k] = (
+                record.belief_mean[YAW],
+                record.belief_lower[YAW],
+                record.belief_upper[YAW],
+            )
+        else:
+            belief[k] = selection.stick[YAW]
+        if not state.is_finite():
+            raise RuntimeError(
+                f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
+            )
+        if s_true >= path.length_m - 1e-6:
+            ticks = k + 1
+            break
+    sl = slice(0, ticks)
+    return TrialResult(
+        condition=condition.name,
+        seed=seed,
+        dt_s=dt_s,
+        stick=stick[sl],
+        intended_yaw=intended[sl],
+        selected=selected[sl],
+        cmd_yaw_rate_rad_s=cmd_yaw[sl],
+        pos_ned_m=pos[sl],
+        progress_m=progress[sl],
+        distance_m=np.asarray(path.distance_to(pos[sl, :2])),
+        belief_mean=belief[sl, 0],
+        belief_lower=belief[sl, 1],
+        belief_upper=belief[sl, 2],
+        events=events,
+        path_length_m=path.length_m,
+    )
