@@ -1,0 +1,114 @@
+"""The pure per-tick control step: stick + mode + prepared set + vehicle state -> setpoint and events.
+
+``control_step`` does selection (assisted over the prepared set, or the raw fallback),
+the arc -> setpoint conversion and the final clamp; it is plain data in, plain data
+out, so tests run it for many steps without any I/O. ``PreparedTracker`` decides,
+per tick, which prepared set may be used and whether the tick is a deadline miss:
+the answer to the job of tick t-1 must have been on time, else tick t flies raw and
+the miss is counted (a first tick after engaging, with no job outstanding, uses the
+latest set without counting a miss).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from daemon.statemachine import Mode
+from vehicle.setpoints import RateSetpoint, SetpointConfig, arc_to_setpoint, clamp_setpoint, hover_setpoint
+from vehicle.state import VehicleState
+
+KIND_PILOT = "pilot"
+KIND_HOVER = "hover"
+KIND_NONE = "none"
+
+
+@dataclass(frozen=True)
+class TickOutput:
+    """What one tick decided: the setpoint to send (or None), the selection and why."""
+
+    kind: str
+    setpoint: RateSetpoint | None
+    selection: Any
+    raw: np.ndarray
+    assisted: bool
+    fallback: bool
+    events: tuple[str, ...] = ()
+
+
+def sanitize_stick(stick: Any) -> tuple[np.ndarray, bool]:
+    """The stick as a finite (3,) array in [-1, 1]; non-finite entries become 0 (flagged)."""
+    u = np.asarray(stick, dtype=float).reshape(3)
+    bad = ~np.isfinite(u)
+    if bad.any():
+        u = np.where(bad, 0.0, u)
+    return np.clip(u, -1.0, 1.0), bool(bad.any())
+
+
+def _safe(setpoint: RateSetpoint, cfg: SetpointConfig) -> tuple[RateSetpoint, tuple[str, ...]]:
+    """Belt and braces at the output boundary: finite and inside the envelope, or hover."""
+    if not setpoint.is_finite():
+        return hover_setpoint(cfg), ("nonfinite_setpoint",)
+    result = clamp_setpoint(setpoint, cfg)
+    return result.setpoint, tuple(result.events)
+
+
+def control_step(mode: Mode, stick: Any, prepared: Any, vehicle: VehicleState, selector: Any,
+                 setpoint_cfg: SetpointConfig) -> TickOutput:
+    """One tick. ``prepared`` None means raw fallback when assisted; the setpoint is always safe."""
+    raw, non_finite = sanitize_stick(stick)
+    events: tuple[str, ...] = ("nonfinite_stick",) if non_finite else ()
+    if mode.hovering:
+        sp, ev = _safe(hover_setpoint(setpoint_cfg), setpoint_cfg)
+        return TickOutput(KIND_HOVER, sp, None, raw, False, False, events + ev)
+    want_assist = mode.assisted
+    fallback = want_assist and prepared is None
+    selection = selector.select(prepared, raw) if want_assist and prepared is not None else selector.raw(raw)
+    if not mode.flying_pilot:
+        return TickOutput(KIND_NONE, None, selection, raw, False, False, events)
+    action = np.asarray(selection.action, dtype=float)
+    result = arc_to_setpoint(action, vehicle, setpoint_cfg)
+    sp, ev = _safe(result.setpoint, setpoint_cfg)
+    return TickOutput(KIND_PILOT, sp, selection, raw, bool(selection.assisted), fallback,
+                      events + tuple(result.events) + ev)
+
+
+class PreparedTracker:
+    """Which prepared set this tick may use, and whether the tick is a deadline miss."""
+
+    def __init__(self, deadline_s: float) -> None:
+        self.deadline_s = deadline_s
+        self.latest: Any = None
+        self._on_time: dict[int, Any] = {}
+        self.misses = 0
+
+    def offer(self, answer: Any) -> None:
+        """Record a worker answer (late answers refresh ``latest`` but never rescue a tick)."""
+        prepared = answer.record.prepared
+        self.latest = prepared
+        if answer.on_time(self.deadline_s):
+            self._on_time = {answer.tick: prepared}
+
+    def for_tick(self, tick: int, submitted_previous: bool, worker_busy: bool) -> tuple[Any, bool]:
+        """(prepared set or None for raw, deadline miss) for ``tick``."""
+        prepared = self._on_time.pop(tick - 1, None)
+        self._on_time.clear()
+        if prepared is not None:
+            return prepared, False
+        if submitted_previous or worker_busy:
+            self.misses += 1
+            return None, True
+        return self.latest, False
+
+    def reset(self) -> None:
+        """Forget everything (after a worker restart: its engine starts cold)."""
+        self.latest = None
+        self._on_time.clear()
+
+
+def finite_or_zero(x: float) -> float:
+    """A log-friendly float: non-finite values become 0."""
+    return x if math.isfinite(x) else 0.0

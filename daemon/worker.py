@@ -1,0 +1,292 @@
+"""Inference worker: ``engine.observe_and_prepare`` off the control loop, with a deadline and restarts.
+
+Modes (``worker.mode``): ``process`` (default; a spawned process, so neither the GIL
+nor a crash there touches the loop), ``thread``, or ``inline`` (computed inside
+``submit``; for tests and benchmarks). The loop calls, once per tick:
+
+- ``poll(now_s) -> list[Answer]`` (never blocks) to collect answers and run health checks,
+- ``submit(tick, raw, selection, now_s)`` to hand over the tick it just flew (dropped,
+  returning False, while an earlier job is still in flight or the worker is starting).
+
+An answer is *on time* when it was computed within ``deadline_s`` of its submission
+(``CLOCK_MONOTONIC`` is system-wide, so the worker stamps completion itself). A worker
+that raises, dies, or leaves a job unanswered for ``restart_after_misses`` tick periods
+is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then reports
+``"worker_fault"`` and, at its first on-time answer, ``"worker_healthy"``.
+
+Fault hooks (``FaultsConfig``): injected delay per tick window, an injected exception,
+and a hard process exit, all executed inside the worker itself.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from daemon.config import FaultsConfig, WorkerConfig
+
+log = logging.getLogger("teleopd.worker")
+
+#: A new worker that has not reported ready by then is replaced.
+STARTUP_TIMEOUT_S = 30.0
+
+
+@dataclass(frozen=True)
+class Answer:
+    """One worker answer: the TickRecord for ``tick`` (or an error), with its timing."""
+
+    generation: int
+    tick: int
+    record: Any
+    compute_us: float
+    submit_s: float
+    done_s: float
+    error: str | None = None
+
+    def on_time(self, deadline_s: float) -> bool:
+        """Whether it was ready within the deadline of its submission."""
+        return self.error is None and self.done_s - self.submit_s <= deadline_s
+
+
+def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) -> tuple:
+    tick, raw, selection, submit_s = job
+    t0 = time.perf_counter()
+    try:
+        delay_s = faults.worker_delay_s(tick)
+        if delay_s > 0:
+            time.sleep(delay_s)
+        if tick == faults.worker_exit_at_tick and in_process:
+            os._exit(17)
+        if tick == faults.worker_crash_at_tick:
+            raise RuntimeError(f"injected worker crash at tick {tick}")
+        record = engine.observe_and_prepare(raw, selection)
+        return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
+    except Exception as exc:  # reported to the loop, which restarts the worker
+        return ("error", tick, repr(exc), (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
+
+
+def _make_engine(engine_cfg: Any, seed: int) -> Any:
+    from intent.engine import IntentEngine
+
+    return IntentEngine(engine_cfg, seed=seed)
+
+
+def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    """Entry point of the worker process: answer jobs until told to stop or the pipe closes."""
+    engine = _make_engine(engine_cfg, seed)
+    conn.send(("ready",))
+    while True:
+        try:
+            job = conn.recv()
+        except (EOFError, OSError):
+            return
+        if job is None:
+            return
+        conn.send(_compute(engine, faults, job, in_process=True))
+
+
+class _ProcessBackend:
+    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(target=_process_main, args=(child, engine_cfg, seed, faults),
+                                name="teleopd-inference", daemon=True)
+        self.proc.start()
+        child.close()
+
+    def send(self, job: tuple) -> None:
+        self.conn.send(job)
+
+    def receive(self) -> list[tuple]:
+        out = []
+        while self.conn.poll():
+            out.append(self.conn.recv())
+        return out
+
+    def alive(self) -> bool:
+        return self.proc.is_alive()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.proc.join(timeout=0.5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(timeout=1.0)
+        self.conn.close()
+        self.proc.close()
+
+
+class _ThreadBackend:
+    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+        self.jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self.answers: queue.SimpleQueue = queue.SimpleQueue()
+        engine = _make_engine(engine_cfg, seed)
+
+        def serve() -> None:
+            self.answers.put(("ready",))
+            while (job := self.jobs.get()) is not None:
+                self.answers.put(_compute(engine, faults, job, in_process=False))
+
+        self.thread = threading.Thread(target=serve, name="teleopd-inference", daemon=True)
+        self.thread.start()
+
+    def send(self, job: tuple) -> None:
+        self.jobs.put(job)
+
+    def receive(self) -> list[tuple]:
+        out = []
+        while True:
+            try:
+                out.append(self.answers.get_nowait())
+            except queue.Empty:
+                return out
+
+    def alive(self) -> bool:
+        return self.thread.is_alive()
+
+    def stop(self) -> None:
+        self.jobs.put(None)  # a hung thread is abandoned (daemon thread); its answers are ignored
+
+
+class _InlineBackend:
+    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+        self.engine = _make_engine(engine_cfg, seed)
+        self.faults = faults
+        self.pending: list[tuple] = [("ready",)]
+
+    def send(self, job: tuple) -> None:
+        self.pending.append(_compute(self.engine, self.faults, job, in_process=False))
+
+    def receive(self) -> list[tuple]:
+        out, self.pending = self.pending, []
+        return out
+
+    def alive(self) -> bool:
+        return True
+
+    def stop(self) -> None:
+        self.pending = []
+
+
+_BACKENDS = {"process": _ProcessBackend, "thread": _ThreadBackend, "inline": _InlineBackend}
+
+
+class InferenceWorker:
+    """Supervises one backend: submits jobs, collects answers, restarts on crash or hang."""
+
+    def __init__(self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float) -> None:
+        self.engine_cfg = engine_cfg
+        self.cfg = cfg
+        self.faults = faults
+        self.period_s = period_s
+        self.generation = 0
+        self.restarts = 0
+        self.answered = 0
+        self.dropped_submissions = 0
+        self.events: list[str] = []
+        self.healthy = True
+        self.ready = False
+        self._backend: Any = None
+        self._in_flight: tuple[int, float] | None = None  # (tick, submit_s)
+        self._restart_at_s: float | None = None
+        self._spawned_s = 0.0
+
+    def start(self) -> None:
+        """Start the first backend."""
+        self._spawn()
+
+    def _spawn(self) -> None:
+        self.generation += 1
+        self.ready = False
+        self._in_flight = None
+        self._spawned_s = time.monotonic()
+        self._backend = _BACKENDS[self.cfg.mode](self.engine_cfg, self.cfg.seed, self.faults)
+
+    def _fault(self, reason: str, now_s: float) -> None:
+        log.warning("inference worker fault (%s): restarting in %.2f s", reason, self.cfg.restart_backoff_s)
+        if self._backend is not None:
+            self._backend.stop()
+            self._backend = None
+        self._in_flight = None
+        self.restarts += 1
+        self._restart_at_s = now_s + self.cfg.restart_backoff_s
+        if self.healthy:
+            self.healthy = False
+            self.events.append("worker_fault")
+
+    @property
+    def busy(self) -> bool:
+        """Whether a job is waiting for its answer."""
+        return self._in_flight is not None
+
+    def submit(self, tick: int, raw: np.ndarray, selection: Any, now_s: float) -> bool:
+        """Hand over the tick just flown; False (dropped) if the worker is busy or restarting."""
+        if self._backend is None or self._in_flight is not None or not self.ready:
+            self.dropped_submissions += 1
+            return False
+        self._in_flight = (tick, now_s)
+        try:
+            self._backend.send((tick, raw, selection, now_s))
+        except (OSError, ValueError, BrokenPipeError) as exc:
+            self._fault(f"send failed: {exc}", now_s)
+            return False
+        return True
+
+    def poll(self, now_s: float, deadline_s: float) -> list[Answer]:
+        """Collect answers (non-blocking) and supervise; fills ``events``."""
+        if self._backend is None:
+            if self._restart_at_s is not None and now_s >= self._restart_at_s:
+                self._restart_at_s = None
+                self._spawn()
+            return []
+        try:
+            raw_answers = self._backend.receive()
+        except (EOFError, OSError) as exc:
+            self._fault(f"pipe closed: {exc}", now_s)
+            return []
+        answers = []
+        for item in raw_answers:
+            if item[0] == "ready":
+                self.ready = True
+                continue
+            kind, tick, payload, compute_us, submit_s, done_s = item
+            if self._in_flight is not None and self._in_flight[0] == tick:
+                self._in_flight = None
+            if kind == "error":
+                self._fault(payload, now_s)
+                return answers
+            answer = Answer(self.generation, tick, payload, compute_us, submit_s, done_s)
+            self.answered += 1
+            answers.append(answer)
+            if not self.healthy and answer.on_time(deadline_s):
+                self.healthy = True
+                self.events.append("worker_healthy")
+        if not self._backend.alive():
+            self._fault("worker died", now_s)
+        elif not self.ready and now_s - self._spawned_s > STARTUP_TIMEOUT_S:
+            self._fault(f"not ready after {STARTUP_TIMEOUT_S:.0f} s", now_s)
+        elif self._in_flight is not None and now_s - self._in_flight[1] > self.cfg.restart_after_misses * self.period_s:
+            self._fault(f"no answer for {now_s - self._in_flight[1]:.2f} s", now_s)
+        return answers
+
+    def take_events(self) -> list[str]:
+        """Return and clear the health events since the last call."""
+        out, self.events = self.events, []
+        return out
+
+    def stop(self) -> None:
+        """Stop the backend (at shutdown)."""
+        if self._backend is not None:
+            self._backend.stop()
+            self._backend = None
