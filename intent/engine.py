@@ -1,0 +1,278 @@
+"""IntentEngine: the per-tick intent model, a cheap ``select`` and a costly ``observe_and_prepare``.
+
+Public API (contract 2)::
+
+    engine = IntentEngine(EngineConfig(), seed=1)
+    sel = engine.select(raw)                  # raw: (3,) stick units (speed, yaw, climb)
+    rec = engine.observe_and_prepare(raw, sel)  # learn, prepare the next available set
+    rec.prepared                              # PreparedSet for the next tick (picklable)
+    rec.as_flat_dict(compute_us=...)          # one flight-log row
+    Selector(cfg).select(rec.prepared, raw)   # the same selection in another process
+    Selector(cfg).raw(raw)                    # the fallback when no set is ready
+
+``select`` runs only the selector over the prepared set. ``observe_and_prepare``
+takes the raw action and the selection that was flown at this tick t, updates
+each adapted dimension's reward model (``intent.reward``), forms the belief
+(``intent.belief``) and draws the available set for t+1. Deterministic given
+the seed: same inputs give bit-identical records, and ``state_dict`` /
+``load_state_dict`` continue identically (exact replay of a flight log).
+Cold start (no history, no trusted field) gives a uniform belief over the
+full dense set: the first selection is the raw input. No clock and no I/O:
+the caller measures compute time and passes it to ``as_flat_dict``.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from intent.bases import summarize_window
+from intent.belief import (
+    available_indices,
+    belief_moments,
+    log_likelihood,
+    log_prior,
+    normalize_log,
+    systematic_counts,
+)
+from intent.config import DIMENSIONS, EngineConfig
+from intent.reward import RewardModel
+from intent.selector import PreparedSet, Selection, Selector, checked_raw
+
+STATE_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class TickRecord:
+    """What one tick learned and prepared (design section 6); picklable; ``as_flat_dict``.
+
+    Arrays are (3,) over (speed, yaw, climb). On a non-adapted dimension the
+    belief mean and bounds equal the selected level and the model fields are 0.
+    """
+
+    tick: int
+    raw: np.ndarray
+    selected: np.ndarray
+    action: np.ndarray
+    assisted: bool
+    authority: bool
+    belief_mean: np.ndarray
+    belief_lower: np.ndarray
+    belief_upper: np.ndarray
+    front_n_rfs: np.ndarray
+    trusted_fraction: np.ndarray
+    conf_median: np.ndarray
+    n_available: np.ndarray
+    n_labelled: int
+    prepared: PreparedSet
+
+    def as_flat_dict(self, compute_us: float = 0.0) -> dict[str, float | int | bool]:
+        """One flat row with stable keys whatever the config (``compute_us`` from the caller)."""
+        row: dict[str, float | int | bool] = {"tick": self.tick}
+        for i, name in enumerate(DIMENSIONS):
+            row[f"raw_{name}"] = float(self.raw[i])
+            row[f"sel_{name}"] = float(self.selected[i])
+        row["sel_speed_m_s"] = float(self.action[0])
+        row["sel_yaw_rate_rad_s"] = float(self.action[1])
+        row["sel_climb_norm"] = float(self.action[2])
+        row["assisted"] = self.assisted
+        row["authority"] = self.authority
+        for i, name in enumerate(DIMENSIONS):
+            row[f"belief_mean_{name}"] = float(self.belief_mean[i])
+            row[f"belief_lo_{name}"] = float(self.belief_lower[i])
+            row[f"belief_hi_{name}"] = float(self.belief_upper[i])
+            row[f"front_n_rfs_{name}"] = int(self.front_n_rfs[i])
+            row[f"trusted_frac_{name}"] = float(self.trusted_fraction[i])
+            row[f"conf_median_{name}"] = float(self.conf_median[i])
+            row[f"n_available_{name}"] = int(self.n_available[i])
+        row["n_labelled"] = self.n_labelled
+        row["compute_us"] = float(compute_us)
+        return row
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TickRecord):
+            return NotImplemented
+        a, b = self.__dict__, other.__dict__
+        for key, value in a.items():
+            if isinstance(value, np.ndarray):
+                if not np.array_equal(value, b[key]):
+                    return False
+            elif value != b[key]:
+                return False
+        return True
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+class IntentEngine:
+    """The adaptive motion-primitive engine of the paper's section 2, one instance per flight."""
+
+    def __init__(self, config: EngineConfig, seed: int = 0) -> None:
+        if not isinstance(config, EngineConfig):
+            raise ValueError(f"config must be an EngineConfig, got {type(config).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed={seed!r} is not allowed: expected a non-negative integer")
+        self.config = config
+        self.seed = int(seed)
+        self.selector = Selector(config)
+        self.library = self.selector.library
+        self._dims = config.adapted_dims
+        self._dense = tuple(self.library.grids[d] for d in self._dims)
+        # extremes and zero of every dense set are always available (full authority)
+        self._always = tuple(np.array([0, (g.size - 1) // 2, g.size - 1]) for g in self._dense)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the state after construction (same seed): no history, fresh models."""
+        cfg = self.config
+        self._rng = np.random.Generator(np.random.PCG64(self.seed))
+        self._tick = 0
+        self._history = np.zeros((cfg.window, 3))
+        self._n_hist = 0
+        self._rewards = [
+            RewardModel(cfg, g, d == 0) for d, g in zip(self._dims, self._dense, strict=True)
+        ]
+        self._prepared = self._cold_set()
+
+    def _cold_set(self) -> PreparedSet:
+        values = tuple(g.copy() for g in self._dense)
+        logb = tuple(np.full(g.size, -np.log(g.size)) for g in self._dense)
+        return PreparedSet(0, self._dims, values, logb)
+
+    @property
+    def tick(self) -> int:
+        """Number of ticks observed so far (the tick the prepared set is for)."""
+        return self._tick
+
+    @property
+    def prepared(self) -> PreparedSet:
+        """The available set for the next ``select``."""
+        return self._prepared
+
+    def select(self, raw_action: np.ndarray) -> Selection:
+        """Cheap half: the selector over the prepared set (the code of ``Selector.select``)."""
+        return self.selector.select(self._prepared, raw_action)
+
+    def observe_and_prepare(self, raw_action: np.ndarray, selection: Selection) -> TickRecord:
+        """Expensive half: learn from this tick's raw action and selection, prepare the next set.
+
+        Raises ValueError, with no state changed, for a non-finite or misshaped
+        raw action or selection.
+        """
+        u = checked_raw(raw_action)
+        if not isinstance(selection, Selection):
+            raise ValueError(f"selection must be a Selection, got {type(selection).__name__}")
+        sel = np.array(selection.stick, dtype=float)
+        if sel.shape != (3,) or not np.isfinite(sel).all():
+            raise ValueError(
+                f"selection.stick={sel.tolist()!r} is not allowed: expected 3 finite values"
+            )
+        np.clip(sel, -1.0, 1.0, out=sel)
+
+        cfg = self.config
+        hist = self._history
+        hist[:-1] = hist[1:]
+        hist[-1] = sel
+        self._n_hist = min(self._n_hist + 1, cfg.window)
+        window = hist[cfg.window - self._n_hist :]
+        speeds = window[:, 0]
+
+        mean3 = sel.copy()
+        lower3 = sel.copy()
+        upper3 = sel.copy()
+        n_rfs3 = np.zeros(3, dtype=np.int64)
+        trusted3 = np.zeros(3)
+        conf3 = np.zeros(3)
+        n_avail3 = np.ones(3, dtype=np.int64)
+        values: list[np.ndarray] = []
+        logbs: list[np.ndarray] = []
+        for i, d in enumerate(self._dims):
+            dense = self._dense[i]
+            summary = summarize_window(window[:, d], speeds)
+            pred = self._rewards[i].step(float(u[d]), summary, self._rng)
+            log_w = log_likelihood(pred.mean, pred.conf, pred.trusted, cfg.beta, cfg.conf_cap)
+            log_w += log_prior(dense, float(sel[d]), cfg.prior, cfg.prior_std)
+            weights, log_weights = normalize_log(log_w)
+            counts = systematic_counts(
+                weights, cfg.available_count, cfg.eps, float(self._rng.random())
+            )
+            idx = available_indices(counts, self._always[i])
+            values.append(dense[idx])
+            logbs.append(log_weights[idx])
+            m, s = belief_moments(dense, weights)
+            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * s, m + 2.0 * s
+            n_rfs3[d] = pred.coverage.n_rfs
+            trusted3[d] = pred.coverage.trusted_fraction
+            conf3[d] = pred.coverage.conf_median
+            n_avail3[d] = idx.size
+        self._tick += 1
+        self._prepared = PreparedSet(self._tick, self._dims, tuple(values), tuple(logbs))
+        return TickRecord(
+            tick=self._tick - 1,
+            raw=u,
+            selected=sel,
+            action=self.library.to_physical(sel),
+            assisted=bool(selection.assisted),
+            authority=bool(selection.authority),
+            belief_mean=mean3,
+            belief_lower=lower3,
+            belief_upper=upper3,
+            front_n_rfs=n_rfs3,
+            trusted_fraction=trusted3,
+            conf_median=conf3,
+            n_available=n_avail3,
+            n_labelled=self._rewards[0].n_labelled,
+            prepared=self._prepared,
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        """A deep, picklable snapshot from which ``load_state_dict`` continues bit-identically."""
+        p = self._prepared
+        return copy.deepcopy(
+            {
+                "version": STATE_VERSION,
+                "config": self.config.to_mapping(),
+                "seed": self.seed,
+                "tick": self._tick,
+                "rng": self._rng.bit_generator.state,
+                "history": self._history,
+                "n_hist": self._n_hist,
+                "rewards": [r.state_dict() for r in self._rewards],
+                "prepared": {
+                    "tick": p.tick,
+                    "values": list(p.values),
+                    "log_belief": list(p.log_belief),
+                },
+            }
+        )
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a ``state_dict`` of an engine with the same config; ValueError otherwise."""
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(
+                f"state version {state.get('version')!r} is not supported: expected {STATE_VERSION}"
+            )
+        if state["config"] != self.config.to_mapping():
+            raise ValueError("state was taken with a different EngineConfig")
+        state = copy.deepcopy(state)
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = state["rng"]
+        rewards = [
+            RewardModel(self.config, g, d == 0)
+            for d, g in zip(self._dims, self._dense, strict=True)
+        ]
+        for r, s in zip(rewards, state["rewards"], strict=True):
+            r.load_state_dict(s)
+        self.seed = int(state["seed"])
+        self._rng = rng
+        self._tick = int(state["tick"])
+        self._history = np.array(state["history"], dtype=float)
+        self._n_hist = int(state["n_hist"])
+        self._rewards = rewards
+        p = state["prepared"]
+        self._prepared = PreparedSet(
+            int(p["tick"]), self._dims, tuple(p["values"]), tuple(p["log_belief"])
+        )
