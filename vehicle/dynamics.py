@@ -33,9 +33,20 @@ offboard thrust averages 0.488; a regression of the vertical acceleration on
 drag 0.2 N/(m/s) (``SIH_KDV``), motor lag 0.05 s (``SIH_T_TAU``); rate envelope PX4's
 ``MC_ROLLRATE_MAX``/``MC_PITCHRATE_MAX`` 220 deg/s and ``MC_YAWRATE_MAX`` 200 deg/s.
 
+ArduCopter preset (``QuadrotorParams.arducopter_sitl()``; ArduCopter 4.7-dev SITL capture,
+``shared/data/ardupilot-sitl/``, ATTITUDE at 19 Hz against the SET_ATTITUDE_TARGET stream,
+GLOBAL_POSITION_INT at 10 Hz): per-axis free fits give delays of 0.02-0.04 s (roll, pitch)
+and 0.16 s (yaw, which ArduCopter shapes); with the one shared delay fixed at 0.03 s the
+lags are roll 0.010 s, pitch 0.003 s (both below the sampling resolution; 0.01 s is used)
+and yaw 0.19 s (the 20 and 30 deg/s yaw steps), free gains 0.98-1.04 (unit gain kept).
+The raw-throttle segment (GUID_OPTIONS 8: 0.372, 0.452, 0.322) fits hover thrust 0.358
+(the vehicle climbed slowly at its MOT_THST_HOVER 0.372) and linear drag 0.49 (m/s^2)/(m/s);
+the SITL mass is not in the capture, so the preset is per 1 kg.
+
 Public API
 ----------
-- ``QuadrotorParams`` (frozen, validated; ``from_mapping``) and its ``hover_thrust``.
+- ``QuadrotorParams`` (frozen, validated; ``from_mapping``; presets ``px4_sih()`` = the
+  defaults and ``arducopter_sitl()``) and its ``hover_thrust``.
 - ``Quadrotor(params)``: ``step(setpoint, dt_s)``, ``state -> VehicleState``,
   ``reset(pos_ned_m=(0, 0, 0), yaw_rad=0, vel_ned_m_s=(0, 0, 0), armed=None)`` (armed and
   hovering when started in the air, disarmed when on the ground unless told), ``arm()``,
@@ -103,6 +114,25 @@ class QuadrotorParams:
                 f"dynamics.max_thrust_n={self.max_thrust_n!r} is not allowed: expected more "
                 f"than the weight mass_kg * g = {self.mass_kg * GRAVITY_M_S2:g} N"
             )
+
+    @classmethod
+    def px4_sih(cls) -> QuadrotorParams:
+        """The PX4 v1.16 SIH quad of the capture (the defaults)."""
+        return cls()
+
+    @classmethod
+    def arducopter_sitl(cls) -> QuadrotorParams:
+        """ArduCopter SITL ``--model quad`` as its capture shows it (see the module docstring)."""
+        hover_thrust = 0.358
+        return cls(
+            mass_kg=1.0,
+            max_thrust_n=1.0 * GRAVITY_M_S2 / hover_thrust,
+            drag_n_per_m_s=0.49,
+            roll_rate_tau_s=0.01,
+            pitch_rate_tau_s=0.01,
+            yaw_rate_tau_s=0.19,
+            rate_delay_s=0.03,
+        )
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> QuadrotorParams:

@@ -212,3 +212,15 @@ def test_state_round_trips_through_from_ned():
     assert VehicleState.level_hover() == VehicleState()
     with pytest.raises(ValueError, match="pos_ned_m"):
         VehicleState(pos_ned_m=(1.0, 2.0))
+
+
+def test_arducopter_preset_hovers_at_its_fitted_thrust_and_yaws_faster():
+    params = QuadrotorParams.arducopter_sitl()
+    assert params.hover_thrust == pytest.approx(0.358)
+    quad = airborne(params)
+    command = math.radians(20.0)
+    states = fly(quad, RateSetpoint(yaw_rate_rad_s=command, thrust=params.hover_thrust), 1.5)
+    # the capture: ArduCopter's yaw reaches 90 % in about 0.4 s
+    t90 = first_time_reaching(states, "yaw_rate_rad_s", 0.9 * command)
+    assert 0.3 <= t90 <= 0.5
+    assert states[-1].pos_ned_m[2] == pytest.approx(-5.0, abs=1e-9)
