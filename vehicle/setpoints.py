@@ -189,6 +189,11 @@ def clamp_setpoint(setpoint: RateSetpoint, cfg: SetpointConfig) -> SetpointResul
     return SetpointResult(RateSetpoint(p, q, r, thrust), tuple(events))
 
 
+def _wrap_pi(angle_rad: float) -> float:
+    """Wrap to [-pi, pi), so an attitude error always takes the short way round."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
@@ -234,8 +239,8 @@ def arc_to_setpoint(
         pitch_ref = _clip(pitch_ref, -tilt, tilt)
         roll_ref = _clip(roll_ref, -tilt, tilt)
 
-    roll_dot = cfg.attitude_p_gain_1_s * (roll_ref - roll)
-    pitch_dot = cfg.attitude_p_gain_1_s * (pitch_ref - pitch)
+    roll_dot = cfg.attitude_p_gain_1_s * _wrap_pi(roll_ref - roll)
+    pitch_dot = cfg.attitude_p_gain_1_s * _wrap_pi(pitch_ref - pitch)
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     p = roll_dot - sp * w

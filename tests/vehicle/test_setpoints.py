@@ -110,6 +110,12 @@ def test_clamps_and_their_events():
     spin = arc_to_setpoint((0.0, 99.0, 0.0), VehicleState(), CFG)
     assert spin.setpoint.yaw_rate_rad_s == pytest.approx(CFG.max_yaw_rate_rad_s)
 
+    # nearly inverted (roll 3.1 rad) and sliding right, so the bank wanted is left (-0.47 rad):
+    # the error -3.57 rad is the long way; the short way is +2.71 rad, rolling on to the right
+    inverted = VehicleState(roll_rad=3.1, vel_ned_m_s=(0.0, 5.0, 0.0))
+    result = arc_to_setpoint((0.0, 0.0, 0.0), inverted, CFG)
+    assert result.setpoint.roll_rate_rad_s == CFG.max_roll_rate_rad_s
+
     tumbling = VehicleState(roll_rad=-1.5)
     result = arc_to_setpoint((0.0, 0.0, 0.0), tumbling, CFG)
     assert result.setpoint.roll_rate_rad_s == CFG.max_roll_rate_rad_s
