@@ -1,1 +1,13 @@
-"""vehicle.mock: a pymavlink MAVLink 2 autopilot that imitates PX4 (and ArduCopter) for SITL-style tests."""
+"""vehicle.mock: a pymavlink MAVLink 2 autopilot that imitates PX4 (and ArduCopter) for SITL-style tests.
+
+Public API: ``MockAutopilot(MockConfig(...))`` (thread, real clock; see runner.py),
+``MockConfig``/``FaultConfig`` (config.py), ``SetpointRecord``/``ReceivedSetpoint``
+(record.py); the flavours ``Px4Autopilot``/``ArduCopterAutopilot`` can also be stepped on a
+simulated clock without sockets (core.py).
+"""
+
+from vehicle.mock.config import FaultConfig, MockConfig
+from vehicle.mock.record import ReceivedSetpoint, SetpointRecord
+from vehicle.mock.runner import MockAutopilot
+
+__all__ = ["FaultConfig", "MockAutopilot", "MockConfig", "ReceivedSetpoint", "SetpointRecord"]

@@ -39,7 +39,13 @@ from vehicle.mock.record import ReceivedSetpoint
 from vehicle.state import RateSetpoint
 
 AP_MODES: dict[str, int] = {
-    "STABILIZE": 0, "ALT_HOLD": 2, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9, "BRAKE": 17,
+    "STABILIZE": 0,
+    "ALT_HOLD": 2,
+    "GUIDED": 4,
+    "LOITER": 5,
+    "RTL": 6,
+    "LAND": 9,
+    "BRAKE": 17,
 }
 _MODE_BY_NUMBER = {v: k for k, v in AP_MODES.items()}
 ARMABLE_MODES = ("STABILIZE", "ALT_HOLD", "GUIDED", "LOITER")
@@ -111,7 +117,11 @@ class ArduCopterAutopilot(AutopilotCore):
     def _cmd_set_mode(self, p: list[float]) -> None:
         cmd = mavlink.MAV_CMD_DO_SET_MODE
         base = int(p[0])
-        mode = _MODE_BY_NUMBER.get(int(p[1])) if base & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED else None
+        mode = (
+            _MODE_BY_NUMBER.get(int(p[1]))
+            if base & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            else None
+        )
         if mode is None:
             self.ack(cmd, UNSUPPORTED)
             return
@@ -194,8 +204,12 @@ class ArduCopterAutopilot(AutopilotCore):
         mode = self.mode
         if mode == "GUIDED":
             if getattr(self, "taking_off", False):
-                target = np.array([self.hold_pos_ned[0], self.hold_pos_ned[1], -self.takeoff_target_m])
-                return nav.position_control(s, target, self.hold_yaw_rad, hover, g, climb_limit_m_s=1.0)
+                target = np.array(
+                    [self.hold_pos_ned[0], self.hold_pos_ned[1], -self.takeoff_target_m]
+                )
+                return nav.position_control(
+                    s, target, self.hold_yaw_rad, hover, g, climb_limit_m_s=1.0
+                )
             if self.guided_angle and self.last_setpoint is not None and not self.guided_timed_out:
                 return self._guided_attitude(self.last_setpoint)
             if self.guided_timed_out:
@@ -248,7 +262,9 @@ class ArduCopterAutopilot(AutopilotCore):
                 self.landed_state = LANDED_TAKEOFF
             else:
                 self.landed_state = LANDED_IN_AIR
-        if getattr(self, "taking_off", False) and (alt >= self.takeoff_target_m - 0.15 or self.mode != "GUIDED"):
+        if getattr(self, "taking_off", False) and (
+            alt >= self.takeoff_target_m - 0.15 or self.mode != "GUIDED"
+        ):
             self.taking_off = False
             self.capture_hold()
         if self.mode == "GUIDED" and self.guided_angle and not self.guided_timed_out:
@@ -257,9 +273,9 @@ class ArduCopterAutopilot(AutopilotCore):
         if self.armed and not self.in_air:
             if self.mode == "LAND" and self.landed_for_s() > 0.4:
                 self._disarm()  # LAND disarms on touchdown
-            elif self.landed_for_s() >= self.param("DISARM_DELAY") and now_s - self.armed_time_s >= self.param(
+            elif self.landed_for_s() >= self.param(
                 "DISARM_DELAY"
-            ):
+            ) and now_s - self.armed_time_s >= self.param("DISARM_DELAY"):
                 self._disarm()
 
     def set_armed(self, armed: bool) -> None:
@@ -290,7 +306,9 @@ class ArduCopterAutopilot(AutopilotCore):
         else:
             present, enabled, health = 1399979055, 1380031535, 1196530735
         mv = int(self.config.battery_cells * 4200) if self.config.battery_cells else 12600
-        return self._mav.sys_status_encode(present, enabled, health, 0, mv, 0, 100, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        return self._mav.sys_status_encode(
+            present, enabled, health, 0, mv, 0, 100, 0, 0, 0, 0, 0, 0, 0, 0, 0
+        )
 
     def _msg_ekf_status_report(self, now_s: float):
         flags = 831 if self.estimator_ready else 167
@@ -304,10 +322,22 @@ class ArduCopterAutopilot(AutopilotCore):
 
     def _msg_battery_status(self, now_s: float):
         mv = int(self.config.battery_cells * 4200)
-        return self._mav.battery_status_encode(0, 0, 0, 32767, [mv] + [65535] * 9, 0, 0, 0, 100, 0, 1, [0] * 4, 0, 0)
+        return self._mav.battery_status_encode(
+            0, 0, 0, 32767, [mv] + [65535] * 9, 0, 0, 0, 100, 0, 1, [0] * 4, 0, 0
+        )
 
     def _msg_autopilot_version(self, now_s: float):
         return self._mav.autopilot_version_encode(
-            self.capabilities, 67567616, 0, 0, 0, [99, 52, 101, 49, 57, 48, 54, 101], [0] * 8, [0] * 8,
-            0, 0, 0, [51, 100, 49, 50, 49, 57, 99, 55, 99, 52, 99, 53, 52, 48, 52, 97, 97, 0],
+            self.capabilities,
+            67567616,
+            0,
+            0,
+            0,
+            [99, 52, 101, 49, 57, 48, 54, 101],
+            [0] * 8,
+            [0] * 8,
+            0,
+            0,
+            0,
+            [51, 100, 49, 50, 49, 57, 99, 55, 99, 52, 99, 53, 52, 48, 52, 97, 97, 0],
         )

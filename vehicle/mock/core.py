@@ -33,7 +33,13 @@ LANDED_ON_GROUND, LANDED_IN_AIR, LANDED_TAKEOFF, LANDED_LANDING = 1, 2, 3, 4
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
 
 # SET_ATTITUDE_TARGET type_mask bits
-IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE, IGNORE_THRUST, IGNORE_ATTITUDE = 1, 2, 4, 64, 128
+IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE, IGNORE_THRUST, IGNORE_ATTITUDE = (
+    1,
+    2,
+    4,
+    64,
+    128,
+)
 
 # MAV_PARAM_TYPE
 PARAM_INT8, PARAM_INT32, PARAM_REAL32 = 2, 6, 9
@@ -80,7 +86,9 @@ class AutopilotCore:
     default_streams_hz: dict[int, float] = {}
     request_only: frozenset[int] = frozenset()
 
-    def __init__(self, config: MockConfig, faults: FaultState, record: SetpointRecord, now_s: float) -> None:
+    def __init__(
+        self, config: MockConfig, faults: FaultState, record: SetpointRecord, now_s: float
+    ) -> None:
         self.config = config
         self.faults = faults
         self.record = record
@@ -90,7 +98,9 @@ class AutopilotCore:
         self.gains = nav.HoldGains()
         self.params: dict[str, Param] = {}
         self._init_params()
-        self._mav = mavlink.MAVLink(None, srcSystem=config.system_id, srcComponent=config.component_id)
+        self._mav = mavlink.MAVLink(
+            None, srcSystem=config.system_id, srcComponent=config.component_id
+        )
         self.vehicle = Quadrotor(QuadrotorParams())
         self.hover_thrust = float(self.vehicle.params.hover_thrust)
         self.boot_count = 0
@@ -198,7 +208,10 @@ class AutopilotCore:
         index = sorted(self.params).index(p.name)
         self.send(
             self._mav.param_value_encode(
-                p.name.encode(), self._encode_param_value(p), p.mav_type, self.param_count,
+                p.name.encode(),
+                self._encode_param_value(p),
+                p.mav_type,
+                self.param_count,
                 self._param_index(index),
             )
         )
@@ -207,7 +220,9 @@ class AutopilotCore:
         return index
 
     def _handle_param_request_read(self, msg) -> None:
-        name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode()
+        name = (
+            msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode()
+        )
         if msg.param_index >= 0 and not name:
             names = sorted(self.params)
             if msg.param_index < len(names):
@@ -222,7 +237,9 @@ class AutopilotCore:
             self._send_param(self.params[name])
 
     def _handle_param_set(self, msg) -> None:
-        name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode()
+        name = (
+            msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode()
+        )
         p = self.params.get(name)
         if p is None:
             return  # real autopilots stay silent for unknown names
@@ -247,12 +264,23 @@ class AutopilotCore:
             self.gcs_address = (msg.get_srcSystem(), msg.get_srcComponent())
             if msg.target_component not in (0, self.config.component_id):
                 return
-            self._handle_command(msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                               msg.param5, msg.param6, msg.param7])
+            self._handle_command(
+                msg.command,
+                [
+                    msg.param1,
+                    msg.param2,
+                    msg.param3,
+                    msg.param4,
+                    msg.param5,
+                    msg.param6,
+                    msg.param7,
+                ],
+            )
         elif kind == "COMMAND_INT":
             self.gcs_address = (msg.get_srcSystem(), msg.get_srcComponent())
-            self._handle_command(msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                               msg.x, msg.y, msg.z])
+            self._handle_command(
+                msg.command, [msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z]
+            )
         elif kind == "PARAM_REQUEST_READ":
             self._handle_param_request_read(msg)
         elif kind == "PARAM_REQUEST_LIST":
@@ -412,7 +440,9 @@ class AutopilotCore:
 
     def next_emit_s(self) -> float:
         """When the next stream is due."""
-        return min((self._next_due.get(m, self.now_s) for m in self.intervals_s), default=self.now_s + 1.0)
+        return min(
+            (self._next_due.get(m, self.now_s) for m in self.intervals_s), default=self.now_s + 1.0
+        )
 
     # ------------------------------------------------------------------ telemetry
     @property
@@ -452,15 +482,22 @@ class AutopilotCore:
         n, e, d = (float(x) for x in self.state.pos_ned_m)
         lat0 = self.config.home_lat_deg
         lat = lat0 + math.degrees(n / EARTH_RADIUS_M)
-        lon = self.config.home_lon_deg + math.degrees(e / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+        lon = self.config.home_lon_deg + math.degrees(
+            e / (EARTH_RADIUS_M * math.cos(math.radians(lat0)))
+        )
         alt = self.config.home_alt_m - d
         return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000))
 
     def _msg_attitude(self, now_s: float):
         s = self.state
         return self._mav.attitude_encode(
-            self.time_boot_ms, s.roll_rad, s.pitch_rad, s.yaw_rad,
-            s.roll_rate_rad_s, s.pitch_rate_rad_s, s.yaw_rate_rad_s,
+            self.time_boot_ms,
+            s.roll_rad,
+            s.pitch_rad,
+            s.yaw_rad,
+            s.roll_rate_rad_s,
+            s.pitch_rate_rad_s,
+            s.yaw_rate_rad_s,
         )
 
     def _msg_attitude_quaternion(self, now_s: float):
@@ -473,7 +510,13 @@ class AutopilotCore:
     def _msg_local_position_ned(self, now_s: float):
         p, v = self.state.pos_ned_m, self.state.vel_ned_m_s
         return self._mav.local_position_ned_encode(
-            self.time_boot_ms, float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2])
+            self.time_boot_ms,
+            float(p[0]),
+            float(p[1]),
+            float(p[2]),
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
         )
 
     def _msg_global_position_int(self, now_s: float):
@@ -481,8 +524,15 @@ class AutopilotCore:
         v = self.state.vel_ned_m_s
         hdg = int(round(math.degrees(self.state.yaw_rad) % 360.0 * 100)) % 36000
         return self._mav.global_position_int_encode(
-            self.time_boot_ms, lat, lon, alt, int(round(self.altitude_m() * 1000)),
-            int(round(v[0] * 100)), int(round(v[1] * 100)), int(round(v[2] * 100)), hdg,
+            self.time_boot_ms,
+            lat,
+            lon,
+            alt,
+            int(round(self.altitude_m() * 1000)),
+            int(round(v[0] * 100)),
+            int(round(v[1] * 100)),
+            int(round(v[2] * 100)),
+            hdg,
         )
 
     def _msg_gps_raw_int(self, now_s: float):
@@ -492,8 +542,22 @@ class AutopilotCore:
         cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
         fix = self._gps_fix_type()
         return self._mav.gps_raw_int_encode(
-            int((now_s - self.boot_time_s) * 1e6), fix, lat, lon, alt, 70, 110, speed, cog, 10, alt,
-            900, 1780, 400, 0, 0,
+            int((now_s - self.boot_time_s) * 1e6),
+            fix,
+            lat,
+            lon,
+            alt,
+            70,
+            110,
+            speed,
+            cog,
+            10,
+            alt,
+            900,
+            1780,
+            400,
+            0,
+            0,
         )
 
     def _gps_fix_type(self) -> int:
@@ -502,15 +566,21 @@ class AutopilotCore:
     def _msg_gps_global_origin(self, now_s: float):
         c = self.config
         return self._mav.gps_global_origin_encode(
-            int(round(c.home_lat_deg * 1e7)), int(round(c.home_lon_deg * 1e7)), int(round(c.home_alt_m * 1000)),
+            int(round(c.home_lat_deg * 1e7)),
+            int(round(c.home_lon_deg * 1e7)),
+            int(round(c.home_alt_m * 1000)),
             int((now_s - self.boot_time_s) * 1e6),
         )
 
     def _msg_vfr_hud(self, now_s: float):
         v = self.state.vel_ned_m_s
         return self._mav.vfr_hud_encode(
-            0.0, float(math.hypot(v[0], v[1])), int(math.degrees(self.state.yaw_rad) % 360.0),
-            int(100 * self._last_thrust()), self.config.home_alt_m + self.altitude_m(), float(-v[2]),
+            0.0,
+            float(math.hypot(v[0], v[1])),
+            int(math.degrees(self.state.yaw_rad) % 360.0),
+            int(100 * self._last_thrust()),
+            self.config.home_alt_m + self.altitude_m(),
+            float(-v[2]),
         )
 
     def _last_thrust(self) -> float:
@@ -520,9 +590,22 @@ class AutopilotCore:
         s = self.state
         ab = self.vehicle.specific_force_body_m_s2
         return self._mav.highres_imu_encode(
-            int((now_s - self.boot_time_s) * 1e6), float(ab[0]), float(ab[1]), float(ab[2]),
-            s.roll_rate_rad_s, s.pitch_rate_rad_s, s.yaw_rate_rad_s, 0.18, -0.04, 0.41,
-            95578.45, 0.0, self.config.home_alt_m + self.altitude_m(), 15.0, 63, 0,
+            int((now_s - self.boot_time_s) * 1e6),
+            float(ab[0]),
+            float(ab[1]),
+            float(ab[2]),
+            s.roll_rate_rad_s,
+            s.pitch_rate_rad_s,
+            s.yaw_rate_rad_s,
+            0.18,
+            -0.04,
+            0.41,
+            95578.45,
+            0.0,
+            self.config.home_alt_m + self.altitude_m(),
+            15.0,
+            63,
+            0,
         )
 
     def _battery_voltage_mv(self) -> int:
@@ -537,8 +620,17 @@ class AutopilotCore:
     def _msg_home_position(self, now_s: float):
         c = self.config
         return self._mav.home_position_encode(
-            int(round(c.home_lat_deg * 1e7)), int(round(c.home_lon_deg * 1e7)), int(round(c.home_alt_m * 1000)),
-            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int((now_s - self.boot_time_s) * 1e6),
+            int(round(c.home_lat_deg * 1e7)),
+            int(round(c.home_lon_deg * 1e7)),
+            int(round(c.home_alt_m * 1000)),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            int((now_s - self.boot_time_s) * 1e6),
         )
 
     def _vtol_state(self) -> int:
@@ -553,9 +645,24 @@ class AutopilotCore:
         q = self.vehicle.quaternion_wxyz
         nan21 = [float("nan")] * 21
         return self._mav.odometry_encode(
-            int((now_s - self.boot_time_s) * 1e6), 1, 1, float(p[0]), float(p[1]), float(p[2]), list(q),
-            float(v[0]), float(v[1]), float(v[2]), s.roll_rate_rad_s, s.pitch_rate_rad_s, s.yaw_rate_rad_s,
-            nan21, nan21, self.boot_count, 8, 0,
+            int((now_s - self.boot_time_s) * 1e6),
+            1,
+            1,
+            float(p[0]),
+            float(p[1]),
+            float(p[2]),
+            list(q),
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
+            s.roll_rate_rad_s,
+            s.pitch_rate_rad_s,
+            s.yaw_rate_rad_s,
+            nan21,
+            nan21,
+            self.boot_count,
+            8,
+            0,
         )
 
 

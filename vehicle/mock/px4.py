@@ -54,7 +54,16 @@ PX4_MODES: dict[str, tuple[int, int]] = {
 _MODE_BY_NUMBERS = {v: k for k, v in PX4_MODES.items()}
 MANUAL_MODES = ("MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED")
 OFFBOARD_FRESH_S = 0.5  # PX4 accepts Offboard only with a setpoint this recent
-OBL_ACTIONS = {0: "POSCTL", 1: "ALTCTL", 2: "MANUAL", 3: "RTL", 4: "LAND", 5: "HOLD", 6: "HOLD", 7: "DISARM"}
+OBL_ACTIONS = {
+    0: "POSCTL",
+    1: "ALTCTL",
+    2: "MANUAL",
+    3: "RTL",
+    4: "LAND",
+    5: "HOLD",
+    6: "HOLD",
+    7: "DISARM",
+}
 
 
 def px4_custom_mode(mode: str) -> int:
@@ -72,8 +81,20 @@ class Px4Autopilot(AutopilotCore):
     param_count = 908
     # msg id -> Hz, as in the capture (PX4's onboard/normal stream set)
     default_streams_hz = {
-        0: 1.0, 1: 5.0, 24: 8.0, 30: 100.0, 31: 50.0, 32: 30.0, 33: 50.0, 74: 10.0, 105: 50.0,
-        147: 0.5, 230: 1.0, 242: 0.5, 245: 5.0, 331: 30.0,
+        0: 1.0,
+        1: 5.0,
+        24: 8.0,
+        30: 100.0,
+        31: 50.0,
+        32: 30.0,
+        33: 50.0,
+        74: 10.0,
+        105: 50.0,
+        147: 0.5,
+        230: 1.0,
+        242: 0.5,
+        245: 5.0,
+        331: 30.0,
     }
     request_only = frozenset({148})
 
@@ -169,7 +190,9 @@ class Px4Autopilot(AutopilotCore):
                 return
             if not self.estimator_ready and not force:
                 self.ack(cmd, TEMPORARILY_REJECTED)
-                self.statustext(SEV_CRITICAL, "Arming denied: Resolve system health failures first\t")
+                self.statustext(
+                    SEV_CRITICAL, "Arming denied: Resolve system health failures first\t"
+                )
                 return
             self.set_armed(True)
             self.ack(cmd, ACCEPTED)
@@ -238,8 +261,9 @@ class Px4Autopilot(AutopilotCore):
             return RateSetpoint(p, q, r, thrust)
         if mode == "TAKEOFF":
             target = np.array([self.hold_pos_ned[0], self.hold_pos_ned[1], -self.takeoff_target_m])
-            return nav.position_control(s, target, self.hold_yaw_rad, hover, g,
-                                        climb_limit_m_s=self.param("MPC_TKO_SPEED"))
+            return nav.position_control(
+                s, target, self.hold_yaw_rad, hover, g, climb_limit_m_s=self.param("MPC_TKO_SPEED")
+            )
         if mode == "LAND":
             speed = self.param("MPC_LAND_SPEED")
             vel = np.array([0.0, 0.0, speed])
@@ -270,7 +294,9 @@ class Px4Autopilot(AutopilotCore):
                 self.statustext(SEV_INFO, "Takeoff detected\t")
             self.in_air = True
         if self.in_air:
-            self.landed_state = {"TAKEOFF": LANDED_TAKEOFF, "LAND": LANDED_LANDING}.get(self.mode, LANDED_IN_AIR)
+            self.landed_state = {"TAKEOFF": LANDED_TAKEOFF, "LAND": LANDED_LANDING}.get(
+                self.mode, LANDED_IN_AIR
+            )
 
         if self.mode == "TAKEOFF" and alt >= self.takeoff_target_m - 0.1:
             self.enter_mode("HOLD")
@@ -340,18 +366,37 @@ class Px4Autopilot(AutopilotCore):
         else:
             present, enabled, health = 50348047, 50413583, 52463679
         mv = self._battery_voltage_mv()
-        return self._mav.sys_status_encode(present, enabled, health, 117, mv, -100, 96, 0, 0, 0, 0, 0, 0, 0, 0, 1)
+        return self._mav.sys_status_encode(
+            present, enabled, health, 117, mv, -100, 96, 0, 0, 0, 0, 0, 0, 0, 0, 1
+        )
 
     def _msg_estimator_status(self, now_s: float):
         flags = 895 if self.estimator_ready else 229
         return self._mav.estimator_status_encode(
-            int((now_s - self.boot_time_s) * 1e6), flags, 0.09, 0.03, 0.02, 0.14,
-            float("nan"), float("nan"), 0.29, 0.30,
+            int((now_s - self.boot_time_s) * 1e6),
+            flags,
+            0.09,
+            0.03,
+            0.02,
+            0.14,
+            float("nan"),
+            float("nan"),
+            0.29,
+            0.30,
         )
 
     def _msg_autopilot_version(self, now_s: float):
         return self._mav.autopilot_version_encode(
-            self.capabilities, 17826047, 17826047, 101854463, 1,
-            [0, 0, 0, 142, 24, 75, 96, 133], [0, 0, 0, 142, 24, 75, 96, 133], [0] * 8,
-            0, 0, 5283920058631409231, [0] * 18,
+            self.capabilities,
+            17826047,
+            17826047,
+            101854463,
+            1,
+            [0, 0, 0, 142, 24, 75, 96, 133],
+            [0, 0, 0, 142, 24, 75, 96, 133],
+            [0] * 8,
+            0,
+            0,
+            5283920058631409231,
+            [0] * 18,
         )

@@ -63,7 +63,9 @@ class MockAutopilot:
         flavour = FLAVOURS[self.config.autopilot]
         self._core = flavour(self.config, self.faults, self.setpoints_received, time.monotonic())
         self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name=f"mock-{self.config.autopilot}", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name=f"mock-{self.config.autopilot}", daemon=True
+        )
         self._thread.start()
         return self
 
@@ -192,7 +194,9 @@ class MockAutopilot:
 
     def freeze(self, seconds: float) -> None:
         """Stop sending and receiving for `seconds` (the vehicle keeps flying on its own)."""
-        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= 600):
+        if not (
+            isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= 600
+        ):
             raise ValueError(f"freeze seconds must be in (0, 600], got {seconds!r}")
         self._call(lambda core, now: self._start_freeze(now + seconds))
 

@@ -31,7 +31,9 @@ def parse_url(url: str) -> Url:
     if not sep:
         scheme, sep, rest = text.partition(":")
     if scheme not in SCHEMES or not sep:
-        raise ValueError(f"url must start with one of {SCHEMES} (e.g. udpout://127.0.0.1:14540), got {url!r}")
+        raise ValueError(
+            f"url must start with one of {SCHEMES} (e.g. udpout://127.0.0.1:14540), got {url!r}"
+        )
     host, sep, port_text = rest.rpartition(":")
     if not sep or not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
         raise ValueError(f"url needs host:port with port 0..65535, got {url!r}")
@@ -45,7 +47,9 @@ class UdpEndpoint:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         if url.scheme == "udpout":
-            self._sock.bind(("127.0.0.1" if url.host in ("127.0.0.1", "localhost") else "0.0.0.0", 0))
+            self._sock.bind(
+                ("127.0.0.1" if url.host in ("127.0.0.1", "localhost") else "0.0.0.0", 0)
+            )
             self.peer: tuple[str, int] | None = (url.host, url.port)
         else:
             self._sock.bind((url.host, url.port))
@@ -79,7 +83,12 @@ class UdpEndpoint:
         try:
             self._sock.sendto(data, self.peer)
         except OSError as exc:  # no listener yet, buffer full: UDP loses it
-            if exc.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENOBUFS, errno.EWOULDBLOCK):
+            if exc.errno not in (
+                errno.ECONNREFUSED,
+                errno.EAGAIN,
+                errno.ENOBUFS,
+                errno.EWOULDBLOCK,
+            ):
                 raise
 
     def close(self) -> None:

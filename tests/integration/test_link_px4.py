@@ -1,0 +1,70 @@
+"""Real MAVSDK against the PX4-flavoured mock over UDP loopback: a whole offboard flight and the offboard rules."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import pytest
+
+from tests.support.mock_autopilot import connected_link, fly_to_hover, running_mock
+from vehicle.link import VehicleError
+from vehicle.state import RateSetpoint
+
+pytestmark = pytest.mark.integration
+
+YAW_RATE_RAD_S = math.radians(30.0)
+
+
+async def test_offboard_flight_yaw_rate_follows_then_hold_land_disarm() -> None:
+    with running_mock("px4") as mock:
+        async with connected_link(mock) as link:
+            assert link.autopilot == "px4"
+            await fly_to_hover(link, mock, altitude_m=2.0)
+            assert mock.flight_mode == "HOLD"
+            hover = mock.core.hover_thrust
+            await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, hover))
+            assert mock.flight_mode == "OFFBOARD"
+            t_start = time.monotonic()
+            samples = []
+            while time.monotonic() - t_start < 5.0:
+                await link.send(RateSetpoint(0.0, 0.0, YAW_RATE_RAD_S, hover))
+                if time.monotonic() - t_start > 1.5:
+                    samples.append((mock.state.yaw_rate_rad_s, link.telemetry.state.yaw_rate_rad_s))
+                await asyncio.sleep(0.02)
+            truth = [s[0] for s in samples]
+            seen = [s[1] for s in samples]
+            assert min(truth) > math.radians(27.0) and max(truth) < math.radians(33.0)
+            assert abs(sum(seen) / len(seen) - YAW_RATE_RAD_S) < math.radians(2.0)
+            assert link.telemetry.flight_mode == "OFFBOARD"
+            received = mock.setpoints_received.since(t_start)
+            assert received and all(s.honoured for s in received[5:])
+            assert all(abs(s.yaw_rate_rad_s - YAW_RATE_RAD_S) < 1e-5 for s in received[5:])
+            assert all(s.type_mask & 128 for s in received)  # attitude ignored, rates only
+
+            await link.stop_offboard()
+            await link.wait_for(lambda t: t.flight_mode == "HOLD", 3.0, "Hold after offboard stop")
+            assert mock.flight_mode == "HOLD"
+            await link.land()
+            await link.wait_for(lambda t: not t.in_air, 15.0, "landed")
+            await link.wait_for(lambda t: not t.armed, 5.0, "auto-disarm after landing")
+            assert not mock.armed
+            assert any("Disarmed by landing" in s for s in link.telemetry.status_texts)
+
+
+async def test_offboard_refused_without_setpoints_and_by_fault() -> None:
+    with running_mock("px4") as mock:
+        async with connected_link(mock) as link:
+            await fly_to_hover(link, mock, altitude_m=2.0)
+            # MAVSDK itself refuses to start without a setpoint
+            with pytest.raises(VehicleError, match="start offboard"):
+                await link._do("start offboard", link._offboard.start)
+            # the autopilot refuses: no recent setpoint stream (refuse_offboard fault)
+            mock.set_refuse_offboard(True)
+            with pytest.raises(VehicleError, match="start offboard failed"):
+                await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust))
+            assert mock.flight_mode == "HOLD"
+            mock.set_refuse_offboard(False)
+            await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust))
+            assert mock.flight_mode == "OFFBOARD"

@@ -1,0 +1,559 @@
+"""VehicleLink: the MAVSDK 4.x (`mavsdk.asyncio`) offboard link to a PX4 or ArduCopter autopilot.
+
+Radians and SI everywhere; degrees only where MAVSDK wants them (``set_attitude_rate``
+takes deg/s and thrust 0..1, telemetry Euler angles arrive in degrees). Every MAVSDK
+failure surfaces as one `VehicleError(reason)`.
+
+Public API
+----------
+- ``LinkConfig`` (frozen, validated once; ``from_mapping``): ``url`` (``udpin://0.0.0.0:14540``,
+  ``tcpout://host:5760``, ``serial:///dev/ttyACM0:921600``...), ``connect_timeout_s``,
+  ``heartbeat_timeout_s`` / ``message_timeout_s`` (link loss: MAVSDK says disconnected, or
+  neither a HEARTBEAT within the first nor any telemetry within the second),
+  ``telemetry_rate_hz`` (attitude, rates, local position), ``status_rate_hz`` (landed state,
+  health, battery), ``reconnect_after_s`` (re-open the connection after this long lost).
+- ``VehicleLink(config)``: async context manager (``async with VehicleLink(cfg) as link``)
+  or ``await connect()`` / ``await close()``.
+  ``telemetry -> LinkTelemetry`` (latest ``VehicleState`` plus ``flight_mode``, ``armed``,
+  ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``, battery, health,
+  ``status_text``); ``autopilot`` ("px4" | "ardupilot"); ``await wait_healthy(timeout_s)``;
+  ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``;
+  ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
+  link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],
+  ``await wait_link_state(connected, timeout_s)``. Telemetry rates are requested explicitly
+  on connect and again after every reconnection (ArduCopter streams nothing unless asked;
+  a rebooted autopilot forgets).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vehicle.state import Range, RateSetpoint, VehicleState, check_mapping_keys, validate_fields
+
+_LINK_RANGES: dict[str, Range] = {
+    "connect_timeout_s": Range(0.1, 600.0),
+    "heartbeat_timeout_s": Range(0.2, 30.0),
+    "message_timeout_s": Range(0.05, 30.0),
+    "telemetry_rate_hz": Range(1.0, 250.0),
+    "status_rate_hz": Range(0.2, 50.0),
+    "reconnect_after_s": Range(0.5, 600.0),
+    "command_timeout_s": Range(0.5, 120.0),
+}
+_URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
+
+
+class VehicleError(Exception):
+    """Anything the vehicle or MAVSDK refused or failed; `reason` says what, in words."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """Where the autopilot is and how the link watches it."""
+
+    url: str = "udpin://0.0.0.0:14540"
+    connect_timeout_s: float = 10.0
+    heartbeat_timeout_s: float = 1.2
+    message_timeout_s: float = 0.5
+    telemetry_rate_hz: float = 50.0
+    status_rate_hz: float = 5.0
+    reconnect_after_s: float = 3.0
+    command_timeout_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
+            raise ValueError(
+                f"link.url={self.url!r} is not allowed: expected a MAVSDK URL starting with one of "
+                + ", ".join(_URL_SCHEMES)
+            )
+        validate_fields(self, _LINK_RANGES, "link.")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> LinkConfig:
+        """Build from a config mapping; unknown keys and bad values raise ValueError."""
+        allowed = dict(_LINK_RANGES, url=Range())
+        check_mapping_keys(values, allowed, "link.")
+        return cls(**dict(values))
+
+
+@dataclass(frozen=True)
+class LinkTelemetry:
+    """A snapshot of what the link knows about the vehicle."""
+
+    state: VehicleState
+    flight_mode: str = "UNKNOWN"
+    armed: bool = False
+    in_air: bool = False
+    landed_state: str = "UNKNOWN"
+    connected: bool = False
+    heartbeat_age_s: float = math.inf
+    message_age_s: float = math.inf
+    relative_altitude_m: float = 0.0
+    battery_voltage_v: float = math.nan
+    battery_remaining_fraction: float = math.nan
+    health_ok: bool = False
+    armable: bool = False
+    status_text: str = ""
+    status_texts: tuple[str, ...] = field(default_factory=tuple)
+
+
+def _wrap(exc: BaseException, what: str) -> VehicleError:
+    result = getattr(exc, "result", None)
+    name = getattr(result, "name", None)
+    detail = f"{name}" if name else f"{type(exc).__name__}: {exc}"
+    return VehicleError(f"{what} failed: {detail}")
+
+
+class VehicleLink:
+    """One autopilot over MAVSDK: telemetry in, attitude-rate setpoints out, link health watched."""
+
+    def __init__(
+        self, config: LinkConfig | None = None, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self.config = config if config is not None else LinkConfig()
+        self._clock = clock
+        self._mavsdk = None
+        self._system = None
+        self._connection_handle = None
+        self._tasks: list[asyncio.Task] = []
+        self.autopilot = "unknown"
+        self.link_events: list[tuple[float, str]] = []
+        self.rate_request_failures: list[str] = []
+        self._connected = False
+        self._mavsdk_connected = False
+        self._link_changed = asyncio.Event()
+        self._telemetry_changed = asyncio.Event()
+        self._reset_telemetry()
+
+    def _reset_telemetry(self) -> None:
+        self._att = (0.0, 0.0, 0.0)
+        self._rates = (0.0, 0.0, 0.0)
+        self._pos = (0.0, 0.0, 0.0)
+        self._vel = (0.0, 0.0, 0.0)
+        self._att_time_s = 0.0
+        self._last_heartbeat_s = -math.inf
+        self._last_message_s = -math.inf
+        self._flight_mode = "UNKNOWN"
+        self._armed = False
+        self._in_air = False
+        self._landed_state = "UNKNOWN"
+        self._rel_alt = 0.0
+        self._battery_v = math.nan
+        self._battery_frac = math.nan
+        self._health_ok = False
+        self._armable = False
+        self._status_texts: list[str] = []
+        self._lost_since_s: float | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    async def __aenter__(self) -> VehicleLink:
+        await self.connect()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    async def connect(self) -> None:
+        """Open the connection, wait for an autopilot (connect_timeout_s), ask for telemetry, subscribe."""
+        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
+
+        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        self._mavsdk = Mavsdk(cfg)
+        try:
+            self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
+        except MavsdkConnectionError as exc:
+            await self.close()
+            raise VehicleError(f"cannot open {self.config.url}: {exc}") from exc
+        system = await self._mavsdk.first_autopilot(timeout_s=self.config.connect_timeout_s)
+        if system is None:
+            await self.close()
+            raise VehicleError(
+                f"no autopilot on {self.config.url} within {self.config.connect_timeout_s:g} s"
+            )
+        self._system = system
+        self._make_plugins(system)
+        self.autopilot = await self._autopilot_name(system)
+        now = self._clock()
+        self._last_heartbeat_s = now  # discovery means a heartbeat just came in
+        self._mavsdk_connected = True
+        self._connected = True
+        self.link_events.append((now, "connected"))
+        self._start_subscriptions()
+        await self._request_rates()
+
+    def _make_plugins(self, system) -> None:
+        from mavsdk.asyncio.plugins.action import ActionAsync
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
+        from mavsdk.asyncio.plugins.offboard import OffboardAsync
+        from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+        self._telemetry = TelemetryAsync(system)
+        self._action = ActionAsync(system)
+        self._offboard = OffboardAsync(system)
+        self._direct = MavlinkDirectAsync(system)
+
+    @staticmethod
+    async def _autopilot_name(system) -> str:
+        kind = await system.autopilot_type()
+        name = getattr(kind, "name", str(kind)).lower()
+        if "px4" in name:
+            return "px4"
+        if "ardu" in name:
+            return "ardupilot"
+        return name
+
+    async def close(self) -> None:
+        """Stop the subscriptions and release MAVSDK."""
+        tasks, self._tasks = self._tasks, []
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        for name in ("_telemetry", "_action", "_offboard", "_direct"):
+            plugin = self.__dict__.pop(name, None)
+            if plugin is not None and hasattr(plugin, "destroy"):
+                with contextlib.suppress(Exception):
+                    plugin.destroy()
+        if self._mavsdk is not None:
+            mavsdk, self._mavsdk = self._mavsdk, None
+            mavsdk.destroy()
+        self._system = None
+        self._connected = False
+
+    # ------------------------------------------------------------------ telemetry
+    async def _request_rates(self) -> None:
+        """Ask for every stream the link needs, at the configured rates (both autopilots need asking)."""
+        fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
+        t = self._telemetry
+        requests = (
+            ("attitude_euler", t.set_rate_attitude_euler, fast),
+            ("attitude_quaternion", t.set_rate_attitude_quaternion, fast),
+            ("position_velocity_ned", t.set_rate_position_velocity_ned, fast),
+            ("position", t.set_rate_position, min(fast, 10.0)),
+            ("landed_state", t.set_rate_landed_state, slow),
+            ("health", t.set_rate_health, slow),
+            ("battery", t.set_rate_battery, 1.0),
+            ("home", t.set_rate_home, 1.0),
+        )
+        for name, setter, rate in requests:
+            try:
+                await asyncio.wait_for(setter(rate), self.config.command_timeout_s)
+            except (
+                Exception
+            ) as exc:  # a refused stream degrades telemetry, it does not stop the link
+                self.rate_request_failures.append(f"{name}: {_wrap(exc, 'set_rate').reason}")
+
+    def _start_subscriptions(self) -> None:
+        t = self._telemetry
+        subs: list[tuple[Any, Callable[[Any], None]]] = [
+            (t.subscribe_attitude_euler(), self._on_attitude),
+            (t.subscribe_attitude_angular_velocity_body(), self._on_rates),
+            (t.subscribe_position_velocity_ned(), self._on_position_velocity),
+            (t.subscribe_position(), self._on_position),
+            (t.subscribe_flight_mode(), self._on_flight_mode),
+            (t.subscribe_armed(), self._on_armed),
+            (t.subscribe_in_air(), self._on_in_air),
+            (t.subscribe_landed_state(), self._on_landed_state),
+            (t.subscribe_battery(), self._on_battery),
+            (t.subscribe_health(), self._on_health),
+            (t.subscribe_status_text(), self._on_status_text),
+            (self._direct.subscribe_message("HEARTBEAT"), self._on_heartbeat),
+            (self._system.is_connected_state(), self._on_connection_state),
+        ]
+        for gen, handler in subs:
+            self._tasks.append(asyncio.create_task(self._consume(gen, handler)))
+        self._tasks.append(asyncio.create_task(self._watch_link()))
+
+    async def _consume(self, gen, handler: Callable[[Any], None]) -> None:
+        try:
+            async for item in gen:
+                handler(item)
+        finally:
+            await gen.aclose()
+
+    def _touch(self) -> None:
+        self._last_message_s = self._clock()
+        self._telemetry_changed.set()
+
+    def _on_attitude(self, a) -> None:
+        self._att = (math.radians(a.roll_deg), math.radians(a.pitch_deg), math.radians(a.yaw_deg))
+        self._att_time_s = a.timestamp_us * 1e-6 if a.timestamp_us else self._clock()
+        self._touch()
+
+    def _on_rates(self, w) -> None:
+        self._rates = (w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s)
+        self._touch()
+
+    def _on_position_velocity(self, pv) -> None:
+        p, v = pv.position, pv.velocity
+        self._pos = (p.north_m, p.east_m, p.down_m)
+        self._vel = (v.north_m_s, v.east_m_s, v.down_m_s)
+        self._touch()
+
+    def _on_position(self, p) -> None:
+        self._rel_alt = p.relative_altitude_m
+        self._touch()
+
+    def _on_flight_mode(self, mode) -> None:
+        self._flight_mode = getattr(mode, "name", str(mode))
+        self._touch()
+
+    def _on_armed(self, armed: bool) -> None:
+        self._armed = bool(armed)
+        self._touch()
+
+    def _on_in_air(self, in_air: bool) -> None:
+        self._in_air = bool(in_air)
+        self._touch()
+
+    def _on_landed_state(self, state) -> None:
+        self._landed_state = getattr(state, "name", str(state))
+        self._touch()
+
+    def _on_battery(self, b) -> None:
+        self._battery_v = float(b.voltage_v)
+        self._battery_frac = float(b.remaining_percent) / 100.0
+        self._touch()
+
+    def _on_health(self, h) -> None:
+        self._health_ok = bool(
+            h.is_local_position_ok and h.is_global_position_ok and h.is_home_position_ok
+        )
+        self._armable = bool(h.is_armable)
+        self._touch()
+
+    def _on_status_text(self, s) -> None:
+        self._status_texts.append(str(s.text).strip())
+        del self._status_texts[:-50]
+        self._touch()
+
+    def _on_heartbeat(self, msg) -> None:
+        if self._system is not None and msg.component_id == 1:
+            self._last_heartbeat_s = self._clock()
+
+    def _on_connection_state(self, connected: bool) -> None:
+        self._mavsdk_connected = bool(connected)
+
+    @property
+    def telemetry(self) -> LinkTelemetry:
+        """The latest telemetry as one immutable snapshot."""
+        now = self._clock()
+        roll, pitch, yaw = self._att
+        p, q, r = self._rates
+        state = VehicleState.from_ned(
+            roll_rad=roll,
+            pitch_rad=pitch,
+            yaw_rad=yaw,
+            roll_rate_rad_s=p,
+            pitch_rate_rad_s=q,
+            yaw_rate_rad_s=r,
+            vel_ned_m_s=np.array(self._vel, dtype=float),
+            pos_ned_m=np.array(self._pos, dtype=float),
+            timestamp_s=self._att_time_s,
+        )
+        return LinkTelemetry(
+            state=state,
+            flight_mode=self._flight_mode,
+            armed=self._armed,
+            in_air=self._in_air,
+            landed_state=self._landed_state,
+            connected=self._connected,
+            heartbeat_age_s=now - self._last_heartbeat_s,
+            message_age_s=now - self._last_message_s,
+            relative_altitude_m=self._rel_alt,
+            battery_voltage_v=self._battery_v,
+            battery_remaining_fraction=self._battery_frac,
+            health_ok=self._health_ok,
+            armable=self._armable,
+            status_text=self._status_texts[-1] if self._status_texts else "",
+            status_texts=tuple(self._status_texts),
+        )
+
+    # ------------------------------------------------------------------ link loss
+    @property
+    def connected(self) -> bool:
+        """False once the link is judged lost; True again when the autopilot is heard from."""
+        return self._connected
+
+    def _judge_link(self, now: float) -> bool:
+        heartbeat_stale = now - self._last_heartbeat_s > self.config.heartbeat_timeout_s
+        messages_stale = now - self._last_message_s > self.config.message_timeout_s
+        return self._mavsdk_connected and not (heartbeat_stale and messages_stale)
+
+    async def _watch_link(self) -> None:
+        period = min(0.05, self.config.message_timeout_s / 4)
+        while True:
+            await asyncio.sleep(period)
+            now = self._clock()
+            ok = self._judge_link(now)
+            if ok != self._connected:
+                self._connected = ok
+                self.link_events.append((now, "restored" if ok else "lost"))
+                self._lost_since_s = None if ok else now
+                self._link_changed.set()
+                if ok:
+                    self._tasks.append(asyncio.create_task(self._request_rates()))
+            elif not ok and self._lost_since_s is not None:
+                if now - self._lost_since_s > self.config.reconnect_after_s:
+                    self._lost_since_s = now
+                    await self._reopen_connection()
+
+    async def _reopen_connection(self) -> None:
+        """Re-open the MAVSDK connection (needed for TCP after the peer went away; harmless for UDP)."""
+        if self._mavsdk is None or self._connection_handle is None:
+            return
+        with contextlib.suppress(Exception):
+            await self._mavsdk.remove_connection(self._connection_handle)
+        with contextlib.suppress(Exception):
+            self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
+        self.link_events.append((self._clock(), "reopened"))
+
+    async def wait_link_state(self, connected: bool, timeout_s: float) -> float:
+        """Wait until `connected` equals the wanted value; returns the monotonic time it happened."""
+        deadline = self._clock() + timeout_s
+        while self._connected != connected:
+            remaining = deadline - self._clock()
+            if remaining <= 0:
+                raise VehicleError(
+                    f"link did not become {'connected' if connected else 'lost'} in {timeout_s:g} s"
+                )
+            self._link_changed.clear()
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(self._link_changed.wait(), remaining)
+        return self.link_events[-1][0] if self.link_events else self._clock()
+
+    async def wait_for(
+        self, predicate: Callable[[LinkTelemetry], bool], timeout_s: float, what: str = ""
+    ) -> LinkTelemetry:
+        """Wait until predicate(telemetry) holds; VehicleError after timeout_s."""
+        deadline = self._clock() + timeout_s
+        while True:
+            snap = self.telemetry
+            if predicate(snap):
+                return snap
+            remaining = deadline - self._clock()
+            if remaining <= 0:
+                raise VehicleError(
+                    f"timed out after {timeout_s:g} s waiting for {what or 'telemetry'}"
+                )
+            self._telemetry_changed.clear()
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(self._telemetry_changed.wait(), min(remaining, 0.1))
+
+    async def wait_healthy(self, timeout_s: float = 30.0) -> LinkTelemetry:
+        """Wait until the autopilot reports local, global and home position OK and is armable."""
+        return await self.wait_for(
+            lambda t: t.health_ok and t.armable, timeout_s, "health OK and armable"
+        )
+
+    # ------------------------------------------------------------------ commands
+    def _require(self) -> None:
+        if self._system is None:
+            raise VehicleError("not connected: call connect() first")
+
+    async def _do(self, what: str, call) -> None:
+        self._require()
+        try:
+            await asyncio.wait_for(call(), self.config.command_timeout_s)
+        except TimeoutError as exc:
+            raise VehicleError(
+                f"{what} failed: no answer in {self.config.command_timeout_s:g} s"
+            ) from exc
+        except VehicleError:
+            raise
+        except Exception as exc:
+            raise _wrap(exc, what) from exc
+
+    @staticmethod
+    def _attitude_rate(sp: RateSetpoint):
+        from mavsdk.asyncio.plugins.offboard import AttitudeRate
+
+        values = (sp.roll_rate_rad_s, sp.pitch_rate_rad_s, sp.yaw_rate_rad_s, sp.thrust)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise VehicleError(f"refusing a non-finite setpoint {sp!r}")
+        # the only place with degrees: MAVSDK's AttitudeRate takes deg/s and thrust 0..1
+        return AttitudeRate(
+            math.degrees(sp.roll_rate_rad_s),
+            math.degrees(sp.pitch_rate_rad_s),
+            math.degrees(sp.yaw_rate_rad_s),
+            min(max(float(sp.thrust), 0.0), 1.0),
+        )
+
+    async def send(self, setpoint: RateSetpoint) -> None:
+        """Send one body-rate + thrust setpoint (MAVSDK keeps re-sending it at 20 Hz until the next)."""
+        rate = self._attitude_rate(setpoint)
+        await self._do("send setpoint", lambda: self._offboard.set_attitude_rate(rate))
+
+    async def start_offboard(self, initial: RateSetpoint) -> None:
+        """Send `initial` first (PX4 refuses offboard without a recent setpoint), then switch to offboard."""
+        await self.send(initial)
+        await self._do("start offboard", self._offboard.start)
+
+    async def stop_offboard(self) -> None:
+        """Leave offboard (PX4 goes to Hold, ArduCopter to BRAKE)."""
+        await self._do("stop offboard", self._offboard.stop)
+
+    async def offboard_active(self) -> bool:
+        """Whether MAVSDK believes offboard is active."""
+        self._require()
+        try:
+            return bool(await self._offboard.is_active())
+        except Exception as exc:
+            raise _wrap(exc, "offboard is_active") from exc
+
+    async def arm(self) -> None:
+        """Arm the motors."""
+        await self._do("arm", self._action.arm)
+
+    async def disarm(self) -> None:
+        """Disarm the motors (refused in the air)."""
+        await self._do("disarm", self._action.disarm)
+
+    async def takeoff(self, altitude_m: float | None = None) -> None:
+        """Take off to altitude_m above home (or the autopilot's default)."""
+        if altitude_m is not None:
+            if not (math.isfinite(altitude_m) and 0.5 <= altitude_m <= 500.0):
+                raise ValueError(
+                    f"altitude_m={altitude_m!r} is not allowed: expected a number in [0.5, 500]"
+                )
+            await self._do(
+                "set takeoff altitude", lambda: self._action.set_takeoff_altitude(float(altitude_m))
+            )
+        await self._do("takeoff", self._action.takeoff)
+
+    async def land(self) -> None:
+        """Land where the vehicle is."""
+        await self._do("land", self._action.land)
+
+    async def hold(self) -> None:
+        """Stop and hold position (PX4 Hold, ArduCopter BRAKE)."""
+        await self._do("hold", self._action.hold)
+
+    async def set_param_int(self, name: str, value: int) -> None:
+        """Set an integer autopilot parameter (e.g. ArduCopter GUID_OPTIONS)."""
+        from mavsdk.asyncio.plugins.param import ParamAsync
+
+        self._require()
+        param = ParamAsync(self._system)
+        await self._do(f"set {name}", lambda: param.set_param_int(name, int(value)))
+
+    async def set_param_float(self, name: str, value: float) -> None:
+        """Set a float autopilot parameter."""
+        from mavsdk.asyncio.plugins.param import ParamAsync
+
+        self._require()
+        param = ParamAsync(self._system)
+        await self._do(f"set {name}", lambda: param.set_param_float(name, float(value)))
