@@ -312,7 +312,7 @@ class Bank:
             for name, _ in Layout.FIELDS:
                 arr = np.array(rfs[name], dtype=float).reshape((n,) + self.layout.shapes[name])
                 sl = self.layout.slices[name]
-                rows[:, sl] = arr.reshape(n, -1)
+                rows[:, sl] = arr.reshape(n, sl.stop - sl.start)
             mean_x = np.array(state["mean_x"], dtype=float).reshape(self.cfg.n_in)
             var_x = np.array(state["var_x"], dtype=float).reshape(self.cfg.n_in)
         except (KeyError, TypeError) as exc:
