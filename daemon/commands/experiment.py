@@ -1,0 +1,143 @@
+"""``teleopd experiment [PATH]``: the paper's closed-loop experiment, its figures and JSON summary.
+
+    teleopd experiment lemniscate --trials 10 --json [--plot DIR] [--config FILE]
+                       [--sweep] [--profile expert|novice|fatigued] [--path NAME]
+                       [--conditions raw,adaptive,...] [--seed N]
+
+The summary JSON (see ``sim.experiment``) goes to stdout with ``--json``; a
+table, the filters' Pareto front and the target verdict go to stderr, with a
+progress bar. Exit 2 on a bad config (including a path the stick range cannot
+fly), 1 on a runtime failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path as FsPath
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the experiment's arguments."""
+    parser.add_argument(
+        "path_name",
+        nargs="?",
+        default=None,
+        metavar="PATH",
+        help="reference path: lemniscate (default), circle, rounded_square, slalom",
+    )
+    parser.add_argument("--path", dest="path_flag", default=None, help="same as PATH")
+    parser.add_argument(
+        "--trials", type=int, default=None, help="trials per condition (default 10)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=None, help="seed of trial 1 (trial i: seed+i-1)"
+    )
+    parser.add_argument("--profile", default=None, help="pilot profile: expert, novice, fatigued")
+    parser.add_argument(
+        "--conditions", default=None, help="comma-separated condition names (default: all built-in)"
+    )
+    parser.add_argument("--config", type=FsPath, default=None, help="experiment YAML file")
+    parser.add_argument("--sweep", action="store_true", help="also sweep the LPF and 1€ filters")
+    parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
+    parser.add_argument(
+        "--plot", type=FsPath, default=None, metavar="DIR", help="write PNG figures"
+    )
+
+
+class _Progress:
+    """A one-line progress bar on stderr (a line per update when stderr is not a terminal)."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.start = time.monotonic()
+        self.last = ""
+
+    def __call__(self, done: int, total: int, what: str) -> None:
+        width = 30
+        filled = int(width * done / max(total, 1))
+        bar = "#" * filled + "-" * (width - filled)
+        line = f"[{bar}] {done}/{total} {time.monotonic() - self.start:6.1f}s {what}"
+        if self.tty:
+            sys.stderr.write("\r" + line.ljust(90))
+            if what == "done":
+                sys.stderr.write("\n")
+        else:
+            key = what.split(" trial")[0]
+            if key != self.last or what == "done":
+                sys.stderr.write(line + "\n")
+            self.last = key
+        sys.stderr.flush()
+
+
+def _load(args: argparse.Namespace):
+    import yaml
+
+    from sim.experiment import ExperimentConfig
+
+    data = {}
+    if args.config is not None:
+        with open(args.config, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{args.config}: expected a mapping at the top level")
+        data = dict(data.get("experiment", data))
+    name = args.path_flag or args.path_name
+    if name is not None:
+        section = dict(data.get("path") or {})
+        if section.get("name", name) != name:
+            section = {}  # a different path than the file's: its parameters do not apply
+        section["name"] = name
+        data["path"] = section
+    if args.profile is not None:
+        data["pilot"] = {**(data.get("pilot") or {}), "profile": args.profile}
+    if args.trials is not None:
+        data["trials"] = args.trials
+    if args.seed is not None:
+        data["seed"] = args.seed
+    if args.conditions:
+        data["conditions"] = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    return ExperimentConfig.from_mapping(data)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the experiment; JSON on stdout, human text on stderr."""
+    from sim.experiment import format_table, run_experiment
+
+    try:
+        cfg = _load(args)
+        cfg.trial_setup()  # feasibility: a clear message before any trial
+    except (ValueError, OSError) as exc:
+        print(f"teleopd experiment: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        started = time.monotonic()
+        experiment = run_experiment(cfg, sweep=args.sweep, progress=_Progress())
+        elapsed = time.monotonic() - started
+        summary = experiment.summary
+        summary["setup"]["wall_s"] = elapsed
+        print(format_table(summary), file=sys.stderr)
+        print(f"wall time {elapsed:.1f} s", file=sys.stderr)
+        if args.plot is not None:
+            from sim import plots
+
+            args.plot.mkdir(parents=True, exist_ok=True)
+            written = [
+                plots.plot_jse_per_trial(summary, args.plot),
+                plots.plot_time_series(experiment, args.plot),
+                plots.plot_pareto(summary, args.plot),
+            ]
+            print("figures: " + ", ".join(str(p) for p in written), file=sys.stderr)
+        if args.json:
+            json.dump(summary, sys.stdout, indent=1, allow_nan=False)
+            sys.stdout.write("\n")
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except (RuntimeError, ValueError) as exc:
+        print(f"teleopd experiment: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK

@@ -1,0 +1,394 @@
+"""The paper's closed-loop experiment and its extensions: trials, sweeps, summary JSON, verdict.
+
+``ExperimentConfig.from_mapping(yaml_dict)`` validates one table of ranges
+(unknown keys are errors). ``run_experiment(cfg, sweep=..., progress=...)``
+flies ``trials`` seeded trials of every condition (trial i uses seed
+``seed + i`` for pilot and engine alike, so conditions are paired), always
+including ``raw``, whose pooled prediction errors give the one JSE alpha every
+condition is scored with (commanded yaw rate and raw stick separately).
+
+Summary (``Experiment.summary``)::
+
+    {"conditions": {name: {"jse_cmd": [...], "jse_stick": [...], "path_rms_m": [...],
+                           "lap_s": [...]}},
+     "intent_change_latency_ticks": {name: {"median": .., "per_trial": [...], "steps": n}},
+     "sweeps": {"lpf": [{"params": {...}, "jse_cmd": .., "path_rms_m": .., ...}],
+                "one_euro": [...]},           # only with sweep=True
+     "pareto": {name: {"dominated_by": [...], "front_jse_at_path_rms": ..}},  # with sweep
+     "targets": {...}, "alpha": {"cmd": .., "stick": ..}, "setup": {...}}
+
+``lap_s`` is null for a trial that timed out. Pure computation on a simulated
+clock (no I/O); the CLI lives in ``daemon.commands.experiment``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from intent.config import YAW, EngineConfig
+from intent.metrics import (
+    intent_change_latency_ticks,
+    jse_alpha,
+    path_rms_m,
+    steering_entropy,
+)
+from intent.params import Spec, validate
+from sim.conditions import DEFAULT_ORDER, Condition, condition_from_mapping, resolve_conditions
+from sim.paths import make_path
+from sim.pilot import PROFILES, PilotProfile
+from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
+from vehicle.dynamics import QuadrotorParams
+from vehicle.setpoints import SetpointConfig
+
+_TOP_KEYS: dict[str, Spec] = {
+    "trials": Spec(int, 1, 1000),
+    "seed": Spec(int, 0, 2**31 - 1),
+    "altitude_m": Spec(float, 0.5, 100.0),
+    "timeout_factor": Spec(float, 1.1, 20.0),
+    "latency_min_step": Spec(float, 0.01, 2.0, doc="intended-yaw step that counts (stick units)"),
+}
+_SECTIONS = ("path", "pilot", "engine", "setpoints", "dynamics", "conditions", "condition_defs")
+_SWEEP_KEYS = ("lpf_weight", "one_euro_min_cutoff_hz", "one_euro_beta")
+
+DEFAULT_SWEEP: dict[str, tuple[float, ...]] = {
+    "lpf_weight": (0.1, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95),
+    "one_euro_min_cutoff_hz": (0.1, 0.3, 1.0, 2.0, 5.0),
+    "one_euro_beta": (0.0, 0.5, 1.0),
+}
+#: the engine range the experiment uses: 0.5 m/s is a speed level (stick 0.4 of 11 levels)
+DEFAULT_ENGINE = {"speed_max_m_s": 1.25}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything an experiment run needs; build with ``from_mapping`` (YAML) or directly."""
+
+    path: str = "lemniscate"
+    path_params: Mapping[str, Any] = field(default_factory=dict)
+    pilot: PilotProfile = PROFILES["novice"]
+    pilot_name: str = "novice"
+    engine: EngineConfig = field(default_factory=lambda: EngineConfig(**DEFAULT_ENGINE))
+    setpoints: SetpointConfig = field(default_factory=SetpointConfig)
+    dynamics: QuadrotorParams = field(default_factory=QuadrotorParams)
+    conditions: tuple[Condition, ...] = field(
+        default_factory=lambda: tuple(resolve_conditions(DEFAULT_ORDER))
+    )
+    trials: int = 10
+    seed: int = 0
+    altitude_m: float = 2.0
+    timeout_factor: float = 3.0
+    latency_min_step: float = 0.1
+    sweep: Mapping[str, tuple[float, ...]] = field(default_factory=lambda: dict(DEFAULT_SWEEP))
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any]) -> ExperimentConfig:
+        """Validate a YAML mapping (see ``configs/experiment.yaml``); ValueError names the key."""
+        d = dict(d or {})
+        unknown = sorted(set(d) - set(_TOP_KEYS) - set(_SECTIONS) - {"sweep"})
+        if unknown:
+            allowed = ", ".join(sorted([*_TOP_KEYS, *_SECTIONS, "sweep"]))
+            raise ValueError(f"unknown key experiment.{unknown[0]}: allowed are {allowed}")
+        top = validate(_TOP_KEYS, {k: d[k] for k in _TOP_KEYS if k in d}, "experiment.")
+        kwargs: dict[str, Any] = dict(top)
+        path_section = dict(d.get("path") or {})
+        if path_section:
+            kwargs["path"] = str(path_section.pop("name", "lemniscate"))
+            kwargs["path_params"] = path_section
+            make_path(kwargs["path"], **path_section)  # validate now
+        pilot_section = dict(d.get("pilot") or {})
+        if pilot_section:
+            # start from the novice profile unless the section names another one
+            pilot_section.setdefault("profile", "novice")
+            name = str(pilot_section["profile"])
+            kwargs["pilot"] = PilotProfile.from_mapping(pilot_section)
+            same = PROFILES.get(name) == kwargs["pilot"]
+            kwargs["pilot_name"] = name if same else f"{name}+custom"
+        kwargs["engine"] = EngineConfig.from_mapping({**DEFAULT_ENGINE, **(d.get("engine") or {})})
+        if d.get("setpoints"):
+            kwargs["setpoints"] = SetpointConfig.from_mapping(d["setpoints"])
+        if d.get("dynamics"):
+            kwargs["dynamics"] = QuadrotorParams.from_mapping(d["dynamics"])
+        defs = d.get("condition_defs") or {}
+        for name, spec in defs.items():
+            condition_from_mapping(str(name), spec)
+        names = d.get("conditions") or list(DEFAULT_ORDER) + [
+            n for n in defs if n not in DEFAULT_ORDER
+        ]
+        kwargs["conditions"] = tuple(resolve_conditions(list(names), defs))
+        if d.get("sweep"):
+            sweep = dict(DEFAULT_SWEEP)
+            for key, values in dict(d["sweep"]).items():
+                if key not in _SWEEP_KEYS:
+                    raise ValueError(
+                        f"unknown key experiment.sweep.{key}: allowed are {', '.join(_SWEEP_KEYS)}"
+                    )
+                sweep[key] = tuple(float(v) for v in values)
+            kwargs["sweep"] = sweep
+        return cls(**kwargs)
+
+    def trial_setup(self) -> TrialSetup:
+        """The per-trial setup (path built, feasibility checked)."""
+        setup = TrialSetup(
+            path=make_path(self.path, **self.path_params),
+            pilot=self.pilot,
+            engine=self.engine,
+            setpoint=self.setpoints,
+            dynamics=self.dynamics,
+            altitude_m=self.altitude_m,
+            timeout_factor=self.timeout_factor,
+        )
+        check_feasible(setup)
+        return setup
+
+    def sweep_conditions(self) -> dict[str, list[Condition]]:
+        """The LPF and 1€ settings of ``--sweep`` as conditions."""
+        lpf = [
+            Condition(f"lpf_w{w:g}", "filter", "lpf", {"weight": w})
+            for w in self.sweep["lpf_weight"]
+        ]
+        euro = [
+            Condition(
+                f"one_euro_f{f:g}_b{b:g}", "filter", "one_euro", {"min_cutoff_hz": f, "beta": b}
+            )
+            for f in self.sweep["one_euro_min_cutoff_hz"]
+            for b in self.sweep["one_euro_beta"]
+        ]
+        return {"lpf": lpf, "one_euro": euro}
+
+
+ProgressFn = Callable[[int, int, str], None]
+
+
+@dataclass
+class Experiment:
+    """Raw trial results of one run and the summary built from them."""
+
+    config: ExperimentConfig
+    results: dict[str, list[TrialResult]]
+    sweep_results: dict[str, list[tuple[Condition, list[TrialResult]]]]
+    summary: dict[str, Any]
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _trial_metrics(r: TrialResult, alpha_cmd: float, alpha_stick: float) -> dict[str, Any]:
+    return {
+        "jse_cmd": steering_entropy(r.cmd_yaw_rate_rad_s, r.dt_s, alpha_cmd),
+        "jse_stick": steering_entropy(r.stick[:, YAW], r.dt_s, alpha_stick),
+        "path_rms_m": path_rms_m(r.distance_m),
+        "lap_s": _finite_or_none(r.lap_s),
+    }
+
+
+def _latency(results: list[TrialResult], min_step: float) -> dict[str, Any]:
+    per_trial = []
+    all_steps = []
+    for r in results:
+        lat = intent_change_latency_ticks(r.intended_yaw, r.selected[:, YAW], min_step)
+        all_steps.append(lat)
+        per_trial.append(float(np.median(lat)) if lat.size else None)
+    pooled = np.concatenate(all_steps) if all_steps else np.zeros(0)
+    return {
+        "median": float(np.median(pooled)) if pooled.size else None,
+        "per_trial": per_trial,
+        "steps": int(pooled.size),
+    }
+
+
+def pareto_front(points: list[tuple[float, float]]) -> list[int]:
+    """Indices of the non-dominated points of (path_rms, jse) pairs (both lower-is-better)."""
+    front = []
+    for i, (x, y) in enumerate(points):
+        dominated = any(
+            (x2 <= x and y2 <= y) and (x2 < x or y2 < y)
+            for j, (x2, y2) in enumerate(points)
+            if j != i
+        )
+        if not dominated:
+            front.append(i)
+    return sorted(front, key=lambda i: points[i][0])
+
+
+def _judge(
+    summary_conditions: dict[str, Any], sweeps: dict[str, list[dict[str, Any]]]
+) -> dict[str, Any]:
+    """Per condition: the sweep settings that dominate it, and the front's JSE at its path error."""
+    settings = [(fam, s) for fam, rows in sweeps.items() for s in rows]
+    out = {}
+    for name, c in summary_conditions.items():
+        rms = float(np.mean(c["path_rms_m"]))
+        jse = float(np.mean(c["jse_cmd"]))
+        dominated_by = [
+            {
+                "filter": fam,
+                "params": s["params"],
+                "jse_cmd": s["jse_cmd"],
+                "path_rms_m": s["path_rms_m"],
+            }
+            for fam, s in settings
+            if s["jse_cmd"] < jse and s["path_rms_m"] < rms
+        ]
+        at_or_below = [s["jse_cmd"] for _, s in settings if s["path_rms_m"] <= rms]
+        front_jse = min(at_or_below) if at_or_below else None
+        out[name] = {
+            "mean_jse_cmd": jse,
+            "mean_path_rms_m": rms,
+            "dominated_by": dominated_by,
+            "front_jse_at_path_rms": front_jse,
+            "below_front_by": None
+            if front_jse is None
+            else (front_jse - jse) / max(front_jse, 1e-12),
+        }
+    return out
+
+
+def _targets(summary: dict[str, Any], name: str = "adaptive") -> dict[str, Any] | None:
+    conds = summary["conditions"]
+    if name not in conds or "raw" not in conds:
+        return None
+    a, r = conds[name], conds["raw"]
+    wins = sum(1 for x, y in zip(a["jse_cmd"], r["jse_cmd"], strict=True) if x < y)
+    rms_ratio = float(np.mean(a["path_rms_m"]) / max(np.mean(r["path_rms_m"]), 1e-12))
+    lat = summary["intent_change_latency_ticks"]
+    la, lr = lat[name]["median"], lat["raw"]["median"]
+    latency_delta = None if la is None or lr is None else la - lr
+    return {
+        "condition": name,
+        "jse_cmd_wins_vs_raw": wins,
+        "trials": len(a["jse_cmd"]),
+        "path_rms_ratio_vs_raw": rms_ratio,
+        "latency_delta_ticks": latency_delta,
+        "met": bool(
+            wins >= math.ceil(0.9 * len(a["jse_cmd"]))
+            and rms_ratio <= 1.05
+            and latency_delta is not None
+            and latency_delta <= 2
+        ),
+    }
+
+
+def run_experiment(
+    cfg: ExperimentConfig, *, sweep: bool = False, progress: ProgressFn | None = None
+) -> Experiment:
+    """Fly every condition (and the sweeps), score them with one shared alpha, and summarise."""
+    setup = cfg.trial_setup()
+    conditions = list(cfg.conditions)
+    if not any(c.name == "raw" for c in conditions):
+        conditions.insert(0, resolve_conditions(["raw"])[0])  # the JSE baseline is always flown
+    sweep_sets = cfg.sweep_conditions() if sweep else {}
+    total = cfg.trials * (len(conditions) + sum(len(v) for v in sweep_sets.values()))
+    done = 0
+
+    def fly(cond: Condition) -> list[TrialResult]:
+        nonlocal done
+        out = []
+        for i in range(cfg.trials):
+            if progress is not None:
+                progress(done, total, f"{cond.name} trial {i + 1}/{cfg.trials}")
+            out.append(run_trial(setup, cond, cfg.seed + i))
+            done += 1
+        return out
+
+    results = {c.name: fly(c) for c in conditions}
+    sweep_results = {fam: [(c, fly(c)) for c in conds] for fam, conds in sweep_sets.items()}
+    if progress is not None:
+        progress(done, total, "done")
+
+    dt_s = setup.dt_s
+    alpha_cmd = jse_alpha([r.cmd_yaw_rate_rad_s for r in results["raw"]], dt_s)
+    alpha_stick = jse_alpha([r.stick[:, YAW] for r in results["raw"]], dt_s)
+    summary: dict[str, Any] = {"conditions": {}, "intent_change_latency_ticks": {}}
+    for name, rs in results.items():
+        rows = [_trial_metrics(r, alpha_cmd, alpha_stick) for r in rs]
+        summary["conditions"][name] = {k: [row[k] for row in rows] for k in rows[0]}
+        summary["conditions"][name]["completed"] = sum(r.completed for r in rs)
+        summary["intent_change_latency_ticks"][name] = _latency(rs, cfg.latency_min_step)
+    if sweep:
+        summary["sweeps"] = {}
+        for fam, pairs in sweep_results.items():
+            rows = []
+            for cond, rs in pairs:
+                ms = [_trial_metrics(r, alpha_cmd, alpha_stick) for r in rs]
+                laps = [m["lap_s"] for m in ms if m["lap_s"] is not None]
+                lat = _latency(rs, cfg.latency_min_step)
+                rows.append(
+                    {
+                        "params": dict(cond.params),
+                        "jse_cmd": float(np.mean([m["jse_cmd"] for m in ms])),
+                        "jse_stick": float(np.mean([m["jse_stick"] for m in ms])),
+                        "path_rms_m": float(np.mean([m["path_rms_m"] for m in ms])),
+                        "lap_s": float(np.mean(laps)) if laps else None,
+                        "latency_ticks": lat["median"],
+                    }
+                )
+            summary["sweeps"][fam] = rows
+        summary["pareto"] = _judge(summary["conditions"], summary["sweeps"])
+    summary["targets"] = _targets(summary)
+    summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick}
+    summary["setup"] = {
+        "path": cfg.path,
+        "path_length_m": setup.path.length_m,
+        "pilot": cfg.pilot_name,
+        "pilot_speed_m_s": cfg.pilot.speed_m_s,
+        "trials": cfg.trials,
+        "seed": cfg.seed,
+        "rate_hz": cfg.engine.rate_hz,
+        "yaw_rate_max_rad_s": cfg.engine.yaw_rate_max_rad_s,
+        "conditions": {c.name: c.describe() for c in conditions},
+    }
+    return Experiment(cfg, results, sweep_results, summary)
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """A readable mean ± std table of the conditions (and the sweep front), for stderr."""
+    lines = [
+        f"{'condition':<20} {'JSE cmd':>14} {'JSE stick':>14} {'path RMS m':>15} "
+        f"{'lap s':>7} {'latency':>8}"
+    ]
+    for name, c in summary["conditions"].items():
+        laps = [x for x in c["lap_s"] if x is not None]
+        lat = summary["intent_change_latency_ticks"][name]["median"]
+        lines.append(
+            f"{name:<20} {np.mean(c['jse_cmd']):6.3f} ± {np.std(c['jse_cmd']):5.3f} "
+            f"{np.mean(c['jse_stick']):6.3f} ± {np.std(c['jse_stick']):5.3f} "
+            f"{np.mean(c['path_rms_m']):6.3f} ± {np.std(c['path_rms_m']):6.3f} "
+            f"{(np.mean(laps) if laps else float('nan')):7.2f} "
+            f"{(lat if lat is not None else float('nan')):8.1f}"
+        )
+    for fam, rows in (summary.get("sweeps") or {}).items():
+        points = [(r["path_rms_m"], r["jse_cmd"]) for r in rows]
+        lines.append(f"-- {fam} sweep: Pareto front (path RMS m, JSE cmd) --")
+        for i in pareto_front(points):
+            params = ", ".join(f"{k}={v:g}" for k, v in rows[i]["params"].items())
+            lines.append(f"   {params:<34} {rows[i]['path_rms_m']:.3f} m  {rows[i]['jse_cmd']:.3f}")
+    t = summary.get("targets")
+    if t:
+        lines.append(
+            f"target ({t['condition']} vs raw): JSE lower in "
+            f"{t['jse_cmd_wins_vs_raw']}/{t['trials']}, "
+            f"path RMS x{t['path_rms_ratio_vs_raw']:.3f}, latency "
+            f"{t['latency_delta_ticks']:+} ticks -> {'MET' if t['met'] else 'NOT met'}"
+        )
+    for name, p in (summary.get("pareto") or {}).items():
+        if name in ("adaptive", "adaptive_literal", "prior_only"):
+            below = p["below_front_by"]
+            lines.append(
+                f"{name}: dominated by {len(p['dominated_by'])} filter settings; front JSE at its "
+                f"path error {p['front_jse_at_path_rms']}, "
+                f"{'below' if below is not None and below > 0 else 'not below'} the front"
+                + (f" by {below:.1%}" if below is not None else "")
+            )
+    return "\n".join(lines)
+
+
+def replace_config(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
+    """``dataclasses.replace`` for the CLI's flag overrides."""
+    return dataclasses.replace(cfg, **changes)

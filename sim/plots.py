@@ -1,0 +1,176 @@
+"""Figures of the experiment and the replay (matplotlib, Agg backend, PNG files).
+
+- ``fig4_jse_per_trial.png``: the paper's Fig. 4, JSE of the commanded yaw rate
+  (and of the raw stick) per trial per condition.
+- ``fig2_time_series.png``: the paper's Fig. 2 for one trial of ``adaptive``:
+  odometry against the path (raw, LPF, adaptive), and over time the raw input,
+  the LPF (0.9) of that same input, the belief's mean with its bounds and the
+  selected input.
+- ``pareto.png``: the filters' sweep in the (path RMS, JSE) plane with their
+  Pareto front and every condition's mean.
+- ``replay_<name>.png``: a replayed log's input, LPF, belief and selection,
+  and JSE per condition.
+
+Import this module only where figures are wanted (it imports matplotlib).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path as FsPath
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from intent.config import YAW  # noqa: E402
+from intent.filters import LowPassFilter  # noqa: E402
+
+_COLOURS = {
+    "raw": "tab:red",
+    "lpf": "tab:green",
+    "one_euro": "tab:olive",
+    "px4_shaping": "tab:brown",
+    "adaptive": "tab:blue",
+    "adaptive_literal": "tab:purple",
+    "prior_only": "tab:cyan",
+}
+
+
+def _colour(name: str, i: int) -> str:
+    return _COLOURS.get(name, f"C{i % 10}")
+
+
+def _lpf(values: np.ndarray, dt_s: float, weight: float = 0.9) -> np.ndarray:
+    f = LowPassFilter(dt_s, weight)
+    return np.array([f(np.array([v]))[0] for v in values])
+
+
+def plot_jse_per_trial(summary: dict[str, Any], out: FsPath) -> FsPath:
+    """The paper's Fig. 4: JSE per trial per condition (commanded and stick)."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, key, title in (
+        (axes[0], "jse_cmd", "JSE of the commanded yaw rate"),
+        (axes[1], "jse_stick", "JSE of the raw stick (pilot workload)"),
+    ):
+        for i, (name, c) in enumerate(summary["conditions"].items()):
+            trials = np.arange(1, len(c[key]) + 1)
+            ax.plot(trials, c[key], "o-", color=_colour(name, i), label=name, ms=4, lw=1)
+        ax.set_xlabel("trial")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("steering entropy (α from raw)")
+    axes[1].legend(fontsize=8, loc="best")
+    setup = summary.get("setup", {})
+    fig.suptitle(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: JSE per trial")
+    fig.tight_layout()
+    path = out / "fig4_jse_per_trial.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_time_series(experiment: Any, out: FsPath, condition: str = "adaptive") -> FsPath:
+    """The paper's Fig. 2: odometry and, over time, raw, LPF, belief mean ± bounds, selected."""
+    results = experiment.results
+    name = condition if condition in results else next(iter(results))
+    r = results[name][0]
+    path = experiment.config.trial_setup().path
+    fig, (ax_xy, ax_t) = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [1, 2]})
+    ax_xy.plot(path.points_m[:, 1], path.points_m[:, 0], "k--", lw=1, label="path")
+    for i, other in enumerate(("raw", "lpf", name)):
+        if other in results:
+            p = results[other][0].pos_ned_m
+            ax_xy.plot(p[:, 1], p[:, 0], color=_colour(other, i), lw=1, label=other)
+    ax_xy.set_aspect("equal")
+    ax_xy.set_xlabel("east [m]")
+    ax_xy.set_ylabel("north [m]")
+    ax_xy.legend(fontsize=8)
+    t = np.arange(r.n_ticks) * r.dt_s
+    raw = r.stick[:, YAW]
+    ax_t.fill_between(t, r.belief_lower, r.belief_upper, color="lightblue", label="belief bounds")
+    ax_t.plot(t, raw, color="tab:red", lw=0.8, label="raw input")
+    ax_t.plot(t, _lpf(raw, r.dt_s), color="tab:green", lw=1, label="LPF 0.9 of raw")
+    ax_t.plot(t, r.belief_mean, color="tab:blue", lw=1, label="belief mean")
+    ax_t.plot(t, r.selected[:, YAW], color="k", lw=0.6, label=f"selected ({name})")
+    ax_t.set_xlabel("t [s]")
+    ax_t.set_ylabel("yaw-rate stick [-1, 1]")
+    ax_t.legend(fontsize=8, ncol=3, loc="lower right")
+    ax_t.grid(alpha=0.3)
+    fig.suptitle(f"trial seed {r.seed}: {name}")
+    fig.tight_layout()
+    out_path = out / "fig2_time_series.png"
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path
+
+
+def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
+    """Sweep points and their Pareto fronts in (path RMS, JSE), with every condition's mean."""
+    from sim.experiment import pareto_front
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for fam, marker, colour in (("lpf", "s", "tab:green"), ("one_euro", "^", "tab:olive")):
+        rows = (summary.get("sweeps") or {}).get(fam, [])
+        if not rows:
+            continue
+        pts = [(r["path_rms_m"], r["jse_cmd"]) for r in rows]
+        xs, ys = zip(*pts, strict=True)
+        ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
+        front = pareto_front(pts)
+        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], color=colour, lw=1.5)
+    for i, (name, c) in enumerate(summary["conditions"].items()):
+        x, y = float(np.mean(c["path_rms_m"])), float(np.mean(c["jse_cmd"]))
+        ax.errorbar(
+            x,
+            y,
+            xerr=np.std(c["path_rms_m"]),
+            yerr=np.std(c["jse_cmd"]),
+            fmt="o",
+            color=_colour(name, i),
+            ms=7,
+            capsize=2,
+            label=name,
+        )
+    ax.set_xlabel("path RMS error [m]")
+    ax.set_ylabel("JSE of the commanded yaw rate")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    setup = summary.get("setup", {})
+    ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' front")
+    fig.tight_layout()
+    path = out / "pareto.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_replay(replay: Any, out: FsPath, name: str) -> FsPath:
+    """A replayed log: input, LPF, belief mean ± bounds, adaptive selection; JSE per condition."""
+    fig, (ax_t, ax_j) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 1]})
+    t = replay.t_s - replay.t_s[0]
+    outputs = replay.outputs
+    if "adaptive" in replay.belief:
+        lo, hi, mean = replay.belief["adaptive"]
+        ax_t.fill_between(t, lo, hi, color="lightblue", label="belief bounds")
+        ax_t.plot(t, mean, color="tab:blue", lw=0.8, label="belief mean")
+    ax_t.plot(t, replay.raw, color="tab:red", lw=0.8, label="recorded input")
+    for cname in ("lpf", "adaptive"):
+        if cname in outputs:
+            ax_t.plot(t, outputs[cname], color=_colour(cname, 0), lw=0.8, label=cname)
+    ax_t.set_xlabel("t [s]")
+    ax_t.set_ylabel(f"{replay.column} [-1, 1]")
+    ax_t.legend(fontsize=7, ncol=3)
+    ax_t.grid(alpha=0.3)
+    names = list(replay.summary["conditions"])
+    values = [replay.summary["conditions"][n]["jse"] for n in names]
+    ax_j.barh(names, values, color=[_colour(n, i) for i, n in enumerate(names)])
+    ax_j.set_xlabel("JSE (α from raw)")
+    fig.suptitle(name, fontsize=9)
+    fig.tight_layout()
+    path = out / f"replay_{name}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
