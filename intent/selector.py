@@ -83,23 +83,37 @@ class Selection:
     __hash__ = None  # type: ignore[assignment]
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _checked_floats(raw_action: np.ndarray) -> list[float]:
+    """The three raw stick values as Python floats clipped to [-1, 1]; ValueError if not finite."""
+    if type(raw_action) is np.ndarray and raw_action.dtype is _F64 and raw_action.shape == (3,):
+        vals = raw_action.tolist()
+    else:
+        arr = np.asarray(raw_action, dtype=float)
+        if arr.shape != (3,):
+            raise ValueError(
+                f"raw_action has shape {arr.shape}: expected (3,) = (speed, yaw, climb)"
+            )
+        vals = arr.tolist()
+    a, b, c = vals
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise ValueError(f"raw_action={vals!r} is not allowed: expected finite values in [-1, 1]")
+    return [min(1.0, max(-1.0, a)), min(1.0, max(-1.0, b)), min(1.0, max(-1.0, c))]
+
+
 def checked_raw(raw_action: np.ndarray) -> np.ndarray:
     """The raw action as a fresh (3,) array clipped to [-1, 1]; ValueError if not finite."""
-    u = np.array(raw_action, dtype=float)
-    if u.shape != (3,):
-        raise ValueError(
-            f"raw_action has shape {u.shape}: expected (3,) = (speed, yaw, climb) in stick units"
-        )
-    if not np.isfinite(u).all():
-        raise ValueError(
-            f"raw_action={u.tolist()!r} is not allowed: expected finite values in [-1, 1]"
-        )
-    np.clip(u, -1.0, 1.0, out=u)
-    return u
+    return np.array(_checked_floats(raw_action))
 
 
 class Selector:
-    """Model-free selection over a ``PreparedSet``, full-authority rule first."""
+    """Model-free selection over a ``PreparedSet``, full-authority rule first.
+
+    Scalar Python on the hot path: one argmax per adapted dimension over the
+    available set, whose score terms are cached per prepared set.
+    """
 
     def __init__(self, config: EngineConfig) -> None:
         self.config = config
@@ -109,15 +123,39 @@ class Selector:
         self._inv_two_var = 0.5 / (config.sigma_sel * config.sigma_sel)
         self._full = tuple(1.0 - self.library.half_step(d) for d in range(3))
         self._half = tuple(self.library.half_step(d) for d in range(3))
+        self._grid = tuple(g.tolist() for g in self.library.grids)
+        self._mid = tuple((len(g) - 1) // 2 for g in self._grid)
+        self._scale = self.library.scale.tolist()
+        self._band = config.centre_band
+        self._cached: PreparedSet | None = None
+        self._terms: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
     def authority_value(self, dim: int, u: float) -> float | None:
         """What the full-authority rule imposes on dimension ``dim`` at stick ``u``, or None."""
         a = abs(u)
         if a >= self._full[dim]:
             return math.copysign(1.0, u)
-        if a < self._half[dim] or a <= self.config.centre_band:
+        if a < self._half[dim] or a <= self._band:
             return 0.0
         return None
+
+    def _nearest_levels(self, u: list[float]) -> list[float]:
+        out = []
+        for d in range(3):
+            mid = self._mid[d]
+            out.append(self._grid[d][int(round(u[d] * mid)) + mid] if mid else 0.0)
+        return out
+
+    def _score_terms(self, prepared: PreparedSet) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        # log b(c) - k (u - c)^2 = [log b(c) - k c^2] + u [2 k c] - k u^2; the last term is common
+        if prepared is not self._cached:
+            k = self._inv_two_var
+            self._terms = tuple(
+                (lb - k * v * v, 2.0 * k * v)
+                for v, lb in zip(prepared.values, prepared.log_belief, strict=True)
+            )
+            self._cached = prepared
+        return self._terms
 
     def select(self, prepared: PreparedSet, raw_action: np.ndarray) -> Selection:
         """The primitive for ``raw_action`` from the available set ``prepared``."""
@@ -125,27 +163,31 @@ class Selector:
             raise ValueError(
                 f"prepared set adapts dimensions {prepared.dims}, this selector {self._adapted}"
             )
-        u = checked_raw(raw_action)
-        out = self.library.nearest(u)
+        u = _checked_floats(raw_action)
+        out = self._nearest_levels(u)
         ruled = False
+        terms = None if self._nearest else self._score_terms(prepared)
         for i, d in enumerate(self._adapted):
-            ud = float(u[d])
+            ud = u[d]
             forced = self.authority_value(d, ud)
             if forced is not None:
                 out[d] = forced
                 ruled = True
                 continue
             values = prepared.values[i]
-            if self._nearest:
-                j = int(np.argmin(np.abs(values - ud)))
+            if terms is None:
+                j = int(np.abs(values - ud).argmin())
             else:
-                diff = values - ud
-                j = int(np.argmax(prepared.log_belief[i] - diff * diff * self._inv_two_var))
-            out[d] = values[j]
-        return Selection(out, self.library.to_physical(out), True, ruled, prepared.tick)
+                base, slope = terms[i]
+                j = int((base + ud * slope).argmax())
+            out[d] = float(values[j])
+        scale = self._scale
+        phys = [out[0] * scale[0], out[1] * scale[1], out[2] * scale[2]]
+        return Selection(np.array(out), np.array(phys), True, ruled, prepared.tick)
 
     def raw(self, raw_action: np.ndarray) -> Selection:
         """The raw fallback: the nearest dense primitive on every dimension, ``assisted=False``."""
-        u = checked_raw(raw_action)
-        out = self.library.nearest(u)
-        return Selection(out, self.library.to_physical(out), False, False, -1)
+        out = self._nearest_levels(_checked_floats(raw_action))
+        scale = self._scale
+        phys = [out[0] * scale[0], out[1] * scale[1], out[2] * scale[2]]
+        return Selection(np.array(out), np.array(phys), False, False, -1)
