@@ -1,0 +1,1 @@
+control: !!python/object/apply:os.system ['true']

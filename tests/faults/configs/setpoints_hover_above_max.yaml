@@ -1,0 +1,25 @@
+# broken on purpose: hover thrust outside [thrust_min, thrust_max]
+control:
+  rate_hz: 50.0
+  deadline_ms: 15.0
+  stall_ms: 200.0
+  input_loss_s: 1.0
+worker:
+  mode: inline
+joystick:
+  device: 0
+  mapping: auto
+  yaw:
+    axis: 0
+    deadzone: 0.05
+log:
+  dir: flightlogs-never-created
+  max_files: 5
+engine: {}
+setpoints:
+  thrust_mode: collective
+  hover_thrust: 0.95
+  thrust_max: 0.9
+link:
+  url: udpout://127.0.0.1:14599
+  connect_timeout_s: 2.0

@@ -1,0 +1,2 @@
+control: {rate_hz: 50
+worker: [
