@@ -1,7 +1,7 @@
 """The daemon's configuration: YAML loaded once into frozen dataclasses, validated from one table.
 
 ``TABLE`` below is the single statement of every daemon key: its type, range or choices,
-default and meaning. The ``engine``, ``setpoint`` and ``link`` sections are handed to
+default and meaning. The ``engine``, ``setpoints`` and ``link`` sections are handed to
 their owners' validators (``EngineConfig.from_mapping``, ``SetpointConfig``,
 ``LinkConfig``), so the whole file is checked before anything connects. Any problem
 raises :class:`ConfigError` (a ``ValueError``) naming the key path, the value and what
@@ -156,8 +156,8 @@ TABLE: dict[str, dict[str, Any]] = {
     "sim": {
         "duration_s": Key("float", 60.0, "length of `teleopd sim` in seconds", 1.0, 86400.0),
         "autopilot": Key("choice", "px4", "flavour of the mock autopilot", choices=("px4", "ardupilot")),
-        "pilot_profile": Key("str", "nominal", "simulated pilot profile (sim/pilot.py)"),
-        "path": Key("str", "lemniscate", "reference path the simulated pilot flies (sim/paths.py)"),
+        "pilot_profile": Key("choice", "expert", "simulated pilot profile (sim/pilot.py)", choices=("expert", "novice", "fatigued")),
+        "path": Key("choice", "lemniscate", "reference path the simulated pilot flies (sim/paths.py)", choices=("lemniscate", "circle", "rounded_square", "slalom")),
         "seed": Key("int", 1, "seed of the simulated pilot", 0, 2**31 - 1),
         "takeoff_alt_m": Key("float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0),
     },
@@ -173,8 +173,8 @@ TABLE: dict[str, dict[str, Any]] = {
 }
 
 # Sections owned by other parts; validated by their own config classes.
-FOREIGN_SECTIONS = ("engine", "setpoint", "link")
-REQUIRED_SECTIONS = ("control", "worker", "joystick", "log", "engine", "setpoint", "link")
+FOREIGN_SECTIONS = ("engine", "setpoints", "link")
+REQUIRED_SECTIONS = ("control", "worker", "joystick", "log", "engine", "setpoints", "link")
 OPTIONAL_SECTIONS = ("sim", "faults")
 
 
@@ -294,7 +294,7 @@ class DaemonConfig:
     sim: SimConfig
     faults: FaultsConfig
     engine: Any
-    setpoint: Any
+    setpoints: Any
     link: Any
     source: str = "<defaults>"
 
@@ -338,7 +338,7 @@ def _foreign(section: str, data: Any) -> Any:
             from intent.config import EngineConfig
 
             return EngineConfig.from_mapping(dict(data))
-        if section == "setpoint":
+        if section == "setpoints":
             from vehicle.setpoints import SetpointConfig
 
             return _from_mapping(SetpointConfig, dict(data))
@@ -349,16 +349,26 @@ def _foreign(section: str, data: Any) -> Any:
         raise
     except (ValueError, TypeError) as exc:
         text = str(exc)
-        raise ConfigError(f"config key {section}: {text}" if section in text else f"config key {section}.{text}") from None
+        if text.startswith(f"{section}.") or text.startswith(f"unknown key '{section}."):
+            raise ConfigError(f"config key {text}") from None
+        raise ConfigError(f"config key {section}.{text}") from None
 
 
 def _from_mapping(cls: type, data: dict[str, Any]) -> Any:
+    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    for key, value in data.items():
+        default = defaults.get(key)
+        numeric = isinstance(default, int | float) and not isinstance(default, bool)
+        if numeric and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise ValueError(f"{key}: value {value!r} is not allowed; expected a number")
+        if isinstance(default, str) and not isinstance(value, str):
+            raise ValueError(f"{key}: value {value!r} is not allowed; expected a string")
     if hasattr(cls, "from_mapping"):
         return cls.from_mapping(data)
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}")
+        raise ValueError(f"{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}")
     return cls(**data)
 
 
@@ -379,9 +389,23 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
     for section, cls in _SECTION_TYPES.items():
         raw = data.get(section, {})
         values[section] = _build(TABLE[section], {} if raw is None and section in OPTIONAL_SECTIONS else raw, section, cls)
+    control = values["control"]
+    if control.deadline_ms >= 1000.0 * control.period_s:
+        raise ConfigError(f"config key control.deadline_ms: value {control.deadline_ms!r} is not allowed; "
+                          f"expected less than one tick period ({1000.0 * control.period_s:g} ms at control.rate_hz="
+                          f"{control.rate_hz:g})")
+    if control.stall_ms <= 1000.0 * control.period_s:
+        raise ConfigError(f"config key control.stall_ms: value {control.stall_ms!r} is not allowed; "
+                          f"expected more than one tick period ({1000.0 * control.period_s:g} ms)")
     for section in FOREIGN_SECTIONS:
         raw = data[section]
-        values[section] = _foreign(section, {} if raw is None else raw)
+        raw = {} if raw is None else raw
+        if section == "engine" and isinstance(raw, Mapping):
+            if "rate_hz" in raw and raw["rate_hz"] != control.rate_hz:
+                raise ConfigError(f"config key engine.rate_hz: value {raw['rate_hz']!r} is not allowed; "
+                                  f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it out)")
+            raw = {**raw, "rate_hz": control.rate_hz}
+        values[section] = _foreign(section, raw)
     return DaemonConfig(**values, source=source)
 
 
@@ -433,3 +457,62 @@ def build_section(section: str, data: Mapping[str, Any] | None = None) -> Any:
     if section not in _SECTION_TYPES:
         raise ConfigError(f"config key {section}: not a daemon section; allowed are {', '.join(_SECTION_TYPES)}")
     return _build(TABLE[section], data or {}, section, _SECTION_TYPES[section])
+
+
+def _foreign_docs() -> dict[str, dict[str, tuple[Any, str]]]:
+    """Defaults and allowed values of the engine, setpoints and link sections, from their owners' tables."""
+    from intent.config import ENGINE_SPECS, EngineConfig
+    from vehicle import link as link_module
+    from vehicle import setpoints as sp_module
+
+    out: dict[str, dict[str, tuple[Any, str]]] = {"engine": {}, "setpoints": {}, "link": {}}
+    for f in dataclasses.fields(EngineConfig):
+        spec = ENGINE_SPECS[f.name]
+        out["engine"][f.name] = (f.default, f"{spec.doc}; {spec.describe()}")
+    for f in dataclasses.fields(sp_module.SetpointConfig):
+        out["setpoints"][f.name] = (f.default, sp_module._CONFIG_RANGES[f.name].describe())
+    for f in dataclasses.fields(link_module.LinkConfig):
+        rng = link_module._LINK_RANGES.get(f.name)
+        out["link"][f.name] = (f.default, rng.describe() if rng else "MAVSDK connection URL")
+    return out
+
+
+def _yaml_scalar(value: Any) -> str:
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def render_default_yaml() -> str:
+    """configs/default.yaml: every key at its default with its meaning and allowed values."""
+    lines = [
+        "# teleopd configuration: every key, at its default, with what it means and what is allowed.",
+        "# Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py and",
+        "# vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).",
+        "# Sections control, worker, joystick, log, engine, setpoints and link are required in every",
+        "# config file (keys inside a section default as below); sim and faults are optional.",
+        "",
+    ]
+
+    def emit(table: Mapping[str, Any], indent: str) -> None:
+        for name, spec in table.items():
+            if isinstance(spec, dict):
+                lines.append(f"{indent}{name}:")
+                emit(spec, indent + "  ")
+                continue
+            lines.append(f"{indent}# {spec.doc}; {spec.describe()}")
+            lines.append(f"{indent}{name}: {_yaml_scalar(spec.default)}")
+
+    foreign = _foreign_docs()
+    order = ("control", "worker", "joystick", "log", "engine", "setpoints", "link", "sim", "faults")
+    for section in order:
+        lines.append(f"{section}:")
+        if section in TABLE:
+            emit(TABLE[section], "  ")
+        else:
+            for name, (default, doc) in foreign[section].items():
+                if section == "engine" and name == "rate_hz":
+                    lines.append("  # rate_hz is taken from control.rate_hz (set it here only to the same value)")
+                    continue
+                lines.append(f"  # {doc}")
+                lines.append(f"  {name}: {_yaml_scalar(default)}")
+        lines.append("")
+    return "\n".join(lines)

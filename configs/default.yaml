@@ -1,0 +1,249 @@
+# teleopd configuration: every key, at its default, with what it means and what is allowed.
+# Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py and
+# vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).
+# Sections control, worker, joystick, log, engine, setpoints and link are required in every
+# config file (keys inside a section default as below); sim and faults are optional.
+
+control:
+  # control tick rate; setpoints are sent once per tick; a finite number in [10, 200]
+  rate_hz: 50.0
+  # the next available set must be ready this long after the tick started, else the tick flies raw (counted); a finite number in [1, 100]
+  deadline_ms: 15.0
+  # the independent watchdog thread commands hover and stops offboard if no tick for this long; a finite number in [20, 5000]
+  stall_ms: 200.0
+  # after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile); a finite number in [0, 30]
+  input_loss_s: 1.0
+  # no heartbeat from the autopilot for this long is link loss (FAILSAFE); a finite number in [0.1, 30]
+  link_loss_s: 1.0
+  # every axis within this of 0 (after shaping) counts as a centred stick for engaging; a finite number in [0, 0.5]
+  centre_tolerance: 0.05
+  # engage offboard without a button press once READY and centred (sim only); true or false
+  auto_engage: false
+  # a tick starting this late is counted as lagging and logged; a finite number in [0.1, 1000]
+  lag_warn_ms: 5.0
+  # SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone); an integer in [0, 99]
+  realtime_priority: 0
+
+worker:
+  # where observe_and_prepare runs: its own process (default), a thread, or inline in the loop; one of 'process', 'thread', 'inline'
+  mode: process
+  # a worker whose answer is this many ticks overdue is considered hung and restarted; an integer in [2, 10000]
+  restart_after_misses: 25
+  # wait this long before starting a replacement worker; a finite number in [0, 30]
+  restart_backoff_s: 0.5
+  # seed of the intent engine (deterministic given the seed); an integer in [0, 2.14748e+09]
+  seed: 0
+
+joystick:
+  # which stick: SDL index, exact name, or SDL GUID; a joystick index (integer >= 0), a name or an SDL GUID string
+  device: 0
+  # auto: SDL GameController mapping if SDL knows the stick, else raw axes; one of 'auto', 'gamecontroller', 'raw'
+  mapping: auto
+  speed:
+    # SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers); an integer in [0, 15]
+    axis: 3
+    # flip the sign after calibration (SDL reports stick-forward as negative); true or false
+    invert: true
+    # PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection; a finite number in [0, 0.5]
+    deadzone: 0.05
+    # PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic; a finite number in [0, 1]
+    expo: 0.0
+  yaw:
+    # SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers); an integer in [0, 15]
+    axis: 0
+    # flip the sign after calibration (SDL reports stick-forward as negative); true or false
+    invert: false
+    # PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection; a finite number in [0, 0.5]
+    deadzone: 0.05
+    # PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic; a finite number in [0, 1]
+    expo: 0.0
+  climb:
+    # SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers); an integer in [0, 15]
+    axis: 1
+    # flip the sign after calibration (SDL reports stick-forward as negative); true or false
+    invert: true
+    # PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection; a finite number in [0, 0.5]
+    deadzone: 0.05
+    # PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic; a finite number in [0, 1]
+    expo: 0.0
+  # hold to engage offboard, hold again to disengage (-1 none); an integer in [-1, 31]
+  engage_button: 0
+  # press to toggle assistance on/off (-1 none); an integer in [-1, 31]
+  assist_button: 1
+  # hold to arm/disarm (-1 = off, the default); an integer in [-1, 31]
+  arm_button: -1
+  # how long the engage button must be held; a finite number in [0, 5]
+  engage_hold_s: 0.5
+  # how long the arm button must be held; a finite number in [0, 5]
+  arm_hold_s: 1.0
+  # JSON file written by `teleopd joysticks --calibrate` (centre and range per axis); a non-empty string or null
+  calibration_file: null
+
+log:
+  # write a flight log (one gzip CSV per flight); true or false
+  enabled: true
+  # directory for flight logs (created 0750; files 0640); a non-empty string
+  dir: flightlogs
+  # rotate to a new file of the same flight past this size; a finite number in [0.01, 4096]
+  max_file_mb: 64.0
+  # keep at most this many log files; the oldest are deleted; an integer in [1, 100000]
+  max_files: 50
+  # flush a complete gzip block every this many ticks (a SIGKILL loses at most one block); an integer in [1, 100000]
+  flush_every_ticks: 50
+
+engine:
+  # rate_hz is taken from control.rate_hz (set it here only to the same value)
+  # arc horizon T_h of a primitive [s]; a finite number in (0, 10]
+  horizon_s: 1.0
+  # sampled poses P per arc; an integer in [2, 100]
+  n_poses: 10
+  # dense primitives N per adapted dimension (odd); an integer in [3, 4001]
+  n_primitives: 101
+  # library levels M of speed when not adapted (odd); an integer in [1, 101]
+  speed_levels: 11
+  # library levels L of climb when not adapted (odd); an integer in [1, 101]
+  climb_levels: 11
+  # speed at full stick [m/s]; a finite number in (0, 30]
+  speed_max_m_s: 1.0
+  # yaw rate at full stick [rad/s]; a finite number in (0, 10]
+  yaw_rate_max_rad_s: 2.0
+  # climb rate of a full-climb arc [m/s]; a finite number in (0, 10]
+  climb_rate_max_m_s: 1.0
+  # adapted dimensions: yaw rate only, or all three; one of 'yaw', 'all'
+  adapt: yaw
+  # how the stick picks a primitive; one of 'posterior', 'nearest'
+  selector: posterior
+  # stick noise of the posterior selector [stick]; a finite number in (0, 2]
+  sigma_sel: 0.05
+  # |u| at or below this selects zero (besides half a grid step); a finite number in [0, 0.5]
+  centre_band: 0.0
+  # window m of past selected primitives; an integer in [1, 200]
+  window: 10
+  # LWPR inputs: signed offsets or the paper's squares; one of 'signed', 'squared'
+  bases: signed
+  # append the candidate's own action as a fourth LWPR input; true or false
+  candidate_input: false
+  # floor of the mean speed in the time basis [stick]; a finite number in (0, 1]
+  speed_floor: 0.05
+  # k: LWPR models in the queue; each lives k ticks; an integer in [1, 100]
+  queue_length: 10
+  # H: ticks of stick input averaged into a hindsight label; an integer in [1, 100]
+  label_delay: 5
+  # width of the hindsight label around the mean stick [stick]; a finite number in (0, 2]
+  sigma_u: 0.05
+  # S: training candidates per tick (stratified draw + own action); an integer in [2, 200]
+  train_samples: 12
+  # init_D of new receptive fields (times identity); a finite number in (0, 1e+06]
+  lwpr_init_d: 25.0
+  # learning rate of the distance metric; a finite number in (0, 1e+06]
+  lwpr_init_alpha: 50.0
+  # initial forgetting factor; a finite number in [0.5, 1]
+  lwpr_init_lambda: 0.95
+  # final forgetting factor; a finite number in [0.5, 1]
+  lwpr_final_lambda: 0.999
+  # forgetting schedule constant; a finite number in [0, 1]
+  lwpr_tau_lambda: 0.99
+  # activation below which a new field is created; a finite number in (0, 1]
+  lwpr_w_gen: 0.2
+  # activation above which overlapping fields are pruned; a finite number in (0, 1]
+  lwpr_w_prune: 1.0
+  # receptive-field cap per queued model; an integer in [1, 10000]
+  lwpr_max_rfs: 200
+  # learn the distance metric; true or false
+  lwpr_update_d: true
+  # cap on the predicted reward's confidence (std); a finite number in (0, 10]
+  conf_cap: 0.5
+  # Boltzmann rationality; 0 = prior only; a finite number in [0, 1000]
+  beta: 8.0
+  # motion prior around the last selection; one of 'gaussian', 'uniform'
+  prior: gaussian
+  # std of the Gaussian motion prior [stick]; a finite number in (0, 2]
+  prior_std: 0.02
+  # floor of the importance weights; a finite number in [0, 1]
+  eps: 0.05
+  # primitives drawn into the available set; 0 = N; an integer in [0, 100000]
+  n_available: 0
+
+setpoints:
+  # one of 'collective', 'climb_rate'
+  thrust_mode: collective
+  # a finite number in [0.05, 0.95]
+  hover_thrust: 0.49
+  # a finite number in [0, 1]
+  thrust_min: 0.1
+  # a finite number in [0, 1]
+  thrust_max: 0.9
+  # a finite number in [0.05, 20]
+  max_roll_rate_rad_s: 3.0
+  # a finite number in [0.05, 20]
+  max_pitch_rate_rad_s: 3.0
+  # a finite number in [0.05, 20]
+  max_yaw_rate_rad_s: 2.5
+  # a finite number in [0.01, 1.2]
+  max_tilt_rad: 0.6108652381980153
+  # a finite number in [0, 30]
+  max_speed_m_s: 5.0
+  # a finite number in [0, 10]
+  max_climb_rate_m_s: 1.0
+  # a finite number in [0.1, 10]
+  climb_rate_up_max_m_s: 2.5
+  # a finite number in [0.1, 10]
+  climb_rate_down_max_m_s: 1.5
+  # a finite number in [0, 50]
+  attitude_p_gain_1_s: 5.0
+  # a finite number in [0, 20]
+  speed_p_gain_1_s: 1.0
+  # a finite number in [0, 20]
+  lateral_speed_p_gain_1_s: 1.0
+  # a finite number in [0, 20]
+  climb_p_gain_1_s: 2.0
+  # a finite number in [0, 10]
+  drag_ff_1_s: 0.2
+
+link:
+  # MAVSDK connection URL
+  url: udpin://0.0.0.0:14540
+  # a finite number in [0.1, 600]
+  connect_timeout_s: 10.0
+  # a finite number in [0.2, 30]
+  heartbeat_timeout_s: 1.2
+  # a finite number in [0.05, 30]
+  message_timeout_s: 0.5
+  # a finite number in [1, 250]
+  telemetry_rate_hz: 50.0
+  # a finite number in [0.2, 50]
+  status_rate_hz: 5.0
+  # a finite number in [0.5, 600]
+  reconnect_after_s: 3.0
+  # a finite number in [0.5, 120]
+  command_timeout_s: 10.0
+
+sim:
+  # length of `teleopd sim` in seconds; a finite number in [1, 86400]
+  duration_s: 60.0
+  # flavour of the mock autopilot; one of 'px4', 'ardupilot'
+  autopilot: px4
+  # simulated pilot profile (sim/pilot.py); one of 'expert', 'novice', 'fatigued'
+  pilot_profile: expert
+  # reference path the simulated pilot flies (sim/paths.py); one of 'lemniscate', 'circle', 'rounded_square', 'slalom'
+  path: lemniscate
+  # seed of the simulated pilot; an integer in [0, 2.14748e+09]
+  seed: 1
+  # take-off altitude before offboard is engaged; a finite number in [0.5, 100]
+  takeoff_alt_m: 5.0
+
+faults:
+  # fault hook: the worker sleeps this long per prepare in the delay window; a finite number in [0, 60000]
+  worker_delay_ms: 0.0
+  # fault hook: first tick of the delay window; an integer in [0, 1e+09]
+  worker_delay_from_tick: 0
+  # fault hook: length of the delay window in ticks (0 = off); an integer in [0, 1e+09]
+  worker_delay_ticks: 0
+  # fault hook: the worker raises at this tick (-1 = never); an integer in [-1, 1e+09]
+  worker_crash_at_tick: -1
+  # fault hook: the worker process dies hard (os._exit) at this tick (-1 = never); an integer in [-1, 1e+09]
+  worker_exit_at_tick: -1
+  # fault hook: the event loop blocks at this tick (-1 = never); an integer in [-1, 1e+09]
+  loop_stall_at_tick: -1
+  # fault hook: how long the injected loop stall blocks; a finite number in [0, 60000]
+  loop_stall_ms: 0.0

@@ -1,0 +1,402 @@
+"""The teleopd service: startup, a fixed-rate control loop, shutdown, supervised by an asyncio TaskGroup.
+
+``Service(cfg, link, stick).run(stop)`` owns one flight: it starts the inference
+worker, the flight log and the stall watchdog, then ticks at ``control.rate_hz``:
+
+    stick.poll -> state-machine events -> worker answers -> control_step (select over the
+    prepared set or raw) -> link.send -> worker.submit -> flight-log row -> watchdog kick
+
+Edge actions (start/stop offboard, arm) run as their own tasks so that the setpoint
+stream never waits for an autopilot acknowledgement. ``stop`` is an ``asyncio.Event``
+set by SIGTERM/SIGINT (``install_signal_handlers``; a second SIGINT exits at once with
+130). Shutdown commands hover, stops offboard, flushes and fsyncs the log within
+``SHUTDOWN_BUDGET_S``. ``stats`` holds the counters the CLI summary and the benchmark read.
+
+The stick source is anything with ``poll(now_s) -> StickSample`` and ``close()``
+(``daemon.joystick.JoystickReader``, or the simulated pilot of ``teleopd sim``); the link
+is a ``vehicle.link.VehicleLink`` (connected by the caller or by ``run``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import os
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from daemon.config import DaemonConfig
+from daemon.control import KIND_NONE, PreparedTracker, control_step
+from daemon.flightlog import ENGINE_PREFIX, FlightLog
+from daemon.joystick import StickSample
+from daemon.ratekeeper import RateKeeper
+from daemon.sdnotify import SdNotifier
+from daemon.statemachine import Event, State, StateMachine
+from daemon.watchdog import StallWatchdog
+from daemon.worker import InferenceWorker
+from vehicle.setpoints import hover_setpoint
+
+log = logging.getLogger("teleopd")
+
+SHUTDOWN_BUDGET_S = 1.5
+OFFBOARD_MODES = frozenset({"OFFBOARD", "GUIDED", "GUIDED_NOGPS"})
+
+
+@dataclass
+class Stats:
+    """Counters and per-tick traces for the summary line, the sim summary and the benchmark."""
+
+    ticks: int = 0
+    setpoints_sent: int = 0
+    send_errors: int = 0
+    deadline_misses: int = 0
+    assisted_ticks: int = 0
+    pilot_ticks: int = 0
+    hover_ticks: int = 0
+    lagging_ticks: int = 0
+    watchdog_trips: int = 0
+    state: str = State.DISCONNECTED.value
+    tick_start_s: list[float] = field(default_factory=list)
+    lag_ms: list[float] = field(default_factory=list)
+    sent: list[tuple[float, tuple[float, float, float, float]]] = field(default_factory=list)
+    trace_limit: int = 500_000
+
+    def trace(self, start_s: float, lag_s: float) -> None:
+        """Keep bounded per-tick timing traces."""
+        if len(self.tick_start_s) < self.trace_limit:
+            self.tick_start_s.append(start_s)
+            self.lag_ms.append(lag_s * 1e3)
+
+
+def engine_columns(engine_cfg: Any) -> list[str]:
+    """The flight-log columns of the engine's TickRecord (probed once on a fresh engine)."""
+    from intent.engine import IntentEngine
+
+    engine = IntentEngine(engine_cfg, seed=0)
+    zero = np.zeros(3)
+    record = engine.observe_and_prepare(zero, engine.select(zero))
+    return [ENGINE_PREFIX + k for k in record.as_flat_dict(compute_us=0.0)]
+
+
+class Service:
+    """One flight of the daemon; see the module docstring."""
+
+    def __init__(self, cfg: DaemonConfig, link: Any, stick: Any, *, notifier: SdNotifier | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        from intent.selector import Selector
+
+        self.cfg = cfg
+        self.link = link
+        self.stick = stick
+        self.notifier = notifier or SdNotifier(None)
+        self.clock = clock
+        self.sm = StateMachine()
+        self.stats = Stats()
+        self.selector = Selector(cfg.engine)
+        self.hover = hover_setpoint(cfg.setpoints)
+        period = cfg.control.period_s
+        self.deadline_s = cfg.control.deadline_ms / 1000.0
+        self.worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, period)
+        self.tracker = PreparedTracker(self.deadline_s)
+        self.flightlog: FlightLog | None = None
+        self.watchdog = StallWatchdog(cfg.control.stall_ms / 1000.0, self._on_stall)
+        self.t0_s = clock()
+        self._submitted_tick = -10
+        self._answer_us = 0.0
+        self._input_lost_since: float | None = None
+        self._offboard_started = False
+        self._auto_engaged = False
+        self._actions: set[asyncio.Task] = set()
+        self._tick_events: list[str] = []
+        self._last_watchdog_feed = 0.0
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
+
+    # ------------------------------------------------------------ edges
+    def _on_stall(self, silent_s: float) -> None:
+        """Runs on the watchdog thread: hover, then stop offboard, without the (stalled) loop."""
+        stop = getattr(self.link, "emergency_stop", None)
+        if stop is not None:
+            stop(self.hover)
+
+    def _spawn(self, coro: Any) -> None:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._actions.add(task)
+        task.add_done_callback(self._actions.discard)
+
+    async def _start_offboard(self, initial: Any) -> None:
+        try:
+            await self.link.start_offboard(initial)
+            self._offboard_started = True
+            self.watchdog.armed = True
+            self._tick_events.append("offboard_started")
+        except Exception as exc:  # VehicleError or MAVSDK refusal: give up the claim, log it
+            log.warning("autopilot refused offboard: %s", exc)
+            self._tick_events.append("offboard_refused")
+            self._fire(Event.OFFBOARD_LOST)
+
+    async def _stop_offboard(self) -> None:
+        self.watchdog.armed = False
+        was_started, self._offboard_started = self._offboard_started, False
+        if not was_started:
+            return
+        try:
+            await self.link.send(self.hover)
+            await self.link.stop_offboard()
+            self._tick_events.append("offboard_stopped")
+        except Exception as exc:
+            log.warning("stopping offboard failed: %s", exc)
+
+    async def _toggle_arm(self) -> None:
+        try:
+            tel = self.link.telemetry
+            if not tel.armed:
+                await self.link.arm()
+            elif not tel.in_air:
+                await self.link.disarm()
+        except Exception as exc:
+            log.warning("arm/disarm failed: %s", exc)
+
+    def _fire(self, event: Event) -> None:
+        before = self.sm.mode.state
+        for action in self.sm.fire(event):
+            if action == "start_offboard":
+                self._spawn(self._start_offboard(self.hover))
+            elif action == "stop_offboard":
+                self._spawn(self._stop_offboard())
+            elif action == "release":
+                self.watchdog.armed = False
+                self._offboard_started = False
+        after = self.sm.mode.state
+        if after is not before:
+            self._tick_events.append(f"{before.value}->{after.value}")
+            log.info("state %s -> %s (%s)", before.value, after.value, event.value)
+            self.notifier.status(f"{after.value}")
+
+    # ------------------------------------------------------------ per tick
+    def _events(self, sample: StickSample, tel: Any, now_s: float) -> None:
+        cfg = self.cfg.control
+        mode = self.sm.mode
+        link_ok = bool(getattr(tel, "connected", False)) and getattr(tel, "heartbeat_age_s", 0.0) <= cfg.link_loss_s
+        if getattr(tel, "rebooted", False):
+            self._fire(Event.VEHICLE_REBOOT)
+        if not link_ok:
+            self._fire(Event.LINK_LOST if mode.state is not State.DISCONNECTED else Event.NOT_READY)
+        else:
+            self._fire(Event.LINK_UP)
+        ready = link_ok and bool(getattr(tel, "armed", False)) and sample.usable
+        self._fire(Event.READY if ready else Event.NOT_READY)
+        if self._offboard_started and self.sm.mode.offboard and link_ok:
+            flight_mode = str(getattr(tel, "flight_mode", "")).upper()
+            if flight_mode and flight_mode not in OFFBOARD_MODES:
+                self._tick_events.append(f"autopilot_left_offboard:{flight_mode}")
+                self._fire(Event.OFFBOARD_LOST)
+        for ev in sample.events:
+            self._tick_events.append(ev)
+            if ev == "engage":
+                if self.sm.mode.flying_pilot:
+                    self._fire(Event.DISENGAGE)
+                elif sample.usable and sample.centred:
+                    self._fire(Event.ENGAGE)
+            elif ev == "assist_toggle":
+                self._fire(Event.ASSIST_TOGGLE)
+            elif ev == "arm":
+                self._spawn(self._toggle_arm())
+        if (cfg.auto_engage and not self._auto_engaged and self.sm.mode.state is State.READY
+                and sample.usable and sample.centred):
+            self._auto_engaged = True
+            self._fire(Event.ENGAGE)
+        mode = self.sm.mode
+        if mode.flying_pilot and not sample.connected:
+            self._fire(Event.INPUT_LOST)
+            self._input_lost_since = now_s
+        if not sample.connected and self._input_lost_since is None and mode.hovering:
+            self._input_lost_since = now_s
+        if sample.connected and sample.usable:
+            self._input_lost_since = None
+        if (self.sm.mode.hovering and self._input_lost_since is not None
+                and now_s - self._input_lost_since >= cfg.input_loss_s):
+            self._fire(Event.INPUT_TIMEOUT)
+
+    def _worker_step(self, now_s: float) -> None:
+        for answer in self.worker.poll(now_s, self.deadline_s):
+            self.tracker.offer(answer)
+            self._answer_us = answer.compute_us
+        for ev in self.worker.take_events():
+            self._tick_events.append(ev)
+            self._fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
+            if ev == "worker_fault":
+                self.tracker.reset()
+
+    async def _tick(self, tick: int, start_s: float, lag_s: float) -> None:
+        faults = self.cfg.faults
+        if tick == faults.loop_stall_at_tick and faults.loop_stall_ms > 0:
+            time.sleep(faults.loop_stall_ms / 1000.0)  # fault hook: a blocking call inside the loop
+        if self.watchdog.acknowledge():
+            self.stats.watchdog_trips += 1
+            self._tick_events.append("watchdog_tripped")
+            self._fire(Event.WATCHDOG_TRIPPED)
+        now_s = self.clock()
+        sample = self.stick.poll(now_s - self.t0_s)
+        tel = self.link.telemetry
+        self._events(sample, tel, now_s)
+        self._worker_step(now_s)
+        mode = self.sm.mode
+        prepared, miss = None, False
+        if mode.assisted:
+            prepared, miss = self.tracker.for_tick(tick, self._submitted_tick == tick - 1, self.worker.busy)
+        state = tel.state
+        out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
+        sent = False
+        if out.setpoint is not None and self.sm.mode.offboard:
+            try:
+                await self.link.send(out.setpoint)
+                sent = True
+                self.stats.setpoints_sent += 1
+                if len(self.stats.sent) < self.stats.trace_limit:
+                    self.stats.sent.append((now_s, out.setpoint.as_tuple()))
+            except Exception as exc:
+                self.stats.send_errors += 1
+                self._tick_events.append(f"send_error:{type(exc).__name__}")
+        sent_s = self.clock()
+        if mode.flying_pilot and out.selection is not None:
+            if self.worker.submit(tick, out.raw, out.selection, sent_s):
+                self._submitted_tick = tick
+        st = self.stats
+        st.ticks += 1
+        st.deadline_misses += int(miss)
+        st.assisted_ticks += int(out.assisted)
+        st.pilot_ticks += int(mode.flying_pilot)
+        st.hover_ticks += int(mode.hovering)
+        st.state = self.sm.mode.state.value
+        st.trace(start_s, lag_s)
+        healthy = lag_s < self.cfg.control.stall_ms / 1000.0
+        if healthy and now_s - self._last_watchdog_feed >= 0.1:
+            self.notifier.watchdog()
+            self._last_watchdog_feed = now_s
+        self.watchdog.kick()
+        self._log_row(tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared)
+
+    def _log_row(self, tick, start_s, lag_s, compute_s, sample, out, miss, sent, state, tel, prepared) -> None:
+        mode = self.sm.mode
+        sp = out.setpoint if sent else None
+        sel = out.selection
+        row: dict[str, Any] = {
+            "t_s": start_s - self.t0_s, "tick": tick, "wall_time_s": time.time(), "lag_ms": lag_s * 1e3,
+            "tick_compute_ms": compute_s * 1e3, "state": mode.state.value, "assist_on": mode.assist,
+            "assisted": out.assisted, "deadline_miss": miss, "worker_restarts": self.worker.restarts,
+            "stick_connected": sample.connected, "stick_usable": sample.usable,
+            "stick_speed": sample.stick[0], "stick_yaw": sample.stick[1], "stick_climb": sample.stick[2],
+            "sp_kind": out.kind if sent else KIND_NONE,
+            "flight_mode": getattr(tel, "flight_mode", ""), "armed": bool(getattr(tel, "armed", False)),
+            "link_ok": bool(getattr(tel, "connected", False)), "infer_us": self._answer_us,
+            "events": "|".join(self._tick_events + list(out.events)),
+            "veh_roll_rad": state.roll_rad, "veh_pitch_rad": state.pitch_rad, "veh_yaw_rad": state.yaw_rad,
+            "veh_n_m": state.pos_ned_m[0], "veh_e_m": state.pos_ned_m[1], "veh_d_m": state.pos_ned_m[2],
+            "veh_vn_m_s": state.vel_ned_m_s[0], "veh_ve_m_s": state.vel_ned_m_s[1],
+            "veh_vd_m_s": state.vel_ned_m_s[2],
+        }
+        if sel is not None:
+            row.update(sel_speed=float(sel.stick[0]), sel_yaw=float(sel.stick[1]), sel_climb=float(sel.stick[2]),
+                       act_speed_m_s=float(sel.action[0]), act_yaw_rate_rad_s=float(sel.action[1]),
+                       act_climb=float(sel.action[2]))
+        if sp is not None:
+            row.update(sp_roll_rate_rad_s=sp.roll_rate_rad_s, sp_pitch_rate_rad_s=sp.pitch_rate_rad_s,
+                       sp_yaw_rate_rad_s=sp.yaw_rate_rad_s, sp_thrust=sp.thrust, sp_events="|".join(out.events))
+        self._tick_events = []
+        for listener in self.listeners:
+            listener(row)
+        if self.flightlog is not None:
+            row["log_degraded"] = self.flightlog.degraded
+            self.flightlog.append(row)
+
+    # ------------------------------------------------------------ lifecycle
+    def _set_realtime(self) -> None:
+        prio = self.cfg.control.realtime_priority
+        if prio > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            except (OSError, AttributeError) as exc:
+                log.info("real-time scheduling not allowed (%s); running SCHED_OTHER", exc)
+
+    async def _control_loop(self, stop: asyncio.Event) -> None:
+        rk = RateKeeper(self.cfg.control.rate_hz, self.cfg.control.lag_warn_ms / 1000.0, self.clock)
+        self.notifier.ready(f"{self.sm.mode.state.value}")
+        while not stop.is_set():
+            lag_s = await rk.wait()
+            await self._tick(rk.tick, rk.scheduled_s + lag_s, lag_s)
+        self.stats.lagging_ticks = rk.lagging_ticks
+
+    async def run(self, stop: asyncio.Event) -> Stats:
+        """Run until ``stop`` is set, then shut down cleanly; returns the counters."""
+        self._set_realtime()
+        if self.cfg.log.enabled:
+            self.flightlog = FlightLog(self.cfg.log, extra_columns=engine_columns(self.cfg.engine))
+        self.worker.start()
+        self.watchdog.start()
+        try:
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(self._control_loop(stop), name="control-loop")
+        finally:
+            await self.shutdown()
+        return self.stats
+
+    async def shutdown(self) -> None:
+        """SHUTDOWN: hover, stop offboard, stop the worker, flush and fsync the log (bounded time)."""
+        self.notifier.stopping()
+        self._fire(Event.SHUTDOWN)
+        pending = list(self._actions)
+        if pending:
+            with contextlib.suppress(asyncio.TimeoutError, TimeoutError):
+                await asyncio.wait_for(asyncio.gather(*pending, return_exceptions=True), SHUTDOWN_BUDGET_S)
+        self.watchdog.stop()
+        self.worker.stop()
+        self.stick.close()
+        if self.flightlog is not None:
+            self.flightlog.close()
+
+
+def install_signal_handlers(stop: asyncio.Event) -> Callable[[], None]:
+    """SIGTERM/SIGINT set ``stop``; a second SIGINT exits immediately with 130. Returns an uninstaller."""
+    loop = asyncio.get_running_loop()
+    count = {"int": 0}
+
+    def on_term() -> None:
+        stop.set()
+
+    def on_int() -> None:
+        count["int"] += 1
+        if count["int"] > 1:
+            os._exit(130)
+        stop.set()
+
+    loop.add_signal_handler(signal.SIGTERM, on_term)
+    loop.add_signal_handler(signal.SIGINT, on_int)
+
+    def remove() -> None:
+        loop.remove_signal_handler(signal.SIGTERM)
+        loop.remove_signal_handler(signal.SIGINT)
+
+    return remove
+
+
+def percentile(values: list[float], q: float) -> float:
+    """Percentile of a list (0 for an empty list)."""
+    return float(np.percentile(values, q)) if values else 0.0
+
+
+def jitter_ms(starts_s: list[float], period_s: float) -> list[float]:
+    """|actual period - nominal period| per tick, in ms."""
+    d = np.diff(np.asarray(starts_s, dtype=float))
+    return list(np.abs(d - period_s) * 1e3) if d.size else []
+
+
+def finite(x: float) -> float:
+    """Replace a non-finite float by 0 (for summaries)."""
+    return x if math.isfinite(x) else 0.0

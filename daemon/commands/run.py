@@ -1,0 +1,70 @@
+"""`teleopd run --config FILE`: the service against a real vehicle (field or SITL), under systemd or not.
+
+Validates the config first (exit 2, nothing connects), opens the joystick and the MAVSDK
+link, then runs the control loop until SIGTERM/SIGINT (exit 0) or a runtime failure
+(exit 1, so systemd's Restart=on-failure restarts it). A second SIGINT exits with 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments: the config file and the log level."""
+    parser.add_argument("--config", required=True, help="YAML config file (see configs/default.yaml)")
+    parser.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    parser.epilog = "Exit codes: 0 stopped by a signal, 1 runtime failure, 2 bad config, 130 second SIGINT."
+
+
+async def _serve(cfg, environ) -> int:
+    import asyncio
+
+    from daemon.app import Service, install_signal_handlers
+    from daemon.joystick import JoystickReader
+    from daemon.sdnotify import SdNotifier
+    from vehicle.link import VehicleError, VehicleLink
+
+    stop = asyncio.Event()
+    remove = install_signal_handlers(stop)
+    notifier = SdNotifier.from_environ(environ)
+    notifier.status("connecting to the autopilot")
+    link = VehicleLink(cfg.link)
+    try:
+        await link.connect()
+    except VehicleError as exc:
+        print(f"teleopd: cannot connect to {cfg.link.url}: {exc.reason}", file=sys.stderr)
+        return 1
+    try:
+        stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+        service = Service(cfg, link, stick, notifier=notifier)
+        stats = await service.run(stop)
+        print(f"teleopd: stopped after {stats.ticks} ticks, {stats.setpoints_sent} setpoints, "
+              f"{stats.deadline_misses} deadline misses", file=sys.stderr)
+        return 0
+    finally:
+        remove()
+        await link.close()
+        notifier.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the config (exit 2 on error), then serve until stopped."""
+    import asyncio
+    import logging
+    import os
+
+    from daemon.config import ConfigError, load_config
+
+    try:
+        cfg = load_config(args.config)
+    except ConfigError as exc:
+        print(f"teleopd: invalid config: {exc}", file=sys.stderr)
+        return 2
+    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    try:
+        return asyncio.run(_serve(cfg, dict(os.environ)))
+    except ValueError as exc:  # e.g. a bad calibration file
+        print(f"teleopd: {exc}", file=sys.stderr)
+        return 2

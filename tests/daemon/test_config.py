@@ -1,0 +1,141 @@
+"""Config validation: a corpus of broken files, each rejected with exit 2 and its key path; good files load."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from daemon.cli import main
+from daemon.config import REPO_CONFIGS, SIM_CONFIG_PATH, TABLE, Key, load_config, render_default_yaml
+
+BASE = yaml.safe_load(SIM_CONFIG_PATH.read_text())
+
+
+def _keys(table, prefix=""):
+    for name, spec in table.items():
+        if isinstance(spec, dict):
+            yield from _keys(spec, f"{prefix}{name}.")
+        else:
+            yield f"{prefix}{name}", spec
+
+
+def _bad_values(spec: Key):
+    """(label, bad value) pairs: one of the wrong type, one out of range where a range exists."""
+    if spec.kind in ("float", "int"):
+        yield "type", "fast"
+        if spec.lo is not None:
+            yield "range", spec.lo - 1
+        if spec.hi is not None:
+            yield "range", spec.hi + 1
+        if spec.kind == "int":
+            yield "type", 1.5
+    elif spec.kind == "bool":
+        yield "type", "yes please"
+    elif spec.kind == "choice":
+        yield "range", "warp-drive"
+        yield "type", 7
+    elif spec.kind == "device":
+        yield "range", -1
+        yield "type", [1, 2]
+    else:
+        yield "type", 42
+
+
+def _with(path: str, value):
+    data = copy.deepcopy(BASE)
+    node = data
+    *parents, leaf = path.split(".")
+    for p in parents:
+        if node.get(p) is None:
+            node[p] = {}
+        node = node[p]
+    node[leaf] = value
+    return data
+
+
+CORPUS: list[tuple[str, str, str]] = []  # (id, file text, key path that must be named)
+for section, table in TABLE.items():
+    for path, spec in _keys(table, f"{section}."):
+        for label, value in _bad_values(spec):
+            CORPUS.append((f"{path}-{label}-{value!r}", yaml.safe_dump(_with(path, value)), path))
+    CORPUS.append((f"{section}-unknown", yaml.safe_dump(_with(f"{section}.warp_factor", 9)), f"{section}.warp_factor"))
+for path, value in [("engine.beta", -1.0), ("engine.beta", "high"), ("engine.selector", "psychic"),
+                    ("engine.warp", 1), ("engine.rate_hz", 30.0), ("setpoints.hover_thrust", 0.99),
+                    ("setpoints.hover_thrust", "0.5"), ("setpoints.thrust_mode", "turbo"), ("setpoints.warp", 1),
+                    ("link.url", "carrier-pigeon://coop"), ("link.heartbeat_timeout_s", 0.0),
+                    ("link.connect_timeout_s", "soon"), ("link.warp", 1), ("control.deadline_ms", 25.0)]:
+    CORPUS.append((f"{path}-{value!r}", yaml.safe_dump(_with(path, value)), path))
+for section in ("control", "engine", "setpoints", "link", "joystick", "log", "worker"):
+    data = copy.deepcopy(BASE)
+    del data[section]
+    CORPUS.append((f"missing-{section}", yaml.safe_dump(data), section))
+CORPUS += [
+    ("section-not-mapping", yaml.safe_dump({**BASE, "control": [1, 2]}), "control"),
+    ("axis-not-mapping", yaml.safe_dump(_with("joystick.speed", 3)), "joystick.speed"),
+    ("unknown-section", yaml.safe_dump({**BASE, "warp": {}}), "warp"),
+]
+RAW_CORPUS = [
+    ("empty", b"", "empty"),
+    ("yaml-syntax", b"control: {rate_hz: [50\n", "not valid YAML"),
+    ("binary", bytes(range(256)) * 4, "not UTF-8"),
+    ("top-level-list", b"- control\n- engine\n", "top level"),
+    ("tab-indent", b"control:\n\trate_hz: 50\n", "not valid YAML"),
+]
+
+
+def test_corpus_is_large_enough():
+    assert len(CORPUS) + len(RAW_CORPUS) >= 100
+
+
+@pytest.mark.parametrize(("text", "key"), [(t, k) for _, t, k in CORPUS], ids=[i for i, _, _ in CORPUS])
+def test_broken_config_exits_2_naming_the_key(tmp_path, capsys, text, key):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["check-config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert key in err and "invalid config" in err
+
+
+@pytest.mark.parametrize(("data", "needle"), [(d, n) for _, d, n in RAW_CORPUS], ids=[i for i, _, _ in RAW_CORPUS])
+def test_unreadable_files_exit_2(tmp_path, capsys, data, needle):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(data)
+    assert main(["check-config", str(path)]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_missing_file_exits_2(tmp_path, capsys):
+    assert main(["check-config", str(tmp_path / "nope.yaml")]) == 2
+    assert "cannot be read" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["default.yaml", "sim.yaml", "px4-x500.yaml", "ardupilot-copter.yaml"])
+def test_shipped_configs_load(name):
+    cfg = load_config(REPO_CONFIGS / name)
+    assert cfg.engine.rate_hz == cfg.control.rate_hz
+
+
+def test_default_yaml_documents_every_key_and_matches_the_tables():
+    text = (REPO_CONFIGS / "default.yaml").read_text()
+    assert text == render_default_yaml()
+    assert text.count("\n  # ") >= sum(1 for s in TABLE.values() for _ in _keys(s)) - 12
+
+
+def test_check_config_prints_resolved_config(capsys):
+    assert main(["check-config", str(REPO_CONFIGS / "px4-x500.yaml")]) == 0
+    out = yaml.safe_load(capsys.readouterr().out)
+    assert out["setpoints"]["hover_thrust"] == 0.38 and out["control"]["stall_ms"] == 200.0
+    assert out["engine"]["beta"] == 8.0
+
+
+def test_run_rejects_bad_config_before_connecting(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_with("control.rate_hz", 5000)))
+    proc = subprocess.run([sys.executable, "-m", "daemon.cli", "run", "--config", str(bad)],
+                          capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[2])
+    assert proc.returncode == 2 and "control.rate_hz" in proc.stderr
