@@ -6,7 +6,7 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from intent.config import EngineConfig
@@ -42,6 +42,18 @@ def fly(engine, raws):
     return sels, recs
 
 
+def assert_is_raw(selection, u, raw):
+    """The selection is the raw primitive; at an exact tie between two grid points, either one."""
+    expected = raw(u).stick
+    grid = raw.__self__.library.grids[1]
+    dist = np.abs(grid - np.clip(u[1], -1, 1))
+    if np.sort(dist)[1] - dist.min() < 1e-9:
+        assert abs(selection.stick[1] - np.clip(u[1], -1, 1)) <= dist.min() + 1e-12
+        expected = expected.copy()
+        expected[1] = selection.stick[1]
+    np.testing.assert_array_equal(selection.stick, expected)
+
+
 def state_bytes(engine):
     return pickle.dumps(engine.state_dict())
 
@@ -50,19 +62,20 @@ def test_first_selection_is_the_raw_input():
     engine = IntentEngine(CFG, seed=3)
     raw = Selector(CFG).raw
     for u in pilot(5, seed=1):
-        np.testing.assert_array_equal(IntentEngine(CFG, seed=3).select(u).stick, raw(u).stick)
+        assert_is_raw(IntentEngine(CFG, seed=3).select(u), u, raw)
     assert engine.select(np.zeros(3)).assisted
 
 
 @settings(max_examples=10, deadline=None)
 @given(raws=sticks)
+@example(raws=[np.array([0.0, 0.15, 0.0])])  # an exact tie between two grid points
 def test_cold_start_with_uniform_prior_reproduces_raw_input_exactly(raws):
     cfg = dataclasses.replace(FAST, prior="uniform")
     engine = IntentEngine(cfg, seed=0)
     raw = Selector(cfg).raw
     for u in raws[: cfg.label_delay + 1]:  # no label has been learned yet: cold start
         s = engine.select(u)
-        np.testing.assert_array_equal(s.stick, raw(u).stick)
+        assert_is_raw(s, u, raw)
         engine.observe_and_prepare(u, s)
 
 
@@ -72,7 +85,7 @@ def test_prior_only_with_uniform_prior_is_raw_input_for_the_whole_flight():
     raw = Selector(cfg).raw
     for u in pilot(60, seed=2):
         s = engine.select(u)
-        np.testing.assert_array_equal(s.stick, raw(u).stick)
+        assert_is_raw(s, u, raw)
         engine.observe_and_prepare(u, s)
 
 
