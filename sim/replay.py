@@ -1,0 +1,173 @@
+"""Open-loop replay of recorded stick input through every condition (``teleopd replay``).
+
+``read_stick_log(path)`` reads a CSV (or gzip CSV, ``.gz``) with a ``t_s``
+column and stick columns in [-1, 1]: the pilot logs of ``shared/data`` (``roll``,
+``pitch``, ``yaw``) and the daemon's own flight log (``stick_speed``,
+``stick_yaw``, ``stick_climb``) alike. ``replay_log`` resamples the chosen
+column onto the engine's tick by linear interpolation (logs are often 5-10 Hz),
+feeds it as the adapted (yaw) dimension (the other axes from ``stick_speed``
+/ ``stick_climb`` when present, else 0), runs each condition open loop and
+reports, in stick units::
+
+    {"conditions": {name: {"jse": .., "rms_deviation": .., "max_deviation": ..,
+                           "changed_fraction": ..}}, "column": .., "ticks": .., ...}
+
+``jse`` uses one alpha, that of the ``raw`` condition's output;
+``rms_deviation`` / ``max_deviation`` are against the resampled input;
+``changed_fraction`` is the share of ticks where the selection differs from the
+input by more than 10 % of the range (0.2 stick units).
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+
+from intent.config import YAW, EngineConfig
+from intent.metrics import jse_alpha, steering_entropy
+from sim.conditions import Condition
+
+#: 10 % of the stick range [-1, 1]
+CHANGED_THRESHOLD = 0.2
+DEFAULT_COLUMNS = ("stick_yaw", "yaw")
+
+
+def read_stick_log(path: str | FsPath) -> dict[str, np.ndarray]:
+    """All numeric columns of a CSV / CSV.gz log by name; ``t_s`` required and increasing."""
+    path = FsPath(path)
+    raw = path.read_bytes()
+    if raw[:2] == b"\x1f\x8b":
+        raw = gzip.decompress(raw)
+    reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+    try:
+        header = [h.strip() for h in next(reader)]
+    except StopIteration:
+        raise ValueError(f"{path}: empty file") from None
+    if "t_s" not in header:
+        raise ValueError(f"{path}: no t_s column (columns: {', '.join(header)})")
+    rows = [r for r in reader if r and not r[0].startswith("#")]
+    columns: dict[str, np.ndarray] = {}
+    for i, name in enumerate(header):
+        try:
+            columns[name] = np.array([float(r[i]) if r[i] != "" else np.nan for r in rows])
+        except (ValueError, IndexError):
+            continue  # a non-numeric column (mode names, events) is not a stick
+    t = columns["t_s"]
+    if t.size < 2:
+        raise ValueError(f"{path}: needs at least two samples, has {t.size}")
+    if not np.all(np.diff(t) > 0):
+        order = np.argsort(t, kind="stable")
+        keep = np.r_[True, np.diff(t[order]) > 0]
+        columns = {k: v[order][keep] for k, v in columns.items()}
+    return columns
+
+
+def pick_column(columns: dict[str, np.ndarray], column: str | None) -> str:
+    """The stick column to replay: ``column``, else ``stick_yaw``, else ``yaw``."""
+    names = [n for n in columns if n != "t_s"]
+    if column is not None:
+        if column not in columns or column == "t_s":
+            raise ValueError(f"column={column!r} is not in the log: columns are {', '.join(names)}")
+        return column
+    for name in DEFAULT_COLUMNS:
+        if name in columns:
+            return name
+    raise ValueError(
+        f"no stick_yaw or yaw column: choose one with --column from {', '.join(names)}"
+    )
+
+
+def resample(t_s: np.ndarray, values: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation onto a ``dt_s`` grid from the first to the last sample; NaN dropped."""
+    ok = np.isfinite(values)
+    t, v = t_s[ok], values[ok]
+    if t.size < 2:
+        raise ValueError("fewer than two finite samples in the replayed column")
+    grid = np.arange(t[0], t[-1] + 1e-9, dt_s)
+    return grid, np.clip(np.interp(grid, t, v), -1.0, 1.0)
+
+
+@dataclass
+class Replay:
+    """Per-tick input and outputs of one replayed log, and its summary."""
+
+    column: str
+    t_s: np.ndarray
+    raw: np.ndarray  # resampled input (stick units)
+    outputs: dict[str, np.ndarray]  # selected yaw stick per condition
+    belief: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]  # lower, upper, mean
+    summary: dict[str, Any]
+
+
+def replay_log(
+    path: str | FsPath,
+    conditions: list[Condition],
+    engine: EngineConfig,
+    *,
+    column: str | None = None,
+    seed: int = 0,
+    max_seconds: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Replay:
+    """Replay one log through ``conditions`` (``raw`` is added as the JSE baseline if missing)."""
+    columns = read_stick_log(path)
+    name = pick_column(columns, column)
+    dt_s = 1.0 / engine.rate_hz
+    t, yaw = resample(columns["t_s"], columns[name], dt_s)
+    if max_seconds is not None:
+        keep = t <= t[0] + max_seconds
+        t, yaw = t[keep], yaw[keep]
+    actions = np.zeros((t.size, 3))
+    actions[:, YAW] = yaw
+    for dim, other in ((0, "stick_speed"), (2, "stick_climb")):
+        if other in columns and other != name:
+            actions[:, dim] = resample(columns["t_s"], columns[other], dt_s)[1][: t.size]
+    if not any(c.name == "raw" for c in conditions):
+        from sim.conditions import BUILTIN_CONDITIONS
+
+        conditions = [BUILTIN_CONDITIONS["raw"], *conditions]
+    outputs: dict[str, np.ndarray] = {}
+    belief: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for cond in conditions:
+        if progress is not None:
+            progress(cond.name)
+        stepper = cond.start(engine, seed)
+        out = np.empty(t.size)
+        lo, hi, mean = np.empty(t.size), np.empty(t.size), np.empty(t.size)
+        for k in range(t.size):
+            selection, record = stepper.step(actions[k])
+            out[k] = selection.stick[YAW]
+            if record is not None:
+                lo[k] = record.belief_lower[YAW]
+                hi[k] = record.belief_upper[YAW]
+                mean[k] = record.belief_mean[YAW]
+        outputs[cond.name] = out
+        if stepper.engine is not None:
+            belief[cond.name] = (lo, hi, mean)
+    alpha = jse_alpha(outputs["raw"], dt_s)
+    summary: dict[str, Any] = {
+        "log": str(path),
+        "column": name,
+        "ticks": int(t.size),
+        "duration_s": float(t[-1] - t[0]),
+        "rate_hz": engine.rate_hz,
+        "alpha": alpha,
+        "jse_input": steering_entropy(yaw, dt_s, alpha),
+        "conditions": {},
+    }
+    for cname, out in outputs.items():
+        dev = out - yaw
+        summary["conditions"][cname] = {
+            "jse": steering_entropy(out, dt_s, alpha),
+            "rms_deviation": float(np.sqrt(np.mean(dev * dev))),
+            "max_deviation": float(np.max(np.abs(dev))),
+            "changed_fraction": float(np.mean(np.abs(dev) > CHANGED_THRESHOLD)),
+        }
+    return Replay(name, t, yaw, outputs, belief, summary)

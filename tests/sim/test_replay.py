@@ -1,0 +1,81 @@
+"""Replay on synthetic fixture logs: the pilot-log CSV layout and the daemon's gzip flight log."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+
+import numpy as np
+import pytest
+
+from daemon.cli import main
+from intent.config import EngineConfig
+from sim.conditions import resolve_conditions
+from sim.replay import read_stick_log, replay_log, resample
+
+
+def _pilot_csv(path, seconds: float = 6.0, hz: float = 10.0) -> None:
+    rng = np.random.default_rng(7)
+    t = 100.0 + np.arange(0.0, seconds, 1.0 / hz)
+    roll = np.clip(0.6 * np.sin(2 * math.pi * 0.3 * t) + 0.05 * rng.standard_normal(t.size), -1, 1)
+    lines = ["t_s,roll,pitch,yaw,throttle"]
+    lines += [f"{a:.3f},{r:.4f},0.0000,0.0000,0.5000" for a, r in zip(t, roll, strict=True)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _flight_log_gz(path, seconds: float = 4.0, hz: float = 50.0) -> None:
+    t = np.arange(0.0, seconds, 1.0 / hz)
+    yaw = 0.5 * np.sign(np.sin(2 * math.pi * 0.5 * t))
+    rows = ["t_s,stick_speed,stick_yaw,stick_climb,mode"]
+    rows += [f"{a:.4f},0.4,{y:.3f},0.0,ASSISTED" for a, y in zip(t, yaw, strict=True)]
+    path.write_bytes(gzip.compress(("\n".join(rows) + "\n").encode()))
+
+
+def test_resample_is_linear_interpolation_on_the_tick():
+    t, v = resample(np.array([0.0, 0.1, 0.2]), np.array([0.0, 1.0, 0.0]), 0.02)
+    np.testing.assert_allclose(t, np.arange(11) * 0.02, atol=1e-12)
+    np.testing.assert_allclose(v, [0, 0.2, 0.4, 0.6, 0.8, 1.0, 0.8, 0.6, 0.4, 0.2, 0.0], atol=1e-9)
+
+
+def test_replay_of_a_pilot_log_column(tmp_path):
+    log = tmp_path / "pilot.csv"
+    _pilot_csv(log)
+    conds = resolve_conditions(["lpf", "adaptive"])
+    replay = replay_log(log, conds, EngineConfig(), column="roll")
+    s = replay.summary
+    assert s["column"] == "roll" and s["ticks"] == replay.t_s.size
+    assert list(s["conditions"]) == ["raw", "lpf", "adaptive"]  # raw added as the baseline
+    for c in s["conditions"].values():
+        assert all(math.isfinite(v) for v in c.values())
+        assert 0.0 <= c["jse"] <= 1.0 and 0.0 <= c["changed_fraction"] <= 1.0
+        assert c["max_deviation"] >= c["rms_deviation"] >= 0.0
+    # raw is the nearest dense primitive: within half a grid step (0.01) of the input
+    assert s["conditions"]["raw"]["max_deviation"] <= 0.01 + 1e-9
+    assert "adaptive" in replay.belief
+
+
+def test_cli_reads_the_daemons_gzip_flight_log(tmp_path, capsys):
+    log = tmp_path / "flight-0001.csv.gz"
+    _flight_log_gz(log)
+    cols = read_stick_log(log)
+    assert {"t_s", "stick_speed", "stick_yaw", "stick_climb"} <= set(cols)
+    assert "mode" not in cols  # a non-numeric column is skipped
+    code = main(["replay", str(log), "--json", "--conditions", "raw,lpf", "--plot", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["column"] == "stick_yaw"
+    assert set(summary["conditions"]) == {"raw", "lpf"}
+    assert (tmp_path / "replay_flight-0001.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_rejects_a_missing_column(tmp_path, capsys):
+    log = tmp_path / "pilot.csv"
+    _pilot_csv(log)
+    assert main(["replay", str(log), "--column", "rudder", "--conditions", "raw"]) == 2
+    assert "rudder" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="t_s"):
+        bad = tmp_path / "bad.csv"
+        bad.write_text("time,yaw\n0,0\n1,0\n")
+        read_stick_log(bad)
