@@ -71,20 +71,31 @@ class Path:
         return self.curvature_1_m[self._index(s_m)]
 
     def distance_to(self, p_m: np.ndarray) -> np.ndarray | float:
-        """Shortest distance (m) from point(s) ``p_m`` (2,) or (n, 2) to the polyline."""
+        """Shortest distance (m) from point(s) ``p_m`` (2,) or (n, 2) to the polyline.
+
+        The nearest vertex is found with a k-d tree, then the exact distance to
+        its two adjacent segments is taken (exact for a polyline this dense).
+        """
+        from scipy.spatial import cKDTree
+
         p = np.asarray(p_m, dtype=float)
         single = p.ndim == 1
         q = np.atleast_2d(p)[:, :2]
-        a = self.points_m[:-1]
-        ab = self.points_m[1:] - a
-        ab2 = np.einsum("ij,ij->i", ab, ab)
-        out = np.empty(q.shape[0])
-        for start in range(0, q.shape[0], 256):  # bounded memory for long runs
-            chunk = q[start : start + 256]
-            ap = chunk[:, None, :] - a[None, :, :]
-            t = np.clip(np.einsum("kij,ij->ki", ap, ab) / ab2, 0.0, 1.0)
-            d = ap - t[..., None] * ab[None, :, :]
-            out[start : start + 256] = np.sqrt(np.min(np.einsum("kij,kij->ki", d, d), axis=1))
+        tree = self.__dict__.get("_tree")
+        if tree is None:
+            tree = cKDTree(self.points_m)
+            object.__setattr__(self, "_tree", tree)
+        _, nearest = tree.query(q)
+        last = self.points_m.shape[0] - 1
+        best = np.full(q.shape[0], np.inf)
+        for first in (np.maximum(nearest - 1, 0), np.minimum(nearest, last - 1)):
+            a = self.points_m[first]
+            ab = self.points_m[first + 1] - a
+            ap = q - a
+            t = np.clip(np.einsum("ij,ij->i", ap, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+            d = ap - t[:, None] * ab
+            best = np.minimum(best, np.einsum("ij,ij->i", d, d))
+        out = np.sqrt(best)
         return float(out[0]) if single else out
 
     def project(
@@ -96,15 +107,20 @@ class Path:
         the right branch where a path crosses itself (the lemniscate's centre).
         The result is unwrapped: on a closed path it keeps counting past one lap.
         """
-        ds = self.s_m[1]
-        offsets = np.arange(-back_m, ahead_m + ds / 2, ds)
-        s = s_hint_m + offsets
-        pts = self.point_at(s)
-        d2 = np.sum((pts - np.asarray(p_m, dtype=float)[:2]) ** 2, axis=1)
-        best = float(s[int(np.argmin(d2))])
+        ds = float(self.s_m[1])
+        n_seg = self.s_m.size - 1
+        centre = int(round(s_hint_m / ds))
+        steps = np.arange(centre - int(round(back_m / ds)), centre + int(round(ahead_m / ds)) + 1)
+        if self.closed:
+            idx = np.mod(steps, n_seg)
+        else:
+            idx = np.clip(steps, 0, n_seg)
+        d = self.points_m[idx] - np.asarray(p_m, dtype=float)[:2]
+        j = int(np.argmin(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))
+        best = steps[j] * ds
         if not self.closed:
             best = min(max(best, 0.0), self.length_m)
-        return best
+        return float(best)
 
     def start_pose(self) -> tuple[np.ndarray, float]:
         """Start position (2,) and the tangent yaw there."""

@@ -153,6 +153,10 @@ PROFILES: dict[str, PilotProfile] = {
 PROFILE_NAMES = tuple(PROFILES)
 
 
+def _clamp(x: float, lo: float = -1.0, hi: float = 1.0) -> float:
+    return lo if x < lo else hi if x > hi else float(x)
+
+
 def profile(name: str) -> PilotProfile:
     """The named built-in profile (``expert``, ``novice``, ``fatigued``)."""
     if name not in PROFILES:
@@ -219,7 +223,7 @@ class PilotModel:
         eta = (eta + math.pi) % (2.0 * math.pi) - math.pi
         distance = max(float(np.hypot(*los)), 1e-3)
         yaw_rate = p.steering_gain * p.speed_m_s * 2.0 * math.sin(eta) / distance
-        return float(np.clip(yaw_rate / self.yaw_rate_max_rad_s, -1.0, 1.0))
+        return _clamp(yaw_rate / self.yaw_rate_max_rad_s)
 
     def _revise(self, desired: float, t_s: float) -> None:
         """Intermittent revision of the held intention (event-triggered, refractory)."""
@@ -231,7 +235,7 @@ class PilotModel:
         if abs(error) < p.revise_threshold and since < p.max_hold_s:
             return
         gain = math.exp(p.correction_gain_sd * float(self._rng.standard_normal()))
-        self.intended_yaw_stick = float(np.clip(self.intended_yaw_stick + gain * error, -1.0, 1.0))
+        self.intended_yaw_stick = _clamp(self.intended_yaw_stick + gain * error)
         self._last_revision_s = t_s
 
     def stick(self, observation: Any, t_s: float) -> np.ndarray:
@@ -249,13 +253,11 @@ class PilotModel:
             raw_rate = (desired - self._last_desired) / self.dt_s
             self._desired_rate += 0.2 * (raw_rate - self._desired_rate)
         self._last_desired = desired
-        desired = float(np.clip(desired + p.lead_s * self._desired_rate, -1.0, 1.0))
+        desired = _clamp(desired + p.lead_s * self._desired_rate)
         self._revise(desired, t_s)
 
         speed_cmd = min(p.speed_m_s / self.speed_max_m_s, 1.0)
-        climb_cmd = float(
-            np.clip(p.altitude_gain_1_m * (self._altitude_ref_m + seen_pos[2]), -1, 1)
-        )
+        climb_cmd = float(_clamp(p.altitude_gain_1_m * (self._altitude_ref_m + float(seen_pos[2]))))
         command = np.array([speed_cmd, self.intended_yaw_stick, climb_cmd])
 
         # band-limited signal-dependent motor noise on the steering axis

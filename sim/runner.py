@@ -184,7 +184,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
             )
         else:
             belief[k] = selection.stick[YAW]
-        if not state.is_finite():
+        if not math.isfinite(float(state.pos_ned_m.sum()) + state.yaw_rad):
             raise RuntimeError(
                 f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
             )
