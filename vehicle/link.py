@@ -48,6 +48,8 @@ _LINK_RANGES: dict[str, Range] = {
     "reconnect_after_s": Range(0.5, 600.0),
     "command_timeout_s": Range(0.5, 120.0),
 }
+_ARDUPILOT_GUIDED = 4
+_ARDUPILOT_NOT_ARMABLE = ("LAND", "HOLD", "RETURN_TO_LAUNCH")  # MAVSDK's names for LAND, BRAKE, RTL
 _URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
 
 
@@ -515,8 +517,47 @@ class VehicleLink:
             raise _wrap(exc, "offboard is_active") from exc
 
     async def arm(self) -> None:
-        """Arm the motors."""
+        """Arm the motors.
+
+        ArduCopter refuses to arm in LAND and BRAKE, and MAVSDK, seeing LAND, would switch to
+        BRAKE first; so after a landing the link puts ArduCopter back in GUIDED before arming.
+        """
+        if self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE:
+            await self._ardupilot_set_mode(_ARDUPILOT_GUIDED)
+            await self.wait_for(lambda t: t.flight_mode == "OFFBOARD", 3.0, "GUIDED before arming")
         await self._do("arm", self._action.arm)
+
+    async def _ardupilot_set_mode(self, custom_mode: int) -> None:
+        """DO_SET_MODE with an ArduCopter custom mode, through MAVSDK's MAVLink-direct plugin."""
+        import json
+
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
+
+        fields = {
+            "target_system": await self._system.get_system_id(),
+            "target_component": 1,
+            "command": 176,
+            "confirmation": 0,
+            "param1": 1.0,
+            "param2": float(custom_mode),
+            "param3": 0.0,
+            "param4": 0.0,
+            "param5": 0.0,
+            "param6": 0.0,
+            "param7": 0.0,
+        }
+        msg = MavlinkMessage("COMMAND_LONG", 0, 0, fields["target_system"], 1, json.dumps(fields))
+        holder: list = []
+
+        async def call() -> None:
+            holder.append(await self._direct.send_command(msg))
+
+        await self._do("set mode", call)
+        ack = json.loads(holder[0].fields_json or "{}") if holder and holder[0] is not None else {}
+        if ack.get("result") != 0:
+            raise VehicleError(
+                f"set mode {custom_mode} failed: MAV_RESULT {ack.get('result', 'none')}"
+            )
 
     async def disarm(self) -> None:
         """Disarm the motors (refused in the air)."""

@@ -108,10 +108,13 @@ class ArduCopterAutopilot(AutopilotCore):
     def enter_mode(self, mode: str) -> None:
         """Switch mode and capture the hold point."""
         self.capture_hold()
+        changed = mode != self.mode
         self.mode = mode
         self.guided_angle = False
         self.guided_timed_out = False
         self.last_setpoint = None
+        if changed:  # ArduCopter announces a mode change with an immediate HEARTBEAT
+            self.send(self._msg_heartbeat(self.now_s))
 
     # ---------------------------------------------------------------- commands
     def _cmd_set_mode(self, p: list[float]) -> None:
