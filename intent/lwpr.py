@@ -168,16 +168,16 @@ class Layout:
         ("b", "nn"),
         ("hM", "nn"),
         ("mean_x", "n"),
-        ("var_x", "n"),
         ("beta0", "1"),
+        ("var_x", "n"),
         ("U", "nn"),
         ("P", "nn"),
         ("SXresYres", "nn"),
         ("SSXres", "nn"),
+        ("sum_w", "n"),
         ("SSs2", "n"),
         ("SSYres", "n"),
         ("beta", "n"),
-        ("sum_w", "n"),
         ("n_data", "n"),
         ("lam", "n"),
         ("sum_e_cv2", "n"),
@@ -238,6 +238,18 @@ def fresh_row(cfg: LWPRConfig, layout: Layout, n_reg: int) -> np.ndarray:
     return row
 
 
+def _sum_last(x: np.ndarray) -> np.ndarray:
+    """Sum over a short last axis, left to right as the reference's loops do (cheaper than
+    numpy's reduction over a tiny inner axis)."""
+    n = x.shape[-1]
+    if n == 0:
+        return np.zeros(x.shape[:-1])
+    out = x[..., 0].copy() if n == 1 else x[..., 0] + x[..., 1]
+    for i in range(2, n):
+        out += x[..., i]
+    return out
+
+
 class Bank:
     """``B`` independent LWPR sub-models over the same inputs, their RFs packed in one array.
 
@@ -264,10 +276,24 @@ class Bank:
         self._learn_f = self._learn_mask.astype(float)
         self._eye = np.eye(n)
         self._r_index = np.arange(n)
-        col = {
-            name: (sl.start if not self.layout.shapes[name] else sl)
-            for name, sl in self.layout.slices.items()
-        }
+        L = self.layout
+        # column slices of every field, plus adjacent blocks and strided diagonals for the hot path
+        sl = dict(L.slices)
+        sl["mean_x_beta0"] = slice(L.slices["mean_x"].start, L.slices["beta0"].stop)
+        sl["sum_w_SSs2_SSYres"] = slice(L.slices["sum_w"].start, L.slices["SSYres"].stop)
+        for name in ("M", "D", "alpha", "b", "hM"):
+            sl[name + "_diag"] = slice(L.slices[name].start, L.slices[name].stop, n + 1)
+        self._s = sl
+        # with a diagonal metric that stays diagonal, activations need only the diagonal of D
+        self._diag_D = bool(cfg.p["diag_only"]) and bool(
+            np.all(cfg.init_D == np.diag(np.diag(cfg.init_D)))
+        )
+        col = {name: sl.start for name, sl in L.slices.items() if not L.shapes[name]}
+        col.update(
+            lam0=L.slices["lam"].start,
+            n_data0=L.slices["n_data"].start,
+            sum_w0=L.slices["sum_w"].start,
+        )
         self._col = col
 
     # ------------------------------------------------------------------ bookkeeping
@@ -336,227 +362,299 @@ class Bank:
         w = np.where(inside, base * base, 0.0)
         return w, np.where(inside, -0.5 * base, 0.0), np.where(inside, 0.125, 0.0)
 
-    def activations(self, xn: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        """Quadratic forms q (B, m) and a validity mask of the RF slots for normalised input xn."""
+    def activations(self, xn: np.ndarray) -> tuple[np.ndarray, int]:
+        """Quadratic forms q (B, m) of normalised input xn for the first m RF slots (invalid
+        slots hold whatever their stale rows give; callers mask them with ``n_rfs``)."""
         m = int(self.n_rfs.max()) if self.n_models else 0
         rows = self.rows[:, :m]
-        dx = xn - self.layout.view(rows, "c")
-        Ddx = np.einsum("bmij,bmj->bmi", self.layout.view(rows, "D"), dx)
-        q = np.einsum("bmi,bmi->bm", Ddx, dx)
-        valid = np.arange(m) < self.n_rfs[:, None]
-        return q, valid, m
+        n = self.cfg.n_in
+        dx = xn - rows[..., self._s["c"]]
+        D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
+        if self._diag_D:
+            return np.einsum("bmi,bmi->bm", rows[..., self._s["D_diag"]], dx * dx), m
+        return np.einsum("bmi,bmi->bm", np.einsum("bmij,bmj->bmi", D, dx), dx), m
 
     # ------------------------------------------------------------------ update
     def update(self, x: np.ndarray, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
         """Learn one sample (raw x and normalised xn (N,), normalised yn (B,)) in every
         sub-model; returns the reference's update value per sub-model (weighted post-update fits
         of the trustworthy RFs, 0 without any)."""
-        L = self.layout
         # model statistics of the raw input (not used for learning, kept as the reference does)
-        cnt = self.n_data.astype(float)
+        cnt = self.n_data.astype(float)[:, None]
         inv_n1 = 1.0 / (cnt + 1.0)
-        self.mean_x[...] = (self.mean_x * cnt[:, None] + x) * inv_n1[:, None]
+        self.mean_x[...] = (self.mean_x * cnt + x) * inv_n1
         dev = x - self.mean_x
-        self.var_x[...] = (self.var_x * cnt[:, None] + dev * dev) * inv_n1[:, None]
+        self.var_x[...] = (self.var_x * cnt + dev * dev) * inv_n1
         self.n_data += 1
 
-        q, valid, m = self.activations(xn)
-        w_all, dwdq_all, ddwdqdq_all = self._kernel(q)
-        w_all = np.where(valid, w_all, 0.0)
+        q, m = self.activations(xn)
         yp_out = np.zeros(self.n_models)
-        if m:
-            active = w_all > UPDATE_THRESHOLD
-            bi, ri = np.nonzero(active)
-            if bi.size:
-                flat = bi * self.capacity + ri
-                rows_flat = self.rows.reshape(-1, L.width)
-                rec = rows_flat[flat]
-                yp_n, trust = self._update_rows(
-                    rec, xn, yn[bi], w_all[bi, ri], dwdq_all[bi, ri], ddwdqdq_all[bi, ri]
-                )
-                rows_flat[flat] = rec
-                wt = w_all[bi, ri] * trust
-                num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
-                den = np.bincount(bi, weights=wt, minlength=self.n_models)
-                np.divide(num, den, out=yp_out, where=den > 0.0)
+        if m == 0:
+            self._add_or_prune(xn, yn, np.zeros((self.n_models, 0)), 0)
+            return yp_out
+        w_all, dwdq_all, ddwdqdq_all = self._kernel(q)
+        if self.n_rfs.min() < m:
+            w_all *= np.arange(m) < self.n_rfs[:, None]
+        bi, ri = np.nonzero(w_all > UPDATE_THRESHOLD)
+        if bi.size:
+            flat = bi * self.capacity + ri
+            rows_flat = self.rows.reshape(-1, self.layout.width)
+            rec = rows_flat[flat]
+            w = w_all[bi, ri]
+            yp_n, trust = self._update_rows(
+                rec, xn, yn[bi], w, dwdq_all[bi, ri], ddwdqdq_all[bi, ri]
+            )
+            rows_flat[flat] = rec
+            wt = w * trust
+            num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
+            den = np.bincount(bi, weights=wt, minlength=self.n_models)
+            np.divide(num, den, out=yp_out, where=den > 0.0)
         self._add_or_prune(xn, yn, w_all, m)
         return yp_out
 
     def _update_rows(self, rec, xn, y, w, dwdq, ddwdqdq):
         """Update the packed rows ``rec`` (A, F) of the active RFs in place (steps a-e of
         LWPR.md); returns each RF's post-update fit and whether it is trustworthy."""
-        cfg, L, p = self.cfg, self.layout, self.cfg.p
-        n_in = cfg.n_in
+        p, S, C = self.cfg.p, self._s, self._col
+        n_in = self.cfg.n_in
         A = rec.shape[0]
-        ar = np.arange(A)
-        V = lambda name: L.view(rec, name)  # noqa: E731
-        col = self._col
-        n_reg = rec[:, col["n_reg"]].astype(np.int64)
+        n_reg = rec[:, C["n_reg"]].astype(np.int64)
         R = int(n_reg.max())
-        lam = V("lam")
-        n_data = V("n_data")
-        lam0 = lam[:, 0].copy()
-        nd0 = n_data[:, 0].copy()
+        uniform = R == 1 or bool(n_reg.min() == R)
+        lam = rec[:, S["lam"]]
+        n_data = rec[:, S["n_data"]]
+        lam0 = rec[:, C["lam0"]].copy()
+        nd0 = rec[:, C["n_data0"]].copy()
+        if uniform:
+            last = R - 1
+            lam_last = rec[:, C["lam0"] + last].copy()
+            nd_last = rec[:, C["n_data0"] + last]
+        else:
+            ar = np.arange(A)
+            last = n_reg - 1
+            lam_last = lam[ar, last]
+            nd_last = n_data[ar, last]
 
-        # a. weighted means with forgetting
-        swl = V("sum_w")[:, 0] * lam0
+        # a. weighted means with forgetting (mean_x and beta0 are adjacent: one update)
+        swl = rec[:, C["sum_w0"]] * lam0
         inv = 1.0 / (swl + w)
-        mean_x = V("mean_x")
-        mean_x[...] = (swl[:, None] * mean_x + w[:, None] * xn) * inv[:, None]
-        xmz = xn - mean_x
-        var_x = V("var_x")
-        var_x[...] = (swl[:, None] * var_x + w[:, None] * xmz * xmz) * inv[:, None]
-        beta0 = (swl * rec[:, col["beta0"]] + w * y) * inv
-        rec[:, col["beta0"]] = beta0
-        ymz = y - beta0
+        xy = np.empty((A, n_in + 1))
+        xy[:, :n_in] = xn
+        xy[:, n_in] = y
+        mb = rec[:, S["mean_x_beta0"]]
+        mb[...] = (swl[:, None] * mb + w[:, None] * xy) * inv[:, None]
+        xy -= mb
+        xmz = xy[:, :n_in]
+        ymz = xy[:, n_in]
+        var_x = rec[:, S["var_x"]]
+        var_x[...] = (swl[:, None] * var_x + w[:, None] * (xmz * xmz)) * inv[:, None]
+        beta0 = mb[:, n_in]
 
         # b. PLS regression: project with the old U, P
-        U = V("U")[:, :R]
-        P = V("P")[:, :R]
+        U = rec[:, S["U"]].reshape(A, n_in, n_in)[:, :R]
+        P = rec[:, S["P"]].reshape(A, n_in, n_in)[:, :R]
         xres = np.empty((A, R, n_in))
+        xres[:, 0] = xmz
         s_old = np.empty((A, R))
-        xr = xmz
         for r in range(R):
-            xres[:, r] = xr
-            s = np.einsum("ai,ai->a", U[:, r], xr)
-            s_old[:, r] = s
-            xr = xr - P[:, r] * s[:, None]
-        beta = V("beta")[:, :R]
+            s_old[:, r] = np.einsum("ai,ai->a", U[:, r], xres[:, r])
+            if r + 1 < R:
+                xres[:, r + 1] = xres[:, r] - P[:, r] * s_old[:, r, None]
+        beta = rec[:, S["beta"]][:, :R]
         yres = np.cumsum(beta * s_old, axis=1)
-        act_r = self._r_index[:R] < n_reg[:, None]
         lam_r = lam[:, :R]
-        lam_eff = np.where(act_r, lam_r, 1.0)
-        w_eff = w[:, None] * act_r
-        sum_w = V("sum_w")[:, :R]
-        sum_w[...] = sum_w * lam_eff + w_eff
+        if uniform:
+            act_r = None
+            lam_eff = lam_r.copy()
+            w_eff = np.broadcast_to(w[:, None], (A, R))
+        else:
+            act_r = self._r_index[:R] < n_reg[:, None]
+            lam_eff = np.where(act_r, lam_r, 1.0)
+            w_eff = w[:, None] * act_r
+        # sum_w, SSs2, SSYres share the forgetting factor: one block update
+        stats = rec[:, S["sum_w_SSs2_SSYres"]].reshape(A, 3, n_in)[:, :, :R]
         e_cv = ymz[:, None] - yres
         target = np.empty((A, R))
         target[:, 0] = ymz
         target[:, 1:] = e_cv[:, :-1]
-        lam_slow = 0.9 + 0.1 * lam_eff
-        SXY = V("SXresYres")[:, :R]
-        SXY[...] = SXY * lam_slow[..., None] + (w_eff * target)[..., None] * xres
+        wsj = w_eff * s_old
+        incr = np.empty((A, 3, R))
+        incr[:, 0] = w_eff
+        incr[:, 1] = s_old * wsj
+        incr[:, 2] = target * wsj
+        stats[...] = stats * lam_eff[:, None, :] + incr
+        SXY = rec[:, S["SXresYres"]].reshape(A, n_in, n_in)[:, :R]
+        SXY[...] = SXY * (0.9 + 0.1 * lam_eff)[..., None] + (w_eff * target)[..., None] * xres
         unorm2 = np.einsum("ari,ari->ar", SXY, SXY)
         u_ok = unorm2 > 1e-24
-        U[...] = np.where(u_ok[..., None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[..., None], U)
-        wsj = w_eff * s_old
-        SSs2 = V("SSs2")[:, :R]
-        SSs2[...] = lam_eff * SSs2 + s_old * wsj
-        SSY = V("SSYres")[:, :R]
-        SSY[...] = lam_eff * SSY + target * wsj
-        SSX = V("SSXres")[:, :R]
+        if u_ok.all():
+            U[...] = SXY / np.sqrt(unorm2)[..., None]
+        else:
+            U[...] = np.where(
+                u_ok[..., None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[..., None], U
+            )
+        SSX = rec[:, S["SSXres"]].reshape(A, n_in, n_in)[:, :R]
         SSX[...] = lam_eff[..., None] * SSX + wsj[..., None] * xres
+        SSs2 = stats[:, 1]
         inv_s2 = 1.0 / SSs2
-        beta[...] = SSY * inv_s2
+        beta[...] = stats[:, 2] * inv_s2
         P[...] = SSX * inv_s2[..., None]
-        last = n_reg - 1
-        rec[:, col["SSp"]] = lam[ar, last] * rec[:, col["SSp"]] + np.sum(wsj * wsj * inv_s2, axis=1)
+        rec[:, C["SSp"]] = lam_last * rec[:, C["SSp"]] + _sum_last(wsj * wsj * inv_s2)
 
         # project again with the new U, P
         s_new = np.empty((A, R))
         xr = xmz
         for r in range(R):
-            s = np.einsum("ai,ai->a", U[:, r], xr)
-            s_new[:, r] = s
+            s_new[:, r] = np.einsum("ai,ai->a", U[:, r], xr)
             if r + 1 < R:
-                xr = xr - P[:, r] * s[:, None]
-        last_ok = n_data[ar, last] > 2.0 * n_in
-        n_use = n_reg - (~last_ok)
-        use_r = self._r_index[:R] < n_use[:, None]
-        ypred = np.sum(np.where(use_r, beta * s_new, 0.0), axis=1)
-        e_cv_R = e_cv[ar, np.maximum(n_use - 1, 0)]
+                xr = xr - P[:, r] * s_new[:, r, None]
+        last_ok = nd_last > 2.0 * n_in
+        bs = beta * s_new
+        if uniform:
+            ypred = np.where(last_ok, _sum_last(bs), _sum_last(bs[:, : R - 1]))
+            e_cv_R = np.where(last_ok, e_cv[:, R - 1], e_cv[:, max(R - 2, 0)])
+        else:
+            n_use = n_reg - (~last_ok)
+            use_r = self._r_index[:R] < n_use[:, None]
+            ypred = _sum_last(np.where(use_r, bs, 0.0))
+            e_cv_R = e_cv[ar, np.maximum(n_use - 1, 0)]
         e = ymz - ypred
         start = p["metric_start"]
         err_on = nd0 * (1.0 - lam0) > start
-        sum_e2_new = rec[:, col["sum_e2"]] * lam[ar, last] + w * e * e
-        rec[:, col["sum_e2"]] = np.where(err_on, sum_e2_new, rec[:, col["sum_e2"]])
-        sec = V("sum_e_cv2")[:, :R]
-        sec[...] = np.where(err_on[:, None] & act_r, sec * lam_r + w[:, None] * e_cv * e_cv, sec)
-        trust = (rec[:, col["trust"]] > 0.0) | (nd0 > 2.0 * n_in)
-        rec[:, col["trust"]] = trust
-        rec[:, col["err_ready"]] = np.maximum(rec[:, col["err_ready"]], err_on)
+        any_err = bool(err_on.any())
+        if any_err:
+            sum_e2 = rec[:, C["sum_e2"]]
+            sec = rec[:, S["sum_e_cv2"]][:, :R]
+            if err_on.all():
+                rec[:, C["sum_e2"]] = sum_e2 * lam_last + w * e * e
+                upd = sec * lam_r + w[:, None] * e_cv * e_cv
+                sec[...] = upd if act_r is None else np.where(act_r, upd, sec)
+            else:
+                rec[:, C["sum_e2"]] = np.where(err_on, sum_e2 * lam_last + w * e * e, sum_e2)
+                on = err_on[:, None] if act_r is None else err_on[:, None] & act_r
+                sec[...] = np.where(on, sec * lam_r + w[:, None] * e_cv * e_cv, sec)
+            rec[:, C["err_ready"]] = np.maximum(rec[:, C["err_ready"]], err_on)
+        trust = (rec[:, C["trust"]] > 0.0) | (nd0 > 2.0 * n_in)
+        rec[:, C["trust"]] = trust
         yp_n = ypred + beta0
 
         # c. distance metric from the PRESS gradient
-        if p["update_D"] and err_on.any():
+        if p["update_D"] and any_err:
             self._update_metric(
-                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, nd0, err_on, last_ok
+                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, err_on, last_ok
             )
 
         # d. add a PLS direction
-        if n_in > 1:
+        if n_in > 1 and int(n_reg.min()) < n_in:
             self._maybe_add_projection(rec, n_reg)
 
         # e. forgetting schedule over the directions in use (after a possible addition)
-        n_reg = rec[:, col["n_reg"]].astype(np.int64)
-        act_all = self._r_index < n_reg[:, None]
-        n_data[...] = np.where(act_all, n_data * lam + 1.0, n_data)
+        n_reg = rec[:, C["n_reg"]].astype(np.int64)
         tau = p["tau_lambda"]
-        lam[...] = np.where(act_all, tau * lam + p["final_lambda"] * (1.0 - tau), lam)
+        R2 = int(n_reg.max())
+        nd = n_data[:, :R2]
+        lm = lam[:, :R2]
+        if R2 == 1 or n_reg.min() == R2:
+            nd[...] = nd * lm + 1.0
+            lm[...] = tau * lm + p["final_lambda"] * (1.0 - tau)
+        else:
+            act = self._r_index[:R2] < n_reg[:, None]
+            nd[...] = np.where(act, nd * lm + 1.0, nd)
+            lm[...] = np.where(act, tau * lm + p["final_lambda"] * (1.0 - tau), lm)
         return yp_n, trust
 
-    def _update_metric(
-        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, nd0, ok, last_ok
-    ):
+    def _update_metric(self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, ok, last_ok):
         """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning)."""
-        cfg, L, p = self.cfg, self.layout, self.cfg.p
-        n_in = cfg.n_in
+        p, S, C = self.cfg.p, self._s, self._col
+        n_in = self.cfg.n_in
         A = rec.shape[0]
-        ar = np.arange(A)
-        V = lambda name: L.view(rec, name)  # noqa: E731
-        col = self._col
         start = p["metric_start"]
-        dir_ok = V("n_data")[:, :R] * (1.0 - lam0)[:, None] > start  # (A, R)
-        SSs2 = V("SSs2")[:, :R]
+        dir_ok = rec[:, S["n_data"]][:, :R] * (1.0 - lam0)[:, None] > start  # (A, R)
+        SSs2 = rec[:, S["SSs2"]][:, :R]
         Ps = np.where(dir_ok, s / SSs2, 0.0)
         Pse = e[:, None] * Ps
-        h = w * np.sum(np.where(dir_ok, s * s / SSs2, 0.0), axis=1)
-        W = V("sum_w")[:, 0]
-        sec = V("sum_e_cv2")
-        if n_in == 1 or R == 1:
+        h = w * _sum_last(np.where(dir_ok, s * s / SSs2, 0.0))
+        W = rec[:, C["sum_w0"]]
+        sec = rec[:, S["sum_e_cv2"]]
+        if R == 1:
             E = sec[:, 0].copy()
         else:
+            ar = np.arange(A)
             E = np.where(
                 last_ok | (n_reg == 1), sec[ar, n_reg - 1], sec[ar, np.maximum(n_reg - 2, 0)]
             )
-        trans = rec[:, col["sum_e2"]] / (E + 1e-10)
+        trans = rec[:, C["sum_e2"]] / (E + 1e-10)
         trans = trans * trans
         trans = trans * trans  # to the 4th power, as the reference squares twice
-        trans = np.minimum(trans, 1.0) * ok  # RFs not yet collecting errors take no step
-        H = V("H")[:, :R]
-        rr = V("r")[:, :R]
+        trans = np.minimum(trans, 1.0)
+        all_ok = bool(ok.all())
+        if not all_ok:
+            trans = trans * ok  # RFs not yet collecting errors take no step
+        H = rec[:, S["H"]][:, :R]
+        rr = rec[:, S["r"]][:, :R]
         e_cv2 = e_cv * e_cv
-        dJ1dw = (e_cv2 - E / W - np.sum(2.0 * Pse * H + 2.0 * Ps * Ps * rr, axis=1)) / W
+        dJ1dw = (e_cv2 - E / W - _sum_last(2.0 * Pse * H + 2.0 * Ps * Ps * rr)) / W
         wW = w / W
-        dx = xn - V("c")
-        M = V("M")
-        D = V("D")
-        alpha = V("alpha")
+        dx = xn - rec[:, S["c"]]
         pen2 = 2.0 * p["penalty"] / n_in  # the penalty enters with a factor 2
         meta = p["meta"]
         if p["diag_only"]:
-            Md = np.diagonal(M, axis1=1, axis2=2)
-            Dd = np.diagonal(D, axis1=1, axis2=2)
+            # the diagonals of M, D, alpha, b, hM are strided column views of the packed row
+            Md = rec[:, S["M_diag"]]
+            Dd = rec[:, S["D_diag"]]
+            alpha = rec[:, S["alpha_diag"]]
             aux = 2.0 * Md
             dqdM = dx * dx * aux
             dwdM = dqdM * dwdq[:, None]
-            dJ2dM = pen2 * Dd * aux
+            dJdM = wW[:, None] * (pen2 * Dd * aux) + dwdM * dJ1dw[:, None]
+            maxM = np.max(np.abs(Md), axis=1)
+            T = trans[:, None]
             if meta:
                 ddwdMdM = ddwdqdq[:, None] * dqdM * dqdM + 2.0 * dwdq[:, None] * dx * dx
                 ddJ2dMdM = pen2 * (2.0 * Dd + aux * aux)
-            eye = self._eye
-
-            def full(v):  # noqa: E306
-                return v[:, :, None] * eye
-
-            dwdM, dJ2dM = full(dwdM), full(dJ2dM)
-            if meta:
-                ddwdMdM, ddJ2dMdM = full(ddwdMdM), full(ddJ2dMdM)
+                ddJdMdM = self._ddJ1dwdw_terms(
+                    e,
+                    h,
+                    w,
+                    e_cv2,
+                    W,
+                    E,
+                    Pse,
+                    Ps,
+                    s,
+                    H,
+                    wW[:, None],
+                    ddJ2dMdM,
+                    ddwdMdM,
+                    dJ1dw[:, None],
+                    dwdM,
+                    1,
+                )
+                self._idbd(
+                    rec[:, S["b_diag"]], rec[:, S["hM_diag"]], alpha, T, dJdM, ddJdMdM, ok[:, None]
+                )
+            dM = alpha * T * dJdM
+            big = dM > 0.1 * maxM[:, None]
+            if big.any():
+                alpha[...] = np.where(big, 0.5 * alpha, alpha)
+                dM = np.where(big, 0.0, dM)
+            Md -= dM
+            if all_ok:
+                Dd[...] = Md * Md
+            else:
+                Dd[...] = np.where(ok[:, None], Md * Md, Dd)
         else:
+            M = rec[:, S["M"]].reshape(A, n_in, n_in)
+            D = rec[:, S["D"]].reshape(A, n_in, n_in)
+            alpha = rec[:, S["alpha"]].reshape(A, n_in, n_in)
             Mdx = np.einsum("anj,aj->an", M, dx)
             dqdM = 2.0 * Mdx[:, :, None] * dx[:, None, :]
             dwdM = dqdM * dwdq[:, None, None]
             dJ2dM = 2.0 * pen2 * np.einsum("ani,aim->anm", M, D)
+            mask = self._learn_f
+            dJdM = (wW[:, None, None] * dJ2dM + dwdM * dJ1dw[:, None, None]) * mask
+            maxM = np.max(np.abs(M) * mask, axis=(1, 2))
+            T = trans[:, None, None]
             if meta:
                 ddwdMdM = (
                     ddwdqdq[:, None, None] * dqdM * dqdM
@@ -565,69 +663,80 @@ class Bank:
                 row_sq = np.sum(M * M, axis=2)
                 Ddiag = np.diagonal(D, axis1=1, axis2=2)
                 ddJ2dMdM = 2.0 * pen2 * (Ddiag[:, None, :] + row_sq[:, :, None] + M * M)
-        mask = self._learn_f
-        dJdM = (wW[:, None, None] * dJ2dM + dwdM * dJ1dw[:, None, None]) * mask
-        maxM = np.max(np.abs(M) * mask, axis=(1, 2))
-        T = trans[:, None, None]
-        if meta:
-            sPse = np.sum(s * Pse, axis=1)
-            ddJ1dwdw = 2.0 * (e * e * h / w - e_cv2 / W) + E / (W * W)
-            ddJ1dwdw = (
-                ddJ1dwdw + np.sum(4.0 * (Pse / W[:, None] + Ps * sPse[:, None]) * H, axis=1)
-            ) / W
-            ddJdMdM = (
-                wW[:, None, None] * ddJ2dMdM
-                + ddwdMdM * dJ1dw[:, None, None]
-                + dwdM * dwdM * ddJ1dwdw[:, None, None]
-            )
-            bM = V("b")
-            hM = V("hM")
-            step_b = np.clip(p["meta_rate"] * T * dJdM * hM, -0.1, 0.1)
-            b_new = np.clip(bM - step_b, -10.0, 10.0)
-            upd = self._learn_mask & ok[:, None, None]
-            bM[...] = np.where(upd, b_new, bM)
-            alpha[...] = np.where(upd, np.exp(bM), alpha)
-            decay = np.maximum(1.0 - alpha * ddJdMdM * T, 0.0)
-            hM[...] = np.where(upd, hM * decay - alpha * T * dJdM, hM)
-        dM = alpha * T * dJdM
-        big = dM > 0.1 * maxM[:, None, None]
-        alpha[...] = np.where(big & (mask > 0), 0.5 * alpha, alpha)
-        M[...] = M - np.where(big, 0.0, dM)
-        changed = ok
-        if p["diag_only"]:
-            Md = np.diagonal(M, axis1=1, axis2=2)
-            idx = np.arange(n_in)
-            D[:, idx, idx] = np.where(changed[:, None], Md * Md, D[:, idx, idx])
-        else:
-            D[...] = np.where(changed[:, None, None], np.einsum("aki,akj->aij", M, M), D)
-        ratio = np.where(dir_ok, 1.0 / (1.0 - h)[:, None], 0.0) * trans[:, None]
-        H[...] = np.where(dir_ok, V("lam")[:, :R] * H + w[:, None] * ratio * s * e_cv[:, None], H)
-        rr[...] = np.where(
-            dir_ok, V("lam")[:, :R] * rr + (w * w * e_cv2)[:, None] * ratio * s * s, rr
-        )
+                ddJdMdM = self._ddJ1dwdw_terms(
+                    e,
+                    h,
+                    w,
+                    e_cv2,
+                    W,
+                    E,
+                    Pse,
+                    Ps,
+                    s,
+                    H,
+                    wW[:, None, None],
+                    ddJ2dMdM,
+                    ddwdMdM,
+                    dJ1dw[:, None, None],
+                    dwdM,
+                    2,
+                )
+                bM = rec[:, S["b"]].reshape(A, n_in, n_in)
+                hM = rec[:, S["hM"]].reshape(A, n_in, n_in)
+                self._idbd(bM, hM, alpha, T, dJdM, ddJdMdM, self._learn_mask & ok[:, None, None])
+            dM = alpha * T * dJdM
+            big = dM > 0.1 * maxM[:, None, None]
+            alpha[...] = np.where(big & (mask > 0), 0.5 * alpha, alpha)
+            M[...] = M - np.where(big, 0.0, dM)
+            D[...] = np.where(ok[:, None, None], np.einsum("aki,akj->aij", M, M), D)
+        lam_r = rec[:, S["lam"]][:, :R]
+        T1 = trans[:, None]
+        gain_H = (w / (1.0 - h))[:, None] * s * e_cv[:, None] * T1
+        gain_r = (w * w * e_cv2 / (1.0 - h))[:, None] * s * s * T1
+        H[...] = np.where(dir_ok, lam_r * H + gain_H, H)
+        rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
+
+    @staticmethod
+    def _ddJ1dwdw_terms(
+        e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM, nd
+    ):
+        """Second derivative of the cost w.r.t. the elements of M (meta learning only)."""
+        sPse = _sum_last(s * Pse)
+        dd = 2.0 * (e * e * h / w - e_cv2 / W) + E / (W * W)
+        dd = (dd + _sum_last(4.0 * (Pse / W[:, None] + Ps * sPse[:, None]) * H)) / W
+        dd = dd.reshape((-1,) + (1,) * nd)
+        return wW * ddJ2dMdM + ddwdMdM * dJ1dw + dwdM * dwdM * dd
+
+    def _idbd(self, b, h, alpha, T, g, g2, on):
+        """Incremental delta-bar-delta (Sutton 1992) with the reference's safety clips, on the
+        learnable elements ``on``: b <- clip(b - clip(rate T g h)), alpha = exp(b),
+        h <- h max(0, 1 - alpha T g2) - alpha T g."""
+        b_new = np.clip(b - np.clip(self.cfg.p["meta_rate"] * T * g * h, -0.1, 0.1), -10.0, 10.0)
+        a_new = np.exp(b_new)
+        h_new = h * np.maximum(1.0 - a_new * g2 * T, 0.0) - a_new * T * g
+        b[...] = np.where(on, b_new, b)
+        alpha[...] = np.where(on, a_new, alpha)
+        h[...] = np.where(on, h_new, h)
 
     def _maybe_add_projection(self, rec, n_reg):
         """Step d: add a PLS direction where the MSE ratio test and the data counts say so."""
-        L, p = self.layout, self.cfg.p
-        n_in = self.cfg.n_in
-        can = n_reg < n_in
-        if not can.any():
-            return
-        ar = np.arange(rec.shape[0])
-        sec = L.view(rec, "sum_e_cv2")
-        sum_w = L.view(rec, "sum_w")
-        n_data = L.view(rec, "n_data")
-        lam = L.view(rec, "lam")
+        p, S = self.cfg.p, self._s
+        A = rec.shape[0]
+        ar = np.arange(A)
         last = n_reg - 1
+        n_data = rec[:, S["n_data"]]
+        lam = rec[:, S["lam"]]
+        nd_last = n_data[ar, last]
+        ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam[ar, last]) > 0.5)
+        if not ready.any():
+            return
+        sec = rec[:, S["sum_e_cv2"]]
+        sum_w = rec[:, S["sum_w"]]
         prev = np.maximum(n_reg - 2, 0)
         mse_r = sec[ar, last] / sum_w[ar, last] + 1e-10
         mse_r1 = sec[ar, prev] / sum_w[ar, prev] + 1e-10
-        add = (
-            can
-            & (mse_r < p["add_threshold"] * mse_r1)
-            & (n_data[ar, last] > 0.99 * n_data[:, 0])
-            & (n_data[ar, last] * (1.0 - lam[ar, last]) > 0.5)
-        )
+        add = ready & (mse_r < p["add_threshold"] * mse_r1) & (nd_last > 0.99 * n_data[:, 0])
+        L = self.layout
         for a in np.flatnonzero(add):
             r = int(n_reg[a])
             row = rec[a]
@@ -656,26 +765,30 @@ class Bank:
             ind_max = np.zeros(self.n_models, dtype=np.int64)
             w_max = np.zeros(self.n_models)
         need = w_max <= p["w_gen"]
-        for b in np.flatnonzero(need):
-            n = int(self.n_rfs[b])
-            if n >= self.capacity:
-                self.capacity_hits[b] += 1
-                continue
-            src = self.rows[b, ind_max[b]] if m else None
-            if src is not None and w_max[b] > 0.1 * p["w_gen"] and src[col["trust"]] > 0.0:
-                n_reg = int(src[col["n_reg"]])
-                row = self._fresh[n_reg].copy()
-                for name in ("D", "M", "alpha"):
-                    row[L.slices[name]] = src[L.slices[name]]
-                alpha = L.view(row, "alpha")
-                L.view(row, "b")[...] = np.where(self._upper, np.log(alpha + 1e-10), 0.0)
-                row[col["beta0"]] = src[col["beta0"]]
-            else:
-                row = self._fresh[min(2, self.cfg.n_in)].copy()
-                row[col["beta0"]] = yn[b]
-            row[L.slices["c"]] = xn
-            self.rows[b, n] = row
-            self.n_rfs[b] = n + 1
+        if need.any():
+            full = need & (self.n_rfs >= self.capacity)
+            self.capacity_hits += full
+            idx = np.flatnonzero(need & ~full)
+            if idx.size:
+                new = np.repeat(self._fresh[min(2, self.cfg.n_in)][None], idx.size, axis=0)
+                new[:, col["beta0"]] = yn[idx]
+                if m:
+                    src = self.rows[idx, ind_max[idx]]
+                    cp = (w_max[idx] > 0.1 * p["w_gen"]) & (src[:, col["trust"]] > 0.0)
+                    if cp.any():
+                        # copy D, M, alpha, beta0 and the projection count of the trustworthy
+                        # most active RF (the template), the rest as a fresh RF
+                        src = src[cp]
+                        made = np.stack([self._fresh[int(r)] for r in src[:, col["n_reg"]]])
+                        for name in ("D", "M", "alpha"):
+                            made[:, L.slices[name]] = src[:, L.slices[name]]
+                        alpha = L.view(made, "alpha")
+                        L.view(made, "b")[...] = np.where(self._upper, np.log(alpha + 1e-10), 0.0)
+                        made[:, col["beta0"]] = src[:, col["beta0"]]
+                        new[cp] = made
+                new[:, L.slices["c"]] = xn
+                self.rows[idx, self.n_rfs[idx]] = new
+                self.n_rfs[idx] += 1
         if p["w_prune"] < 1.0 and m >= 2:
             prune = ~need & (self.n_rfs >= 2)
             for b in np.flatnonzero(prune):
@@ -736,7 +849,7 @@ class Bank:
         sum_w = ws.sum(axis=1)
         has = sum_w > 0.0
         safe = np.where(has, sum_w, 1.0)
-        sum_wy = np.sum(ws * yk, axis=1)
+        sum_wy = (ws * yk).sum(1)
         mean = np.where(has, sum_wy / safe, 0.0)
         if not with_conf:
             return mean, None, None
@@ -747,7 +860,7 @@ class Bank:
         with np.errstate(divide="ignore", invalid="ignore"):
             gamma = np.where(den != 0.0, sec / np.where(den != 0.0, den, 1.0), 0.0)
         sigma2 = gamma[None, :] * (1.0 + w * s2)
-        total = np.sum(ws * sigma2, axis=1) + np.sum(ws * yk * yk, axis=1) - sum_wy * mean
+        total = (ws * sigma2).sum(1) + (ws * yk * yk).sum(1) - sum_wy * mean
         conf = np.where(has, np.sqrt(np.abs(total)) / safe, NO_PREDICTION_CONF)
         conf = np.where(np.isfinite(conf), conf, NO_PREDICTION_CONF)
         mean = np.where(np.isfinite(mean), mean, 0.0)
