@@ -1,0 +1,51 @@
+"""The CI soak: two simulated minutes through the tick pipeline and the PX4 mock core.
+
+Asserts behaviour only (no timing): every record reaches the log, rotation keeps the log
+bounded and the kept parts are contiguous up to the last tick, every setpoint is sane and
+received, the vehicle stays in Offboard, and memory does not grow. ``make soak`` runs the
+simulated hour and reports the deadline-miss trend (``teleopd bench soak``).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from daemon.bench.soak import soak
+from daemon.cli import main as teleopd
+
+pytestmark = [pytest.mark.faults, pytest.mark.slow]
+
+
+def test_two_simulated_minutes_lose_nothing_and_stay_bounded(tmp_path) -> None:
+    """120 s at 50 Hz with a tiny rotation limit, so the log rotates and prunes many times."""
+    result = soak(
+        120.0,
+        log_dir=tmp_path / "logs",
+        log_max_file_mb=0.05,
+        log_max_files=3,
+        seed=3,
+        progress=False,
+    )
+    log = result["log"]
+    assert result["ticks"] == 6000
+    assert log["lost_records"] == 0 and log["rows_dropped"] == 0
+    assert log["rows_written"] == 6000
+    assert log["parts_created"] > log["parts_kept"] == 3
+    assert log["kept_contiguous_to_last_tick"]
+    assert log["bounded"]
+    sp = result["setpoints"]
+    assert sp["bad_setpoints"] == 0
+    assert sp["sent"] == sp["received_by_mock"] == 6000
+    assert result["vehicle"]["final_mode"] == "OFFBOARD" and result["vehicle"]["armed"]
+    assert (
+        3.0 < result["vehicle"]["altitude_m"]["min"] <= result["vehicle"]["altitude_m"]["max"] < 7.0
+    )
+    assert result["rss_mb"]["growth_after_warmup"] <= 5.0
+    assert (tmp_path / "logs").stat().st_mode & 0o777 == 0o750
+
+
+def test_bench_soak_rejects_a_bad_duration(capsys: pytest.CaptureFixture) -> None:
+    """Bad usage is exit 2 with a message, and no JSON."""
+    assert teleopd(["bench", "soak", "--sim-seconds", "-5", "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "--sim-seconds" in err
