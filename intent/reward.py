@@ -140,9 +140,9 @@ class RewardModel:
         return RewardPrediction(np.asarray(pred.mean, dtype=float), conf, trusted, coverage)
 
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue identically: queue (an independent copy), buffers."""
+        """Everything needed to continue identically, as plain data: queue and buffers."""
         return {
-            "queue": self.queue.copy(),
+            "queue": self.queue.to_dict(),
             "raw": list(self._raw),
             "pending": [(astuple(s), d.copy()) for s, d in self._pending],
             "n_labelled": self.n_labelled,
@@ -150,10 +150,7 @@ class RewardModel:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from ``state_dict`` output (deep-copied, so the source stays untouched)."""
-        queue = state["queue"]
-        if not isinstance(queue, ModelQueue):
-            raise ValueError("state['queue'] must be a ModelQueue")
-        self.queue = queue.copy()
+        self.queue = ModelQueue.from_dict(state["queue"])
         self._raw = deque((float(v) for v in state["raw"]), maxlen=self.cfg.label_delay)
         self._pending = deque(
             (WindowSummary(*s), np.array(d, dtype=float)) for s, d in state["pending"]

@@ -192,7 +192,7 @@ def test_memory_is_bounded_by_the_queue_not_the_flight():
     assert size_260 <= 1.05 * size_60
     state = engine.state_dict()["rewards"][0]
     assert len(state["pending"]) == FAST.label_delay and len(state["raw"]) == FAST.label_delay
-    assert state["queue"].k == FAST.queue_length
+    assert len(state["queue"]["models"]) == FAST.queue_length
 
 
 def test_front_model_covers_the_dense_set_with_trustworthy_fields():
