@@ -497,7 +497,17 @@ class VehicleLink:
     async def send(self, setpoint: RateSetpoint) -> None:
         """Send one body-rate + thrust setpoint (MAVSDK keeps re-sending it at 20 Hz until the next)."""
         rate = self._attitude_rate(setpoint)
-        await self._do("send setpoint", lambda: self._offboard.set_attitude_rate(rate))
+        self._require()
+        sync_plugin = getattr(self._offboard, "_plugin", None)
+        if sync_plugin is None:
+            await self._do("send setpoint", lambda: self._offboard.set_attitude_rate(rate))
+            return
+        # The C call only queues one MAVLink message (and releases the GIL), so it runs right
+        # here: an executor hop would wait for the GIL behind telemetry callbacks (5 ms tails).
+        try:
+            sync_plugin.set_attitude_rate(rate)
+        except Exception as exc:
+            raise _wrap(exc, "send setpoint") from exc
 
     async def start_offboard(self, initial: RateSetpoint) -> None:
         """Send `initial` first (PX4 refuses offboard without a recent setpoint), then switch to offboard."""
