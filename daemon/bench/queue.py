@@ -1,0 +1,170 @@
+"""`teleopd bench queue`: one tick of the batched LWPR model queue at the paper's size.
+
+Per tick: every one of ``--k`` queued models learns ``--samples`` hindsight samples of
+``--inputs`` inputs, the front model predicts ``--candidates`` candidates with confidence, and the
+queue rotates. The stream imitates the engine's (a smooth, noisy pilot signal; signed offsets of
+each candidate from the last action and from a quadratic extrapolation; Gaussian hindsight
+labels), with the engine's default LWPR parameters. ``--ticks`` timed ticks after ``--warmup``.
+One JSON object on stdout: per-tick wall time p50/p99/max in microseconds, the front model's RF
+count and trusted fraction, RSS growth over the timed ticks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+TARGET_P99_US = 2000.0
+REFERENCE_C_US = {"p50": 470.0, "p99": 890.0}  # C library called per sample from Python, here
+TARGET_RSS_GROWTH_KB = 1024.0
+
+
+def engine_lwpr_params(n_in: int) -> dict[str, Any]:
+    """The engine's default LWPR parameters for the queued models (its config is the source)."""
+    try:
+        from intent.config import EngineConfig
+        from intent.reward import lwpr_params
+
+        cfg = EngineConfig()
+        return {**lwpr_params(cfg, n_in), "max_rfs": cfg.lwpr_max_rfs}
+    except ImportError:  # engine not installed: its documented defaults
+        return {
+            "init_D": 25.0,
+            "init_alpha": 50.0,
+            "init_lambda": 0.95,
+            "final_lambda": 0.999,
+            "tau_lambda": 0.99,
+            "w_gen": 0.2,
+            "w_prune": 1.0,
+            "update_D": True,
+            "max_rfs": 200,
+        }
+
+
+class Workload:
+    """A deterministic engine-like stream of training samples and candidate rows per tick."""
+
+    def __init__(self, seed: int, n_in: int, samples: int, candidates: int):
+        self.rng = np.random.default_rng(seed)
+        self.n_in = n_in
+        self.samples = samples
+        self.dense = np.linspace(-1.0, 1.0, candidates)
+        self.history: list[float] = [0.0, 0.0, 0.0]
+        self.t = 0
+
+    def _features(self, cand: np.ndarray) -> np.ndarray:
+        a = self.history[-1]
+        h = np.array(self.history[-3:])
+        q = 3 * h[2] - 3 * h[1] + h[0]  # quadratic extrapolation through the last three
+        cols = [cand - a, cand - q, np.full_like(cand, 1.0 / (1.0 + abs(a)))]
+        extra = 0
+        while len(cols) < self.n_in:
+            extra += 1
+            cols.append(cand * (0.5**extra))  # the candidate's own action, scaled
+        return np.column_stack(cols[: self.n_in])
+
+    def tick(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Training X (S, n_in), labels Y (S,) and candidate rows (C, n_in) for one tick."""
+        self.t += 1
+        u = 0.6 * np.sin(0.03 * self.t) + 0.3 * np.sin(0.11 * self.t) + 0.05 * self.rng.normal()
+        u = float(np.clip(u, -1.0, 1.0))
+        n = len(self.dense)
+        strata = ((np.arange(self.samples - 1) + self.rng.random(self.samples - 1)) * n) / (
+            self.samples - 1
+        )
+        train = np.append(self.dense[np.minimum(strata.astype(int), n - 1)], u)
+        X = self._features(train)
+        Y = np.exp(-0.5 * ((train - u) / 0.05) ** 2)
+        self.history.append(u)
+        del self.history[:-3]
+        return X, Y, self._features(self.dense)
+
+
+def _rss_kb() -> float:
+    try:
+        with open("/proc/self/statm") as f:
+            import os
+
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Workload size and seed."""
+    parser.add_argument("--k", type=int, default=10, help="LWPR models in the queue")
+    parser.add_argument("--samples", type=int, default=12, help="training samples per tick")
+    parser.add_argument("--candidates", type=int, default=101, help="candidates predicted per tick")
+    parser.add_argument("--inputs", type=int, default=3, help="LWPR inputs")
+    parser.add_argument("--ticks", type=int, default=5000, help="timed ticks")
+    parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first")
+    parser.add_argument("--seed", type=int, default=0, help="workload seed")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (always done)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Warm up, time the ticks, print the JSON summary."""
+    from intent.model_queue import ModelQueue
+
+    for name in ("k", "samples", "candidates", "inputs"):
+        if getattr(args, name) < 1:
+            print(f"--{name} must be >= 1", file=sys.stderr)
+            return 2
+    if args.ticks < 1 or args.warmup < 0:
+        print("--ticks must be >= 1 and --warmup >= 0", file=sys.stderr)
+        return 2
+    params = engine_lwpr_params(args.inputs)
+    max_rfs = params.pop("max_rfs")
+    queue = ModelQueue(args.k, args.inputs, max_rfs=max_rfs, **params)
+    work = Workload(args.seed, args.inputs, args.samples, args.candidates)
+    for _ in range(args.warmup):
+        X, Y, C = work.tick()
+        queue.update(X, Y)
+        queue.predict_front(C)
+        queue.rotate()
+    rss0 = _rss_kb()
+    times = np.empty(args.ticks)
+    n_rfs = np.empty(args.ticks)
+    trusted = np.empty(args.ticks)
+    for i in range(args.ticks):
+        X, Y, C = work.tick()
+        t0 = time.perf_counter()
+        queue.update(X, Y)
+        pred = queue.predict_front(C)
+        queue.rotate()
+        times[i] = time.perf_counter() - t0
+        n_rfs[i] = pred.n_rfs
+        trusted[i] = pred.trusted_fraction
+        if (i + 1) % 1000 == 0:
+            print(f"{i + 1} ticks, p50 {1e6 * np.median(times[: i + 1]):.0f} us", file=sys.stderr)
+    us = 1e6 * times
+    out = {
+        "k": args.k,
+        "samples_per_tick": args.samples,
+        "candidates": args.candidates,
+        "inputs": args.inputs,
+        "ticks": args.ticks,
+        "seed": args.seed,
+        "us_per_tick": {
+            "p50": float(np.percentile(us, 50)),
+            "p99": float(np.percentile(us, 99)),
+            "max": float(us.max()),
+        },
+        "front_n_rfs_mean": float(n_rfs.mean()),
+        "trusted_fraction_mean": float(trusted.mean()),
+        "capacity_hits": queue.capacity_hits,
+        "rss_growth_kb": _rss_kb() - rss0,
+        "lwpr_params": {**params, "max_rfs": max_rfs},
+        "target_p99_us": TARGET_P99_US,
+        "reference_c_us": REFERENCE_C_US,
+        "machine": f"{platform.machine()} {platform.python_implementation()} "
+        f"{platform.python_version()}",
+    }
+    print(json.dumps(out))
+    return 0
