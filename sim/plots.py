@@ -23,6 +23,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from intent.config import YAW  # noqa: E402
@@ -85,6 +86,7 @@ def plot_time_series(experiment: Any, out: FsPath, condition: str = "adaptive") 
             p = results[other][0].pos_ned_m
             ax_xy.plot(p[:, 1], p[:, 0], color=_colour(other, i), lw=1, label=other)
     ax_xy.set_aspect("equal")
+    ax_xy.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
     ax_xy.set_xlabel("east [m]")
     ax_xy.set_ylabel("north [m]")
     ax_xy.legend(fontsize=8)
