@@ -13,7 +13,7 @@ control:
   stall_ms: 200.0
   # after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile); a finite number in [0, 30]
   input_loss_s: 1.0
-  # no heartbeat from the autopilot for this long is link loss (FAILSAFE); a finite number in [0.1, 30]
+  # no telemetry from the autopilot for this long (or the link says lost) is link loss (FAILSAFE); a finite number in [0.1, 30]
   link_loss_s: 1.0
   # every axis within this of 0 (after shaping) counts as a centred stick for engaging; a finite number in [0, 0.5]
   centre_tolerance: 0.05

@@ -47,6 +47,7 @@ log = logging.getLogger("teleopd")
 
 SHUTDOWN_BUDGET_S = 1.5
 OFFBOARD_MODES = frozenset({"OFFBOARD", "GUIDED", "GUIDED_NOGPS"})
+OFFBOARD_CONFIRM_S = 2.0
 
 
 @dataclass
@@ -112,8 +113,11 @@ class Service:
         self._answer_us = 0.0
         self._input_lost_since: float | None = None
         self._offboard_started = False
+        self._offboard_confirmed = False
+        self._offboard_started_s = 0.0
         self._auto_engaged = False
         self._actions: set[asyncio.Task] = set()
+        self._edge_busy = 0  # a start/stop offboard is in flight: MAVSDK holds its offboard lock
         self._tick_events: list[str] = []
         self._last_watchdog_feed = 0.0
         self.listeners: list[Callable[[dict[str, Any]], None]] = []
@@ -131,27 +135,35 @@ class Service:
         task.add_done_callback(self._actions.discard)
 
     async def _start_offboard(self, initial: Any) -> None:
+        self._edge_busy += 1
         try:
             await self.link.start_offboard(initial)
             self._offboard_started = True
+            self._offboard_confirmed = False
+            self._offboard_started_s = self.clock()
             self.watchdog.armed = True
             self._tick_events.append("offboard_started")
         except Exception as exc:  # VehicleError or MAVSDK refusal: give up the claim, log it
             log.warning("autopilot refused offboard: %s", exc)
             self._tick_events.append("offboard_refused")
             self._fire(Event.OFFBOARD_LOST)
+        finally:
+            self._edge_busy -= 1
 
     async def _stop_offboard(self) -> None:
         self.watchdog.armed = False
         was_started, self._offboard_started = self._offboard_started, False
         if not was_started:
             return
+        self._edge_busy += 1
         try:
             await self.link.send(self.hover)
             await self.link.stop_offboard()
             self._tick_events.append("offboard_stopped")
         except Exception as exc:
             log.warning("stopping offboard failed: %s", exc)
+        finally:
+            self._edge_busy -= 1
 
     async def _toggle_arm(self) -> None:
         try:
@@ -183,19 +195,21 @@ class Service:
     def _events(self, sample: StickSample, tel: Any, now_s: float) -> None:
         cfg = self.cfg.control
         mode = self.sm.mode
-        link_ok = bool(getattr(tel, "connected", False)) and getattr(tel, "heartbeat_age_s", 0.0) <= cfg.link_loss_s
-        if getattr(tel, "rebooted", False):
-            self._fire(Event.VEHICLE_REBOOT)
+        link_ok = tel.connected and tel.message_age_s <= cfg.link_loss_s
         if not link_ok:
             self._fire(Event.LINK_LOST if mode.state is not State.DISCONNECTED else Event.NOT_READY)
         else:
             self._fire(Event.LINK_UP)
-        ready = link_ok and bool(getattr(tel, "armed", False)) and sample.usable
+        ready = link_ok and tel.armed and sample.usable
         self._fire(Event.READY if ready else Event.NOT_READY)
         if self._offboard_started and self.sm.mode.offboard and link_ok:
-            flight_mode = str(getattr(tel, "flight_mode", "")).upper()
-            if flight_mode and flight_mode not in OFFBOARD_MODES:
-                self._tick_events.append(f"autopilot_left_offboard:{flight_mode}")
+            # the autopilot's own mode decides: once seen in offboard, leaving it means the pilot (RC)
+            # or the autopilot took over; never seen within OFFBOARD_CONFIRM_S means it did not follow
+            in_offboard = str(tel.flight_mode).upper() in OFFBOARD_MODES
+            if in_offboard:
+                self._offboard_confirmed = True
+            elif self._offboard_confirmed or now_s - self._offboard_started_s > OFFBOARD_CONFIRM_S:
+                self._tick_events.append(f"autopilot_left_offboard:{tel.flight_mode}")
                 self._fire(Event.OFFBOARD_LOST)
         for ev in sample.events:
             self._tick_events.append(ev)
@@ -254,7 +268,9 @@ class Service:
         state = tel.state
         out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
         sent = False
-        if out.setpoint is not None and self.sm.mode.offboard:
+        # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a send
+        # would block on its offboard lock until the autopilot answers, so the tick does not send
+        if out.setpoint is not None and self.sm.mode.offboard and not self._edge_busy:
             try:
                 await self.link.send(out.setpoint)
                 sent = True
@@ -294,8 +310,8 @@ class Service:
             "stick_connected": sample.connected, "stick_usable": sample.usable,
             "stick_speed": sample.stick[0], "stick_yaw": sample.stick[1], "stick_climb": sample.stick[2],
             "sp_kind": out.kind if sent else KIND_NONE,
-            "flight_mode": getattr(tel, "flight_mode", ""), "armed": bool(getattr(tel, "armed", False)),
-            "link_ok": bool(getattr(tel, "connected", False)), "infer_us": self._answer_us,
+            "flight_mode": tel.flight_mode, "armed": tel.armed,
+            "link_ok": tel.connected, "infer_us": self._answer_us,
             "events": "|".join(self._tick_events + list(out.events)),
             "veh_roll_rad": state.roll_rad, "veh_pitch_rad": state.pitch_rad, "veh_yaw_rad": state.yaw_rad,
             "veh_n_m": state.pos_ned_m[0], "veh_e_m": state.pos_ned_m[1], "veh_d_m": state.pos_ned_m[2],

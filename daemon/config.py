@@ -121,7 +121,7 @@ TABLE: dict[str, dict[str, Any]] = {
         "deadline_ms": Key("float", 15.0, "the next available set must be ready this long after the tick started, else the tick flies raw (counted)", 1.0, 100.0),
         "stall_ms": Key("float", 200.0, "the independent watchdog thread commands hover and stops offboard if no tick for this long", 20.0, 5000.0),
         "input_loss_s": Key("float", 1.0, "after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile)", 0.0, 30.0),
-        "link_loss_s": Key("float", 1.0, "no heartbeat from the autopilot for this long is link loss (FAILSAFE)", 0.1, 30.0),
+        "link_loss_s": Key("float", 1.0, "no telemetry from the autopilot for this long (or the link says lost) is link loss (FAILSAFE)", 0.1, 30.0),
         "centre_tolerance": Key("float", 0.05, "every axis within this of 0 (after shaping) counts as a centred stick for engaging", 0.0, 0.5),
         "auto_engage": Key("bool", False, "engage offboard without a button press once READY and centred (sim only)"),
         "lag_warn_ms": Key("float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0),

@@ -1,0 +1,278 @@
+"""`teleopd sim`: the embedded default, end to end: mock autopilot + simulated pilot + the daemon over loopback.
+
+The mock autopilot (``vehicle.mock.MockAutopilot``, its own thread) or an external
+autopilot (``--external URL``, e.g. PX4 or ArduCopter SITL) is flown by the real daemon
+(``daemon.app.Service``) through the real MAVSDK link. The sim waits for a position
+estimate, arms, takes off, has the pilot press engage (offboard starts), flies the
+pilot's path for ``--duration`` seconds, disengages and lands. The pilot is the
+simulated one (``sim.pilot``) or, with ``--joystick``, a real stick (engage with its
+button, or ``--auto-engage``). A live status line goes to stderr; the closing summary
+(ticks, setpoints sent, deadline misses, path error, JSE) too, and ``--json`` prints it
+as the last stdout line: ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse"}``.
+
+Exit codes: 0 flown, 1 runtime failure (no autopilot, refused arming, ...), 2 bad config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from typing import Any
+
+DEFAULT_PX4_PORT = 14540
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Arguments of the sim."""
+    parser.add_argument("--config", default=None, help="config file (default: the embedded configs/sim.yaml)")
+    parser.add_argument("--duration", type=float, default=None, help="seconds of offboard flight (default: sim.duration_s)")
+    parser.add_argument("--joystick", action="store_true", help="fly with a real joystick instead of the simulated pilot")
+    parser.add_argument("--external", metavar="URL", default=None,
+                        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the mock")
+    parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default=None, help="autopilot flavour (default: sim.autopilot)")
+    parser.add_argument("--auto-engage", action="store_true", help="engage offboard without a button once ready and centred")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON on the last stdout line")
+    parser.add_argument("--quiet", action="store_true", help="no live status line")
+    parser.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    parser.epilog = "Exit codes: 0 flown, 1 runtime failure, 2 bad config or usage, 130 second SIGINT."
+
+
+def resolve_config(args: argparse.Namespace) -> Any:
+    """The config for this sim run (the file, with the command-line overrides applied)."""
+    from daemon.config import SIM_CONFIG_PATH, load_config
+
+    cfg = load_config(args.config or SIM_CONFIG_PATH)
+    sim = cfg.sim
+    if args.duration is not None:
+        if not args.duration > 0:
+            from daemon.config import ConfigError
+
+            raise ConfigError(f"--duration: value {args.duration!r} is not allowed; expected seconds > 0")
+        sim = dataclasses.replace(sim, duration_s=float(args.duration))
+    if args.autopilot:
+        sim = dataclasses.replace(sim, autopilot=args.autopilot)
+    control = cfg.control
+    if args.auto_engage:
+        control = dataclasses.replace(control, auto_engage=True)
+    setpoints = cfg.setpoints
+    if sim.autopilot == "ardupilot" and setpoints.thrust_mode == "collective" and args.external is None:
+        setpoints = dataclasses.replace(setpoints, thrust_mode="climb_rate", hover_thrust=0.5)
+    return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
+
+
+def start_mock(autopilot: str) -> Any:
+    """Start the mock autopilot on a free loopback endpoint; returns the running mock."""
+    import socket
+
+    from vehicle.mock import MockAutopilot, MockConfig
+
+    if autopilot == "px4":
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        url = f"udpout://127.0.0.1:{port}"
+    else:
+        url = "tcpin://127.0.0.1:0"
+    return MockAutopilot(MockConfig(autopilot=autopilot, url=url, ekf_ready_s=0.5)).start()
+
+
+@dataclasses.dataclass
+class FlightTrace:
+    """What the summary needs, collected from the service's per-tick rows during offboard."""
+
+    path: Any
+    origin: Any = None
+    positions_ne_m: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+    yaw_stick: list[float] = dataclasses.field(default_factory=list)
+
+    def listener(self, row: dict[str, Any]) -> None:
+        """Service listener (runs inside the tick, so it only appends): position and yaw stick in offboard."""
+        if self.origin is None or not str(row["state"]).startswith("OFFBOARD"):
+            return
+        self.positions_ne_m.append((row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1]))
+        self.yaw_stick.append(float(row["stick_yaw"]))
+
+    def distances_m(self) -> Any:
+        """Distance to the path of every recorded position."""
+        import numpy as np
+
+        if not self.positions_ne_m:
+            return np.zeros(0)
+        return np.array([float(self.path.distance_to(np.array(p))) for p in self.positions_ne_m])
+
+
+def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
+    """The closing summary: ticks, setpoints sent, deadline misses, path RMS error, JSE."""
+    import numpy as np
+
+    from intent.metrics import path_rms_m, steering_entropy
+
+    jse = steering_entropy(np.asarray(trace.yaw_stick), period_s) if len(trace.yaw_stick) > 10 else 0.0
+    return {
+        "ticks": stats.ticks,
+        "setpoints_sent": stats.setpoints_sent,
+        "deadline_misses": stats.deadline_misses,
+        "path_rms_m": round(path_rms_m(trace.distances_m()), 4),
+        "jse": round(float(jse), 4),
+    }
+
+
+async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: FlightTrace | None = None,
+              stop: Any = None, status: bool = True, service_hook: Any = None) -> Any:
+    """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the Service."""
+    import asyncio
+
+    from daemon.app import Service
+    from daemon.statemachine import OFFBOARD_STATES, State
+
+    stop = stop or asyncio.Event()
+    service = Service(cfg, link, stick)
+    if trace is not None:
+        service.listeners.append(trace.listener)
+    if service_hook is not None:
+        service_hook(service)
+    loop_task = asyncio.create_task(service.run(stop), name="service")
+
+    async def until(pred, timeout_s: float, what: str) -> None:
+        end = time.monotonic() + timeout_s
+        while not pred():
+            if loop_task.done():
+                loop_task.result()
+                raise RuntimeError(f"service stopped while waiting for {what}")
+            if stop.is_set():
+                raise asyncio.CancelledError
+            if time.monotonic() > end:
+                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
+            await asyncio.sleep(0.05)
+
+    def line(text: str) -> None:
+        if status:
+            print(f"\r\x1b[K{text}" if sys.stderr.isatty() else text, file=sys.stderr, end="" if sys.stderr.isatty() else "\n", flush=True)
+
+    try:
+        await link.wait_healthy(timeout_s=60.0)
+        line("autopilot healthy: arming and taking off")
+        await link.arm()
+        await link.takeoff(cfg.sim.takeoff_alt_m)
+        alt = cfg.sim.takeoff_alt_m
+        await link.wait_for(lambda t: t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF",
+                            timeout_s=60.0, what=f"hover at {alt} m")
+        await until(lambda: service.sm.mode.state is State.READY, 10.0, "READY")
+        origin = link.telemetry.state.pos_ned_m.copy()
+        if simulated is not None:
+            simulated.press("engage")
+        elif not cfg.control.auto_engage:
+            line("ready: hold the engage button to start offboard")
+        await until(lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started, 120.0, "offboard")
+        if simulated is not None:
+            simulated.fly_from(origin)
+        if trace is not None:
+            trace.origin = origin
+        t_end = time.monotonic() + cfg.sim.duration_s
+        next_status = 0.0
+        while time.monotonic() < t_end and not stop.is_set():
+            if loop_task.done():
+                loop_task.result()
+                break
+            now = time.monotonic()
+            if now >= next_status:
+                st = service.stats
+                pos = link.telemetry.state.pos_ned_m
+                line(f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} sent={st.setpoints_sent} "
+                     f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})")
+                next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
+            await asyncio.sleep(0.05)
+        if status and sys.stderr.isatty():
+            print(file=sys.stderr)
+        if trace is not None:
+            trace.origin = None
+        if simulated is not None:
+            simulated.centre()
+            await asyncio.sleep(0.1)
+            if service.sm.mode.flying_pilot:
+                simulated.press("engage")
+                await until(lambda: not service.sm.mode.offboard, 5.0, "disengage")
+        await asyncio.sleep(0.2)
+        if link.telemetry.in_air and link.telemetry.connected:
+            await link.land()
+    finally:
+        stop.set()
+        await asyncio.wait_for(loop_task, 10.0)
+    return service
+
+
+async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
+    import asyncio
+
+    from daemon.app import install_signal_handlers
+    from daemon.simpilot import SimulatedPilotStick
+    from sim.paths import make_path
+    from sim.pilot import PilotModel, profile
+    from vehicle.link import VehicleLink
+
+    stop = asyncio.Event()
+    remove = install_signal_handlers(stop)
+    mock = None
+    try:
+        if args.external:
+            url = args.external
+        else:
+            mock = start_mock(cfg.sim.autopilot)
+            url = mock.client_url
+        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
+        path = make_path(cfg.sim.path)
+        trace = FlightTrace(path)
+        async with VehicleLink(cfg.link) as link:
+            if args.joystick:
+                from daemon.joystick import JoystickReader
+
+                stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+                simulated = None
+            else:
+                pilot = PilotModel(profile(cfg.sim.pilot_profile), cfg.sim.seed, path=path, dt_s=cfg.control.period_s,
+                                   speed_max_m_s=cfg.engine.speed_max_m_s, yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s)
+                simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
+            service = await fly(cfg, link, stick, simulated=simulated, trace=trace, stop=stop, status=not args.quiet)
+        return summary(service.stats, trace, cfg.control.period_s)
+    finally:
+        remove()
+        if mock is not None:
+            mock.stop()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fly the sim; print the summary (and JSON with --json)."""
+    import asyncio
+    import logging
+
+    from daemon.config import ConfigError
+
+    try:
+        cfg = resolve_config(args)
+    except ConfigError as exc:
+        print(f"teleopd: invalid config: {exc}", file=sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.getLogger("teleopd").setLevel(args.log_level)
+    try:
+        result = asyncio.run(_main(cfg, args))
+    except (RuntimeError, OSError) as exc:
+        print(f"teleopd sim: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:
+        from vehicle.link import VehicleError
+
+        if isinstance(exc, VehicleError):
+            print(f"teleopd sim: {exc.reason}", file=sys.stderr)
+            return 1
+        raise
+    width = max(len(k) for k in result)
+    print("teleopd sim summary", file=sys.stderr)
+    for key, value in result.items():
+        print(f"  {key:<{width}}  {value}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result))
+    return 0
