@@ -23,7 +23,6 @@ clock (no I/O); the CLI lives in ``daemon.commands.experiment``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -387,8 +386,3 @@ def format_table(summary: dict[str, Any]) -> str:
                 + (f" by {below:.1%}" if below is not None else "")
             )
     return "\n".join(lines)
-
-
-def replace_config(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
-    """``dataclasses.replace`` for the CLI's flag overrides."""
-    return dataclasses.replace(cfg, **changes)
