@@ -48,6 +48,7 @@ _LINK_RANGES: dict[str, Range] = {
     "reconnect_after_s": Range(0.5, 600.0),
     "command_timeout_s": Range(0.5, 120.0),
 }
+_STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _ARDUPILOT_GUIDED = 4
 _ARDUPILOT_NOT_ARMABLE = ("LAND", "HOLD", "RETURN_TO_LAUNCH")  # MAVSDK's names for LAND, BRAKE, RTL
 _URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
@@ -158,6 +159,7 @@ class VehicleLink:
         self._armable = False
         self._status_texts: list[str] = []
         self._lost_since_s: float | None = None
+        self._last_rate_request_s = -math.inf
 
     # ------------------------------------------------------------------ lifecycle
     async def __aenter__(self) -> VehicleLink:
@@ -238,6 +240,7 @@ class VehicleLink:
     # ------------------------------------------------------------------ telemetry
     async def _request_rates(self) -> None:
         """Ask for every stream the link needs, at the configured rates (both autopilots need asking)."""
+        self._last_rate_request_s = self._clock()
         fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
         t = self._telemetry
         requests = (
@@ -408,6 +411,14 @@ class VehicleLink:
                 self._link_changed.set()
                 if ok:
                     self._tasks.append(asyncio.create_task(self._request_rates()))
+            elif (
+                ok
+                and now - self._last_message_s > _STALLED_TELEMETRY_S
+                and now - self._last_rate_request_s > (_STALLED_TELEMETRY_S)
+            ):
+                # heartbeats but no telemetry: a rebooted autopilot forgot the rates; ask again
+                self.link_events.append((now, "telemetry stalled"))
+                self._tasks.append(asyncio.create_task(self._request_rates()))
             elif not ok and self._lost_since_s is not None:
                 if now - self._lost_since_s > self.config.reconnect_after_s:
                     self._lost_since_s = now

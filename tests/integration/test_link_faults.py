@@ -50,3 +50,21 @@ async def test_link_loss_reported_within_1_5_s_and_restored() -> None:
             await link.wait_for(
                 lambda t: t.message_age_s < 0.1 and t.heartbeat_age_s < 1.5, 3.0, "telemetry again"
             )
+
+
+async def test_ardupilot_reboot_link_recovers_and_asks_for_telemetry_again() -> None:
+    with running_mock("ardupilot") as mock:
+        async with connected_link(mock) as link:
+            await link.arm()
+            assert link.telemetry.message_age_s < 0.5
+            mock.reboot()
+            await link.wait_link_state(False, timeout_s=3.0)
+            await link.wait_link_state(True, timeout_s=6.0)
+            assert mock.boot_count == 2 and not mock.armed
+            # ArduCopter streams nothing after a reboot unless asked: the link asked again
+            await link.wait_for(
+                lambda t: t.message_age_s < 0.2 and not t.armed, 5.0, "telemetry after reboot"
+            )
+            assert mock.core.intervals_s.get(30) == pytest.approx(
+                1.0 / link.config.telemetry_rate_hz
+            )

@@ -247,3 +247,18 @@ def test_any_setpoint_keeps_the_simulation_finite(values) -> None:
         r.honoured == all(math.isfinite(v) for v in (r.roll_rate_rad_s, r.yaw_rate_rad_s, r.thrust))
         for r in record[1:]
     )
+
+
+def test_rc_mode_switch_takes_the_vehicle_out_of_offboard() -> None:
+    sim = airborne()
+    sim.stream(0.2, thrust=sim.core.hover_thrust)
+    sim.command(SET_MODE, 129, 6, 0)
+    sim.stream(0.5, yaw_rate_rad_s=0.5, thrust=sim.core.hover_thrust)
+    sim.core.rc_switch("POSCTL")
+    sim.take()
+    sim.stream(1.2, yaw_rate_rad_s=0.5, thrust=sim.core.hover_thrust)
+    hb = sim.last("HEARTBEAT")
+    assert (hb.base_mode, hb.custom_mode) == (128 | 89, px4_custom_mode("POSCTL"))
+    assert not sim.record.snapshot()[-1].honoured
+    sim.stream(3.0, yaw_rate_rad_s=0.5, thrust=sim.core.hover_thrust)
+    assert abs(sim.core.state.yaw_rate_rad_s) < 0.05  # position mode holds heading

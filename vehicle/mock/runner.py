@@ -33,6 +33,7 @@ from vehicle.mock.record import SetpointRecord
 from vehicle.mock.transport import TcpServerEndpoint, open_endpoint, parse_url
 
 FLAVOURS: dict[str, type[AutopilotCore]] = {"px4": Px4Autopilot, "ardupilot": ArduCopterAutopilot}
+REBOOT_SILENCE_S = 2.0  # a rebooting autopilot says nothing while it boots
 MAX_CATCHUP_STEPS = 25  # physics steps per wake-up before the clock is declared overrun
 
 
@@ -205,9 +206,16 @@ class MockAutopilot:
         self._outbound.clear()
         self._inbound.clear()
 
-    def reboot(self) -> None:
-        """Reboot the autopilot: new boot time, disarmed on the ground, default mode and streams."""
-        self._call(lambda core, now: core.boot(now))
+    def reboot(self, silence_s: float = REBOOT_SILENCE_S) -> None:
+        """Reboot the autopilot: silent for `silence_s` while it boots, then a new boot time,
+        disarmed on the ground, default mode and streams (ArduCopter: nothing until asked again)."""
+
+        def do(core: AutopilotCore, now: float) -> None:
+            if silence_s > 0:
+                self._start_freeze(now + silence_s)
+            core.boot(now + silence_s)
+
+        self._call(do)
 
     def set_refuse_offboard(self, refuse: bool) -> None:
         """Refuse (True) or allow switching to offboard / GUIDED."""
