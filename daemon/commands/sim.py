@@ -121,8 +121,12 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
 
 
 async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: FlightTrace | None = None,
-              stop: Any = None, status: bool = True, service_hook: Any = None) -> Any:
-    """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the Service."""
+              stop: Any = None, status: bool = True, service_hook: Any = None, hovering: Any = None) -> Any:
+    """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the Service.
+
+    ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
+    the daemon is READY: the moment a pilot may engage.
+    """
     import asyncio
 
     from daemon.app import Service
@@ -162,6 +166,8 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
                             timeout_s=60.0, what=f"hover at {alt} m")
         await until(lambda: service.sm.mode.state is State.READY, 10.0, "READY")
         origin = link.telemetry.state.pos_ned_m.copy()
+        if hovering is not None:
+            hovering.set()
         if simulated is not None:
             simulated.press("engage")
         elif not cfg.control.auto_engage:
