@@ -11,8 +11,10 @@ systemd watchdog stops being fed because feeding happens only from healthy ticks
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 
 log = logging.getLogger("teleopd.watchdog")
@@ -30,11 +32,14 @@ class StallWatchdog:
         self.last_trip_s: float | None = None
         self.tripped = False
         self._last_kick = clock()
+        self._loop_thread_id: int | None = None
+        self.stall_stack = ""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="teleopd-stall-watchdog", daemon=True)
 
     def start(self) -> None:
-        """Start the watchdog thread."""
+        """Start the watchdog thread (call it from the loop's thread: that thread's stack is logged on a trip)."""
+        self._loop_thread_id = threading.get_ident()
         self._last_kick = self.clock()
         self._thread.start()
 
@@ -58,7 +63,10 @@ class StallWatchdog:
                 self.armed = False
                 self.trips += 1
                 self.last_trip_s = self.clock()
-                log.error("control loop stalled for %.0f ms: commanding hover and stopping offboard", silent_s * 1e3)
+                frame = sys._current_frames().get(self._loop_thread_id or -1)
+                self.stall_stack = "".join(traceback.format_stack(frame)[-8:]) if frame is not None else ""
+                log.error("control loop stalled for %.0f ms: commanding hover and stopping offboard; loop is at:\n%s",
+                          silent_s * 1e3, self.stall_stack)
                 try:
                     self.on_stall(silent_s)
                 except Exception:  # the watchdog must survive whatever the link does

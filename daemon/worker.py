@@ -285,6 +285,17 @@ class InferenceWorker:
         out, self.events = self.events, []
         return out
 
+    def process_cpu_s(self) -> float:
+        """CPU seconds (user + system) of the current worker process (0 in thread/inline mode)."""
+        proc = getattr(self._backend, "proc", None)
+        if proc is None or proc.pid is None:
+            return 0.0
+        try:
+            fields = open(f"/proc/{proc.pid}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
     def stop(self) -> None:
         """Stop the backend (at shutdown)."""
         if self._backend is not None:
