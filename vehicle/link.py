@@ -15,7 +15,7 @@ Public API
 - ``VehicleLink(config)``: async context manager (``async with VehicleLink(cfg) as link``)
   or ``await connect()`` / ``await close()``.
   ``telemetry -> LinkTelemetry`` (latest ``VehicleState`` plus ``flight_mode``, ``armed``,
-  ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``, battery, health,
+  ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``, ``message_age_s`` (age of the streamed telemetry), battery, health,
   ``status_text``); ``autopilot`` ("px4" | "ardupilot"); ``await wait_healthy(timeout_s)``;
   ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``;
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
@@ -138,6 +138,7 @@ class VehicleLink:
         self._mavsdk_connected = False
         self._link_changed = asyncio.Event()
         self._telemetry_changed = asyncio.Event()
+        self._telemetry = self._action = self._offboard = self._direct = None
         self._reset_telemetry()
 
     def _reset_telemetry(self) -> None:
@@ -227,7 +228,7 @@ class VehicleLink:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         for name in ("_telemetry", "_action", "_offboard", "_direct"):
-            plugin = self.__dict__.pop(name, None)
+            plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
                 with contextlib.suppress(Exception):
                     plugin.destroy()
@@ -290,7 +291,12 @@ class VehicleLink:
             await gen.aclose()
 
     def _touch(self) -> None:
+        """A streamed telemetry message arrived (attitude, rates, position): the stream is alive."""
         self._last_message_s = self._clock()
+        self._telemetry_changed.set()
+
+    def _changed(self) -> None:
+        """Heartbeat-derived or event telemetry changed (mode, armed, landed, text)."""
         self._telemetry_changed.set()
 
     def _on_attitude(self, a) -> None:
@@ -314,36 +320,36 @@ class VehicleLink:
 
     def _on_flight_mode(self, mode) -> None:
         self._flight_mode = getattr(mode, "name", str(mode))
-        self._touch()
+        self._changed()
 
     def _on_armed(self, armed: bool) -> None:
         self._armed = bool(armed)
-        self._touch()
+        self._changed()
 
     def _on_in_air(self, in_air: bool) -> None:
         self._in_air = bool(in_air)
-        self._touch()
+        self._changed()
 
     def _on_landed_state(self, state) -> None:
         self._landed_state = getattr(state, "name", str(state))
-        self._touch()
+        self._changed()
 
     def _on_battery(self, b) -> None:
         self._battery_v = float(b.voltage_v)
         self._battery_frac = float(b.remaining_percent) / 100.0
-        self._touch()
+        self._changed()
 
     def _on_health(self, h) -> None:
         self._health_ok = bool(
             h.is_local_position_ok and h.is_global_position_ok and h.is_home_position_ok
         )
         self._armable = bool(h.is_armable)
-        self._touch()
+        self._changed()
 
     def _on_status_text(self, s) -> None:
         self._status_texts.append(str(s.text).strip())
         del self._status_texts[:-50]
-        self._touch()
+        self._changed()
 
     def _on_heartbeat(self, msg) -> None:
         if self._system is not None and msg.component_id == 1:
@@ -523,11 +529,11 @@ class VehicleLink:
     async def start_offboard(self, initial: RateSetpoint) -> None:
         """Send `initial` first (PX4 refuses offboard without a recent setpoint), then switch to offboard."""
         await self.send(initial)
-        await self._do("start offboard", self._offboard.start)
+        await self._do("start offboard", lambda: self._offboard.start())
 
     async def stop_offboard(self) -> None:
         """Leave offboard (PX4 goes to Hold, ArduCopter to BRAKE)."""
-        await self._do("stop offboard", self._offboard.stop)
+        await self._do("stop offboard", lambda: self._offboard.stop())
 
     async def offboard_active(self) -> bool:
         """Whether MAVSDK believes offboard is active."""
@@ -546,7 +552,7 @@ class VehicleLink:
         if self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE:
             await self._ardupilot_set_mode(_ARDUPILOT_GUIDED)
             await self.wait_for(lambda t: t.flight_mode == "OFFBOARD", 3.0, "GUIDED before arming")
-        await self._do("arm", self._action.arm)
+        await self._do("arm", lambda: self._action.arm())
 
     async def _ardupilot_set_mode(self, custom_mode: int) -> None:
         """DO_SET_MODE with an ArduCopter custom mode, through MAVSDK's MAVLink-direct plugin."""
@@ -582,7 +588,7 @@ class VehicleLink:
 
     async def disarm(self) -> None:
         """Disarm the motors (refused in the air)."""
-        await self._do("disarm", self._action.disarm)
+        await self._do("disarm", lambda: self._action.disarm())
 
     async def takeoff(self, altitude_m: float | None = None) -> None:
         """Take off to altitude_m above home (or the autopilot's default)."""
@@ -594,15 +600,15 @@ class VehicleLink:
             await self._do(
                 "set takeoff altitude", lambda: self._action.set_takeoff_altitude(float(altitude_m))
             )
-        await self._do("takeoff", self._action.takeoff)
+        await self._do("takeoff", lambda: self._action.takeoff())
 
     async def land(self) -> None:
         """Land where the vehicle is."""
-        await self._do("land", self._action.land)
+        await self._do("land", lambda: self._action.land())
 
     async def hold(self) -> None:
         """Stop and hold position (PX4 Hold, ArduCopter BRAKE)."""
-        await self._do("hold", self._action.hold)
+        await self._do("hold", lambda: self._action.hold())
 
     async def set_param_int(self, name: str, value: int) -> None:
         """Set an integer autopilot parameter (e.g. ArduCopter GUID_OPTIONS)."""

@@ -24,10 +24,14 @@ async def test_offboard_loss_failsafe_to_hold_after_one_second_of_silence() -> N
             mock.set_drop(to_vehicle=1.0)  # every setpoint is lost on the way
             while mock.flight_mode == "OFFBOARD" and time.monotonic() - silence_start < 5.0:
                 await asyncio.sleep(0.01)
-            elapsed = time.monotonic() - silence_start
             assert mock.flight_mode == "HOLD"
-            assert elapsed >= mock.param("COM_OF_LOSS_T")  # not before COM_OF_LOSS_T
-            assert any("offboard control lost" in t for _, _, t in mock.status_texts)
+            last_setpoint_s = mock.setpoints_received.snapshot()[-1].recv_time_s
+            failsafe_s = next(
+                t for t, _, text in mock.status_texts if "offboard control lost" in text
+            )
+            assert failsafe_s - last_setpoint_s >= mock.param(
+                "COM_OF_LOSS_T"
+            )  # not before COM_OF_LOSS_T
             mock.set_drop(to_vehicle=0.0)
             await link.wait_for(lambda t: t.flight_mode == "HOLD", 3.0, "Hold reported")
             assert any("offboard control lost" in s for s in link.telemetry.status_texts)

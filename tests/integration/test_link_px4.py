@@ -65,6 +65,17 @@ async def test_offboard_refused_without_setpoints_and_by_fault() -> None:
             with pytest.raises(VehicleError, match="start offboard failed"):
                 await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust))
             assert mock.flight_mode == "HOLD"
+            # a non-finite setpoint never leaves the link
+            before = mock.setpoints_received.total
+            with pytest.raises(VehicleError, match="non-finite"):
+                await link.send(RateSetpoint(0.0, float("nan"), 0.0, 0.5))
+            with pytest.raises(VehicleError, match="non-finite"):
+                await link.send(RateSetpoint(0.0, 0.0, math.inf, 0.5))
+            await asyncio.sleep(0.2)
+            assert all(
+                math.isfinite(s.pitch_rate_rad_s) and math.isfinite(s.yaw_rate_rad_s)
+                for s in mock.setpoints_received.snapshot()[before:]
+            )
             mock.set_refuse_offboard(False)
             await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust))
             assert mock.flight_mode == "OFFBOARD"

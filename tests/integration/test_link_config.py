@@ -1,0 +1,47 @@
+"""LinkConfig validation and the link's refusals that need no flight (no autopilot, non-finite setpoints)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.support.mock_autopilot import free_udp_port
+from vehicle.link import LinkConfig, VehicleError, VehicleLink
+
+
+def test_defaults_are_the_field_setup() -> None:
+    cfg = LinkConfig()
+    assert cfg.url == "udpin://0.0.0.0:14540"
+    assert cfg.heartbeat_timeout_s > 1.0  # PX4 and ArduCopter beat at 1 Hz
+
+
+@pytest.mark.parametrize(
+    ("values", "key"),
+    [
+        ({"url": "http://127.0.0.1:14540"}, "link.url"),
+        ({"connect_timeout_s": 0.0}, "link.connect_timeout_s"),
+        ({"telemetry_rate_hz": math.inf}, "link.telemetry_rate_hz"),
+        ({"heartbeat_timeout_s": "fast"}, "link.heartbeat_timeout_s"),
+        ({"no_such_key": 1}, "link.no_such_key"),
+    ],
+)
+def test_bad_values_name_the_key(values, key) -> None:
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        LinkConfig.from_mapping(values)
+
+
+def test_from_mapping_round_trip() -> None:
+    cfg = LinkConfig.from_mapping({"url": "tcpout://127.0.0.1:5760", "telemetry_rate_hz": 30})
+    assert cfg.url == "tcpout://127.0.0.1:5760" and cfg.telemetry_rate_hz == 30.0
+
+
+@pytest.mark.integration
+async def test_no_autopilot_is_a_vehicle_error() -> None:
+    link = VehicleLink(
+        LinkConfig(url=f"udpin://127.0.0.1:{free_udp_port()}", connect_timeout_s=0.3)
+    )
+    with pytest.raises(VehicleError, match="no autopilot"):
+        await link.connect()
+    with pytest.raises(VehicleError, match="not connected"):
+        await link.arm()
