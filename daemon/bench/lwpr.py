@@ -44,9 +44,11 @@ CROSS_META = {
     "meta_rate": 250.0,
 }
 
-#: cross6d departure (intent/LWPR.md): metric learning and error statistics start after a few
-#: activations instead of ~108, with a wider initial metric and a tighter generation threshold.
-CROSS6D_OURS = {"metric_start": 0.01, "init_D": 25.0, "w_gen": 0.2}
+#: cross6d departure (intent/LWPR.md): wide initial RFs (init_D = I instead of 25 I) so that few
+#: RFs cover the 6-D cube and each lives long enough to learn; a diagonal metric without meta
+#: learning (meta drove the irrelevant dimensions narrow on the 500 repeated points); and error
+#: statistics and metric learning from ~10 activations on (metric_start 0.01, reference 0.1).
+CROSS6D_OURS = {"init_D": 1.0, "diag_only": True, "meta": False, "metric_start": 0.01}
 
 
 def cross(x: np.ndarray) -> np.ndarray:
