@@ -72,8 +72,9 @@ async def _bench(cfg, duration_s: float) -> dict:
                                speed_max_m_s=cfg.engine.speed_max_m_s, yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s)
             stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             cpu = {}
+            _state = {"armed": False}
 
-            def on_row(row, _state={"armed": False}):
+            def on_row(row):
                 service = marks["service"]
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True

@@ -10,6 +10,8 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import math
+import socket
+import threading
 import time
 
 import numpy as np
@@ -19,6 +21,7 @@ from daemon.commands.sim import fly
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
+from daemon.sdnotify import SdNotifier
 from daemon.statemachine import OFFBOARD_STATES, State
 from tests.support.mock_autopilot import connected_link, running_mock
 from tests.support.virtual_joystick import VirtualJoystick
@@ -227,3 +230,75 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
     t_start, t_end = (service.t0_s + float(by_tick[t]["t_s"]) for t in (window[0], window[0] + window[1]))
     times = np.array([s.recv_time_s for s in mock.setpoints_received.snapshot() if t_start <= s.recv_time_s <= t_end])
     assert times.size >= window[1] - 2 and np.max(np.diff(times)) <= 2 * cfg.control.period_s + 0.01
+
+
+async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_fed(tmp_path):
+    stall_tick = 600
+    cfg = _cfg(tmp_path, duration_s=9.0, loop_stall_at_tick=stall_tick, loop_stall_ms=800.0)
+    hover = hover_setpoint(cfg.setpoints)
+    sock_path = tmp_path / "notify.sock"
+    listener = _NotifySocket(sock_path)
+    listener.start()
+    with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
+        async with connected_link(mock, healthy=False) as link:
+            holder: dict = {}
+            hovering = asyncio.Event()
+
+            async def pilot_script():
+                await asyncio.wait_for(hovering.wait(), 60)
+                svc = holder["svc"]
+                await _hold(stick, ENGAGE)
+                await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES and svc._offboard_started)
+                holder["engaged_tick"] = svc.stats.ticks
+                stick.set_axes({SPEED_AXIS: -0.5, YAW_AXIS: 0.6})
+                await _until(lambda: svc.stats.ticks > stall_tick + 5, 20)
+                holder["state_after"] = svc.sm.mode.state
+                holder["flight_mode_after"] = mock.flight_mode
+
+            def hook(s):
+                holder["svc"] = s
+                s.notifier = SdNotifier(str(sock_path))  # the real protocol, on a socket the test reads
+
+            script = asyncio.create_task(pilot_script())
+            service = await fly(cfg, link, JoystickReader(cfg.joystick), status=False,
+                                service_hook=hook, hovering=hovering)
+            await script
+            listener.stop.set()
+            listener.join()
+    assert holder["engaged_tick"] < stall_tick - 30
+    rows = {int(r["tick"]): r for r in _rows(tmp_path)}
+    stall_start = service.t0_s + float(rows[stall_tick]["t_s"])
+    # the watchdog thread acted within stall_ms: hover reached the mock, then offboard was left
+    assert service.stall_hover_sent_s is not None
+    assert service.stall_hover_sent_s - stall_start <= cfg.control.stall_ms / 1000 + 0.1
+    after = [s for s in mock.setpoints_received.since(stall_start)]
+    first_hover = next(s for s in after if math.isclose(s.thrust, hover.thrust, abs_tol=1e-4) and abs(s.yaw_rate_rad_s) < 1e-6)
+    assert first_hover.recv_time_s - stall_start <= cfg.control.stall_ms / 1000 + 0.05 + 0.1
+    assert holder["flight_mode_after"] != "OFFBOARD"
+    assert holder["state_after"] not in OFFBOARD_STATES
+    assert service.stats.watchdog_trips == 1
+    # systemd's watchdog was not fed while the loop was stalled
+    feeds = [t for t, msg in listener.messages if msg == "WATCHDOG=1"]
+    assert not any(stall_start + 0.05 < t < stall_start + 0.75 for t in feeds)
+    assert any(t < stall_start for t in feeds) and any(t > stall_start + 0.8 for t in feeds)
+
+
+class _NotifySocket(threading.Thread):
+    """A datagram socket standing where systemd's $NOTIFY_SOCKET would be; records (time, message)."""
+
+    def __init__(self, path):
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(str(path))
+        self.sock.settimeout(0.05)
+        self.stop = threading.Event()
+        self.messages: list[tuple[float, str]] = []
+
+    def run(self):
+        while not self.stop.is_set():
+            try:
+                data = self.sock.recv(4096)
+            except TimeoutError:
+                continue
+            self.messages.append((time.monotonic(), data.decode()))
+        self.sock.close()
