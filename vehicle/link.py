@@ -15,7 +15,8 @@ Public API
 - ``VehicleLink(config)``: async context manager (``async with VehicleLink(cfg) as link``)
   or ``await connect()`` / ``await close()``.
   ``telemetry -> LinkTelemetry`` (latest ``VehicleState`` plus ``flight_mode``, ``armed``,
-  ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``, ``message_age_s`` (age of the streamed telemetry), battery, health,
+  ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``,
+  ``message_age_s`` (age of the streamed telemetry), battery, health,
   ``status_text``); ``autopilot`` ("px4" | "ardupilot"); ``await wait_healthy(timeout_s)``;
   ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``;
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
@@ -171,7 +172,9 @@ class VehicleLink:
         await self.close()
 
     async def connect(self) -> None:
-        """Open the connection, wait for an autopilot (connect_timeout_s), ask for telemetry, subscribe."""
+        """Open the connection, wait for an autopilot (connect_timeout_s), ask for telemetry,
+        subscribe.
+        """
         from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
 
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
@@ -240,7 +243,9 @@ class VehicleLink:
 
     # ------------------------------------------------------------------ telemetry
     async def _request_rates(self) -> None:
-        """Ask for every stream the link needs, at the configured rates (both autopilots need asking)."""
+        """Ask for every stream the link needs,
+        at the configured rates (both autopilots need asking).
+        """
         self._last_rate_request_s = self._clock()
         fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
         t = self._telemetry
@@ -431,7 +436,9 @@ class VehicleLink:
                     await self._reopen_connection()
 
     async def _reopen_connection(self) -> None:
-        """Re-open the MAVSDK connection (needed for TCP after the peer went away; harmless for UDP)."""
+        """Re-open the MAVSDK connection (needed for TCP after the peer went away;
+        harmless for UDP).
+        """
         if self._mavsdk is None or self._connection_handle is None:
             return
         with contextlib.suppress(Exception):
@@ -441,7 +448,9 @@ class VehicleLink:
         self.link_events.append((self._clock(), "reopened"))
 
     async def wait_link_state(self, connected: bool, timeout_s: float) -> float:
-        """Wait until `connected` equals the wanted value; returns the monotonic time it happened."""
+        """Wait until `connected` equals the wanted value;
+        returns the monotonic time it happened.
+        """
         deadline = self._clock() + timeout_s
         while self._connected != connected:
             remaining = deadline - self._clock()
@@ -512,7 +521,9 @@ class VehicleLink:
         )
 
     async def send(self, setpoint: RateSetpoint) -> None:
-        """Send one body-rate + thrust setpoint (MAVSDK keeps re-sending it at 20 Hz until the next)."""
+        """Send one body-rate + thrust setpoint
+        (MAVSDK keeps re-sending it at 20 Hz until the next).
+        """
         rate = self._attitude_rate(setpoint)
         self._require()
         sync_plugin = getattr(self._offboard, "_plugin", None)
@@ -527,7 +538,9 @@ class VehicleLink:
             raise _wrap(exc, "send setpoint") from exc
 
     async def start_offboard(self, initial: RateSetpoint) -> None:
-        """Send `initial` first (PX4 refuses offboard without a recent setpoint), then switch to offboard."""
+        """Send `initial` first (PX4 refuses offboard without a recent setpoint),
+        then switch to offboard.
+        """
         await self.send(initial)
         await self._do("start offboard", lambda: self._offboard.start())
 

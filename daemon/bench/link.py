@@ -1,4 +1,5 @@
-"""`teleopd bench link`: setpoint transport latency from the MAVSDK link to the mock, delivery and mock CPU.
+"""`teleopd bench link`:
+setpoint transport latency from the MAVSDK link to the mock, delivery and mock CPU.
 
 The PX4-flavoured mock (250 Hz physics, PX4's default telemetry streams) runs in a thread
 of this process on a loopback UDP port; a `VehicleLink` connects, arms, takes off, starts
@@ -293,7 +294,8 @@ def run(args: argparse.Namespace) -> int:
     lat = result["latency_ms"]
     print(
         f"bench link: p50 {lat['p50']} ms, p99 {lat['p99']} ms, max {lat['max']} ms, "
-        f"delivered {result['delivered_fraction']:.4%}, mock CPU {result['mock_cpu_fraction']:.1%} of a core",
+        f"delivered {result['delivered_fraction']:.4%}, "
+        f"mock CPU {result['mock_cpu_fraction']:.1%} of a core",
         file=sys.stderr,
     )
     if args.json:

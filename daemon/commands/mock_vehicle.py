@@ -1,4 +1,5 @@
-"""`teleopd mock-vehicle`: run the MAVLink mock autopilot (PX4 or ArduCopter flavour) until interrupted.
+"""`teleopd mock-vehicle`:
+run the MAVLink mock autopilot (PX4 or ArduCopter flavour) until interrupted.
 
     teleopd mock-vehicle                                   # PX4, sends to udp 127.0.0.1:14540
     teleopd mock-vehicle --autopilot ardupilot             # ArduCopter, TCP server on 5760
@@ -136,9 +137,11 @@ def run(args: argparse.Namespace) -> int:
                 return 1
             if now >= next_status:
                 s = mock.state
+                cpu = mock.cpu_time_s / max(elapsed, 1e-9)
                 print(
-                    f"t={elapsed:6.1f}s mode={mock.flight_mode} armed={mock.armed} alt={-s.pos_ned_m[2]:.2f} m "
-                    f"setpoints={mock.setpoints_received.total} cpu={mock.cpu_time_s / max(elapsed, 1e-9):.1%}",
+                    f"t={elapsed:6.1f}s mode={mock.flight_mode} armed={mock.armed} "
+                    f"alt={-s.pos_ned_m[2]:.2f} m setpoints={mock.setpoints_received.total} "
+                    f"cpu={cpu:.1%}",
                     file=sys.stderr,
                 )
                 next_status += args.status_s

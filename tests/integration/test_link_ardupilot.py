@@ -1,4 +1,6 @@
-"""Real MAVSDK against the ArduCopter-flavoured mock over TCP: GUIDED flight with both thrust meanings, re-arming."""
+"""Real MAVSDK against the ArduCopter-flavoured mock over TCP:
+GUIDED flight with both thrust meanings, re-arming.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""LinkConfig validation and the link's refusals that need no flight (no autopilot, non-finite setpoints)."""
+"""LinkConfig validation and the link's refusals that need no flight (no autopilot,
+non-finite setpoints).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Link and offboard loss against the PX4 mock: the autopilot's failsafe and the link's own loss detection."""
+"""Link and offboard loss against the PX4 mock:
+the autopilot's failsafe and the link's own loss detection.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Real MAVSDK against the PX4-flavoured mock over UDP loopback: a whole offboard flight and the offboard rules."""
+"""Real MAVSDK against the PX4-flavoured mock over UDP loopback:
+a whole offboard flight and the offboard rules.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Test helpers around the mock autopilot (owned by the link part): start it on a free loopback port, link to it.
+"""Test helpers around the mock autopilot (owned by the link part):
+start it on a free loopback port, link to it.
 
     from tests.support.mock_autopilot import running_mock, connected_link, fly_to_hover
 
@@ -78,7 +79,9 @@ async def connected_link(
 
 
 async def fly_to_hover(link: VehicleLink, mock: MockAutopilot, altitude_m: float = 2.0) -> None:
-    """Arm, take off and wait until the vehicle holds near altitude_m (PX4 Hold or ArduCopter GUIDED)."""
+    """Arm, take off and wait until the vehicle holds near altitude_m
+    (PX4 Hold or ArduCopter GUIDED).
+    """
     await link.arm()
     await link.takeoff(altitude_m)
     await link.wait_for(
@@ -212,7 +215,9 @@ class SimulatedMock:
         return taken
 
     def last(self, kind: str) -> Any:
-        """The latest message of a type sent since the last take (None if none), keeping the rest."""
+        """The latest message of a type sent since the last take (None if none),
+        keeping the rest.
+        """
         self._collect()
         for m in reversed(self._sent):
             if m.get_type() == kind:

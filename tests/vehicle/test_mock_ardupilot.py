@@ -1,4 +1,6 @@
-"""The ArduCopter flavour on a simulated clock: silent until asked, GUIDED rules, thrust meanings, arming rules."""
+"""The ArduCopter flavour on a simulated clock:
+silent until asked, GUIDED rules, thrust meanings, arming rules.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""The PX4 flavour on a simulated clock: heartbeat contents, ACKs, streams, parameters, offboard rules."""
+"""The PX4 flavour on a simulated clock:
+heartbeat contents, ACKs, streams, parameters, offboard rules.
+"""
 
 from __future__ import annotations
 

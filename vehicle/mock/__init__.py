@@ -1,4 +1,5 @@
-"""vehicle.mock: a pymavlink MAVLink 2 autopilot that imitates PX4 (and ArduCopter) for SITL-style tests.
+"""vehicle.mock:
+a pymavlink MAVLink 2 autopilot that imitates PX4 (and ArduCopter) for SITL-style tests.
 
 Public API: ``MockAutopilot(MockConfig(...))`` (thread, real clock; see runner.py),
 ``MockConfig``/``FaultConfig`` (config.py), ``SetpointRecord``/``ReceivedSetpoint``

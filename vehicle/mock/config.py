@@ -1,4 +1,5 @@
-"""MockConfig and FaultConfig: the mock autopilot's settings, validated once from one table of ranges.
+"""MockConfig and FaultConfig:
+the mock autopilot's settings, validated once from one table of ranges.
 
 The mock is configured by value (frozen dataclasses); faults that tests switch at
 runtime live in `vehicle.mock.faults.FaultState`, seeded from `FaultConfig`.
@@ -46,7 +47,9 @@ def _check_range(name: str, value: float) -> None:
 
 @dataclass(frozen=True)
 class FaultConfig:
-    """Faults active from the start: packet loss each way, added latency and jitter, offboard refusal."""
+    """Faults active from the start:
+    packet loss each way, added latency and jitter, offboard refusal.
+    """
 
     drop_to_vehicle: float = 0.0
     drop_from_vehicle: float = 0.0

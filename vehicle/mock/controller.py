@@ -1,4 +1,5 @@
-"""The mock autopilot's own flying: position, velocity and climb-rate loops that end in a body-rate setpoint.
+"""The mock autopilot's own flying:
+position, velocity and climb-rate loops that end in a body-rate setpoint.
 
 This stands in for the autopilot's navigator (Takeoff, Hold/Loiter, Land, BRAKE,
 GUIDED hold) on top of `vehicle.dynamics.Quadrotor`, whose rate loop and airframe
@@ -48,7 +49,9 @@ def _clip(x: float, lo: float, hi: float) -> float:
 def thrust_for_vertical_accel(
     state, accel_down_m_s2: float, hover_thrust: float, gains: HoldGains
 ) -> float:
-    """Collective thrust that gives a NED-down acceleration at the current tilt (hover scaled, tilt-compensated)."""
+    """Collective thrust that gives a NED-down acceleration at the current tilt (hover scaled,
+    tilt-compensated).
+    """
     tilt_cos = max(math.cos(state.roll_rad) * math.cos(state.pitch_rad), 0.5)
     thrust = hover_thrust * (GRAVITY_M_S2 - accel_down_m_s2) / GRAVITY_M_S2 / tilt_cos
     return _clip(thrust, gains.thrust_min, gains.thrust_max)
@@ -115,7 +118,9 @@ def position_control(
 
 
 def climb_rate_thrust(state, climb_m_s: float, hover_thrust: float, gains: HoldGains) -> float:
-    """Collective thrust that holds a climb rate (positive up), for ArduCopter's climb-rate thrust meaning."""
+    """Collective thrust that holds a climb rate (positive up),
+    for ArduCopter's climb-rate thrust meaning.
+    """
     vz_target = -climb_m_s
     az = gains.vel_z_p * (vz_target - state.vel_ned_m_s[2])
     return thrust_for_vertical_accel(state, az, hover_thrust, gains)

@@ -1,4 +1,5 @@
-"""The flavour-independent part of the mock autopilot: physics, parameters, streams, commands, telemetry.
+"""The flavour-independent part of the mock autopilot:
+physics, parameters, streams, commands, telemetry.
 
 `AutopilotCore` is driven by its owner with explicit times (`handle(msg, now_s)`,
 `step(dt_s, now_s)`, `emit_due(now_s)`), so tests can run it on a simulated clock;
@@ -77,7 +78,9 @@ class Param:
 
 
 class AutopilotCore:
-    """State shared by both flavours; subclasses define modes, the heartbeat and command semantics."""
+    """State shared by both flavours;
+    subclasses define modes, the heartbeat and command semantics.
+    """
 
     flavour = ""
     mav_autopilot = 0
@@ -320,7 +323,9 @@ class AutopilotCore:
         raise NotImplementedError
 
     def setpoint_rates(self, item: ReceivedSetpoint) -> tuple[float, float, float]:
-        """Body rates a setpoint asks for: given rates, or a P loop on its attitude when bit 128 is clear."""
+        """Body rates a setpoint asks for:
+        given rates, or a P loop on its attitude when bit 128 is clear.
+        """
         mask = item.type_mask
         if not mask & IGNORE_ATTITUDE:
             q = self._last_setpoint_q

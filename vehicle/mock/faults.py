@@ -1,4 +1,5 @@
-"""Fault injection for the mock's radio: packet loss each way, latency with jitter, freeze, offboard refusal.
+"""Fault injection for the mock's radio:
+packet loss each way, latency with jitter, freeze, offboard refusal.
 
 `FaultState` holds the live settings (tests flip them from their own thread);
 `DelayLine` applies loss and delay to packets in one direction. Reboot and the RC
@@ -18,7 +19,9 @@ T = TypeVar("T")
 
 
 class FaultState:
-    """Live fault settings, seeded from a `FaultConfig`; every setter validates and is thread-safe."""
+    """Live fault settings, seeded from a `FaultConfig`;
+    every setter validates and is thread-safe.
+    """
 
     def __init__(self, config: FaultConfig, seed: int = 0) -> None:
         self._lock = threading.Lock()
@@ -66,7 +69,9 @@ class FaultState:
 
 
 class DelayLine(Generic[T]):
-    """One direction of the radio: drops a fraction of items and releases the rest after latency + jitter."""
+    """One direction of the radio:
+    drops a fraction of items and releases the rest after latency + jitter.
+    """
 
     def __init__(self, faults: FaultState, to_vehicle: bool, keep_order: bool) -> None:
         self._faults = faults

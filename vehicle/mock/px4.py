@@ -1,4 +1,5 @@
-"""PX4 flavour of the mock, after the PX4 v1.16 SIH capture: modes, heartbeat, offboard rules, failsafes.
+"""PX4 flavour of the mock, after the PX4 v1.16 SIH capture:
+modes, heartbeat, offboard rules, failsafes.
 
 Heartbeat: type 2, autopilot 12; base_mode 29 disarmed (157 armed) in Hold/Takeoff/Land,
 129 in Offboard; custom_mode = main_mode << 16 | sub_mode << 24. DO_SET_MODE is
@@ -73,7 +74,9 @@ def px4_custom_mode(mode: str) -> int:
 
 
 class Px4Autopilot(AutopilotCore):
-    """PX4 v1.16 as seen from MAVSDK: streams at PX4's default rates, Commander's mode and arming rules."""
+    """PX4 v1.16 as seen from MAVSDK:
+    streams at PX4's default rates, Commander's mode and arming rules.
+    """
 
     flavour = "px4"
     mav_autopilot = mavlink.MAV_AUTOPILOT_PX4

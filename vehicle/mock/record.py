@@ -1,4 +1,5 @@
-"""SetpointRecord: every SET_ATTITUDE_TARGET the mock received, with its receive time, for tests and latency.
+"""SetpointRecord:
+every SET_ATTITUDE_TARGET the mock received, with its receive time, for tests and latency.
 
 Timestamps are `time.monotonic()` seconds (CLOCK_MONOTONIC, shared by every
 process on the machine), taken when the mock's receive loop read the packet.
@@ -13,7 +14,9 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class ReceivedSetpoint:
-    """One attitude-rate setpoint as it arrived (SI, FRD body rates) and what the autopilot did with it."""
+    """One attitude-rate setpoint as it arrived (SI,
+    FRD body rates) and what the autopilot did with it.
+    """
 
     recv_time_s: float
     time_boot_ms: int
@@ -27,7 +30,9 @@ class ReceivedSetpoint:
 
 
 class SetpointRecord:
-    """Append-only, thread-safe list of `ReceivedSetpoint`, bounded to the last `max_len` entries."""
+    """Append-only, thread-safe list of `ReceivedSetpoint`,
+    bounded to the last `max_len` entries.
+    """
 
     def __init__(self, max_len: int = 200_000) -> None:
         self._items: list[ReceivedSetpoint] = []

@@ -1,4 +1,5 @@
-"""MockAutopilot: runs a PX4 or ArduCopter mock in its own thread on the real clock, behind a faulty radio.
+"""MockAutopilot:
+runs a PX4 or ArduCopter mock in its own thread on the real clock, behind a faulty radio.
 
 Use it in-process (tests, benchmarks) or through ``teleopd mock-vehicle``::
 
@@ -125,7 +126,9 @@ class MockAutopilot:
 
     @property
     def flight_mode(self) -> str:
-        """The autopilot's own mode name (PX4: HOLD, TAKEOFF, OFFBOARD, LAND...; ArduCopter: GUIDED...)."""
+        """The autopilot's own mode name (PX4: HOLD, TAKEOFF, OFFBOARD, LAND...;
+        ArduCopter: GUIDED...).
+        """
         return self.core.flight_mode
 
     @property
@@ -222,7 +225,9 @@ class MockAutopilot:
         self.faults.set_refuse_offboard(refuse)
 
     def rc_switch(self, mode: str | None = None) -> None:
-        """The pilot's RC mode switch takes the vehicle out of offboard (PX4: POSCTL, ArduCopter: LOITER)."""
+        """The pilot's RC mode switch takes the vehicle out of offboard (PX4: POSCTL, ArduCopter:
+        LOITER).
+        """
         if mode is None:
             mode = "POSCTL" if self.config.autopilot == "px4" else "LOITER"
         self._call(lambda core, now: core.rc_switch(mode))

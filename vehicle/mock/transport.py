@@ -1,4 +1,5 @@
-"""Byte transports for the mock autopilot: UDP (out or in) and a TCP server, behind one small interface.
+"""Byte transports for the mock autopilot:
+UDP (out or in) and a TCP server, behind one small interface.
 
 `parse_url` reads ``udpout://host:port``, ``udpin://host:port``, ``tcpin://host:port``
 (the ``scheme:host:port`` spelling of pymavlink is accepted too). `open_endpoint`
@@ -41,7 +42,9 @@ def parse_url(url: str) -> Url:
 
 
 class UdpEndpoint:
-    """UDP: `udpout` sends to a fixed peer from an ephemeral port; `udpin` listens and answers the last sender."""
+    """UDP: `udpout` sends to a fixed peer from an ephemeral port;
+    `udpin` listens and answers the last sender.
+    """
 
     def __init__(self, url: Url) -> None:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -77,7 +80,9 @@ class UdpEndpoint:
             chunks.append(data)
 
     def write(self, data: bytes) -> None:
-        """Send one datagram to the peer; silently dropped if there is no peer yet (as on a real radio)."""
+        """Send one datagram to the peer;
+        silently dropped if there is no peer yet (as on a real radio).
+        """
         if self.peer is None:
             return
         try:
@@ -97,7 +102,9 @@ class UdpEndpoint:
 
 
 class TcpServerEndpoint:
-    """TCP server (as ArduCopter SITL on 5760): one client at a time, a newer client replaces the old."""
+    """TCP server (as ArduCopter SITL on 5760):
+    one client at a time, a newer client replaces the old.
+    """
 
     def __init__(self, url: Url) -> None:
         self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -148,7 +155,9 @@ class TcpServerEndpoint:
         return chunks
 
     def write(self, data: bytes) -> None:
-        """Send to the client; a stalled or gone client is dropped rather than blocking the simulation."""
+        """Send to the client;
+        a stalled or gone client is dropped rather than blocking the simulation.
+        """
         if self._client is None:
             return
         try:
