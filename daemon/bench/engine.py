@@ -127,12 +127,14 @@ def run(args: argparse.Namespace) -> int:
         engine.observe_and_prepare(u, engine.select(u))
 
     n = args.ticks
-    select_ns = np.empty(n)
-    observe_ns = np.empty(n)
     dims = cfg.adapted_dims
-    trusted = np.empty((n, len(dims)))
-    conf = np.empty((n, len(dims)))
-    n_rfs = np.empty((n, len(dims)))
+    # the bookkeeping is written (so its pages are resident) before RSS is first read,
+    # so that the reported growth is the engine's, not this loop's arrays filling up
+    select_ns = np.full(n, 0.0)
+    observe_ns = np.full(n, 0.0)
+    trusted = np.full((n, len(dims)), 0.0)
+    conf = np.full((n, len(dims)), 0.0)
+    n_rfs = np.full((n, len(dims)), 0.0)
     perf = time.perf_counter_ns
     rss_start = _rss_mb()
     for i, u in enumerate(raws[args.warmup :]):
