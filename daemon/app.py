@@ -436,3 +436,20 @@ def jitter_ms(starts_s: list[float], period_s: float) -> list[float]:
 def finite(x: float) -> float:
     """Replace a non-finite float by 0 (for summaries)."""
     return x if math.isfinite(x) else 0.0
+
+
+def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
+    """Send MAVSDK's own log lines to Python logging ("teleopd.mavsdk") instead of stdout; drop chatter."""
+    from mavsdk import LogLevel, log_subscribe
+
+    mavlog = logging.getLogger("teleopd.mavsdk")
+    levels = {LogLevel.DEBUG: logging.DEBUG, LogLevel.INFO: logging.INFO, LogLevel.WARN: logging.WARNING,
+              LogLevel.ERROR: logging.ERROR}
+
+    def handler(level: Any, message: str, file: str | None, line: int) -> bool:
+        py_level = levels.get(level, logging.INFO)
+        if py_level >= min_level:
+            mavlog.log(py_level, "%s", message)
+        return True
+
+    log_subscribe(handler)

@@ -54,6 +54,9 @@ async def _bench(cfg, duration_s: float) -> dict:
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
+    from daemon.app import route_mavsdk_logs
+
+    route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     try:
         import dataclasses

@@ -21,11 +21,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 async def _serve(cfg, environ) -> int:
     import asyncio
 
-    from daemon.app import Service, install_signal_handlers
+    from daemon.app import Service, install_signal_handlers, route_mavsdk_logs
     from daemon.joystick import JoystickReader
     from daemon.sdnotify import SdNotifier
     from vehicle.link import VehicleError, VehicleLink
 
+    route_mavsdk_logs()
     stop = asyncio.Event()
     remove = install_signal_handlers(stop)
     notifier = SdNotifier.from_environ(environ)

@@ -213,12 +213,13 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
 async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     import asyncio
 
-    from daemon.app import install_signal_handlers
+    from daemon.app import install_signal_handlers, route_mavsdk_logs
     from daemon.simpilot import SimulatedPilotStick
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
+    route_mavsdk_logs()
     stop = asyncio.Event()
     remove = install_signal_handlers(stop)
     mock = None
