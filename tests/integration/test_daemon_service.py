@@ -1,0 +1,68 @@
+"""`teleopd run` as a real process against the mock: sd_notify READY/WATCHDOG/STOPPING, SIGTERM -> exit 0, log complete."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from daemon.config import SIM_CONFIG_PATH
+from daemon.flightlog import read_flight_log
+from tests.support.mock_autopilot import running_mock
+
+pytestmark = [pytest.mark.integration]
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
+    sock_path = tmp_path / "notify.sock"
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    server.bind(str(sock_path))
+    server.settimeout(30.0)
+    with running_mock("px4") as mock:
+        cfg = yaml.safe_load(SIM_CONFIG_PATH.read_text())
+        cfg["link"]["url"] = mock.client_url
+        cfg["log"]["dir"] = str(tmp_path / "logs")
+        cfg["worker"]["mode"] = "thread"
+        path = tmp_path / "teleopd.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
+        with subprocess.Popen([sys.executable, "-m", "daemon.cli", "run", "--config", str(path)], cwd=REPO, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+            try:
+                messages = []
+                while not any("READY=1" in m for m in messages):
+                    messages.append(server.recv(4096).decode())
+                while sum(m == "WATCHDOG=1" for m in messages) < 3:
+                    messages.append(server.recv(4096).decode())
+                proc.send_signal(signal.SIGTERM)
+                t_signal = time.monotonic()
+                code = proc.wait(timeout=10)
+                elapsed = time.monotonic() - t_signal
+                server.settimeout(0.5)
+                try:
+                    while True:
+                        messages.append(server.recv(4096).decode())
+                except TimeoutError:
+                    pass
+                err = proc.stderr.read()
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+    server.close()
+    assert code == 0, err
+    assert elapsed < 2.0
+    assert any(m.startswith("STATUS=") or "\nSTATUS=" in m for m in messages)
+    assert "STOPPING=1" in messages
+    ticks = int(err.split("stopped after ")[1].split(" ticks")[0])
+    [log] = (tmp_path / "logs").glob("flight-*.csv.gz")
+    _, rows = read_flight_log(log)
+    assert [int(r["tick"]) for r in rows] == list(range(ticks))  # every tick up to the signal
+    assert rows[-1]["state"] in ("CONNECTED", "DISCONNECTED")
