@@ -4,7 +4,8 @@ A smooth yaw-rate profile plus noise (and, with ``--dims 3``, varying speed
 and climb) drives ``IntentEngine.select`` and ``observe_and_prepare`` for
 ``--warmup`` ticks, then ``--ticks`` timed ticks. Prints one JSON object on
 stdout (``--json``) with p50/p99/max in microseconds of each half and of the
-whole tick, RSS growth over the timed ticks, the front model's coverage
+whole tick (wall clock, and thread CPU time for a shared machine), RSS growth
+over the timed ticks, the front model's coverage
 (trusted fraction, confidence, receptive fields) and the issue's targets.
 Human-readable progress goes to stderr.
 """
@@ -132,19 +133,27 @@ def run(args: argparse.Namespace) -> int:
     # so that the reported growth is the engine's, not this loop's arrays filling up
     select_ns = np.full(n, 0.0)
     observe_ns = np.full(n, 0.0)
+    select_cpu_ns = np.full(n, 0.0)
+    select_again_ns = np.full(n, 0.0)
+    observe_cpu_ns = np.full(n, 0.0)
     trusted = np.full((n, len(dims)), 0.0)
     conf = np.full((n, len(dims)), 0.0)
     n_rfs = np.full((n, len(dims)), 0.0)
     perf = time.perf_counter_ns
+    cpu = time.thread_time_ns
     rss_start = _rss_mb()
     for i, u in enumerate(raws[args.warmup :]):
-        t0 = perf()
+        c0, t0 = cpu(), perf()
         sel = engine.select(u)
-        t1 = perf()
+        t1, c1 = perf(), cpu()
         rec = engine.observe_and_prepare(u, sel)
-        t2 = perf()
+        t2, c2 = perf(), cpu()
+        engine.select(u)  # the same stick again: the control loop's cost with warm caches
+        select_again_ns[i] = perf() - t2
         select_ns[i] = t1 - t0
         observe_ns[i] = t2 - t1
+        select_cpu_ns[i] = c1 - c0
+        observe_cpu_ns[i] = c2 - c1
         trusted[i] = rec.trusted_fraction[list(dims)]
         conf[i] = rec.conf_median[list(dims)]
         n_rfs[i] = rec.front_n_rfs[list(dims)]
@@ -183,6 +192,13 @@ def run(args: argparse.Namespace) -> int:
         "select_us": select_us,
         "observe_and_prepare_us": observe_us,
         "tick_us": tick_us,
+        # thread CPU time: what the tick costs when the shared box preempts us (wall >= cpu)
+        "select_cpu_us": _stats(select_cpu_ns / 1e3),
+        # select is timed right after observe_and_prepare in this thread, with caches cold;
+        # the daemon runs the two halves in different processes, so also the warm figure
+        "select_warm_us": _stats(select_again_ns / 1e3),
+        "observe_and_prepare_cpu_us": _stats(observe_cpu_ns / 1e3),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
         "rss_start_mb": round(rss_start, 2),
         "rss_end_mb": round(rss_end, 2),
         "rss_growth_mb": round(rss_growth, 3),
