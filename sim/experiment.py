@@ -242,9 +242,10 @@ def _judge(
             "mean_path_rms_m": rms,
             "dominated_by": dominated_by,
             "front_jse_at_path_rms": front_jse,
+            # relative gap below the front; undefined where the front is (near) zero JSE
             "below_front_by": None
-            if front_jse is None
-            else (front_jse - jse) / max(front_jse, 1e-12),
+            if front_jse is None or front_jse < 0.01
+            else (front_jse - jse) / front_jse,
         }
     return out
 
@@ -383,6 +384,6 @@ def format_table(summary: dict[str, Any]) -> str:
                 f"{name}: dominated by {len(p['dominated_by'])} filter settings; front JSE at its "
                 f"path error {p['front_jse_at_path_rms']}, "
                 f"{'below' if below is not None and below > 0 else 'not below'} the front"
-                + (f" by {below:.1%}" if below is not None else "")
+                + (f" ({below:+.1%})" if below is not None else "")
             )
     return "\n".join(lines)
