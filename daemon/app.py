@@ -89,8 +89,15 @@ def engine_columns(engine_cfg: Any) -> list[str]:
 class Service:
     """One flight of the daemon; see the module docstring."""
 
-    def __init__(self, cfg: DaemonConfig, link: Any, stick: Any, *, notifier: SdNotifier | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        cfg: DaemonConfig,
+        link: Any,
+        stick: Any,
+        *,
+        notifier: SdNotifier | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         from intent.selector import Selector
 
         self.cfg = cfg
@@ -143,8 +150,14 @@ class Service:
         from mavsdk.plugins.offboard import AttitudeRate
 
         hover = self.hover
-        plugin.set_attitude_rate(AttitudeRate(math.degrees(hover.roll_rate_rad_s), math.degrees(hover.pitch_rate_rad_s),
-                                              math.degrees(hover.yaw_rate_rad_s), hover.thrust))
+        plugin.set_attitude_rate(
+            AttitudeRate(
+                math.degrees(hover.roll_rate_rad_s),
+                math.degrees(hover.pitch_rate_rad_s),
+                math.degrees(hover.yaw_rate_rad_s),
+                hover.thrust,
+            )
+        )
         self.stall_hover_sent_s = self.clock()
         plugin.stop()
         self.stall_stopped_s = self.clock()
@@ -242,8 +255,13 @@ class Service:
                 self._fire(Event.ASSIST_TOGGLE)
             elif ev == "arm":
                 self._spawn(self._toggle_arm())
-        if (cfg.auto_engage and not self._auto_engaged and self.sm.mode.state is State.READY
-                and sample.usable and sample.centred):
+        if (
+            cfg.auto_engage
+            and not self._auto_engaged
+            and self.sm.mode.state is State.READY
+            and sample.usable
+            and sample.centred
+        ):
             self._auto_engaged = True
             self._fire(Event.ENGAGE)
         mode = self.sm.mode
@@ -254,8 +272,11 @@ class Service:
             self._input_lost_since = now_s
         if sample.connected and sample.usable:
             self._input_lost_since = None
-        if (self.sm.mode.hovering and self._input_lost_since is not None
-                and now_s - self._input_lost_since >= cfg.input_loss_s):
+        if (
+            self.sm.mode.hovering
+            and self._input_lost_since is not None
+            and now_s - self._input_lost_since >= cfg.input_loss_s
+        ):
             self._fire(Event.INPUT_TIMEOUT)
 
     def _worker_step(self, now_s: float) -> None:
@@ -284,7 +305,9 @@ class Service:
         mode = self.sm.mode
         prepared, miss = None, False
         if mode.assisted:
-            prepared, miss = self.tracker.for_tick(tick, self._submitted_tick == tick - 1, self.worker.busy)
+            prepared, miss = self.tracker.for_tick(
+                tick, self._submitted_tick == tick - 1, self.worker.busy
+            )
         state = tel.state
         out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
         sent = False
@@ -317,34 +340,65 @@ class Service:
             self.notifier.watchdog()
             self._last_watchdog_feed = now_s
         self.watchdog.kick()
-        self._log_row(tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared)
+        self._log_row(
+            tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared
+        )
 
-    def _log_row(self, tick, start_s, lag_s, compute_s, sample, out, miss, sent, state, tel, prepared) -> None:
+    def _log_row(
+        self, tick, start_s, lag_s, compute_s, sample, out, miss, sent, state, tel, prepared
+    ) -> None:
         mode = self.sm.mode
         sp = out.setpoint if sent else None
         sel = out.selection
         row: dict[str, Any] = {
-            "t_s": start_s - self.t0_s, "tick": tick, "wall_time_s": time.time(), "lag_ms": lag_s * 1e3,
-            "tick_compute_ms": compute_s * 1e3, "state": mode.state.value, "assist_on": mode.assist,
-            "assisted": out.assisted, "deadline_miss": miss, "worker_restarts": self.worker.restarts,
-            "stick_connected": sample.connected, "stick_usable": sample.usable,
-            "stick_speed": sample.stick[0], "stick_yaw": sample.stick[1], "stick_climb": sample.stick[2],
+            "t_s": start_s - self.t0_s,
+            "tick": tick,
+            "wall_time_s": time.time(),
+            "lag_ms": lag_s * 1e3,
+            "tick_compute_ms": compute_s * 1e3,
+            "state": mode.state.value,
+            "assist_on": mode.assist,
+            "assisted": out.assisted,
+            "deadline_miss": miss,
+            "worker_restarts": self.worker.restarts,
+            "stick_connected": sample.connected,
+            "stick_usable": sample.usable,
+            "stick_speed": sample.stick[0],
+            "stick_yaw": sample.stick[1],
+            "stick_climb": sample.stick[2],
             "sp_kind": out.kind if sent else KIND_NONE,
-            "flight_mode": tel.flight_mode, "armed": tel.armed,
-            "link_ok": tel.connected, "infer_us": self._answer_us,
+            "flight_mode": tel.flight_mode,
+            "armed": tel.armed,
+            "link_ok": tel.connected,
+            "infer_us": self._answer_us,
             "events": "|".join(self._tick_events + list(out.events)),
-            "veh_roll_rad": state.roll_rad, "veh_pitch_rad": state.pitch_rad, "veh_yaw_rad": state.yaw_rad,
-            "veh_n_m": state.pos_ned_m[0], "veh_e_m": state.pos_ned_m[1], "veh_d_m": state.pos_ned_m[2],
-            "veh_vn_m_s": state.vel_ned_m_s[0], "veh_ve_m_s": state.vel_ned_m_s[1],
+            "veh_roll_rad": state.roll_rad,
+            "veh_pitch_rad": state.pitch_rad,
+            "veh_yaw_rad": state.yaw_rad,
+            "veh_n_m": state.pos_ned_m[0],
+            "veh_e_m": state.pos_ned_m[1],
+            "veh_d_m": state.pos_ned_m[2],
+            "veh_vn_m_s": state.vel_ned_m_s[0],
+            "veh_ve_m_s": state.vel_ned_m_s[1],
             "veh_vd_m_s": state.vel_ned_m_s[2],
         }
         if sel is not None:
-            row.update(sel_speed=float(sel.stick[0]), sel_yaw=float(sel.stick[1]), sel_climb=float(sel.stick[2]),
-                       act_speed_m_s=float(sel.action[0]), act_yaw_rate_rad_s=float(sel.action[1]),
-                       act_climb=float(sel.action[2]))
+            row.update(
+                sel_speed=float(sel.stick[0]),
+                sel_yaw=float(sel.stick[1]),
+                sel_climb=float(sel.stick[2]),
+                act_speed_m_s=float(sel.action[0]),
+                act_yaw_rate_rad_s=float(sel.action[1]),
+                act_climb=float(sel.action[2]),
+            )
         if sp is not None:
-            row.update(sp_roll_rate_rad_s=sp.roll_rate_rad_s, sp_pitch_rate_rad_s=sp.pitch_rate_rad_s,
-                       sp_yaw_rate_rad_s=sp.yaw_rate_rad_s, sp_thrust=sp.thrust, sp_events="|".join(out.events))
+            row.update(
+                sp_roll_rate_rad_s=sp.roll_rate_rad_s,
+                sp_pitch_rate_rad_s=sp.pitch_rate_rad_s,
+                sp_yaw_rate_rad_s=sp.yaw_rate_rad_s,
+                sp_thrust=sp.thrust,
+                sp_events="|".join(out.events),
+            )
         self._tick_events = []
         for listener in self.listeners:
             listener(row)
@@ -390,7 +444,9 @@ class Service:
         pending = list(self._actions)
         if pending:
             with contextlib.suppress(asyncio.TimeoutError, TimeoutError):
-                await asyncio.wait_for(asyncio.gather(*pending, return_exceptions=True), SHUTDOWN_BUDGET_S)
+                await asyncio.wait_for(
+                    asyncio.gather(*pending, return_exceptions=True), SHUTDOWN_BUDGET_S
+                )
         self.watchdog.stop()
         self.worker.stop()
         self.stick.close()
@@ -443,8 +499,12 @@ def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
     from mavsdk import LogLevel, log_subscribe
 
     mavlog = logging.getLogger("teleopd.mavsdk")
-    levels = {LogLevel.DEBUG: logging.DEBUG, LogLevel.INFO: logging.INFO, LogLevel.WARN: logging.WARNING,
-              LogLevel.ERROR: logging.ERROR}
+    levels = {
+        LogLevel.DEBUG: logging.DEBUG,
+        LogLevel.INFO: logging.INFO,
+        LogLevel.WARN: logging.WARNING,
+        LogLevel.ERROR: logging.ERROR,
+    }
 
     def handler(level: Any, message: str, file: str | None, line: int) -> bool:
         py_level = levels.get(level, logging.INFO)

@@ -63,7 +63,9 @@ class Key:
 
     def check(self, path: str, value: Any) -> Any:
         """Return the value normalised to this key's type, or raise ConfigError naming ``path``."""
-        bad = ConfigError(f"config key {path}: value {value!r} is not allowed; expected {self.describe()}")
+        bad = ConfigError(
+            f"config key {path}: value {value!r} is not allowed; expected {self.describe()}"
+        )
         if value is None:
             if self.nullable:
                 return None
@@ -107,68 +109,203 @@ class Key:
 
 def _axis(axis: int, invert: bool, expo: float) -> dict[str, Key]:
     return {
-        "axis": Key("int", axis, "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers)", 0, 15),
-        "invert": Key("bool", invert, "flip the sign after calibration (SDL reports stick-forward as negative)"),
-        "deadzone": Key("float", 0.05, "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection", 0.0, 0.5),
-        "expo": Key("float", expo, "PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic", 0.0, 1.0),
+        "axis": Key(
+            "int",
+            axis,
+            "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers)",
+            0,
+            15,
+        ),
+        "invert": Key(
+            "bool",
+            invert,
+            "flip the sign after calibration (SDL reports stick-forward as negative)",
+        ),
+        "deadzone": Key(
+            "float",
+            0.05,
+            "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection",
+            0.0,
+            0.5,
+        ),
+        "expo": Key(
+            "float", expo, "PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic", 0.0, 1.0
+        ),
     }
 
 
 # The one table: section -> key -> Key (nested once more for joystick axes).
 TABLE: dict[str, dict[str, Any]] = {
     "control": {
-        "rate_hz": Key("float", 50.0, "control tick rate; setpoints are sent once per tick", 10.0, 200.0),
-        "deadline_ms": Key("float", 15.0, "the next available set must be ready this long after the tick started, else the tick flies raw (counted)", 1.0, 100.0),
-        "stall_ms": Key("float", 200.0, "the independent watchdog thread commands hover and stops offboard if no tick for this long", 20.0, 5000.0),
-        "input_loss_s": Key("float", 1.0, "after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile)", 0.0, 30.0),
-        "link_loss_s": Key("float", 1.0, "no telemetry from the autopilot for this long (or the link says lost) is link loss (FAILSAFE)", 0.1, 30.0),
-        "centre_tolerance": Key("float", 0.05, "every axis within this of 0 (after shaping) counts as a centred stick for engaging", 0.0, 0.5),
-        "auto_engage": Key("bool", False, "engage offboard without a button press once READY and centred (sim only)"),
-        "lag_warn_ms": Key("float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0),
-        "realtime_priority": Key("int", 0, "SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone)", 0, 99),
+        "rate_hz": Key(
+            "float", 50.0, "control tick rate; setpoints are sent once per tick", 10.0, 200.0
+        ),
+        "deadline_ms": Key(
+            "float",
+            15.0,
+            "the next available set must be ready this long after the tick started, else the tick flies raw (counted)",
+            1.0,
+            100.0,
+        ),
+        "stall_ms": Key(
+            "float",
+            200.0,
+            "the independent watchdog thread commands hover and stops offboard if no tick for this long",
+            20.0,
+            5000.0,
+        ),
+        "input_loss_s": Key(
+            "float",
+            1.0,
+            "after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile)",
+            0.0,
+            30.0,
+        ),
+        "link_loss_s": Key(
+            "float",
+            1.0,
+            "no telemetry from the autopilot for this long (or the link says lost) is link loss (FAILSAFE)",
+            0.1,
+            30.0,
+        ),
+        "centre_tolerance": Key(
+            "float",
+            0.05,
+            "every axis within this of 0 (after shaping) counts as a centred stick for engaging",
+            0.0,
+            0.5,
+        ),
+        "auto_engage": Key(
+            "bool",
+            False,
+            "engage offboard without a button press once READY and centred (sim only)",
+        ),
+        "lag_warn_ms": Key(
+            "float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0
+        ),
+        "realtime_priority": Key(
+            "int",
+            0,
+            "SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone)",
+            0,
+            99,
+        ),
     },
     "worker": {
-        "mode": Key("choice", "process", "where observe_and_prepare runs: its own process (default), a thread, or inline in the loop", choices=("process", "thread", "inline")),
-        "restart_after_misses": Key("int", 25, "a worker whose answer is this many ticks overdue is considered hung and restarted", 2, 10000),
-        "restart_backoff_s": Key("float", 0.5, "wait this long before starting a replacement worker", 0.0, 30.0),
-        "seed": Key("int", 0, "seed of the intent engine (deterministic given the seed)", 0, 2**31 - 1),
+        "mode": Key(
+            "choice",
+            "process",
+            "where observe_and_prepare runs: its own process (default), a thread, or inline in the loop",
+            choices=("process", "thread", "inline"),
+        ),
+        "restart_after_misses": Key(
+            "int",
+            25,
+            "a worker whose answer is this many ticks overdue is considered hung and restarted",
+            2,
+            10000,
+        ),
+        "restart_backoff_s": Key(
+            "float", 0.5, "wait this long before starting a replacement worker", 0.0, 30.0
+        ),
+        "seed": Key(
+            "int", 0, "seed of the intent engine (deterministic given the seed)", 0, 2**31 - 1
+        ),
     },
     "joystick": {
         "device": Key("device", 0, "which stick: SDL index, exact name, or SDL GUID"),
-        "mapping": Key("choice", "auto", "auto: SDL GameController mapping if SDL knows the stick, else raw axes", choices=("auto", "gamecontroller", "raw")),
+        "mapping": Key(
+            "choice",
+            "auto",
+            "auto: SDL GameController mapping if SDL knows the stick, else raw axes",
+            choices=("auto", "gamecontroller", "raw"),
+        ),
         "speed": _axis(3, True, 0.0),
         "yaw": _axis(0, False, 0.0),
         "climb": _axis(1, True, 0.0),
-        "engage_button": Key("int", 0, "hold to engage offboard, hold again to disengage (-1 none)", -1, 31),
+        "engage_button": Key(
+            "int", 0, "hold to engage offboard, hold again to disengage (-1 none)", -1, 31
+        ),
         "assist_button": Key("int", 1, "press to toggle assistance on/off (-1 none)", -1, 31),
         "arm_button": Key("int", -1, "hold to arm/disarm (-1 = off, the default)", -1, 31),
         "engage_hold_s": Key("float", 0.5, "how long the engage button must be held", 0.0, 5.0),
         "arm_hold_s": Key("float", 1.0, "how long the arm button must be held", 0.0, 5.0),
-        "calibration_file": Key("path", None, "JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)", nullable=True),
+        "calibration_file": Key(
+            "path",
+            None,
+            "JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)",
+            nullable=True,
+        ),
     },
     "log": {
         "enabled": Key("bool", True, "write a flight log (one gzip CSV per flight)"),
         "dir": Key("path", "flightlogs", "directory for flight logs (created 0750; files 0640)"),
-        "max_file_mb": Key("float", 64.0, "rotate to a new file of the same flight past this size", 0.01, 4096.0),
-        "max_files": Key("int", 50, "keep at most this many log files; the oldest are deleted", 1, 100000),
-        "flush_every_ticks": Key("int", 50, "flush a complete gzip block every this many ticks (a SIGKILL loses at most one block)", 1, 100000),
+        "max_file_mb": Key(
+            "float", 64.0, "rotate to a new file of the same flight past this size", 0.01, 4096.0
+        ),
+        "max_files": Key(
+            "int", 50, "keep at most this many log files; the oldest are deleted", 1, 100000
+        ),
+        "flush_every_ticks": Key(
+            "int",
+            50,
+            "flush a complete gzip block every this many ticks (a SIGKILL loses at most one block)",
+            1,
+            100000,
+        ),
     },
     "sim": {
         "duration_s": Key("float", 60.0, "length of `teleopd sim` in seconds", 1.0, 86400.0),
-        "autopilot": Key("choice", "px4", "flavour of the mock autopilot", choices=("px4", "ardupilot")),
-        "pilot_profile": Key("choice", "expert", "simulated pilot profile (sim/pilot.py)", choices=("expert", "novice", "fatigued")),
-        "path": Key("choice", "lemniscate", "reference path the simulated pilot flies (sim/paths.py)", choices=("lemniscate", "circle", "rounded_square", "slalom")),
+        "autopilot": Key(
+            "choice", "px4", "flavour of the mock autopilot", choices=("px4", "ardupilot")
+        ),
+        "pilot_profile": Key(
+            "choice",
+            "expert",
+            "simulated pilot profile (sim/pilot.py)",
+            choices=("expert", "novice", "fatigued"),
+        ),
+        "path": Key(
+            "choice",
+            "lemniscate",
+            "reference path the simulated pilot flies (sim/paths.py)",
+            choices=("lemniscate", "circle", "rounded_square", "slalom"),
+        ),
         "seed": Key("int", 1, "seed of the simulated pilot", 0, 2**31 - 1),
-        "takeoff_alt_m": Key("float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0),
+        "takeoff_alt_m": Key(
+            "float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0
+        ),
     },
     "faults": {
-        "worker_delay_ms": Key("float", 0.0, "fault hook: the worker sleeps this long per prepare in the delay window", 0.0, 60000.0),
-        "worker_delay_from_tick": Key("int", 0, "fault hook: first tick of the delay window", 0, 10**9),
-        "worker_delay_ticks": Key("int", 0, "fault hook: length of the delay window in ticks (0 = off)", 0, 10**9),
-        "worker_crash_at_tick": Key("int", -1, "fault hook: the worker raises at this tick (-1 = never)", -1, 10**9),
-        "worker_exit_at_tick": Key("int", -1, "fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)", -1, 10**9),
-        "loop_stall_at_tick": Key("int", -1, "fault hook: the event loop blocks at this tick (-1 = never)", -1, 10**9),
-        "loop_stall_ms": Key("float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0),
+        "worker_delay_ms": Key(
+            "float",
+            0.0,
+            "fault hook: the worker sleeps this long per prepare in the delay window",
+            0.0,
+            60000.0,
+        ),
+        "worker_delay_from_tick": Key(
+            "int", 0, "fault hook: first tick of the delay window", 0, 10**9
+        ),
+        "worker_delay_ticks": Key(
+            "int", 0, "fault hook: length of the delay window in ticks (0 = off)", 0, 10**9
+        ),
+        "worker_crash_at_tick": Key(
+            "int", -1, "fault hook: the worker raises at this tick (-1 = never)", -1, 10**9
+        ),
+        "worker_exit_at_tick": Key(
+            "int",
+            -1,
+            "fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)",
+            -1,
+            10**9,
+        ),
+        "loop_stall_at_tick": Key(
+            "int", -1, "fault hook: the event loop blocks at this tick (-1 = never)", -1, 10**9
+        ),
+        "loop_stall_ms": Key(
+            "float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0
+        ),
     },
 }
 
@@ -311,10 +448,14 @@ _SECTION_TYPES = {
 
 def _build(table: Mapping[str, Any], data: Any, path: str, cls: type) -> Any:
     if not isinstance(data, Mapping):
-        raise ConfigError(f"config key {path}: value {data!r} is not allowed; expected a mapping of {', '.join(table)}")
+        raise ConfigError(
+            f"config key {path}: value {data!r} is not allowed; expected a mapping of {', '.join(table)}"
+        )
     unknown = sorted(str(k) for k in data if k not in table)
     if unknown:
-        raise ConfigError(f"config key {path}.{unknown[0]}: unknown key; allowed keys are {', '.join(table)}")
+        raise ConfigError(
+            f"config key {path}.{unknown[0]}: unknown key; allowed keys are {', '.join(table)}"
+        )
     values = {}
     for name, spec in table.items():
         sub = f"{path}.{name}"
@@ -332,7 +473,9 @@ def _defaults(table: Mapping[str, Any]) -> dict[str, Any]:
 def _foreign(section: str, data: Any) -> Any:
     """Validate one foreign section with its owner's class; errors are re-raised with the key path."""
     if not isinstance(data, Mapping):
-        raise ConfigError(f"config key {section}: value {data!r} is not allowed; expected a mapping")
+        raise ConfigError(
+            f"config key {section}: value {data!r} is not allowed; expected a mapping"
+        )
     try:
         if section == "engine":
             from intent.config import EngineConfig
@@ -375,35 +518,52 @@ def _from_mapping(cls: type, data: dict[str, Any]) -> Any:
 def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
     """Validate a whole config mapping (as read from YAML) into a DaemonConfig, or raise ConfigError."""
     if not isinstance(data, Mapping):
-        raise ConfigError(f"config {source}: the top level must be a mapping of sections "
-                          f"({', '.join(REQUIRED_SECTIONS + OPTIONAL_SECTIONS)}), got {type(data).__name__}")
+        raise ConfigError(
+            f"config {source}: the top level must be a mapping of sections "
+            f"({', '.join(REQUIRED_SECTIONS + OPTIONAL_SECTIONS)}), got {type(data).__name__}"
+        )
     allowed = REQUIRED_SECTIONS + OPTIONAL_SECTIONS
     unknown = sorted(str(k) for k in data if k not in allowed)
     if unknown:
-        raise ConfigError(f"config key {unknown[0]}: unknown section; allowed sections are {', '.join(allowed)}")
+        raise ConfigError(
+            f"config key {unknown[0]}: unknown section; allowed sections are {', '.join(allowed)}"
+        )
     missing = [s for s in REQUIRED_SECTIONS if s not in data]
     if missing:
-        raise ConfigError(f"config key {missing[0]}: required section is missing; required sections are "
-                          f"{', '.join(REQUIRED_SECTIONS)}")
+        raise ConfigError(
+            f"config key {missing[0]}: required section is missing; required sections are "
+            f"{', '.join(REQUIRED_SECTIONS)}"
+        )
     values: dict[str, Any] = {}
     for section, cls in _SECTION_TYPES.items():
         raw = data.get(section, {})
-        values[section] = _build(TABLE[section], {} if raw is None and section in OPTIONAL_SECTIONS else raw, section, cls)
+        values[section] = _build(
+            TABLE[section],
+            {} if raw is None and section in OPTIONAL_SECTIONS else raw,
+            section,
+            cls,
+        )
     control = values["control"]
     if control.deadline_ms >= 1000.0 * control.period_s:
-        raise ConfigError(f"config key control.deadline_ms: value {control.deadline_ms!r} is not allowed; "
-                          f"expected less than one tick period ({1000.0 * control.period_s:g} ms at control.rate_hz="
-                          f"{control.rate_hz:g})")
+        raise ConfigError(
+            f"config key control.deadline_ms: value {control.deadline_ms!r} is not allowed; "
+            f"expected less than one tick period ({1000.0 * control.period_s:g} ms at control.rate_hz="
+            f"{control.rate_hz:g})"
+        )
     if control.stall_ms <= 1000.0 * control.period_s:
-        raise ConfigError(f"config key control.stall_ms: value {control.stall_ms!r} is not allowed; "
-                          f"expected more than one tick period ({1000.0 * control.period_s:g} ms)")
+        raise ConfigError(
+            f"config key control.stall_ms: value {control.stall_ms!r} is not allowed; "
+            f"expected more than one tick period ({1000.0 * control.period_s:g} ms)"
+        )
     for section in FOREIGN_SECTIONS:
         raw = data[section]
         raw = {} if raw is None else raw
         if section == "engine" and isinstance(raw, Mapping):
             if "rate_hz" in raw and raw["rate_hz"] != control.rate_hz:
-                raise ConfigError(f"config key engine.rate_hz: value {raw['rate_hz']!r} is not allowed; "
-                                  f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it out)")
+                raise ConfigError(
+                    f"config key engine.rate_hz: value {raw['rate_hz']!r} is not allowed; "
+                    f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it out)"
+                )
             raw = {**raw, "rate_hz": control.rate_hz}
         values[section] = _foreign(section, raw)
     return DaemonConfig(**values, source=source)
@@ -417,7 +577,9 @@ def load_config(path: str | Path) -> DaemonConfig:
     except OSError as exc:
         raise ConfigError(f"config file {path}: cannot be read ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
-        raise ConfigError(f"config file {path}: is not UTF-8 text (expected a YAML mapping)") from None
+        raise ConfigError(
+            f"config file {path}: is not UTF-8 text (expected a YAML mapping)"
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -425,7 +587,9 @@ def load_config(path: str | Path) -> DaemonConfig:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise ConfigError(f"config file {path}: is not valid YAML{where}") from None
     if data is None:
-        raise ConfigError(f"config file {path}: is empty; expected a mapping with sections {', '.join(REQUIRED_SECTIONS)}")
+        raise ConfigError(
+            f"config file {path}: is empty; expected a mapping with sections {', '.join(REQUIRED_SECTIONS)}"
+        )
     return config_from_mapping(data, source=str(path))
 
 
@@ -455,7 +619,9 @@ def resolved_mapping(cfg: DaemonConfig) -> dict[str, Any]:
 def build_section(section: str, data: Mapping[str, Any] | None = None) -> Any:
     """Validate one daemon-owned section on its own (defaults for absent keys)."""
     if section not in _SECTION_TYPES:
-        raise ConfigError(f"config key {section}: not a daemon section; allowed are {', '.join(_SECTION_TYPES)}")
+        raise ConfigError(
+            f"config key {section}: not a daemon section; allowed are {', '.join(_SECTION_TYPES)}"
+        )
     return _build(TABLE[section], data or {}, section, _SECTION_TYPES[section])
 
 
@@ -510,7 +676,9 @@ def render_default_yaml() -> str:
         else:
             for name, (default, doc) in foreign[section].items():
                 if section == "engine" and name == "rate_hz":
-                    lines.append("  # rate_hz is taken from control.rate_hz (set it here only to the same value)")
+                    lines.append(
+                        "  # rate_hz is taken from control.rate_hz (set it here only to the same value)"
+                    )
                     continue
                 lines.append(f"  # {doc}")
                 lines.append(f"  {name}: {_yaml_scalar(default)}")

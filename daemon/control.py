@@ -18,7 +18,13 @@ from typing import Any
 import numpy as np
 
 from daemon.statemachine import Mode
-from vehicle.setpoints import RateSetpoint, SetpointConfig, arc_to_setpoint, clamp_setpoint, hover_setpoint
+from vehicle.setpoints import (
+    RateSetpoint,
+    SetpointConfig,
+    arc_to_setpoint,
+    clamp_setpoint,
+    hover_setpoint,
+)
 from vehicle.state import VehicleState
 
 KIND_PILOT = "pilot"
@@ -56,8 +62,14 @@ def _safe(setpoint: RateSetpoint, cfg: SetpointConfig) -> tuple[RateSetpoint, tu
     return result.setpoint, tuple(result.events)
 
 
-def control_step(mode: Mode, stick: Any, prepared: Any, vehicle: VehicleState, selector: Any,
-                 setpoint_cfg: SetpointConfig) -> TickOutput:
+def control_step(
+    mode: Mode,
+    stick: Any,
+    prepared: Any,
+    vehicle: VehicleState,
+    selector: Any,
+    setpoint_cfg: SetpointConfig,
+) -> TickOutput:
     """One tick. ``prepared`` None means raw fallback when assisted; the setpoint is always safe."""
     raw, non_finite = sanitize_stick(stick)
     events: tuple[str, ...] = ("nonfinite_stick",) if non_finite else ()
@@ -66,14 +78,25 @@ def control_step(mode: Mode, stick: Any, prepared: Any, vehicle: VehicleState, s
         return TickOutput(KIND_HOVER, sp, None, raw, False, False, events + ev)
     want_assist = mode.assisted
     fallback = want_assist and prepared is None
-    selection = selector.select(prepared, raw) if want_assist and prepared is not None else selector.raw(raw)
+    selection = (
+        selector.select(prepared, raw)
+        if want_assist and prepared is not None
+        else selector.raw(raw)
+    )
     if not mode.flying_pilot:
         return TickOutput(KIND_NONE, None, selection, raw, False, False, events)
     action = np.asarray(selection.action, dtype=float)
     result = arc_to_setpoint(action, vehicle, setpoint_cfg)
     sp, ev = _safe(result.setpoint, setpoint_cfg)
-    return TickOutput(KIND_PILOT, sp, selection, raw, bool(selection.assisted), fallback,
-                      events + tuple(result.events) + ev)
+    return TickOutput(
+        KIND_PILOT,
+        sp,
+        selection,
+        raw,
+        bool(selection.assisted),
+        fallback,
+        events + tuple(result.events) + ev,
+    )
 
 
 class PreparedTracker:

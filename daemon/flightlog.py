@@ -59,10 +59,17 @@ COLUMN_DOCS: dict[str, str] = {
     "sp_yaw_rate_rad_s": "setpoint yaw rate (FRD)",
     "sp_thrust": "setpoint thrust (autopilot meaning)",
     "sp_events": "setpoint conversion events (clamps), separated by '|'",
-    "veh_roll_rad": "vehicle roll", "veh_pitch_rad": "vehicle pitch", "veh_yaw_rad": "vehicle yaw",
-    "veh_n_m": "vehicle position north", "veh_e_m": "vehicle position east", "veh_d_m": "vehicle position down",
-    "veh_vn_m_s": "velocity north", "veh_ve_m_s": "velocity east", "veh_vd_m_s": "velocity down",
-    "flight_mode": "autopilot flight mode", "armed": "vehicle armed (0/1)",
+    "veh_roll_rad": "vehicle roll",
+    "veh_pitch_rad": "vehicle pitch",
+    "veh_yaw_rad": "vehicle yaw",
+    "veh_n_m": "vehicle position north",
+    "veh_e_m": "vehicle position east",
+    "veh_d_m": "vehicle position down",
+    "veh_vn_m_s": "velocity north",
+    "veh_ve_m_s": "velocity east",
+    "veh_vd_m_s": "velocity down",
+    "flight_mode": "autopilot flight mode",
+    "armed": "vehicle armed (0/1)",
     "link_ok": "autopilot heartbeat fresh (0/1)",
     "infer_us": "inference (observe_and_prepare) compute time of the answer used this tick, microseconds",
     "log_degraded": "the log could not be written for a while (0/1)",
@@ -90,7 +97,9 @@ def _fmt(value: Any) -> str:
 class FlightLog:
     """Appends one row per tick; compression and writing happen on a writer thread."""
 
-    def __init__(self, cfg: LogConfig, extra_columns: Sequence[str] = (), stamp: str | None = None) -> None:
+    def __init__(
+        self, cfg: LogConfig, extra_columns: Sequence[str] = (), stamp: str | None = None
+    ) -> None:
         self.cfg = cfg
         self.columns: tuple[str, ...] = CORE_COLUMNS + tuple(extra_columns)
         self.directory = Path(cfg.dir)
@@ -155,7 +164,9 @@ class FlightLog:
         self._prune()
 
     def _prune(self) -> None:
-        logs = sorted(self.directory.glob("flight-*.csv.gz"), key=lambda p: (p.stat().st_mtime, p.name))
+        logs = sorted(
+            self.directory.glob("flight-*.csv.gz"), key=lambda p: (p.stat().st_mtime, p.name)
+        )
         for old in logs[: max(0, len(logs) - self.cfg.max_files)]:
             if old not in self.paths[-1:]:
                 old.unlink(missing_ok=True)

@@ -73,14 +73,16 @@ def describe_joysticks() -> list[dict[str, object]]:
     out = []
     for index in range(pg.joystick.get_count()):
         joy = pg.joystick.Joystick(index)
-        out.append({
-            "index": index,
-            "name": joy.get_name(),
-            "guid": joy.get_guid(),
-            "axes": joy.get_numaxes(),
-            "buttons": joy.get_numbuttons(),
-            "gamecontroller": bool(controller.is_controller(index)),
-        })
+        out.append(
+            {
+                "index": index,
+                "name": joy.get_name(),
+                "guid": joy.get_guid(),
+                "axes": joy.get_numaxes(),
+                "buttons": joy.get_numbuttons(),
+                "gamecontroller": bool(controller.is_controller(index)),
+            }
+        )
     return out
 
 
@@ -115,7 +117,8 @@ class JoystickReader:
         if self.cfg.calibration_file:
             calibration = load_calibration(self.cfg.calibration_file)
         self._shaping = tuple(
-            AxisShaping(calibration.get(a.axis, IDENTITY), a.invert, a.deadzone, a.expo) for a in self.cfg.axes
+            AxisShaping(calibration.get(a.axis, IDENTITY), a.invert, a.deadzone, a.expo)
+            for a in self.cfg.axes
         )
         self._buttons = [
             _Button(i, h, name, on_press=op)
@@ -128,11 +131,18 @@ class JoystickReader:
         ]
         self._pg, self._controller = _pygame()
         self._pg.event.set_allowed(None)
-        self._pg.event.set_blocked([
-            self._pg.JOYAXISMOTION, self._pg.JOYBUTTONDOWN, self._pg.JOYBUTTONUP, self._pg.JOYHATMOTION,
-            self._pg.JOYBALLMOTION, self._pg.CONTROLLERAXISMOTION, self._pg.CONTROLLERBUTTONDOWN,
-            self._pg.CONTROLLERBUTTONUP,
-        ])
+        self._pg.event.set_blocked(
+            [
+                self._pg.JOYAXISMOTION,
+                self._pg.JOYBUTTONDOWN,
+                self._pg.JOYBUTTONUP,
+                self._pg.JOYHATMOTION,
+                self._pg.JOYBALLMOTION,
+                self._pg.CONTROLLERAXISMOTION,
+                self._pg.CONTROLLERBUTTONDOWN,
+                self._pg.CONTROLLERBUTTONUP,
+            ]
+        )
         self._try_open()
 
     @property
@@ -195,7 +205,11 @@ class JoystickReader:
         pg = self._pg
         events: list[str] = []
         for ev in pg.event.get((pg.JOYDEVICEADDED, pg.JOYDEVICEREMOVED)):
-            if ev.type == pg.JOYDEVICEREMOVED and self._device is not None and ev.instance_id == self._device.instance_id:
+            if (
+                ev.type == pg.JOYDEVICEREMOVED
+                and self._device is not None
+                and ev.instance_id == self._device.instance_id
+            ):
                 self._device = None
                 events.append("unplugged")
                 for b in self._buttons:

@@ -16,7 +16,9 @@ from collections.abc import Callable
 class RateKeeper:
     """Schedules ticks at ``rate_hz``; ``await wait()`` returns the lag of the tick that starts."""
 
-    def __init__(self, rate_hz: float, lag_warn_s: float = 0.005, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, rate_hz: float, lag_warn_s: float = 0.005, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         if not rate_hz > 0:
             raise ValueError(f"rate_hz={rate_hz!r} is not allowed: expected a number > 0")
         self.period_s = 1.0 / rate_hz

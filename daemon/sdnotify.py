@@ -22,7 +22,9 @@ class SdNotifier:
         self._lock = threading.Lock()
         self._sock: socket.socket | None = None
         if socket_path:
-            self.address = b"\0" + socket_path[1:].encode() if socket_path.startswith("@") else socket_path
+            self.address = (
+                b"\0" + socket_path[1:].encode() if socket_path.startswith("@") else socket_path
+            )
             self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC)
 
     @classmethod
@@ -52,7 +54,7 @@ class SdNotifier:
 
     def ready(self, status: str = "") -> bool:
         """READY=1 (and a status line)."""
-        return self.notify("READY=1", *( [f"STATUS={status}"] if status else []))
+        return self.notify("READY=1", *([f"STATUS={status}"] if status else []))
 
     def watchdog(self) -> bool:
         """WATCHDOG=1: the service is healthy (sent only from healthy ticks)."""

@@ -74,7 +74,10 @@ def load_calibration(path: str | Path) -> dict[int, AxisCalibration]:
         out = {}
         for key, entry in axes.items():
             cal = AxisCalibration(float(entry["min"]), float(entry["centre"]), float(entry["max"]))
-            if not (all(math.isfinite(v) for v in (cal.min, cal.centre, cal.max)) and cal.min < cal.centre < cal.max):
+            if not (
+                all(math.isfinite(v) for v in (cal.min, cal.centre, cal.max))
+                and cal.min < cal.centre < cal.max
+            ):
                 raise ValueError(f"axis {key}: need finite min < centre < max, got {entry}")
             out[int(key)] = cal
         return out
@@ -82,11 +85,16 @@ def load_calibration(path: str | Path) -> dict[int, AxisCalibration]:
         raise ValueError(f"calibration file {path}: {exc}") from None
 
 
-def save_calibration(path: str | Path, name: str, guid: str, axes: dict[int, AxisCalibration]) -> None:
+def save_calibration(
+    path: str | Path, name: str, guid: str, axes: dict[int, AxisCalibration]
+) -> None:
     """Write a calibration file in the format ``load_calibration`` reads."""
     data = {
         "name": name,
         "guid": guid,
-        "axes": {str(i): {"min": c.min, "centre": c.centre, "max": c.max} for i, c in sorted(axes.items())},
+        "axes": {
+            str(i): {"min": c.min, "centre": c.centre, "max": c.max}
+            for i, c in sorted(axes.items())
+        },
     }
     Path(path).write_text(json.dumps(data, indent=2) + "\n")

@@ -90,7 +90,9 @@ def step(mode: Mode, event: Event) -> tuple[Mode, tuple[str, ...]]:
     s = mode.state
     rep = dataclasses.replace
     if event is Event.SHUTDOWN:
-        return Mode(State.DISCONNECTED, mode.assist, mode.worker_ok, False), (("stop_offboard",) if mode.offboard else ())
+        return Mode(State.DISCONNECTED, mode.assist, mode.worker_ok, False), (
+            ("stop_offboard",) if mode.offboard else ()
+        )
     if event in (Event.LINK_LOST, Event.VEHICLE_REBOOT):
         if s is State.DISCONNECTED:
             return mode, ()
@@ -118,7 +120,9 @@ def step(mode: Mode, event: Event) -> tuple[Mode, tuple[str, ...]]:
         return mode, ()
     if event is Event.ENGAGE:
         if s is State.READY:
-            return rep(mode, state=_offboard_state(mode.assist, mode.worker_ok), offboard=True), ("start_offboard",)
+            return rep(mode, state=_offboard_state(mode.assist, mode.worker_ok), offboard=True), (
+                "start_offboard",
+            )
         if s is State.FAILSAFE and mode.offboard:
             return rep(mode, state=_offboard_state(mode.assist, mode.worker_ok)), ()
         return mode, ()
@@ -139,7 +143,9 @@ def step(mode: Mode, event: Event) -> tuple[Mode, tuple[str, ...]]:
     if event in (Event.OFFBOARD_LOST, Event.WATCHDOG_TRIPPED):
         if not mode.offboard:
             return mode, ()
-        target = State.READY if event is Event.OFFBOARD_LOST and s in OFFBOARD_STATES else State.FAILSAFE
+        target = (
+            State.READY if event is Event.OFFBOARD_LOST and s in OFFBOARD_STATES else State.FAILSAFE
+        )
         return rep(mode, state=target, offboard=False), ("release",)
     raise ValueError(f"unknown event {event!r}; allowed are {', '.join(e.value for e in Event)}")
 

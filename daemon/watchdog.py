@@ -23,7 +23,12 @@ log = logging.getLogger("teleopd.watchdog")
 class StallWatchdog:
     """Watches the loop's heartbeat from its own thread; trips once per stall."""
 
-    def __init__(self, stall_s: float, on_stall: Callable[[float], None], clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        stall_s: float,
+        on_stall: Callable[[float], None],
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.stall_s = stall_s
         self.on_stall = on_stall
         self.clock = clock
@@ -35,7 +40,9 @@ class StallWatchdog:
         self._loop_thread_id: int | None = None
         self.stall_stack = ""
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="teleopd-stall-watchdog", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name="teleopd-stall-watchdog", daemon=True
+        )
 
     def start(self) -> None:
         """Start the watchdog thread (call it from the loop's thread: that thread's stack is logged on a trip)."""
@@ -64,9 +71,14 @@ class StallWatchdog:
                 self.trips += 1
                 self.last_trip_s = self.clock()
                 frame = sys._current_frames().get(self._loop_thread_id or -1)
-                self.stall_stack = "".join(traceback.format_stack(frame)[-8:]) if frame is not None else ""
-                log.error("control loop stalled for %.0f ms: commanding hover and stopping offboard; loop is at:\n%s",
-                          silent_s * 1e3, self.stall_stack)
+                self.stall_stack = (
+                    "".join(traceback.format_stack(frame)[-8:]) if frame is not None else ""
+                )
+                log.error(
+                    "control loop stalled for %.0f ms: commanding hover and stopping offboard; loop is at:\n%s",
+                    silent_s * 1e3,
+                    self.stall_stack,
+                )
                 try:
                     self.on_stall(silent_s)
                 except Exception:  # the watchdog must survive whatever the link does

@@ -70,7 +70,14 @@ def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) ->
         record = engine.observe_and_prepare(raw, selection)
         return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
     except Exception as exc:  # reported to the loop, which restarts the worker
-        return ("error", tick, repr(exc), (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
+        return (
+            "error",
+            tick,
+            repr(exc),
+            (time.perf_counter() - t0) * 1e6,
+            submit_s,
+            time.monotonic(),
+        )
 
 
 def _make_engine(engine_cfg: Any, seed: int) -> Any:
@@ -97,8 +104,12 @@ class _ProcessBackend:
     def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
-        self.proc = ctx.Process(target=_process_main, args=(child, engine_cfg, seed, faults),
-                                name="teleopd-inference", daemon=True)
+        self.proc = ctx.Process(
+            target=_process_main,
+            args=(child, engine_cfg, seed, faults),
+            name="teleopd-inference",
+            daemon=True,
+        )
         self.proc.start()
         child.close()
 
@@ -185,7 +196,9 @@ _BACKENDS = {"process": _ProcessBackend, "thread": _ThreadBackend, "inline": _In
 class InferenceWorker:
     """Supervises one backend: submits jobs, collects answers, restarts on crash or hang."""
 
-    def __init__(self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float) -> None:
+    def __init__(
+        self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float
+    ) -> None:
         self.engine_cfg = engine_cfg
         self.cfg = cfg
         self.faults = faults
@@ -214,7 +227,9 @@ class InferenceWorker:
         self._backend = _BACKENDS[self.cfg.mode](self.engine_cfg, self.cfg.seed, self.faults)
 
     def _fault(self, reason: str, now_s: float) -> None:
-        log.warning("inference worker fault (%s): restarting in %.2f s", reason, self.cfg.restart_backoff_s)
+        log.warning(
+            "inference worker fault (%s): restarting in %.2f s", reason, self.cfg.restart_backoff_s
+        )
         if self._backend is not None:
             self._backend.stop()
             self._backend = None
@@ -276,7 +291,10 @@ class InferenceWorker:
             self._fault("worker died", now_s)
         elif not self.ready and now_s - self._spawned_s > STARTUP_TIMEOUT_S:
             self._fault(f"not ready after {STARTUP_TIMEOUT_S:.0f} s", now_s)
-        elif self._in_flight is not None and now_s - self._in_flight[1] > self.cfg.restart_after_misses * self.period_s:
+        elif (
+            self._in_flight is not None
+            and now_s - self._in_flight[1] > self.cfg.restart_after_misses * self.period_s
+        ):
             self._fault(f"no answer for {now_s - self._in_flight[1]:.2f} s", now_s)
         return answers
 

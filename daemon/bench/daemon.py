@@ -17,10 +17,21 @@ import time
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of the benchmark."""
-    parser.add_argument("--duration", type=float, default=60.0, help="seconds of offboard flight (default 60)")
-    parser.add_argument("--config", default=None, help="config file (default: the embedded configs/sim.yaml)")
-    parser.add_argument("--worker", choices=("process", "thread", "inline"), default=None, help="override worker.mode")
-    parser.add_argument("--json", action="store_true", help="print JSON (always printed; kept for symmetry)")
+    parser.add_argument(
+        "--duration", type=float, default=60.0, help="seconds of offboard flight (default 60)"
+    )
+    parser.add_argument(
+        "--config", default=None, help="config file (default: the embedded configs/sim.yaml)"
+    )
+    parser.add_argument(
+        "--worker",
+        choices=("process", "thread", "inline"),
+        default=None,
+        help="override worker.mode",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print JSON (always printed; kept for symmetry)"
+    )
 
 
 def _key(values) -> tuple[int, ...]:
@@ -31,7 +42,9 @@ def stick_to_setpoint_ms(sent: list, received: list) -> list[float]:
     """For each sent setpoint, ms from its stick sample to the first matching receive at the mock."""
     by_key: dict[tuple[int, ...], list[float]] = {}
     for r in received:
-        by_key.setdefault(_key((r.roll_rate_rad_s, r.pitch_rate_rad_s, r.yaw_rate_rad_s, r.thrust)), []).append(r.recv_time_s)
+        by_key.setdefault(
+            _key((r.roll_rate_rad_s, r.pitch_rate_rad_s, r.yaw_rate_rad_s, r.thrust)), []
+        ).append(r.recv_time_s)
     out = []
     for t_s, values in sent:
         times = by_key.get(_key(values))
@@ -47,22 +60,23 @@ async def _bench(cfg, duration_s: float) -> dict:
 
     import numpy as np
 
-    from daemon.app import jitter_ms, percentile
+    from daemon.app import jitter_ms, percentile, route_mavsdk_logs
     from daemon.commands.sim import FlightTrace, fly, start_mock
     from daemon.simpilot import SimulatedPilotStick
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
-    from daemon.app import route_mavsdk_logs
-
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     try:
         import dataclasses
 
-        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url),
-                                  sim=dataclasses.replace(cfg.sim, duration_s=duration_s))
+        cfg = dataclasses.replace(
+            cfg,
+            link=dataclasses.replace(cfg.link, url=mock.client_url),
+            sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
+        )
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         marks: dict = {}
@@ -71,8 +85,14 @@ async def _bench(cfg, duration_s: float) -> dict:
             marks["service"] = service
 
         async with VehicleLink(cfg.link) as link:
-            pilot = PilotModel(profile(cfg.sim.pilot_profile), cfg.sim.seed, path=path, dt_s=cfg.control.period_s,
-                               speed_max_m_s=cfg.engine.speed_max_m_s, yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s)
+            pilot = PilotModel(
+                profile(cfg.sim.pilot_profile),
+                cfg.sim.seed,
+                path=path,
+                dt_s=cfg.control.period_s,
+                speed_max_m_s=cfg.engine.speed_max_m_s,
+                yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
+            )
             stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             cpu = {}
             _state = {"armed": False}
@@ -81,13 +101,27 @@ async def _bench(cfg, duration_s: float) -> dict:
                 service = marks["service"]
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True
-                    cpu["t0"] = (time.monotonic(), _cpu_self(), mock.cpu_time_s, service.worker.process_cpu_s(),
-                                 service.stats.ticks, service.stats.deadline_misses, service.stats.assisted_ticks,
-                                 len(service.stats.sent))
+                    cpu["t0"] = (
+                        time.monotonic(),
+                        _cpu_self(),
+                        mock.cpu_time_s,
+                        service.worker.process_cpu_s(),
+                        service.stats.ticks,
+                        service.stats.deadline_misses,
+                        service.stats.assisted_ticks,
+                        len(service.stats.sent),
+                    )
                 if trace.origin is None and _state["armed"] and "t1" not in cpu:
-                    cpu["t1"] = (time.monotonic(), _cpu_self(), mock.cpu_time_s, service.worker.process_cpu_s(),
-                                 service.stats.ticks, service.stats.deadline_misses, service.stats.assisted_ticks,
-                                 len(service.stats.sent))
+                    cpu["t1"] = (
+                        time.monotonic(),
+                        _cpu_self(),
+                        mock.cpu_time_s,
+                        service.worker.process_cpu_s(),
+                        service.stats.ticks,
+                        service.stats.deadline_misses,
+                        service.stats.assisted_ticks,
+                        len(service.stats.sent),
+                    )
 
             def _cpu_self() -> float:
                 ru = resource.getrusage(resource.RUSAGE_SELF)
@@ -97,7 +131,9 @@ async def _bench(cfg, duration_s: float) -> dict:
                 hook(service)
                 service.listeners.append(on_row)
 
-            service = await fly(cfg, link, stick, simulated=stick, trace=trace, status=False, service_hook=hook2)
+            service = await fly(
+                cfg, link, stick, simulated=stick, trace=trace, status=False, service_hook=hook2
+            )
         received = mock.setpoints_received.snapshot()
     finally:
         mock.stop()
@@ -111,12 +147,18 @@ async def _bench(cfg, duration_s: float) -> dict:
     jitter = jitter_ms(starts, cfg.control.period_s)
     misses = t1[5] - t0[5]
     assisted_mode_ticks = last - first
-    latency = stick_to_setpoint_ms(stats.sent[t0[7]:t1[7]], received)
+    latency = stick_to_setpoint_ms(stats.sent[t0[7] : t1[7]], received)
     return {
-        "tick_jitter_ms": {"p50": round(percentile(jitter, 50), 3), "p99": round(percentile(jitter, 99), 3),
-                           "max": round(max(jitter) if jitter else 0.0, 3)},
+        "tick_jitter_ms": {
+            "p50": round(percentile(jitter, 50), 3),
+            "p99": round(percentile(jitter, 99), 3),
+            "max": round(max(jitter) if jitter else 0.0, 3),
+        },
         "deadline_miss_fraction": round(misses / max(1, assisted_mode_ticks), 5),
-        "stick_to_setpoint_ms": {"p50": round(percentile(latency, 50), 3), "p99": round(percentile(latency, 99), 3)},
+        "stick_to_setpoint_ms": {
+            "p50": round(percentile(latency, 50), 3),
+            "p99": round(percentile(latency, 99), 3),
+        },
         "cpu_fraction": round((main_cpu + worker_cpu) / max(wall, 1e-9), 4),
         "cpu_fraction_control": round(main_cpu / max(wall, 1e-9), 4),
         "cpu_fraction_worker": round(worker_cpu / max(wall, 1e-9), 4),
@@ -125,7 +167,9 @@ async def _bench(cfg, duration_s: float) -> dict:
         "setpoints_matched": len(latency),
         "offboard_s": round(wall, 2),
         "worker_mode": cfg.worker.mode,
-        "lag_p99_ms": round(float(np.percentile(stats.lag_ms[first:last], 99)) if last > first else 0.0, 3),
+        "lag_p99_ms": round(
+            float(np.percentile(stats.lag_ms[first:last], 99)) if last > first else 0.0, 3
+        ),
     }
 
 
@@ -145,7 +189,10 @@ def run(args: argparse.Namespace) -> int:
     if args.worker:
         cfg = dataclasses.replace(cfg, worker=dataclasses.replace(cfg.worker, mode=args.worker))
     logging.basicConfig(level=logging.ERROR)
-    print(f"bench daemon: {args.duration:g} s of offboard flight on the mock, worker={cfg.worker.mode}", file=sys.stderr)
+    print(
+        f"bench daemon: {args.duration:g} s of offboard flight on the mock, worker={cfg.worker.mode}",
+        file=sys.stderr,
+    )
     result = asyncio.run(_bench(cfg, args.duration))
     print(json.dumps(result))
     return 0

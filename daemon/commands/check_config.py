@@ -9,7 +9,9 @@ import sys
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments: the file to check, and the output format."""
     parser.add_argument("file", help="YAML config file")
-    parser.add_argument("--json", action="store_true", help="print the resolved config as JSON instead of YAML")
+    parser.add_argument(
+        "--json", action="store_true", help="print the resolved config as JSON instead of YAML"
+    )
     parser.epilog = "Exit codes: 0 valid, 2 invalid (the message names the key path, the value and what is allowed)."
 
 

@@ -17,11 +17,23 @@ import time
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments: listing format, or calibration target and timing."""
     parser.add_argument("--json", action="store_true", help="list as JSON")
-    parser.add_argument("--calibrate", action="store_true", help="calibrate one stick into --output")
-    parser.add_argument("--device", default="0", help="stick to calibrate: index, exact name or SDL GUID (default 0)")
-    parser.add_argument("--output", default="joystick-calibration.json", help="calibration file to write")
-    parser.add_argument("--seconds", type=float, default=8.0, help="time to sweep every axis to its limits")
-    parser.add_argument("--centre-seconds", type=float, default=2.0, help="time to rest the sticks centred")
+    parser.add_argument(
+        "--calibrate", action="store_true", help="calibrate one stick into --output"
+    )
+    parser.add_argument(
+        "--device",
+        default="0",
+        help="stick to calibrate: index, exact name or SDL GUID (default 0)",
+    )
+    parser.add_argument(
+        "--output", default="joystick-calibration.json", help="calibration file to write"
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=8.0, help="time to sweep every axis to its limits"
+    )
+    parser.add_argument(
+        "--centre-seconds", type=float, default=2.0, help="time to rest the sticks centred"
+    )
     parser.add_argument("--rate-hz", type=float, default=100.0, help="sampling rate")
 
 
@@ -36,7 +48,9 @@ def _sample(reader, seconds: float, rate_hz: float) -> list[tuple[float, ...]]:
     return out
 
 
-def calibrate(device: int | str, output: str, seconds: float, centre_seconds: float, rate_hz: float) -> int:
+def calibrate(
+    device: int | str, output: str, seconds: float, centre_seconds: float, rate_hz: float
+) -> int:
     """Run both phases and write the calibration file; returns an exit code."""
     from daemon.config import build_section
     from daemon.joystick import JoystickReader
@@ -47,7 +61,10 @@ def calibrate(device: int | str, output: str, seconds: float, centre_seconds: fl
         print(f"teleopd: no joystick matches {device!r} (see `teleopd joysticks`)", file=sys.stderr)
         return 1
     dev = reader._device
-    print(f"calibrating {dev.name} ({dev.guid}): move every axis to both limits for {seconds:g} s", file=sys.stderr)
+    print(
+        f"calibrating {dev.name} ({dev.guid}): move every axis to both limits for {seconds:g} s",
+        file=sys.stderr,
+    )
     sweep = _sample(reader, seconds, rate_hz)
     print(f"now let go: sticks resting centred for {centre_seconds:g} s", file=sys.stderr)
     rest = _sample(reader, centre_seconds, rate_hz)
@@ -61,8 +78,11 @@ def calibrate(device: int | str, output: str, seconds: float, centre_seconds: fl
         centre = sorted(s[i] for s in rest)[len(rest) // 2]
         lo, hi = min(values), max(values)
         if not lo < centre < hi:
-            print(f"axis {i}: not swept to both sides of its centre (min {lo:.3f}, centre {centre:.3f}, max {hi:.3f}); "
-                  "it keeps the default calibration", file=sys.stderr)
+            print(
+                f"axis {i}: not swept to both sides of its centre (min {lo:.3f}, centre {centre:.3f}, max {hi:.3f}); "
+                "it keeps the default calibration",
+                file=sys.stderr,
+            )
             continue
         axes[i] = AxisCalibration(lo, centre, hi)
     save_calibration(output, dev.name, dev.guid, axes)
@@ -87,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
         print("no joysticks found", file=sys.stderr)
     else:
         for s in sticks:
-            print(f"{s['index']}: {s['name']}  guid={s['guid']}  axes={s['axes']} buttons={s['buttons']}"
-                  f"  {'gamecontroller' if s['gamecontroller'] else 'raw'}")
+            print(
+                f"{s['index']}: {s['name']}  guid={s['guid']}  axes={s['axes']} buttons={s['buttons']}"
+                f"  {'gamecontroller' if s['gamecontroller'] else 'raw'}"
+            )
     return 0

@@ -13,9 +13,15 @@ import sys
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments: the config file and the log level."""
-    parser.add_argument("--config", required=True, help="YAML config file (see configs/default.yaml)")
-    parser.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
-    parser.epilog = "Exit codes: 0 stopped by a signal, 1 runtime failure, 2 bad config, 130 second SIGINT."
+    parser.add_argument(
+        "--config", required=True, help="YAML config file (see configs/default.yaml)"
+    )
+    parser.add_argument(
+        "--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR")
+    )
+    parser.epilog = (
+        "Exit codes: 0 stopped by a signal, 1 runtime failure, 2 bad config, 130 second SIGINT."
+    )
 
 
 async def _serve(cfg, environ) -> int:
@@ -41,8 +47,11 @@ async def _serve(cfg, environ) -> int:
         stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
         service = Service(cfg, link, stick, notifier=notifier)
         stats = await service.run(stop)
-        print(f"teleopd: stopped after {stats.ticks} ticks, {stats.setpoints_sent} setpoints, "
-              f"{stats.deadline_misses} deadline misses", file=sys.stderr)
+        print(
+            f"teleopd: stopped after {stats.ticks} ticks, {stats.setpoints_sent} setpoints, "
+            f"{stats.deadline_misses} deadline misses",
+            file=sys.stderr,
+        )
         return 0
     finally:
         remove()
@@ -63,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"teleopd: invalid config: {exc}", file=sys.stderr)
         return 2
-    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s"
+    )
     try:
         return asyncio.run(_serve(cfg, dict(os.environ)))
     except ValueError as exc:  # e.g. a bad calibration file

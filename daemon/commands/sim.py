@@ -27,17 +27,47 @@ DEFAULT_PX4_PORT = 14540
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of the sim."""
-    parser.add_argument("--config", default=None, help="config file (default: the embedded configs/sim.yaml)")
-    parser.add_argument("--duration", type=float, default=None, help="seconds of offboard flight (default: sim.duration_s)")
-    parser.add_argument("--joystick", action="store_true", help="fly with a real joystick instead of the simulated pilot")
-    parser.add_argument("--external", metavar="URL", default=None,
-                        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the mock")
-    parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default=None, help="autopilot flavour (default: sim.autopilot)")
-    parser.add_argument("--auto-engage", action="store_true", help="engage offboard without a button once ready and centred")
-    parser.add_argument("--json", action="store_true", help="print the summary as JSON on the last stdout line")
+    parser.add_argument(
+        "--config", default=None, help="config file (default: the embedded configs/sim.yaml)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="seconds of offboard flight (default: sim.duration_s)",
+    )
+    parser.add_argument(
+        "--joystick",
+        action="store_true",
+        help="fly with a real joystick instead of the simulated pilot",
+    )
+    parser.add_argument(
+        "--external",
+        metavar="URL",
+        default=None,
+        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the mock",
+    )
+    parser.add_argument(
+        "--autopilot",
+        choices=("px4", "ardupilot"),
+        default=None,
+        help="autopilot flavour (default: sim.autopilot)",
+    )
+    parser.add_argument(
+        "--auto-engage",
+        action="store_true",
+        help="engage offboard without a button once ready and centred",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the summary as JSON on the last stdout line"
+    )
     parser.add_argument("--quiet", action="store_true", help="no live status line")
-    parser.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
-    parser.epilog = "Exit codes: 0 flown, 1 runtime failure, 2 bad config or usage, 130 second SIGINT."
+    parser.add_argument(
+        "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
+    )
+    parser.epilog = (
+        "Exit codes: 0 flown, 1 runtime failure, 2 bad config or usage, 130 second SIGINT."
+    )
 
 
 def resolve_config(args: argparse.Namespace) -> Any:
@@ -50,7 +80,9 @@ def resolve_config(args: argparse.Namespace) -> Any:
         if not args.duration > 0:
             from daemon.config import ConfigError
 
-            raise ConfigError(f"--duration: value {args.duration!r} is not allowed; expected seconds > 0")
+            raise ConfigError(
+                f"--duration: value {args.duration!r} is not allowed; expected seconds > 0"
+            )
         sim = dataclasses.replace(sim, duration_s=float(args.duration))
     if args.autopilot:
         sim = dataclasses.replace(sim, autopilot=args.autopilot)
@@ -58,7 +90,11 @@ def resolve_config(args: argparse.Namespace) -> Any:
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)
     setpoints = cfg.setpoints
-    if sim.autopilot == "ardupilot" and setpoints.thrust_mode == "collective" and args.external is None:
+    if (
+        sim.autopilot == "ardupilot"
+        and setpoints.thrust_mode == "collective"
+        and args.external is None
+    ):
         setpoints = dataclasses.replace(setpoints, thrust_mode="climb_rate", hover_thrust=0.5)
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
 
@@ -92,7 +128,9 @@ class FlightTrace:
         """Service listener (runs inside the tick, so it only appends): position and yaw stick in offboard."""
         if self.origin is None or not str(row["state"]).startswith("OFFBOARD"):
             return
-        self.positions_ne_m.append((row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1]))
+        self.positions_ne_m.append(
+            (row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1])
+        )
         self.yaw_stick.append(float(row["stick_yaw"]))
 
     def distances_m(self) -> Any:
@@ -110,7 +148,11 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
 
     from intent.metrics import path_rms_m, steering_entropy
 
-    jse = steering_entropy(np.asarray(trace.yaw_stick), period_s) if len(trace.yaw_stick) > 10 else 0.0
+    jse = (
+        steering_entropy(np.asarray(trace.yaw_stick), period_s)
+        if len(trace.yaw_stick) > 10
+        else 0.0
+    )
     return {
         "ticks": stats.ticks,
         "setpoints_sent": stats.setpoints_sent,
@@ -120,8 +162,18 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
     }
 
 
-async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: FlightTrace | None = None,
-              stop: Any = None, status: bool = True, service_hook: Any = None, hovering: Any = None) -> Any:
+async def fly(
+    cfg: Any,
+    link: Any,
+    stick: Any,
+    *,
+    simulated: Any = None,
+    trace: FlightTrace | None = None,
+    stop: Any = None,
+    status: bool = True,
+    service_hook: Any = None,
+    hovering: Any = None,
+) -> Any:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the Service.
 
     ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
@@ -154,7 +206,12 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
 
     def line(text: str) -> None:
         if status:
-            print(f"\r\x1b[K{text}" if sys.stderr.isatty() else text, file=sys.stderr, end="" if sys.stderr.isatty() else "\n", flush=True)
+            print(
+                f"\r\x1b[K{text}" if sys.stderr.isatty() else text,
+                file=sys.stderr,
+                end="" if sys.stderr.isatty() else "\n",
+                flush=True,
+            )
 
     try:
         await link.wait_healthy(timeout_s=60.0)
@@ -162,8 +219,13 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
         await link.arm()
         await link.takeoff(cfg.sim.takeoff_alt_m)
         alt = cfg.sim.takeoff_alt_m
-        await link.wait_for(lambda t: t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF",
-                            timeout_s=60.0, what=f"hover at {alt} m")
+        await link.wait_for(
+            lambda t: (
+                t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF"
+            ),
+            timeout_s=60.0,
+            what=f"hover at {alt} m",
+        )
         await until(lambda: service.sm.mode.state is State.READY, 10.0, "READY")
         origin = link.telemetry.state.pos_ned_m.copy()
         if hovering is not None:
@@ -172,7 +234,11 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
             simulated.press("engage")
         elif not cfg.control.auto_engage:
             line("ready: hold the engage button to start offboard")
-        await until(lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started, 120.0, "offboard")
+        await until(
+            lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started,
+            120.0,
+            "offboard",
+        )
         if simulated is not None:
             simulated.fly_from(origin)
         if trace is not None:
@@ -187,8 +253,10 @@ async def fly(cfg: Any, link: Any, stick: Any, *, simulated: Any = None, trace: 
             if now >= next_status:
                 st = service.stats
                 pos = link.telemetry.state.pos_ned_m
-                line(f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} sent={st.setpoints_sent} "
-                     f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})")
+                line(
+                    f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} sent={st.setpoints_sent} "
+                    f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
+                )
                 next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
             await asyncio.sleep(0.05)
         if status and sys.stderr.isatty():
@@ -239,10 +307,18 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                 stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
                 simulated = None
             else:
-                pilot = PilotModel(profile(cfg.sim.pilot_profile), cfg.sim.seed, path=path, dt_s=cfg.control.period_s,
-                                   speed_max_m_s=cfg.engine.speed_max_m_s, yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s)
+                pilot = PilotModel(
+                    profile(cfg.sim.pilot_profile),
+                    cfg.sim.seed,
+                    path=path,
+                    dt_s=cfg.control.period_s,
+                    speed_max_m_s=cfg.engine.speed_max_m_s,
+                    yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
+                )
                 simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
-            service = await fly(cfg, link, stick, simulated=simulated, trace=trace, stop=stop, status=not args.quiet)
+            service = await fly(
+                cfg, link, stick, simulated=simulated, trace=trace, stop=stop, status=not args.quiet
+            )
         return summary(service.stats, trace, cfg.control.period_s)
     finally:
         remove()
@@ -262,7 +338,9 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"teleopd: invalid config: {exc}", file=sys.stderr)
         return 2
-    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s"
+    )
     logging.getLogger("teleopd").setLevel(args.log_level)
     try:
         result = asyncio.run(_main(cfg, args))

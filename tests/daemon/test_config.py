@@ -11,7 +11,14 @@ import pytest
 import yaml
 
 from daemon.cli import main
-from daemon.config import REPO_CONFIGS, SIM_CONFIG_PATH, TABLE, Key, load_config, render_default_yaml
+from daemon.config import (
+    REPO_CONFIGS,
+    SIM_CONFIG_PATH,
+    TABLE,
+    Key,
+    load_config,
+    render_default_yaml,
+)
 
 BASE = yaml.safe_load(SIM_CONFIG_PATH.read_text())
 
@@ -63,12 +70,29 @@ for section, table in TABLE.items():
     for path, spec in _keys(table, f"{section}."):
         for label, value in _bad_values(spec):
             CORPUS.append((f"{path}-{label}-{value!r}", yaml.safe_dump(_with(path, value)), path))
-    CORPUS.append((f"{section}-unknown", yaml.safe_dump(_with(f"{section}.warp_factor", 9)), f"{section}.warp_factor"))
-for path, value in [("engine.beta", -1.0), ("engine.beta", "high"), ("engine.selector", "psychic"),
-                    ("engine.warp", 1), ("engine.rate_hz", 30.0), ("setpoints.hover_thrust", 0.99),
-                    ("setpoints.hover_thrust", "0.5"), ("setpoints.thrust_mode", "turbo"), ("setpoints.warp", 1),
-                    ("link.url", "carrier-pigeon://coop"), ("link.heartbeat_timeout_s", 0.0),
-                    ("link.connect_timeout_s", "soon"), ("link.warp", 1), ("control.deadline_ms", 25.0)]:
+    CORPUS.append(
+        (
+            f"{section}-unknown",
+            yaml.safe_dump(_with(f"{section}.warp_factor", 9)),
+            f"{section}.warp_factor",
+        )
+    )
+for path, value in [
+    ("engine.beta", -1.0),
+    ("engine.beta", "high"),
+    ("engine.selector", "psychic"),
+    ("engine.warp", 1),
+    ("engine.rate_hz", 30.0),
+    ("setpoints.hover_thrust", 0.99),
+    ("setpoints.hover_thrust", "0.5"),
+    ("setpoints.thrust_mode", "turbo"),
+    ("setpoints.warp", 1),
+    ("link.url", "carrier-pigeon://coop"),
+    ("link.heartbeat_timeout_s", 0.0),
+    ("link.connect_timeout_s", "soon"),
+    ("link.warp", 1),
+    ("control.deadline_ms", 25.0),
+]:
     CORPUS.append((f"{path}-{value!r}", yaml.safe_dump(_with(path, value)), path))
 for section in ("control", "engine", "setpoints", "link", "joystick", "log", "worker"):
     data = copy.deepcopy(BASE)
@@ -92,7 +116,9 @@ def test_corpus_is_large_enough():
     assert len(CORPUS) + len(RAW_CORPUS) >= 100
 
 
-@pytest.mark.parametrize(("text", "key"), [(t, k) for _, t, k in CORPUS], ids=[i for i, _, _ in CORPUS])
+@pytest.mark.parametrize(
+    ("text", "key"), [(t, k) for _, t, k in CORPUS], ids=[i for i, _, _ in CORPUS]
+)
 def test_broken_config_exits_2_naming_the_key(tmp_path, capsys, text, key):
     path = tmp_path / "bad.yaml"
     path.write_text(text)
@@ -101,7 +127,9 @@ def test_broken_config_exits_2_naming_the_key(tmp_path, capsys, text, key):
     assert key in err and "invalid config" in err
 
 
-@pytest.mark.parametrize(("data", "needle"), [(d, n) for _, d, n in RAW_CORPUS], ids=[i for i, _, _ in RAW_CORPUS])
+@pytest.mark.parametrize(
+    ("data", "needle"), [(d, n) for _, d, n in RAW_CORPUS], ids=[i for i, _, _ in RAW_CORPUS]
+)
 def test_unreadable_files_exit_2(tmp_path, capsys, data, needle):
     path = tmp_path / "bad.yaml"
     path.write_bytes(data)
@@ -114,7 +142,9 @@ def test_missing_file_exits_2(tmp_path, capsys):
     assert "cannot be read" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["default.yaml", "sim.yaml", "px4-x500.yaml", "ardupilot-copter.yaml"])
+@pytest.mark.parametrize(
+    "name", ["default.yaml", "sim.yaml", "px4-x500.yaml", "ardupilot-copter.yaml"]
+)
 def test_shipped_configs_load(name):
     cfg = load_config(REPO_CONFIGS / name)
     assert cfg.engine.rate_hz == cfg.control.rate_hz
@@ -136,6 +166,11 @@ def test_check_config_prints_resolved_config(capsys):
 def test_run_rejects_bad_config_before_connecting(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(_with("control.rate_hz", 5000)))
-    proc = subprocess.run([sys.executable, "-m", "daemon.cli", "run", "--config", str(bad)],
-                          capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[2])
+    proc = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "run", "--config", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).resolve().parents[2],
+    )
     assert proc.returncode == 2 and "control.rate_hz" in proc.stderr

@@ -26,9 +26,13 @@ RAW = Mode(State.OFFBOARD_RAW, assist=False, offboard=True)
 
 def _inside(sp):
     lo, hi = SP.thrust_bounds
-    return (sp.is_finite() and abs(sp.roll_rate_rad_s) <= SP.max_roll_rate_rad_s
-            and abs(sp.pitch_rate_rad_s) <= SP.max_pitch_rate_rad_s
-            and abs(sp.yaw_rate_rad_s) <= SP.max_yaw_rate_rad_s and lo <= sp.thrust <= hi)
+    return (
+        sp.is_finite()
+        and abs(sp.roll_rate_rad_s) <= SP.max_roll_rate_rad_s
+        and abs(sp.pitch_rate_rad_s) <= SP.max_pitch_rate_rad_s
+        and abs(sp.yaw_rate_rad_s) <= SP.max_yaw_rate_rad_s
+        and lo <= sp.thrust <= hi
+    )
 
 
 def test_modes_decide_what_is_sent():
@@ -61,8 +65,13 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.flo
 
 
 @settings(max_examples=60, deadline=None)
-@given(stick=st.tuples(finite_or_not, finite_or_not, finite_or_not),
-       roll=finite_or_not, pitch=finite_or_not, vn=finite_or_not, assisted=st.booleans())
+@given(
+    stick=st.tuples(finite_or_not, finite_or_not, finite_or_not),
+    roll=finite_or_not,
+    pitch=finite_or_not,
+    vn=finite_or_not,
+    assisted=st.booleans(),
+)
 def test_setpoint_always_finite_and_inside_envelope(stick, roll, pitch, vn, assisted):
     state = VehicleState(roll_rad=roll, pitch_rad=pitch, vel_ned_m_s=(vn, 0.0, 0.0))
     out = control_step(ASSIST if assisted else RAW, stick, None, state, SELECTOR, SP)
@@ -73,6 +82,7 @@ def test_setpoint_always_finite_and_inside_envelope(stick, roll, pitch, vn, assi
 def _answer(tick, submit_s, done_s):
     class Rec:
         prepared = f"set-for-{tick + 1}"
+
     return Answer(1, tick, Rec(), 100.0, submit_s, done_s)
 
 

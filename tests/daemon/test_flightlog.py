@@ -20,8 +20,17 @@ def _cfg(tmp_path, **kw):
 
 
 def _row(i):
-    return {"t_s": i * 0.02, "tick": i, "stick_speed": 0.5, "stick_yaw": -0.25, "stick_climb": 0.0,
-            "state": "OFFBOARD_ASSIST", "events": "a|b", "deadline_miss": False, "eng_x": i}
+    return {
+        "t_s": i * 0.02,
+        "tick": i,
+        "stick_speed": 0.5,
+        "stick_yaw": -0.25,
+        "stick_climb": 0.0,
+        "state": "OFFBOARD_ASSIST",
+        "events": "a|b",
+        "deadline_miss": False,
+        "eng_x": i,
+    }
 
 
 def test_every_row_is_written_and_readable_by_plain_gzip(tmp_path):
@@ -84,7 +93,9 @@ def test_sigkill_leaves_log_readable_up_to_last_block(tmp_path):
         print("ready", flush=True)
         time.sleep(60)
     """)
-    with subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True) as proc:
+    with subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True
+    ) as proc:
         assert proc.stdout.readline().strip() == "ready"
         proc.send_signal(signal.SIGKILL)
         proc.wait()

@@ -26,7 +26,9 @@ def test_axes_map_invert_and_deadzone(stick):
     reader = JoystickReader(_joystick_cfg(), centre_tolerance=0.05)
     first = reader.poll(0.0)
     assert first.connected and first.usable and first.centred
-    stick.set_axes({3: -1.0, 0: 0.5, 1: 0.02})  # right stick fully forward, yaw half right, climb in deadzone
+    stick.set_axes(
+        {3: -1.0, 0: 0.5, 1: 0.02}
+    )  # right stick fully forward, yaw half right, climb in deadzone
     sample = reader.poll(0.02)
     speed, yaw, climb = sample.stick
     assert speed == pytest.approx(1.0, abs=1e-3)  # forward is negative in SDL; inverted to +1
@@ -92,7 +94,11 @@ def test_gamecontroller_mapping_used_when_sdl_knows_the_stick():
 
 def test_calibration_file_recentres(tmp_path, stick):
     cal = tmp_path / "cal.json"
-    cal.write_text(json.dumps({"name": "x", "guid": "y", "axes": {"0": {"min": -0.8, "centre": 0.1, "max": 0.9}}}))
+    cal.write_text(
+        json.dumps(
+            {"name": "x", "guid": "y", "axes": {"0": {"min": -0.8, "centre": 0.1, "max": 0.9}}}
+        )
+    )
     cfg = dataclasses.replace(_joystick_cfg(), calibration_file=str(cal))
     reader = JoystickReader(cfg)
     stick.set_axis(0, 0.1)

@@ -25,6 +25,7 @@ def test_list_shows_the_virtual_stick(capsys):
 def test_calibrate_writes_a_file_the_reader_uses(tmp_path):
     out = tmp_path / "cal.json"
     with VirtualJoystick(naxes=2, nbuttons=2, name="cal stick") as stick:
+
         def move():
             for value in (-0.9, 0.8, 0.0):
                 stick.set_axes({0: value, 1: -value})
@@ -34,21 +35,60 @@ def test_calibrate_writes_a_file_the_reader_uses(tmp_path):
 
         mover = threading.Thread(target=move)
         mover.start()
-        code = main(["joysticks", "--calibrate", "--device", "cal stick", "--output", str(out),
-                     "--seconds", "0.8", "--centre-seconds", "0.5"])
+        code = main(
+            [
+                "joysticks",
+                "--calibrate",
+                "--device",
+                "cal stick",
+                "--output",
+                str(out),
+                "--seconds",
+                "0.8",
+                "--centre-seconds",
+                "0.5",
+            ]
+        )
         mover.join()
         assert code == 0
         data = json.loads(out.read_text())
         axis0 = data["axes"]["0"]
-        assert axis0["min"] == pytest.approx(-0.9, abs=1e-3) and axis0["max"] == pytest.approx(0.8, abs=1e-3)
+        assert axis0["min"] == pytest.approx(-0.9, abs=1e-3) and axis0["max"] == pytest.approx(
+            0.8, abs=1e-3
+        )
         assert axis0["centre"] == pytest.approx(0.1, abs=1e-3)
-        reader = JoystickReader(build_section("joystick", {"device": "cal stick", "calibration_file": str(out),
-                                                           "yaw": {"axis": 0, "deadzone": 0.0}}))
-        assert reader.poll(0.0).stick[1] == pytest.approx(0.0, abs=1e-3)  # the resting position reads centred
+        reader = JoystickReader(
+            build_section(
+                "joystick",
+                {
+                    "device": "cal stick",
+                    "calibration_file": str(out),
+                    "yaw": {"axis": 0, "deadzone": 0.0},
+                },
+            )
+        )
+        assert reader.poll(0.0).stick[1] == pytest.approx(
+            0.0, abs=1e-3
+        )  # the resting position reads centred
         stick.set_axis(0, 0.8)
         assert reader.poll(0.1).stick[1] == pytest.approx(1.0, abs=1e-3)
 
 
 def test_calibrate_unknown_stick_fails(tmp_path):
-    assert main(["joysticks", "--calibrate", "--device", "no such stick", "--output", str(tmp_path / "x.json"),
-                 "--seconds", "0.1", "--centre-seconds", "0.1"]) == 1
+    assert (
+        main(
+            [
+                "joysticks",
+                "--calibrate",
+                "--device",
+                "no such stick",
+                "--output",
+                str(tmp_path / "x.json"),
+                "--seconds",
+                "0.1",
+                "--centre-seconds",
+                "0.1",
+            ]
+        )
+        == 1
+    )

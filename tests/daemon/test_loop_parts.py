@@ -35,7 +35,9 @@ def test_ratekeeper_schedule_does_not_drift_and_skips_missed_slots():
         slots.append(rk.next_slot())
         clock.t = slots[-1] + 0.001  # always start 1 ms late
         assert rk.mark_started(clock.t) == pytest.approx(0.001)
-    assert slots == pytest.approx([100.0 + 0.02 * i for i in range(10)])  # lateness does not accumulate
+    assert slots == pytest.approx(
+        [100.0 + 0.02 * i for i in range(10)]
+    )  # lateness does not accumulate
     clock.t += 0.1  # a 100 ms hiccup
     slot = rk.next_slot()
     assert rk.skipped == 4 and slot == pytest.approx(100.0 + 0.02 * 14)
@@ -114,8 +116,12 @@ def _drive(worker, ticks, period_s=0.02, deadline_s=0.015):
 
 @pytest.mark.parametrize("mode", ["inline", "thread", "process"])
 def test_worker_answers_every_tick_on_time(mode):
-    worker = InferenceWorker(EngineConfig(), build_section("worker", {"mode": mode}),
-                             build_section("faults"), period_s=0.02)
+    worker = InferenceWorker(
+        EngineConfig(),
+        build_section("worker", {"mode": mode}),
+        build_section("faults"),
+        period_s=0.02,
+    )
     worker.start()
     try:
         answers, events, submitted = _drive(worker, 15, deadline_s=0.5)
@@ -129,13 +135,20 @@ def test_worker_answers_every_tick_on_time(mode):
 
 @pytest.mark.parametrize("mode", ["thread", "process"])
 def test_worker_crash_and_hard_exit_restart_and_recover(mode):
-    faults = build_section("faults", {"worker_crash_at_tick": 3, "worker_exit_at_tick": 12 if mode == "process" else -1})
+    faults = build_section(
+        "faults",
+        {"worker_crash_at_tick": 3, "worker_exit_at_tick": 12 if mode == "process" else -1},
+    )
     cfg = dataclasses.replace(build_section("worker", {"mode": mode}), restart_backoff_s=0.0)
     worker = InferenceWorker(EngineConfig(), cfg, faults, period_s=0.02)
     worker.start()
     try:
         answers, events = [], []
-        for ticks in (range(0, 10), range(10, 20), range(20, 25)):  # crash at 3, (process) hard exit at 12
+        for ticks in (
+            range(0, 10),
+            range(10, 20),
+            range(20, 25),
+        ):  # crash at 3, (process) hard exit at 12
             a, e, _ = _drive(worker, ticks, period_s=0.03, deadline_s=0.5)
             answers, events = answers + a, events + e
     finally:
@@ -150,9 +163,15 @@ def test_worker_crash_and_hard_exit_restart_and_recover(mode):
 
 
 def test_worker_slow_answers_are_late_and_a_hang_restarts():
-    faults = build_section("faults", {"worker_delay_ms": 40, "worker_delay_from_tick": 2, "worker_delay_ticks": 2})
-    worker = InferenceWorker(EngineConfig(), build_section("worker", {"mode": "thread", "restart_after_misses": 50}),
-                             faults, period_s=0.02)
+    faults = build_section(
+        "faults", {"worker_delay_ms": 40, "worker_delay_from_tick": 2, "worker_delay_ticks": 2}
+    )
+    worker = InferenceWorker(
+        EngineConfig(),
+        build_section("worker", {"mode": "thread", "restart_after_misses": 50}),
+        faults,
+        period_s=0.02,
+    )
     worker.start()
     try:
         answers, _, _ = _drive(worker, 12, deadline_s=0.015)
@@ -161,8 +180,18 @@ def test_worker_slow_answers_are_late_and_a_hang_restarts():
     late = {a.tick for a in answers if not a.on_time(0.015)}
     in_window = {a.tick for a in answers} & {2, 3}
     assert 2 in late and in_window <= late and worker.restarts == 0
-    hang = build_section("faults", {"worker_delay_ms": 2000, "worker_delay_from_tick": 1, "worker_delay_ticks": 1})
-    worker = InferenceWorker(EngineConfig(), dataclasses.replace(build_section("worker", {"mode": "thread", "restart_after_misses": 5}), restart_backoff_s=0.0), hang, period_s=0.02)
+    hang = build_section(
+        "faults", {"worker_delay_ms": 2000, "worker_delay_from_tick": 1, "worker_delay_ticks": 1}
+    )
+    worker = InferenceWorker(
+        EngineConfig(),
+        dataclasses.replace(
+            build_section("worker", {"mode": "thread", "restart_after_misses": 5}),
+            restart_backoff_s=0.0,
+        ),
+        hang,
+        period_s=0.02,
+    )
     worker.start()
     try:
         _, events, _ = _drive(worker, 40)

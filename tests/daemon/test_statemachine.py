@@ -17,7 +17,9 @@ def _consistent(mode: Mode) -> bool:
 
 
 ALL_MODES = [
-    m for m in (Mode(s, a, w, o) for s, a, w, o in itertools.product(State, *[(False, True)] * 3)) if _consistent(m)
+    m
+    for m in (Mode(s, a, w, o) for s, a, w, o in itertools.product(State, *[(False, True)] * 3))
+    if _consistent(m)
 ]
 
 
@@ -41,7 +43,9 @@ def test_every_transition_keeps_the_invariants(mode, event):
     assert _consistent(new)
     # offboard is only ever claimed from READY by a pilot's ENGAGE, with the start action
     if new.offboard and not mode.offboard:
-        assert mode.state is State.READY and event is Event.ENGAGE and actions == ("start_offboard",)
+        assert (
+            mode.state is State.READY and event is Event.ENGAGE and actions == ("start_offboard",)
+        )
     # giving up offboard always comes with an edge action that stops or releases it
     if mode.offboard and not new.offboard:
         assert actions and actions[0] in ("stop_offboard", "release")
@@ -75,7 +79,12 @@ EXPECTED = [
     (Mode(State.READY, assist=False), Event.ENGAGE, State.OFFBOARD_RAW, ("start_offboard",)),
     (Mode(State.OFFBOARD_ASSIST, offboard=True), Event.ASSIST_TOGGLE, State.OFFBOARD_RAW, ()),
     (Mode(State.OFFBOARD_ASSIST, offboard=True), Event.WORKER_FAULT, State.OFFBOARD_RAW, ()),
-    (Mode(State.OFFBOARD_RAW, worker_ok=False, offboard=True), Event.WORKER_HEALTHY, State.OFFBOARD_ASSIST, ()),
+    (
+        Mode(State.OFFBOARD_RAW, worker_ok=False, offboard=True),
+        Event.WORKER_HEALTHY,
+        State.OFFBOARD_ASSIST,
+        (),
+    ),
     (Mode(State.OFFBOARD_ASSIST, offboard=True), Event.DISENGAGE, State.READY, ("stop_offboard",)),
     (Mode(State.OFFBOARD_ASSIST, offboard=True), Event.INPUT_LOST, State.FAILSAFE, ("hover",)),
     (Mode(State.FAILSAFE, offboard=True), Event.INPUT_TIMEOUT, State.FAILSAFE, ("stop_offboard",)),
@@ -88,7 +97,12 @@ EXPECTED = [
     (Mode(State.OFFBOARD_RAW, offboard=True), Event.OFFBOARD_LOST, State.READY, ("release",)),
     (Mode(State.OFFBOARD_RAW, offboard=True), Event.VEHICLE_REBOOT, State.CONNECTED, ("release",)),
     (Mode(State.OFFBOARD_RAW, offboard=True), Event.WATCHDOG_TRIPPED, State.FAILSAFE, ("release",)),
-    (Mode(State.OFFBOARD_RAW, offboard=True), Event.SHUTDOWN, State.DISCONNECTED, ("stop_offboard",)),
+    (
+        Mode(State.OFFBOARD_RAW, offboard=True),
+        Event.SHUTDOWN,
+        State.DISCONNECTED,
+        ("stop_offboard",),
+    ),
     (Mode(State.CONNECTED), Event.ENGAGE, State.CONNECTED, ()),
     (Mode(), Event.READY, State.DISCONNECTED, ()),
 ]

@@ -25,21 +25,42 @@ def _installed_copy(tmp_path: Path) -> Path:
 
 
 def test_unit_verifies(tmp_path):
-    proc = subprocess.run([ANALYZE, "verify", str(_installed_copy(tmp_path))], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [ANALYZE, "verify", str(_installed_copy(tmp_path))],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     problems = [line for line in proc.stderr.splitlines() if "teleopd.service" in line]
     assert proc.returncode == 0 and not problems, proc.stderr
 
 
 def test_unit_security_exposure_is_ok(tmp_path):
-    proc = subprocess.run([ANALYZE, "security", "--offline=yes", str(_installed_copy(tmp_path))],
-                          capture_output=True, text=True, timeout=60)
-    match = re.search(r"Overall exposure level for teleopd.service: ([0-9.]+)", proc.stdout + proc.stderr)
+    proc = subprocess.run(
+        [ANALYZE, "security", "--offline=yes", str(_installed_copy(tmp_path))],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    match = re.search(
+        r"Overall exposure level for teleopd.service: ([0-9.]+)", proc.stdout + proc.stderr
+    )
     assert match, proc.stdout + proc.stderr
     assert float(match.group(1)) <= 2.0
 
 
 def test_unit_keeps_what_the_daemon_needs():
     text = UNIT.read_text()
-    for needed in ("Type=notify", "WatchdogSec=", "Restart=on-failure", "User=teleopd", "DeviceAllow=char-input rw",
-                   "AF_INET", "AF_UNIX", "ProtectSystem=strict", "NoNewPrivileges=yes", "PrivateTmp=yes"):
+    for needed in (
+        "Type=notify",
+        "WatchdogSec=",
+        "Restart=on-failure",
+        "User=teleopd",
+        "DeviceAllow=char-input rw",
+        "AF_INET",
+        "AF_UNIX",
+        "ProtectSystem=strict",
+        "NoNewPrivileges=yes",
+        "PrivateTmp=yes",
+    ):
         assert needed in text

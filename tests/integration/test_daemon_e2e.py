@@ -84,7 +84,9 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
                 svc = holder["svc"]
                 await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES and svc._offboard_started)
                 marks["engaged"] = time.monotonic()
-                stick.set_axes({SPEED_AXIS: -0.4, YAW_AXIS: 0.7})  # forward (SDL: negative) and right
+                stick.set_axes(
+                    {SPEED_AXIS: -0.4, YAW_AXIS: 0.7}
+                )  # forward (SDL: negative) and right
                 await asyncio.sleep(1.0)
                 yaw_rates["right"] = await asyncio.to_thread(_yaw_rate, mock, 2.0)
                 stick.set_axis(YAW_AXIS, -0.7)
@@ -106,15 +108,25 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
                 marks["disengaged"] = time.monotonic()
 
             script = asyncio.create_task(pilot_script())
-            service = await fly(cfg, link, reader, status=False, service_hook=lambda s: holder.update(svc=s),
-                                hovering=hovering)
+            service = await fly(
+                cfg,
+                link,
+                reader,
+                status=False,
+                service_hook=lambda s: holder.update(svc=s),
+                hovering=hovering,
+            )
             await script
 
     stats = service.stats
     # the vehicle turned the way the stick said (FRD: positive yaw rate = right turn)
     assert yaw_rates["right"] > 0.2 and yaw_rates["left"] < -0.2
     # setpoints: one per offboard tick, received by the autopilot in offboard
-    received = [s for s in mock.setpoints_received.snapshot() if marks["engaged"] <= s.recv_time_s <= marks["disengaged"]]
+    received = [
+        s
+        for s in mock.setpoints_received.snapshot()
+        if marks["engaged"] <= s.recv_time_s <= marks["disengaged"]
+    ]
     offboard_sent = [t for t, _ in stats.sent if marks["engaged"] <= t <= marks["disengaged"]]
     assert len(offboard_sent) > 0.9 * (marks["disengaged"] - marks["engaged"]) * cfg.control.rate_hz
     assert len(received) >= 0.95 * len(offboard_sent)
@@ -123,18 +135,24 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
     # the flight log holds every tick, in order, with the stick columns in [-1, 1]
     rows = _rows(tmp_path)
     assert [int(r["tick"]) for r in rows] == list(range(stats.ticks))
-    assert all(-1.0 <= float(r[c]) <= 1.0 for r in rows for c in ("stick_speed", "stick_yaw", "stick_climb"))
+    assert all(
+        -1.0 <= float(r[c]) <= 1.0
+        for r in rows
+        for c in ("stick_speed", "stick_yaw", "stick_climb")
+    )
     states = [r["state"] for r in rows]
     assert "OFFBOARD_ASSIST" in states and "OFFBOARD_RAW" in states
     raw_rows = [r for r in rows if r["state"] == "OFFBOARD_RAW"]
     assert raw_rows and all(r["assisted"] == "0" for r in raw_rows)
-    assisted_after = [r for r in rows[marks["assist_again"]:] if r["state"] == "OFFBOARD_ASSIST"]
+    assisted_after = [r for r in rows[marks["assist_again"] :] if r["state"] == "OFFBOARD_ASSIST"]
     assert any(r["assisted"] == "1" for r in assisted_after)
     pilot_rows = [r for r in rows if r["sp_kind"] == "pilot"]
     assert len(pilot_rows) >= len(offboard_sent)
 
 
-async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_does_not_resume(tmp_path):
+async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_does_not_resume(
+    tmp_path,
+):
     cfg = _cfg(tmp_path, duration_s=9.0)
     cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, input_loss_s=1.0))
     hover = hover_setpoint(cfg.setpoints)
@@ -169,8 +187,14 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
                 marks["flight_mode_after_replug"] = mock.flight_mode
 
             script = asyncio.create_task(pilot_script())
-            await fly(cfg, link, reader, status=False, service_hook=lambda s: holder.update(svc=s),
-                                hovering=hovering)
+            await fly(
+                cfg,
+                link,
+                reader,
+                status=False,
+                service_hook=lambda s: holder.update(svc=s),
+                hovering=hovering,
+            )
             await script
 
     # at most one tick after the unplug is seen the daemon sends hover
@@ -179,7 +203,11 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
     hovering = [s for s in after if s.recv_time_s <= marks["released"]]
     assert hovering and math.isclose(hovering[-1].thrust, hover.thrust, abs_tol=1e-4)
     assert abs(hovering[-1].yaw_rate_rad_s) < 1e-6 and abs(hovering[-1].pitch_rate_rad_s) < 1e-6
-    first_hover = next(s for s in hovering if math.isclose(s.thrust, hover.thrust, abs_tol=1e-4) and abs(s.yaw_rate_rad_s) < 1e-6)
+    first_hover = next(
+        s
+        for s in hovering
+        if math.isclose(s.thrust, hover.thrust, abs_tol=1e-4) and abs(s.yaw_rate_rad_s) < 1e-6
+    )
     assert first_hover.recv_time_s - marks["unplug"] < 0.2
     # offboard was stopped after input_loss_s and the autopilot holds
     assert 0.9 <= marks["released"] - marks["unplug"] <= 2.0
@@ -193,8 +221,13 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
 
 async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_resumes(tmp_path):
     window = (420, 40)  # ticks 420..459 get a 40 ms worker delay (engagement happens well before)
-    cfg = _cfg(tmp_path, duration_s=10.0, worker_delay_ms=40.0, worker_delay_from_tick=window[0],
-               worker_delay_ticks=window[1])
+    cfg = _cfg(
+        tmp_path,
+        duration_s=10.0,
+        worker_delay_ms=40.0,
+        worker_delay_from_tick=window[0],
+        worker_delay_ticks=window[1],
+    )
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
         async with connected_link(mock, healthy=False) as link:
             holder: dict = {}
@@ -210,8 +243,14 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
                 stick.set_axes({SPEED_AXIS: -0.3, YAW_AXIS: 0.4})
 
             script = asyncio.create_task(pilot_script())
-            service = await fly(cfg, link, reader, status=False, service_hook=lambda s: holder.update(svc=s),
-                                hovering=hovering)
+            service = await fly(
+                cfg,
+                link,
+                reader,
+                status=False,
+                service_hook=lambda s: holder.update(svc=s),
+                hovering=hovering,
+            )
             await script
     assert holder["engaged_tick"] < window[0] - 30
     rows = _rows(tmp_path)
@@ -227,8 +266,16 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
     after = [by_tick[t] for t in range(window[0] + window[1] + 10, window[0] + window[1] + 60)]
     assert any(r["assisted"] == "1" for r in after)
     # the mock saw a continuous stream through the window: no inter-arrival gap beyond two ticks
-    t_start, t_end = (service.t0_s + float(by_tick[t]["t_s"]) for t in (window[0], window[0] + window[1]))
-    times = np.array([s.recv_time_s for s in mock.setpoints_received.snapshot() if t_start <= s.recv_time_s <= t_end])
+    t_start, t_end = (
+        service.t0_s + float(by_tick[t]["t_s"]) for t in (window[0], window[0] + window[1])
+    )
+    times = np.array(
+        [
+            s.recv_time_s
+            for s in mock.setpoints_received.snapshot()
+            if t_start <= s.recv_time_s <= t_end
+        ]
+    )
     assert times.size >= window[1] - 2 and np.max(np.diff(times)) <= 2 * cfg.control.period_s + 0.01
 
 
@@ -257,11 +304,19 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
 
             def hook(s):
                 holder["svc"] = s
-                s.notifier = SdNotifier(str(sock_path))  # the real protocol, on a socket the test reads
+                s.notifier = SdNotifier(
+                    str(sock_path)
+                )  # the real protocol, on a socket the test reads
 
             script = asyncio.create_task(pilot_script())
-            service = await fly(cfg, link, JoystickReader(cfg.joystick), status=False,
-                                service_hook=hook, hovering=hovering)
+            service = await fly(
+                cfg,
+                link,
+                JoystickReader(cfg.joystick),
+                status=False,
+                service_hook=hook,
+                hovering=hovering,
+            )
             await script
             listener.stop.set()
             listener.join()
@@ -272,7 +327,11 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
     assert service.stall_hover_sent_s is not None
     assert service.stall_hover_sent_s - stall_start <= cfg.control.stall_ms / 1000 + 0.1
     after = [s for s in mock.setpoints_received.since(stall_start)]
-    first_hover = next(s for s in after if math.isclose(s.thrust, hover.thrust, abs_tol=1e-4) and abs(s.yaw_rate_rad_s) < 1e-6)
+    first_hover = next(
+        s
+        for s in after
+        if math.isclose(s.thrust, hover.thrust, abs_tol=1e-4) and abs(s.yaw_rate_rad_s) < 1e-6
+    )
     assert first_hover.recv_time_s - stall_start <= cfg.control.stall_ms / 1000 + 0.05 + 0.1
     assert holder["flight_mode_after"] != "OFFBOARD"
     assert holder["state_after"] not in OFFBOARD_STATES

@@ -34,8 +34,14 @@ def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
         path = tmp_path / "teleopd.yaml"
         path.write_text(yaml.safe_dump(cfg))
         env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
-        with subprocess.Popen([sys.executable, "-m", "daemon.cli", "run", "--config", str(path)], cwd=REPO, env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        with subprocess.Popen(
+            [sys.executable, "-m", "daemon.cli", "run", "--config", str(path)],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        ) as proc:
             try:
                 messages = []
                 while not any("READY=1" in m for m in messages):

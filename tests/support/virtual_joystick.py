@@ -93,8 +93,14 @@ def _to_int16(value: float) -> int:
 class VirtualJoystick:
     """One attached SDL virtual joystick; attach on construction (or ``attach()``), detach to unplug."""
 
-    def __init__(self, naxes: int = 4, nbuttons: int = 4, name: str = "teleopd virtual stick",
-                 gamecontroller: bool = False, attach: bool = True) -> None:
+    def __init__(
+        self,
+        naxes: int = 4,
+        nbuttons: int = 4,
+        name: str = "teleopd virtual stick",
+        gamecontroller: bool = False,
+        attach: bool = True,
+    ) -> None:
         pygame.display.init()
         pygame.joystick.init()
         self.naxes = naxes
@@ -114,11 +120,15 @@ class VirtualJoystick:
         lib = sdl()
         desc = _Desc()
         desc.version = SDL_VIRTUAL_JOYSTICK_DESC_VERSION
-        desc.type = SDL_JOYSTICK_TYPE_GAMECONTROLLER if self.gamecontroller else SDL_JOYSTICK_TYPE_FLIGHT_STICK
+        desc.type = (
+            SDL_JOYSTICK_TYPE_GAMECONTROLLER
+            if self.gamecontroller
+            else SDL_JOYSTICK_TYPE_FLIGHT_STICK
+        )
         desc.naxes = self.naxes
         desc.nbuttons = self.nbuttons
         desc.vendor_id = 0x1209
-        desc.product_id = 0x7e1e
+        desc.product_id = 0x7E1E
         desc.name = self._name_bytes
         index = lib.SDL_JoystickAttachVirtualEx(ctypes.byref(desc))
         if index < 0:
@@ -174,8 +184,14 @@ class VirtualJoystick:
             return
         lib = sdl()
         instance = lib.SDL_JoystickInstanceID(self._handle)
-        index = next((i for i in range(lib.SDL_NumJoysticks())
-                      if lib.SDL_JoystickGetDeviceInstanceID(i) == instance), self.device_index)
+        index = next(
+            (
+                i
+                for i in range(lib.SDL_NumJoysticks())
+                if lib.SDL_JoystickGetDeviceInstanceID(i) == instance
+            ),
+            self.device_index,
+        )
         lib.SDL_JoystickClose(self._handle)
         self._handle = None
         lib.SDL_JoystickDetachVirtual(index)
