@@ -140,6 +140,7 @@ class VehicleLink:
         self._link_changed = asyncio.Event()
         self._telemetry_changed = asyncio.Event()
         self._telemetry = self._action = self._offboard = self._direct = None
+        self._system_id = -1
         self._reset_telemetry()
 
     def _reset_telemetry(self) -> None:
@@ -191,6 +192,7 @@ class VehicleLink:
                 f"no autopilot on {self.config.url} within {self.config.connect_timeout_s:g} s"
             )
         self._system = system
+        self._system_id = await system.get_system_id()
         self._make_plugins(system)
         self.autopilot = await self._autopilot_name(system)
         now = self._clock()
@@ -357,7 +359,7 @@ class VehicleLink:
         self._changed()
 
     def _on_heartbeat(self, msg) -> None:
-        if self._system is not None and msg.component_id == 1:
+        if msg.component_id == 1 and msg.system_id == self._system_id:
             self._last_heartbeat_s = self._clock()
 
     def _on_connection_state(self, connected: bool) -> None:
