@@ -173,6 +173,8 @@ class AutopilotCore:
     def statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT (and remember it for tests)."""
         self.status_texts.append((self.now_s, severity, text))
+        if len(self.status_texts) > 1000:  # bounded for long soaks
+            del self.status_texts[:-500]
         self.send(self._mav.statustext_encode(severity, text.encode()[:50]))
 
     def set_armed(self, armed: bool) -> None:
