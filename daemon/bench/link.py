@@ -275,6 +275,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
             "cpus": os.cpu_count(),
             "machine": platform.machine(),
             "python": platform.python_version(),
+            "load_average_1min": round(os.getloadavg()[0], 2),
         },
     }
 
