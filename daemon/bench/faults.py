@@ -1,0 +1,817 @@
+"""`teleopd bench faults --json`: the twelve fault scenarios, timed, against the real daemon and the mock.
+
+Each scenario starts the PX4 mock (``vehicle.mock``) on loopback, connects the real
+``VehicleLink`` (MAVSDK), takes off, runs the real ``daemon.app.Service`` with a stick
+source, engages offboard with the engage button, injects one fault and measures from
+the mock's setpoint record and the service's per-tick rows:
+
+``passed`` (the scenario's conditions held), ``detect_ms`` (fault -> the daemon's reaction),
+``recover_ms`` (fault -> the recovery the scenario expects), ``max_gap_ms`` (longest gap
+between setpoints in the scenario's window) and ``bad_setpoints`` (non-finite or outside
+the envelope, as received). ``details`` says what was checked. Output:
+``{"scenarios": {"joystick_unplug": {"passed": .., "detect_ms": .., ...}, ...}}``.
+
+``ScriptedStick`` is the stick source here (the tests drive the same scenarios with an
+SDL virtual joystick through pygame: ``tests/faults``); the scenario functions are
+public (``SCENARIOS``) so the tests reuse them. Scenario 10 runs ``teleopd sim
+--external`` as a child process; scenario 12 runs ``teleopd run`` on broken configs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import logging
+import math
+import os
+import platform
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+CORPUS = REPO / "tests" / "faults" / "configs"
+RATE_HZ = 50.0
+TICK_MS = 1000.0 / RATE_HZ
+#: Assumed MAVSDK offboard re-send period (it repeats the last setpoint at 20 Hz).
+MAVSDK_RESEND_MS = 50.0
+
+
+# ---------------------------------------------------------------------------- stick source
+class ScriptedStick:
+    """A stick source (``poll(now_s) -> StickSample``) with controls: set, press, unplug, plug.
+
+    Like ``JoystickReader``: a (re)plugged stick is usable only once seen centred, and
+    button actions count only from a usable stick.
+    """
+
+    def __init__(self, centre_tolerance: float = 0.05) -> None:
+        self.tol = centre_tolerance
+        self.stick: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.connected = True
+        self.needs_centre = False
+        self._pending: list[str] = []
+
+    def set(self, speed: float, yaw: float, climb: float) -> None:
+        """Move the stick (stick units; any float, even NaN)."""
+        self.stick = (speed, yaw, climb)
+
+    def press(self, action: str = "engage") -> None:
+        """Fire a button action at the next poll."""
+        self._pending.append(action)
+
+    def unplug(self) -> None:
+        """Pull the stick out."""
+        self.connected = False
+        self._pending.append("unplugged")
+
+    def plug(self) -> None:
+        """Plug it back in (must be centred before it counts)."""
+        self.connected = True
+        self.needs_centre = True
+        self._pending.append("plugged")
+
+    def poll(self, now_s: float) -> Any:
+        """One reading."""
+        from daemon.joystick import StickSample
+
+        events, self._pending = self._pending, []
+        if not self.connected:
+            return StickSample(now_s, False, False, False, (0.0, 0.0, 0.0), tuple(e for e in events if e == "unplugged"))
+        centred = all(math.isfinite(v) and abs(v) <= self.tol for v in self.stick)
+        if self.needs_centre and centred:
+            self.needs_centre = False
+        usable = not self.needs_centre
+        events = [e for e in events if usable or e in ("plugged",)]
+        return StickSample(now_s, True, usable, centred, self.stick, tuple(events), "scripted")
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+# ---------------------------------------------------------------------------- the rig
+def base_mapping(log_dir: str) -> dict[str, Any]:
+    """A complete daemon config for the scenarios (tests override sections)."""
+    from daemon.config import default_mapping
+
+    m = default_mapping()
+    m["control"].update(rate_hz=RATE_HZ, deadline_ms=15.0, stall_ms=200.0, input_loss_s=1.0, link_loss_s=1.0)
+    m["worker"].update(mode="process", restart_backoff_s=0.2)
+    m["log"].update(dir=log_dir, flush_every_ticks=25)
+    m["engine"] = {}
+    m["setpoints"] = {"thrust_mode": "collective"}
+    m["link"] = {"url": "udpin://127.0.0.1:14540"}
+    return m
+
+
+def in_envelope(sp: Any, cfg: Any, tol: float = 1e-4) -> bool:
+    """Finite and inside the setpoint envelope (``tol`` for the float32 on the wire)."""
+    values = (sp.roll_rate_rad_s, sp.pitch_rate_rad_s, sp.yaw_rate_rad_s, sp.thrust)
+    if not all(math.isfinite(v) for v in values):
+        return False
+    lo, hi = cfg.thrust_bounds
+    return (abs(sp.roll_rate_rad_s) <= cfg.max_roll_rate_rad_s + tol
+            and abs(sp.pitch_rate_rad_s) <= cfg.max_pitch_rate_rad_s + tol
+            and abs(sp.yaw_rate_rad_s) <= cfg.max_yaw_rate_rad_s + tol
+            and lo - tol <= sp.thrust <= hi + tol)
+
+
+def gap_ok(gap_ms: float, baseline_ms: float) -> bool:
+    """No gap longer than one tick beyond what the box showed just before the fault.
+
+    On an idle machine the baseline is about one tick, so this is the "at most one tick" target;
+    on a loaded shared box the scheduler's own gaps are not blamed on the fault (both are reported).
+    """
+    return gap_ms <= max(1.5 * TICK_MS, baseline_ms + TICK_MS)
+
+
+def max_gap_ms(times_s: list[float]) -> float:
+    """Longest interval between consecutive times, ms (0 for fewer than two)."""
+    return max((b - a for a, b in zip(times_s, times_s[1:], strict=False)), default=0.0) * 1e3
+
+
+class ModeWatcher:
+    """Samples the mock's flight mode every 2 ms from its own thread (it sees through a stalled loop)."""
+
+    def __init__(self, mock: Any) -> None:
+        import threading
+
+        self.mock = mock
+        self.changes: list[tuple[float, str]] = [(time.monotonic(), mock.flight_mode)]
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="mode-watcher", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.002):
+            mode = self.mock.flight_mode
+            if mode != self.changes[-1][1]:
+                self.changes.append((time.monotonic(), mode))
+
+    def first_change_after(self, t_s: float, away_from: str = "OFFBOARD") -> float | None:
+        """When the mode first left ``away_from`` after ``t_s``."""
+        return next((t for t, m in self.changes if t > t_s and m != away_from), None)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+
+class Rig:
+    """Mock + link + Service, flying in offboard with a stick source; rows and receipts recorded."""
+
+    def __init__(self, overrides: dict[str, dict[str, Any]] | None = None, stick: Any = None,
+                 stick_control: Any = None, notifier: Any = None, engage: bool = True) -> None:
+        self.overrides = overrides or {}
+        self.stick_control = stick_control or (stick if stick is not None else ScriptedStick())
+        self.stick = stick if stick is not None else self.stick_control
+        self.notifier = notifier
+        self.engage_on_start = engage
+        self.rows: list[dict[str, Any]] = []
+        self._tmp = tempfile.TemporaryDirectory(prefix="teleopd-faults-")
+        self.log_dir = Path(self._tmp.name) / "logs"
+
+    async def __aenter__(self) -> Rig:
+        from daemon.app import Service
+        from daemon.config import config_from_mapping
+        from vehicle.link import LinkConfig, VehicleLink
+        from vehicle.mock import MockAutopilot, MockConfig
+
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        self.mock = MockAutopilot(MockConfig(autopilot="px4", url=f"udpout://127.0.0.1:{port}", ekf_ready_s=0.5)).start()
+        self.modes = ModeWatcher(self.mock)
+        m = base_mapping(str(self.log_dir))
+        m["link"] = {"url": self.mock.client_url, "connect_timeout_s": 10.0}
+        for section, values in self.overrides.items():
+            m.setdefault(section, {}).update(values)
+        self.cfg = config_from_mapping(m, "<fault scenario>")
+        self.link = VehicleLink(self.cfg.link)
+        await self.link.connect()
+        await self.link.wait_healthy(timeout_s=15.0)
+        await self.link.arm()
+        await self.link.takeoff(2.0)
+        await self.link.wait_for(lambda t: t.in_air and abs(t.relative_altitude_m - 2.0) < 0.3
+                                 and t.flight_mode == "HOLD", timeout_s=20.0, what="hover at 2 m")
+        kwargs = {"notifier": self.notifier} if self.notifier is not None else {}
+        self.service = Service(self.cfg, self.link, self.stick, **kwargs)
+        self.service.listeners.append(self._on_row)
+        self.stop = asyncio.Event()
+        self.task = asyncio.create_task(self.service.run(self.stop))
+        await self.until(lambda: self.state == "READY", 10.0, "READY")
+        if self.engage_on_start:
+            await self.engage()
+        return self
+
+    async def engage(self, timeout_s: float = 10.0) -> None:
+        """Press engage and wait for offboard on both sides (and assistance once the worker is up)."""
+        self.stick_control.press("engage")
+        await self.until(lambda: self.state.startswith("OFFBOARD") and self.mock.flight_mode == "OFFBOARD",
+                         timeout_s, "offboard")
+        await self.until(lambda: self.state == "OFFBOARD_ASSIST" and self.rows[-1].get("assisted"),
+                         20.0, "assistance")
+
+    def _on_row(self, row: dict[str, Any]) -> None:
+        row["mono_s"] = self.service.t0_s + row["t_s"]
+        row["mock_mode"] = self.mock.flight_mode
+        self.rows.append(row)  # by reference: the service sets log_degraded after the listeners
+
+    @property
+    def state(self) -> str:
+        """The service's state machine state."""
+        return self.service.sm.mode.state.value
+
+    async def until(self, pred: Callable[[], bool], timeout_s: float, what: str) -> float:
+        """Wait (polling every 5 ms) until ``pred()``; returns the monotonic time it became true."""
+        end = time.monotonic() + timeout_s
+        while True:
+            if self.task.done():
+                self.task.result()
+                raise RuntimeError(f"service stopped while waiting for {what}")
+            if pred():
+                return time.monotonic()
+            if time.monotonic() > end:
+                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what} (state {self.state}, "
+                                   f"mock {self.mock.flight_mode})")
+            await asyncio.sleep(0.005)
+
+    def received(self, t_from: float = -math.inf, t_to: float = math.inf) -> list[Any]:
+        """Setpoints the mock received in [t_from, t_to] (monotonic)."""
+        return [r for r in self.mock.setpoints_received.snapshot() if t_from <= r.recv_time_s <= t_to]
+
+    def bad_setpoints(self) -> int:
+        """Received setpoints that are non-finite or outside the envelope."""
+        return sum(not in_envelope(r, self.cfg.setpoints) for r in self.received())
+
+    def rows_between(self, t_from: float, t_to: float = math.inf) -> list[dict[str, Any]]:
+        """Service rows whose tick started in [t_from, t_to]."""
+        return [r for r in self.rows if t_from <= r["mono_s"] <= t_to]
+
+    async def __aexit__(self, *exc: object) -> None:
+        with contextlib.suppress(Exception):
+            self.stop.set()
+            await asyncio.wait_for(self.task, 5.0)
+        with contextlib.suppress(Exception):
+            await self.link.close()
+        self.modes.stop()
+        self.mock.stop()
+        self._tmp.cleanup()
+
+
+def _result(passed: bool, detect_ms: float | None, recover_ms: float | None, gap_ms: float | None, bad: int,
+            **details: Any) -> dict[str, Any]:
+    r = lambda x: None if x is None else round(float(x), 1)  # noqa: E731
+    return {"passed": bool(passed), "detect_ms": r(detect_ms), "recover_ms": r(recover_ms),
+            "max_gap_ms": r(gap_ms), "bad_setpoints": int(bad), "details": details}
+
+
+def _first(rows: list[dict[str, Any]], pred: Callable[[dict[str, Any]], bool]) -> dict[str, Any] | None:
+    return next((r for r in rows if pred(r)), None)
+
+
+def _is_hover(sp: Any, cfg: Any) -> bool:
+    return (abs(sp.roll_rate_rad_s) < 1e-6 and abs(sp.pitch_rate_rad_s) < 1e-6 and abs(sp.yaw_rate_rad_s) < 1e-6
+            and abs(sp.thrust - cfg.hover_thrust) < 1e-4)
+
+
+# ---------------------------------------------------------------------------- scenarios 1-9, 11
+async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[str, Any]:
+    """1: unplug in offboard -> hover within a tick, offboard stopped after input_loss_s; replug off-centre."""
+    async with Rig({"control": {"input_loss_s": 1.0}}, stick, stick_control) as rig:
+        ctl = rig.stick_control
+        ctl.set(0.4, 0.3, 0.0)
+        await asyncio.sleep(0.5)
+        t_u = time.monotonic()
+        ctl.unplug()
+        t_hover = await rig.until(lambda: any(_is_hover(r, rig.cfg.setpoints) for r in rig.received(t_u)), 2.0,
+                                  "hover setpoint")
+        hover_row = _first(rig.rows_between(t_u), lambda r: r["sp_kind"] == "hover")
+        t_off = await rig.until(lambda: rig.mock.flight_mode != "OFFBOARD", 5.0, "offboard stopped")
+        failsafe_mode = rig.mock.flight_mode
+        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_u, t_off - 0.1)])
+        # Replug with the stick off-centre and press engage: nothing resumes.
+        ctl.set(0.5, -0.4, 0.0)
+        ctl.plug()
+        await asyncio.sleep(0.3)
+        ctl.press("engage")
+        await asyncio.sleep(1.0)
+        resumed_off_centre = rig.state.startswith("OFFBOARD") or rig.mock.flight_mode == "OFFBOARD"
+        ctl.set(0.0, 0.0, 0.0)  # centred, but no pilot action yet
+        await asyncio.sleep(0.5)
+        resumed_centred = rig.state.startswith("OFFBOARD") or rig.mock.flight_mode == "OFFBOARD"
+        t_engage = time.monotonic()
+        await rig.engage()
+        reengage_ms = (time.monotonic() - t_engage) * 1e3
+        detect_ms = (t_hover - t_u) * 1e3
+        recover_ms = (t_off - t_u) * 1e3
+        passed = (hover_row is not None and hover_row["mono_s"] - t_u <= 1.5 * TICK_MS / 1e3
+                  and 1000.0 <= recover_ms <= 1000.0 + 500.0 and failsafe_mode == "HOLD"
+                  and not resumed_off_centre and not resumed_centred)
+        return _result(passed, detect_ms, recover_ms, gap, rig.bad_setpoints(),
+                       hover_tick_after_unplug_ms=None if hover_row is None else round((hover_row["mono_s"] - t_u) * 1e3, 1),
+                       failsafe_mode=failsafe_mode, resumed_off_centre=resumed_off_centre,
+                       resumed_centred_without_engage=resumed_centred, reengage_ms=round(reengage_ms, 1))
+
+
+async def worker_slow() -> dict[str, Any]:
+    """2: injected worker delays above the deadline: those ticks raw and counted, no setpoint gap."""
+    start_tick, n = 400, 50
+    async with Rig({"faults": {"worker_delay_ms": 35.0, "worker_delay_from_tick": start_tick,
+                               "worker_delay_ticks": n}}) as rig:
+        await rig.until(lambda: rig.service.stats.ticks > start_tick + n + 100, 30.0, "past the delay window")
+        rows = rig.rows
+        t_start = _first(rows, lambda r: r["tick"] == start_tick)["mono_s"]
+        t_end = _first(rows, lambda r: r["tick"] == start_tick + n)["mono_s"]
+        window = [r for r in rows if start_tick <= r["tick"] <= start_tick + n + 5]
+        misses = [r for r in window if r["deadline_miss"]]
+        raw_when_missed = all(not r["assisted"] for r in misses)
+        first_miss = misses[0]["mono_s"] if misses else None
+        back = _first(rig.rows_between(t_end), lambda r: r["assisted"])
+        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_start - 0.2, t_end + 0.5)])
+        base = max_gap_ms([r.recv_time_s for r in rig.received(t_start - 1.5, t_start - 0.2)])
+        passed = len(misses) >= n // 2 and raw_when_missed and back is not None and gap_ok(gap, base)
+        return _result(passed, None if first_miss is None else (first_miss - t_start) * 1e3,
+                       None if back is None else (back["mono_s"] - t_end) * 1e3, gap, rig.bad_setpoints(),
+                       deadline_misses=len(misses), raw_when_missed=raw_when_missed, baseline_gap_ms=round(base, 1),
+                       total_deadline_misses=rig.service.stats.deadline_misses)
+
+
+async def worker_crash() -> dict[str, Any]:
+    """3: an exception inside the worker, then its process killed: restarted, assistance resumes, no gap.
+
+    The exception is raised by the worker's own engine on a poisoned job sent down its real pipe
+    (the config hook ``worker_crash_at_tick`` fires only if that exact tick was submitted, which a
+    busy worker may skip); the kill is SIGKILL to the worker process.
+    """
+    async with Rig() as rig:
+        w = rig.service.worker
+        await asyncio.sleep(1.0)
+        marks = []
+        for how in ("exception", "kill"):
+            before = w.restarts
+            t_inj = time.monotonic()
+            if how == "exception":
+                w._backend.send((rig.service.stats.ticks, "poisoned", None, t_inj))
+            else:
+                w._backend.proc.kill()
+            await rig.until(lambda b=before: w.restarts > b, 10.0, f"restart after {how}")
+            t_fault = time.monotonic()
+            await rig.until(lambda t=t_fault: rig.rows[-1]["assisted"] and rig.rows[-1]["mono_s"] > t, 30.0,
+                            f"assistance after {how}")
+            marks.append((how, t_inj))
+            await asyncio.sleep(0.5)
+        rows = rig.rows
+        t_first = marks[0][1]
+        out: dict[str, Any] = {"restarts": w.restarts}
+        for how, t_inj in marks:
+            fault = _first(rig.rows_between(t_inj), lambda r: "worker_fault" in r["events"])
+            healthy = _first(rig.rows_between(t_inj), lambda r: "worker_healthy" in r["events"])
+            out[how] = {"detect_ms": None if fault is None else round((fault["mono_s"] - t_inj) * 1e3, 1),
+                        "recover_ms": None if healthy is None else round((healthy["mono_s"] - t_inj) * 1e3, 1)}
+        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_first - 0.2, rows[-1]["mono_s"])])
+        base = max_gap_ms([r.recv_time_s for r in rig.received(t_first - 1.2, t_first - 0.2)])
+        states = {r["state"] for r in rows if r["mono_s"] >= t_first}
+        passed = (w.restarts >= 2 and all(out[h]["recover_ms"] is not None for h, _ in marks)
+                  and gap_ok(gap, base) and states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"})
+        return _result(passed, out["exception"]["detect_ms"], out["exception"]["recover_ms"], gap,
+                       rig.bad_setpoints(), baseline_gap_ms=round(base, 1), states_after=sorted(states), **out)
+
+
+class _NotifySink:
+    """A unix datagram socket standing in for systemd's $NOTIFY_SOCKET, read by its own thread.
+
+    Records (monotonic time, message), so WATCHDOG=1 pings during a loop stall would show.
+    """
+
+    def __init__(self) -> None:
+        import threading
+
+        self.dir = tempfile.TemporaryDirectory(prefix="teleopd-notify-")
+        self.path = os.path.join(self.dir.name, "notify")
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(self.path)
+        self.sock.settimeout(0.05)
+        self.messages: list[tuple[float, str]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="notify-sink", daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data = self.sock.recv(4096)
+            except (TimeoutError, OSError):
+                continue
+            self.messages.append((time.monotonic(), data.decode(errors="replace")))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        self.sock.close()
+        self.dir.cleanup()
+
+
+async def loop_stall() -> dict[str, Any]:
+    """4: a blocking call in the event loop: the watchdog thread hovers and stops offboard in time.
+
+    Also: no WATCHDOG=1 reaches $NOTIFY_SOCKET while the loop is stalled.
+    """
+    from daemon.sdnotify import SdNotifier
+
+    stall_tick, stall_ms = 400, 1500.0
+    sink = _NotifySink()
+    try:
+        async with Rig({"faults": {"loop_stall_at_tick": stall_tick, "loop_stall_ms": stall_ms}},
+                       notifier=SdNotifier(sink.path)) as rig:
+            await rig.until(lambda: rig.service.stats.ticks > stall_tick + 50, 30.0, "past the stall")
+            stall_row = _first(rig.rows, lambda r: r["tick"] == stall_tick)
+            t_stall = stall_row["mono_s"]  # the tick that blocked started here
+            t_resume = _first(rig.rows, lambda r: r["tick"] == stall_tick + 1)["mono_s"]
+            during = rig.received(t_stall, t_stall + stall_ms / 1e3)
+            hover_at = next((r.recv_time_s for r in during if _is_hover(r, rig.cfg.setpoints)), None)
+            left = rig.modes.first_change_after(t_stall)
+            mode_after = rig.mock.flight_mode
+            budget_ms = rig.cfg.control.stall_ms + MAVSDK_RESEND_MS
+            detect = None if hover_at is None else (hover_at - t_stall) * 1e3
+            recover = None if left is None else (left - t_stall) * 1e3
+            fed = [t for t, m in sink.messages if "WATCHDOG=1" in m and t_stall + 0.01 < t < t_resume - 0.01]
+            passed = (detect is not None and detect <= budget_ms and left is not None and left - t_stall
+                      <= budget_ms / 1e3 + 0.5 and mode_after != "OFFBOARD" and not fed
+                      and rig.service.stats.watchdog_trips >= 1)
+            return _result(passed, detect, recover, None, rig.bad_setpoints(),
+                           budget_ms=budget_ms, mock_mode_after=mode_after,
+                           watchdog_trips=rig.service.stats.watchdog_trips,
+                           setpoints_received_during_stall=len(during), sd_watchdog_during_stall=len(fed),
+                           sd_watchdog_total=sum("WATCHDOG=1" in m for _, m in sink.messages),
+                           mode_changes=[(round((t - t_stall) * 1e3, 1), m) for t, m in rig.modes.changes
+                                         if t > t_stall],
+                           stall_hover_sent_ms=_ms_after(rig.service, "stall_hover_sent_s", t_stall),
+                           stall_stopped_ms=_ms_after(rig.service, "stall_stopped_s", t_stall))
+    finally:
+        sink.close()
+
+
+def _ms_after(obj: Any, attr: str, t0: float) -> float | None:
+    value = getattr(obj, attr, None)
+    return None if value is None else round((value - t0) * 1e3, 1)
+
+
+async def link_loss() -> dict[str, Any]:
+    """5: mock frozen 3 s: loss detected within 1.5 s (FAILSAFE), reconnection, no re-entry into offboard."""
+    async with Rig() as rig:
+        t_f = time.monotonic()
+        rig.mock.freeze(3.0)
+        t_det = await rig.until(lambda: rig.state == "FAILSAFE", 3.0, "FAILSAFE")
+        t_back = await rig.until(lambda: rig.state in ("CONNECTED", "READY") and time.monotonic() > t_f + 3.0,
+                                 8.0, "reconnected")
+        await asyncio.sleep(2.0)
+        after = rig.rows_between(t_back)
+        reentered = any(r["state"].startswith("OFFBOARD") for r in after) or rig.mock.flight_mode == "OFFBOARD"
+        sent_after = len(rig.received(t_back + 0.2))
+        passed = (t_det - t_f) <= 1.5 and not reentered and sent_after == 0
+        return _result(passed, (t_det - t_f) * 1e3, (t_back - t_f) * 1e3, None, rig.bad_setpoints(),
+                       reentered_offboard=reentered, setpoints_after_reconnect=sent_after,
+                       mock_mode_after=rig.mock.flight_mode)
+
+
+async def lossy_link() -> dict[str, Any]:
+    """6: 20 % loss and 50 +- 20 ms each way: flight continues, offboard holds, no failsafe."""
+    async with Rig() as rig:
+        t0 = time.monotonic()
+        rig.mock.set_drop(to_vehicle=0.2, from_vehicle=0.2)
+        rig.mock.set_latency(0.05, 0.02)
+        await asyncio.sleep(6.0)
+        rig.mock.set_drop(to_vehicle=0.0, from_vehicle=0.0)
+        rig.mock.set_latency(0.0, 0.0)
+        t1 = time.monotonic()
+        rows = rig.rows_between(t0, t1)
+        states = {r["state"] for r in rows}
+        sent_times = [t for t, _ in rig.service.stats.sent if t0 <= t <= t1]
+        send_gap = max_gap_ms(sent_times)
+        base = max_gap_ms([t for t, _ in rig.service.stats.sent if t0 - 1.0 <= t < t0])
+        recv_gap = max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
+        offboard_held = all(r["mock_mode"] == "OFFBOARD" for r in rows)
+        passed = states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and offboard_held and gap_ok(send_gap, base)
+        return _result(passed, None, None, send_gap, rig.bad_setpoints(), states=sorted(states),
+                       baseline_gap_ms=round(base, 1),
+                       offboard_held=offboard_held, received_max_gap_ms=round(recv_gap, 1),
+                       received_fraction=round(len(rig.received(t0, t1)) / max(1, len(sent_times)), 3))
+
+
+async def autopilot_reboot() -> dict[str, Any]:
+    """7: the autopilot reboots mid-flight: detected, back to CONNECTED, nothing sent as if in offboard."""
+    async with Rig() as rig:
+        t_r = time.monotonic()
+        rig.mock.reboot()
+        t_det = await rig.until(lambda: not rig.state.startswith("OFFBOARD"), 5.0, "offboard released")
+        t_conn = await rig.until(lambda: rig.state == "CONNECTED", 10.0, "CONNECTED")
+        await asyncio.sleep(1.0)
+        late = rig.received(t_det + 0.1)
+        rows_after = rig.rows_between(t_det + 0.05)
+        sent_rows = [r for r in rows_after if r["sp_kind"] != "none"]
+        passed = not late and not sent_rows and rig.mock.boot_count >= 2
+        return _result(passed, (t_det - t_r) * 1e3, (t_conn - t_r) * 1e3, None, rig.bad_setpoints(),
+                       setpoints_after_detection=len(late), mock_mode_after=rig.mock.flight_mode,
+                       boot_count=rig.mock.boot_count)
+
+
+async def offboard_refused() -> dict[str, Any]:
+    """8: the autopilot refuses offboard, then a pilot RC switch drops out of it: noticed, released, logged."""
+    async with Rig(engage=False) as rig:
+        rig.mock.set_refuse_offboard(True)
+        t_e = time.monotonic()
+        rig.stick_control.press("engage")
+        t_ref = await rig.until(lambda: any("offboard_refused" in r["events"] or "autopilot_left_offboard"
+                                            in r["events"] for r in rig.rows_between(t_e)), 8.0, "refusal noticed")
+        await rig.until(lambda: rig.state == "READY", 5.0, "READY after the refusal")
+        refused_ok = rig.mock.flight_mode != "OFFBOARD"
+        rig.mock.set_refuse_offboard(False)
+        await rig.engage()
+        t_rc = time.monotonic()
+        rig.mock.rc_switch("POSCTL")
+        t_left = await rig.until(lambda: not rig.state.startswith("OFFBOARD"), 5.0, "left offboard noticed")
+        await asyncio.sleep(0.5)
+        logged = any("autopilot_left_offboard" in r["events"] for r in rig.rows_between(t_rc))
+        sent_after = [r for r in rig.rows_between(t_left + 0.05) if r["sp_kind"] != "none"]
+        passed = refused_ok and logged and not sent_after and rig.mock.flight_mode == "POSCTL"
+        return _result(passed, (t_left - t_rc) * 1e3, (t_ref - t_e) * 1e3, None, rig.bad_setpoints(),
+                       refusal_noticed_ms=round((t_ref - t_e) * 1e3, 1), rc_switch_logged=logged,
+                       sent_after_release=len(sent_after), mock_mode_after=rig.mock.flight_mode)
+
+
+STICK_SEQUENCE: list[tuple[float, float, float]] = [
+    (1.0, 1.0, 0.0), (-1.0, -1.0, 0.0), (1.0, -1.0, 1.0), (5.0, -7.0, 0.0), (1e308, -1e308, 0.0),
+    (math.nan, 0.3, 0.0), (0.2, math.inf, 0.0), (0.0, -math.inf, math.nan), (1.0, 1.0, 0.0),
+]
+
+
+async def stick_limits(stick: Any = None, stick_control: Any = None, sequence: Any = None) -> dict[str, Any]:
+    """9: stick at and beyond the limits, stuck, non-finite: never a bad setpoint; full authority holds."""
+    seq = sequence if sequence is not None else STICK_SEQUENCE
+    async with Rig(None, stick, stick_control) as rig:
+        t0 = time.monotonic()
+        base = max_gap_ms([r.recv_time_s for r in rig.received(t0 - 1.0, t0)])
+        full_yaw = []
+        for u in seq:
+            rig.stick_control.set(*u)
+            t_u = time.monotonic()
+            await asyncio.sleep(0.3)
+            if u[1] == 1.0 and u[2] == 0.0 and u[0] == 1.0:
+                full_yaw.extend(r.yaw_rate_rad_s for r in rig.received(t_u + 0.1, t_u + 0.3))
+        rig.stick_control.set(0.0, 0.0, 0.0)
+        await asyncio.sleep(0.3)
+        t1 = time.monotonic()
+        states = {r["state"] for r in rig.rows_between(t0, t1)}
+        cap = min(rig.cfg.engine.yaw_rate_max_rad_s, rig.cfg.setpoints.max_yaw_rate_rad_s)
+        authority = bool(full_yaw) and max(full_yaw) >= 0.9 * cap
+        gap = max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
+        bad = rig.bad_setpoints()
+        passed = bad == 0 and states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and authority and gap_ok(gap, base)
+        return _result(passed, None, None, gap, bad, states=sorted(states), baseline_gap_ms=round(base, 1), full_yaw_rate_rad_s=round(max(full_yaw, default=0.0), 3),
+                       yaw_cap_rad_s=cap, received=len(rig.received(t0, t1)))
+
+
+async def log_disk_full() -> dict[str, Any]:
+    """11: the flight log's disk fills and its directory goes away: flight continues, warning, degraded state."""
+    records: list[logging.LogRecord] = []
+
+    class Catch(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            records.append(record)
+
+    handler = Catch(level=logging.WARNING)
+    logging.getLogger("teleopd.flightlog").addHandler(handler)
+    try:
+        async with Rig() as rig:
+            fl = rig.service.flightlog
+            await rig.until(lambda: fl.rows_written > 0 and fl._fd is not None, 5.0, "log written")
+            moved = rig.log_dir.with_name("logs-moved")
+            t_f = time.monotonic()
+            base = max_gap_ms([r.recv_time_s for r in rig.received(t_f - 1.0, t_f)])
+            full = os.open("/dev/full", os.O_WRONLY)
+            with fl._lock:  # the writer thread is between blocks: its file now says ENOSPC
+                os.dup2(full, fl._fd)
+                rig.log_dir.rename(moved)
+                rig.log_dir.write_text("not a directory\n")  # a new part cannot be opened either
+            os.close(full)
+            t_det = await rig.until(lambda: bool(rig.rows[-1].get("log_degraded")), 5.0, "degraded")
+            await asyncio.sleep(1.0)
+            states = {r["state"] for r in rig.rows_between(t_f)}
+            rig.log_dir.unlink()
+            moved.rename(rig.log_dir)
+            t_fix = time.monotonic()
+            t_rec = await rig.until(lambda: rig.rows[-1].get("log_degraded") is False and fl.rows_written > 0,
+                                    5.0, "log writable again")
+            gap = max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_rec)])
+            warned = any("degraded" in r.getMessage() for r in records)
+            passed = (states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and warned and fl.rows_dropped > 0
+                      and gap_ok(gap, base))
+            return _result(passed, (t_det - t_f) * 1e3, (t_rec - t_fix) * 1e3, gap, rig.bad_setpoints(),
+                           baseline_gap_ms=round(base, 1), rows_dropped=fl.rows_dropped, warned=warned, states=sorted(states))
+    finally:
+        logging.getLogger("teleopd.flightlog").removeHandler(handler)
+
+
+# ---------------------------------------------------------------------------- scenario 10: signals
+def _teleopd() -> list[str]:
+    return [sys.executable, "-m", "daemon.cli"]
+
+
+async def _sim_child(mock: Any, log_dir: Path, duration_s: float = 60.0) -> subprocess.Popen:
+    from daemon.config import SIM_CONFIG_PATH
+
+    import yaml
+
+    data = yaml.safe_load(SIM_CONFIG_PATH.read_text())
+    data["log"] = {**data.get("log", {}), "dir": str(log_dir), "flush_every_ticks": 25}
+    data["sim"] = {**data.get("sim", {}), "takeoff_alt_m": 2.0}
+    cfg_path = log_dir.parent / "sim-faults.yaml"
+    cfg_path.write_text(yaml.safe_dump(data))
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy", PYTHONPATH=str(REPO))
+    return subprocess.Popen([*_teleopd(), "sim", "--config", str(cfg_path), "--external", mock.client_url,
+                             "--duration", str(duration_s), "--quiet"], cwd=REPO, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _read_ticks(log_dir: Path) -> list[int]:
+    from daemon.flightlog import read_flight_log
+
+    ticks: list[int] = []
+    for path in sorted(log_dir.glob("flight-*.csv.gz")):
+        _, rows = read_flight_log(path)
+        ticks.extend(int(r["tick"]) for r in rows)
+    return ticks
+
+
+async def _offboard_for(mock: Any, proc: subprocess.Popen, seconds: float, timeout_s: float = 60.0) -> None:
+    end = time.monotonic() + timeout_s
+    since = None
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise RuntimeError(f"teleopd sim exited early ({proc.returncode}): {proc.stderr.read().decode()[-500:]}")
+        if mock.flight_mode == "OFFBOARD":
+            since = since or time.monotonic()
+            if time.monotonic() - since >= seconds:
+                return
+        else:
+            since = None
+        await asyncio.sleep(0.02)
+    raise RuntimeError("teleopd sim never flew offboard")
+
+
+async def signals() -> dict[str, Any]:
+    """10: SIGTERM in offboard: offboard stopped, log complete, exit 0 within 2 s; SIGKILL: log readable."""
+    from vehicle.mock import MockAutopilot, MockConfig
+
+    with tempfile.TemporaryDirectory(prefix="teleopd-signals-") as tmp:
+        results: dict[str, Any] = {}
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+            mock = MockAutopilot(MockConfig(autopilot="px4", url=f"udpout://127.0.0.1:{port}", ekf_ready_s=0.5)).start()
+            log_dir = Path(tmp) / sig.name / "logs"
+            log_dir.parent.mkdir(parents=True)
+            proc = await _sim_child(mock, log_dir)
+            try:
+                await _offboard_for(mock, proc, 2.0)
+                t_sig = time.monotonic()
+                proc.send_signal(sig)
+                left = None
+                while proc.poll() is None and time.monotonic() - t_sig < 5.0:
+                    if left is None and mock.flight_mode != "OFFBOARD":
+                        left = time.monotonic()
+                    await asyncio.sleep(0.005)
+                exit_s = time.monotonic() - t_sig
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+                if left is None and mock.flight_mode != "OFFBOARD":
+                    left = time.monotonic()
+                received = mock.setpoints_received.snapshot()
+                last_rx = max((r.recv_time_s for r in received), default=t_sig)
+                ticks = _read_ticks(log_dir)
+                contiguous = bool(ticks) and ticks == list(range(ticks[0], ticks[0] + len(ticks))) and ticks[0] == 0
+                results[sig.name] = {"exit_code": proc.returncode, "exit_s": round(exit_s, 3),
+                                     "offboard_left_ms": None if left is None else round((left - t_sig) * 1e3, 1),
+                                     "log_rows": len(ticks), "log_contiguous_from_0": contiguous,
+                                     "last_setpoint_after_signal_ms": round((last_rx - t_sig) * 1e3, 1),
+                                     "bad_setpoints": sum(not _rx_ok(r) for r in received)}
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+                mock.stop()
+        term, kill = results["SIGTERM"], results["SIGKILL"]
+        passed = (term["exit_code"] == 0 and term["exit_s"] <= 2.0 and term["offboard_left_ms"] is not None
+                  and term["log_contiguous_from_0"] and kill["log_contiguous_from_0"] and kill["log_rows"] > 0)
+        return _result(passed, term["offboard_left_ms"], term["exit_s"] * 1e3, None,
+                       term["bad_setpoints"] + kill["bad_setpoints"], **results)
+
+
+def _rx_ok(r: Any) -> bool:
+    from vehicle.setpoints import SetpointConfig
+
+    return in_envelope(r, SetpointConfig())
+
+
+# ---------------------------------------------------------------------------- scenario 12: configs
+async def bad_configs(limit: int | None = None) -> dict[str, Any]:
+    """12: every broken config of the corpus: exit 2, key path in the message, nothing connects."""
+    import yaml
+
+    manifest = yaml.safe_load((CORPUS / "manifest.yaml").read_text()) if CORPUS.is_dir() else {}
+    names = sorted(manifest)[:limit] if limit else sorted(manifest)
+    listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    listener.bind(("127.0.0.1", 14599))  # the corpus' link.url points here: anything arriving means it connected
+    listener.setblocking(False)
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy", PYTHONPATH=str(REPO))
+    failures, times = [], []
+    try:
+        for name in names:
+            t0 = time.monotonic()
+            p = await asyncio.create_subprocess_exec(*_teleopd(), "run", "--config", str(CORPUS / name), cwd=REPO,
+                                                     env=env, stdout=asyncio.subprocess.DEVNULL,
+                                                     stderr=asyncio.subprocess.PIPE)
+            _, err = await asyncio.wait_for(p.communicate(), 30.0)
+            times.append((time.monotonic() - t0) * 1e3)
+            if p.returncode != 2 or manifest[name]["expect"] not in err.decode(errors="replace"):
+                failures.append(name)
+        await asyncio.sleep(0.2)
+        packets = 0
+        with contextlib.suppress(BlockingIOError):
+            while listener.recv(65535):
+                packets += 1
+    finally:
+        listener.close()
+    times.sort()
+    passed = bool(names) and not failures and packets == 0
+    return _result(passed, times[len(times) // 2] if times else None, None, None, 0,
+                   files=len(names), failures=failures, packets_to_autopilot=packets)
+
+
+SCENARIOS: dict[str, Callable[[], Awaitable[dict[str, Any]]]] = {
+    "joystick_unplug": joystick_unplug,
+    "worker_slow": worker_slow,
+    "worker_crash": worker_crash,
+    "loop_stall": loop_stall,
+    "link_loss": link_loss,
+    "lossy_link": lossy_link,
+    "autopilot_reboot": autopilot_reboot,
+    "offboard_refused": offboard_refused,
+    "stick_limits": stick_limits,
+    "signals": signals,
+    "log_disk_full": log_disk_full,
+    "bad_configs": bad_configs,
+}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Options: which scenarios, output."""
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--only", action="append", choices=sorted(SCENARIOS), default=[],
+                        help="run only this scenario (repeatable)")
+
+
+async def _run_all(names: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in names:
+        print(f"faults: {name} ...", file=sys.stderr, flush=True)
+        t0 = time.monotonic()
+        try:
+            out[name] = await SCENARIOS[name]()
+        except Exception as exc:  # a scenario that cannot complete is a failed scenario, reported
+            out[name] = _result(False, None, None, None, 0, error=f"{type(exc).__name__}: {exc}")
+        out[name]["wall_s"] = round(time.monotonic() - t0, 1)
+        print(f"faults: {name}: {'passed' if out[name]['passed'] else 'FAILED'}", file=sys.stderr, flush=True)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the scenarios and print ``{"scenarios": {...}}``; exit 0 (the JSON says what passed)."""
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    logging.basicConfig(level=logging.ERROR)
+    names = args.only or list(SCENARIOS)
+    scenarios = asyncio.run(_run_all(names))
+    result = {
+        "benchmark": "faults",
+        "scenarios": scenarios,
+        "passed": sum(s["passed"] for s in scenarios.values()),
+        "total": len(scenarios),
+        "machine": {"platform": platform.platform(), "machine": platform.machine(), "cpu_count": os.cpu_count(),
+                    "python": platform.python_version()},
+    }
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+__all__ = ["SCENARIOS", "Rig", "ScriptedStick"]
