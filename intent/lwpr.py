@@ -257,8 +257,9 @@ class Bank:
     into the gap, as the reference does). ``update`` applies one sample to every sub-model.
     """
 
-    def __init__(self, cfg: LWPRConfig, n_models: int):
+    def __init__(self, cfg: LWPRConfig, n_models: int, track_input_stats: bool = True):
         self.cfg = cfg
+        self.track_input_stats = track_input_stats
         self.layout = Layout(cfg.n_in)
         self.n_models = n_models
         self.capacity = cfg.p["max_rfs"]
@@ -375,20 +376,22 @@ class Bank:
         return np.einsum("bmi,bmi->bm", np.einsum("bmij,bmj->bmi", D, dx), dx), m
 
     # ------------------------------------------------------------------ update
-    def update(self, x: np.ndarray, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
+    def update(
+        self, x: np.ndarray, xn: np.ndarray, yn: np.ndarray, want_value: bool = True
+    ) -> np.ndarray | None:
         """Learn one sample (raw x and normalised xn (N,), normalised yn (B,)) in every
         sub-model; returns the reference's update value per sub-model (weighted post-update fits
-        of the trustworthy RFs, 0 without any)."""
-        # model statistics of the raw input (not used for learning, kept as the reference does)
-        cnt = self.n_data.astype(float)[:, None]
-        inv_n1 = 1.0 / (cnt + 1.0)
-        self.mean_x[...] = (self.mean_x * cnt + x) * inv_n1
-        dev = x - self.mean_x
-        self.var_x[...] = (self.var_x * cnt + dev * dev) * inv_n1
+        of the trustworthy RFs, 0 without any), or None if not ``want_value``."""
         self.n_data += 1
-
+        if self.track_input_stats:
+            # model statistics of the raw input (not used for learning; the reference keeps them)
+            cnt = (self.n_data - 1).astype(float)[:, None]
+            inv_n1 = 1.0 / (cnt + 1.0)
+            self.mean_x[...] = (self.mean_x * cnt + x) * inv_n1
+            dev = x - self.mean_x
+            self.var_x[...] = (self.var_x * cnt + dev * dev) * inv_n1
         q, m = self.activations(xn)
-        yp_out = np.zeros(self.n_models)
+        yp_out = np.zeros(self.n_models) if want_value else None
         if m == 0:
             self._add_or_prune(xn, yn, np.zeros((self.n_models, 0)), 0)
             return yp_out
@@ -405,10 +408,11 @@ class Bank:
                 rec, xn, yn[bi], w, dwdq_all[bi, ri], ddwdqdq_all[bi, ri]
             )
             rows_flat[flat] = rec
-            wt = w * trust
-            num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
-            den = np.bincount(bi, weights=wt, minlength=self.n_models)
-            np.divide(num, den, out=yp_out, where=den > 0.0)
+            if want_value:
+                wt = w * trust
+                num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
+                den = np.bincount(bi, weights=wt, minlength=self.n_models)
+                np.divide(num, den, out=yp_out, where=den > 0.0)
         self._add_or_prune(xn, yn, w_all, m)
         return yp_out
 
@@ -571,9 +575,14 @@ class Bank:
         start = p["metric_start"]
         dir_ok = rec[:, S["n_data"]][:, :R] * (1.0 - lam0)[:, None] > start  # (A, R)
         SSs2 = rec[:, S["SSs2"]][:, :R]
-        Ps = np.where(dir_ok, s / SSs2, 0.0)
+        all_dir = bool(dir_ok.all())
+        if all_dir:
+            Ps = s / SSs2
+            h = w * _sum_last(s * s / SSs2)
+        else:
+            Ps = np.where(dir_ok, s / SSs2, 0.0)
+            h = w * _sum_last(np.where(dir_ok, s * s / SSs2, 0.0))
         Pse = e[:, None] * Ps
-        h = w * _sum_last(np.where(dir_ok, s * s / SSs2, 0.0))
         W = rec[:, C["sum_w0"]]
         sec = rec[:, S["sum_e_cv2"]]
         if R == 1:
@@ -693,8 +702,12 @@ class Bank:
         T1 = trans[:, None]
         gain_H = (w / (1.0 - h))[:, None] * s * e_cv[:, None] * T1
         gain_r = (w * w * e_cv2 / (1.0 - h))[:, None] * s * s * T1
-        H[...] = np.where(dir_ok, lam_r * H + gain_H, H)
-        rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
+        if all_dir:
+            H[...] = lam_r * H + gain_H
+            rr[...] = lam_r * rr + gain_r
+        else:
+            H[...] = np.where(dir_ok, lam_r * H + gain_H, H)
+            rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
 
     @staticmethod
     def _ddJ1dwdw_terms(

@@ -57,7 +57,8 @@ class ModelQueue:
         self.cfg = make_config(n_in, {**lwpr_params, "max_rfs": max_rfs})
         self.k = int(k)
         self.n_in = self.cfg.n_in
-        self._bank = Bank(self.cfg, self.k)
+        # the model-level input statistics of the reference are not kept here (nothing uses them)
+        self._bank = Bank(self.cfg, self.k, track_input_stats=False)
         self._front = 0  # bank slot of the oldest model; slot (front + i) % k is i-th oldest
         self._retired_capacity_hits = 0
         self._ticks = 0
@@ -110,7 +111,7 @@ class ModelQueue:
         yn = np.empty(self.k)
         for i in range(Xn.shape[0]):
             yn.fill(Yn[i])
-            self._bank.update(Xa[i], Xn[i], yn)
+            self._bank.update(Xa[i], Xn[i], yn, want_value=False)
         self._ticks += 1
 
     # ------------------------------------------------------------------ prediction
