@@ -17,7 +17,11 @@ Public API
   ``telemetry -> LinkTelemetry`` (latest ``VehicleState`` plus ``flight_mode``, ``armed``,
   ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``,
   ``message_age_s`` (age of the streamed telemetry), battery, health,
-  ``status_text``); ``autopilot`` ("px4" | "ardupilot"); ``await wait_healthy(timeout_s)``;
+  ``status_text``). ``flight_mode`` uses MAVSDK's FlightMode names on both autopilots
+  (ArduCopter GUIDED -> "OFFBOARD", BRAKE -> "HOLD", LAND -> "LAND"), ``landed_state``
+  MAVSDK's LandedState names ("ON_GROUND", "TAKING_OFF", "IN_AIR", "LANDING");
+  ``autopilot`` ("px4" | "ardupilot": pick the thrust meaning from it);
+  ``await wait_healthy(timeout_s)``;
   ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``;
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
   link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],

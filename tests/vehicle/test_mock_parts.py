@@ -81,3 +81,13 @@ def test_record_is_bounded_and_counts_everything() -> None:
         record.append(ReceivedSetpoint(float(i), i, 128, 0.0, 0.0, 0.0, 0.5, "OFFBOARD", True))
     assert len(record) == 5 and record.total == 8
     assert [s.time_boot_ms for s in record.since(6.0)] == [6, 7]
+
+
+def test_timesync_requests_are_answered() -> None:
+    from tests.support.mock_autopilot import SimulatedMock
+
+    sim = SimulatedMock("px4")
+    sim.run(0.5)
+    sim.deliver(sim.gcs.timesync_encode(0, 123456789))
+    reply = sim.take("TIMESYNC")
+    assert len(reply) == 1 and reply[0].ts1 == 123456789 and reply[0].tc1 > 0

@@ -286,6 +286,9 @@ class AutopilotCore:
             self._handle_command(
                 msg.command, [msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z]
             )
+        elif kind == "TIMESYNC":
+            if msg.tc1 == 0:  # a request: answer with our clock, echoing theirs
+                self.send(self._mav.timesync_encode(int((now_s - self.boot_time_s) * 1e9), msg.ts1))
         elif kind == "PARAM_REQUEST_READ":
             self._handle_param_request_read(msg)
         elif kind == "PARAM_REQUEST_LIST":
