@@ -3,8 +3,8 @@
 Measured over the offboard flight: tick period jitter (|actual period - nominal|), the
 deadline-miss fraction of assisted ticks, end-to-end latency from the stick sample to the
 mock receiving the matching SET_ATTITUDE_TARGET (setpoints matched by value), and the
-daemon's CPU use as a fraction of one core (the control process minus the in-process
-mock's own thread, plus the inference worker process). One JSON object on stdout.
+daemon's CPU use as a fraction of one core (the control process plus the inference
+worker process; the mock runs in its own process and is not counted). One JSON object on stdout.
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ async def _bench(cfg, duration_s: float) -> dict:
                     cpu["t0"] = (
                         time.monotonic(),
                         _cpu_self(),
-                        mock.cpu_time_s,
+                        0.0,
                         service.worker.process_cpu_s(),
                         service.stats.ticks,
                         service.stats.deadline_misses,
@@ -115,7 +115,7 @@ async def _bench(cfg, duration_s: float) -> dict:
                     cpu["t1"] = (
                         time.monotonic(),
                         _cpu_self(),
-                        mock.cpu_time_s,
+                        0.0,
                         service.worker.process_cpu_s(),
                         service.stats.ticks,
                         service.stats.deadline_misses,
@@ -134,7 +134,7 @@ async def _bench(cfg, duration_s: float) -> dict:
             service = await fly(
                 cfg, link, stick, simulated=stick, trace=trace, status=False, service_hook=hook2
             )
-        received = mock.setpoints_received.snapshot()
+        received = mock.setpoints()
     finally:
         mock.stop()
     t0, t1 = cpu["t0"], cpu.get("t1") or cpu["t0"]

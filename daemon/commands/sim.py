@@ -1,6 +1,6 @@
 """`teleopd sim`: the embedded default, end to end: mock autopilot + simulated pilot + the daemon over loopback.
 
-The mock autopilot (``vehicle.mock.MockAutopilot``, its own thread) or an external
+The mock autopilot (``vehicle.mock.MockAutopilot``, in its own process) or an external
 autopilot (``--external URL``, e.g. PX4 or ArduCopter SITL) is flown by the real daemon
 (``daemon.app.Service``) through the real MAVSDK link. The sim waits for a position
 estimate, arms, takes off, has the pilot press engage (offboard starts), flies the
@@ -100,19 +100,10 @@ def resolve_config(args: argparse.Namespace) -> Any:
 
 
 def start_mock(autopilot: str) -> Any:
-    """Start the mock autopilot on a free loopback endpoint; returns the running mock."""
-    import socket
+    """Start the mock autopilot in its own process on a free loopback endpoint."""
+    from daemon.mockproc import MockProcess
 
-    from vehicle.mock import MockAutopilot, MockConfig
-
-    if autopilot == "px4":
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        url = f"udpout://127.0.0.1:{port}"
-    else:
-        url = "tcpin://127.0.0.1:0"
-    return MockAutopilot(MockConfig(autopilot=autopilot, url=url, ekf_ready_s=0.5)).start()
+    return MockProcess(autopilot)
 
 
 @dataclasses.dataclass
