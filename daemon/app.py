@@ -63,6 +63,7 @@ class Stats:
     hover_ticks: int = 0
     lagging_ticks: int = 0
     watchdog_trips: int = 0
+    log_degraded: bool = False
     state: str = State.DISCONNECTED.value
     tick_start_s: list[float] = field(default_factory=list)
     lag_ms: list[float] = field(default_factory=list)
@@ -403,7 +404,12 @@ class Service:
         for listener in self.listeners:
             listener(row)
         if self.flightlog is not None:
-            row["log_degraded"] = self.flightlog.degraded
+            degraded = self.flightlog.degraded
+            if degraded != self.stats.log_degraded:
+                self.stats.log_degraded = degraded
+                self.notifier.status(f"{mode.state.value}{' (flight log degraded)' if degraded else ''}")
+                self._tick_events.append("log_degraded" if degraded else "log_restored")
+            row["log_degraded"] = degraded
             self.flightlog.append(row)
 
     # ------------------------------------------------------------ lifecycle

@@ -16,6 +16,7 @@ Actions emitted in ``StickSample.events``: ``"engage"`` (engage button held
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from daemon.config import JoystickConfig
@@ -107,6 +108,8 @@ class JoystickReader:
 
     cfg: JoystickConfig
     centre_tolerance: float = 0.05
+    #: test seam below the shaping: (axis index, raw SDL value) -> value; fault tests inject NaN/inf/stuck
+    raw_filter: Callable[[int, float], float] | None = None
     _device: _Device | None = field(default=None, init=False)
     _needs_centre: bool = field(default=True, init=False)
     _shaping: tuple[AxisShaping, AxisShaping, AxisShaping] = field(init=False)
@@ -181,9 +184,11 @@ class JoystickReader:
     def _read_axis(self, axis: int) -> float:
         dev = self._device
         if dev.controller is not None:
-            return dev.controller.get_axis(axis) / 32767.0
-        joy = dev.joystick
-        return joy.get_axis(axis) if axis < joy.get_numaxes() else 0.0
+            value = dev.controller.get_axis(axis) / 32767.0
+        else:
+            joy = dev.joystick
+            value = joy.get_axis(axis) if axis < joy.get_numaxes() else 0.0
+        return self.raw_filter(axis, value) if self.raw_filter is not None else value
 
     def _read_button(self, button: int) -> bool:
         dev = self._device

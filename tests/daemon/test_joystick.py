@@ -105,3 +105,12 @@ def test_calibration_file_recentres(tmp_path, stick):
     assert reader.poll(0.0).stick[1] == 0.0
     stick.set_axis(0, 0.9)
     assert reader.poll(0.1).stick[1] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_non_finite_raw_values_below_the_shaping_read_centred(stick):
+    bad = {0: float("nan"), 3: float("inf")}
+    reader = JoystickReader(_joystick_cfg(), raw_filter=lambda axis, value: bad.get(axis, value))
+    stick.set_axis(1, -0.5)
+    sample = reader.poll(0.0)
+    assert sample.stick[0] == 0.0 and sample.stick[1] == 0.0 and "non_finite" in sample.events
+    assert sample.stick[2] == pytest.approx((0.5 - 0.05) / 0.95, abs=1e-3)
