@@ -16,6 +16,9 @@ Public API::
     queue.front_model() -> LWPR           # an independent copy of the front model
     queue.to_dict(), ModelQueue.from_dict(d), queue.copy(), queue.reset()
 
+The reference's model-level running mean/variance of the raw inputs (statistics nothing uses) is
+not kept by the queue, so copies from ``model()`` carry zeros there.
+
 ``trusted[i]`` says that an active (activation above the cutoff), trustworthy RF that already
 carries error statistics covers row ``i``: only there is ``conf`` a meaningful one-sigma bound.
 Deterministic, pure numpy; nothing allocates per candidate.

@@ -5,8 +5,9 @@ Per tick: every one of ``--k`` queued models learns ``--samples`` hindsight samp
 queue rotates. The stream imitates the engine's (a smooth, noisy pilot signal; signed offsets of
 each candidate from the last action and from a quadratic extrapolation; Gaussian hindsight
 labels), with the engine's default LWPR parameters. ``--ticks`` timed ticks after ``--warmup``.
-One JSON object on stdout: per-tick wall time p50/p99/max in microseconds, the front model's RF
-count and trusted fraction, RSS growth over the timed ticks.
+One JSON object on stdout: per-tick wall time p50/p99/max in microseconds (and this thread's CPU
+time, which a shared machine inflates less), the front model's RF count and trusted fraction, RSS
+growth over the timed ticks.
 """
 
 from __future__ import annotations
@@ -130,15 +131,18 @@ def run(args: argparse.Namespace) -> int:
         queue.rotate()
     rss0 = _rss_kb()
     times = np.empty(args.ticks)
+    cpu = np.empty(args.ticks)
     n_rfs = np.empty(args.ticks)
     trusted = np.empty(args.ticks)
     for i in range(args.ticks):
         X, Y, C = work.tick()
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         queue.update(X, Y)
         pred = queue.predict_front(C)
         queue.rotate()
         times[i] = time.perf_counter() - t0
+        cpu[i] = time.thread_time() - c0
         n_rfs[i] = pred.n_rfs
         trusted[i] = pred.trusted_fraction
         if (i + 1) % 1000 == 0:
@@ -155,6 +159,11 @@ def run(args: argparse.Namespace) -> int:
             "p50": float(np.percentile(us, 50)),
             "p99": float(np.percentile(us, 99)),
             "max": float(us.max()),
+        },
+        # CPU time of this thread per tick: the same work without the waits of a shared machine
+        "cpu_us_per_tick": {
+            "p50": float(np.percentile(1e6 * cpu, 50)),
+            "p99": float(np.percentile(1e6 * cpu, 99)),
         },
         "front_n_rfs_mean": float(n_rfs.mean()),
         "trusted_fraction_mean": float(trusted.mean()),
