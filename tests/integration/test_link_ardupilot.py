@@ -40,12 +40,14 @@ async def test_guided_flight_both_thrust_meanings_and_rearm_after_landing() -> N
             # 0.6 -> (0.6 - 0.5) * 2 * WPNAV_SPEED_UP 2.5 m/s = 0.5 m/s up
             assert -0.65 < mock.state.vel_ned_m_s[2] < -0.35
 
+            await _stream(link, RateSetpoint(0.0, 0.0, 0.0, 0.5), 1.5)  # stop climbing first
+
             # GUID_OPTIONS = 8: thrust is raw throttle; MOT_THST_HOVER hovers, 0.5 climbs hard
             await link.set_param_int("GUID_OPTIONS", 8)
             assert mock.param("GUID_OPTIONS") == 8
             hover = mock.param("MOT_THST_HOVER")
             await _stream(link, RateSetpoint(0.0, 0.0, 0.0, hover), 2.0)
-            assert abs(mock.state.vel_ned_m_s[2]) < 0.35
+            assert abs(mock.state.vel_ned_m_s[2]) < 0.25
             await _stream(link, RateSetpoint(0.0, 0.0, 0.0, 0.5), 1.0)
             assert mock.state.vel_ned_m_s[2] < -1.0
             await link.set_param_int("GUID_OPTIONS", 0)

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from vehicle.dynamics import QuadrotorParams
 from vehicle.mock import controller as nav
 from vehicle.mock.core import (
     ACCEPTED,
@@ -36,7 +37,7 @@ from vehicle.mock.core import (
     Param,
 )
 from vehicle.mock.record import ReceivedSetpoint
-from vehicle.state import RateSetpoint
+from vehicle.state import GRAVITY_M_S2, RateSetpoint
 
 AP_MODES: dict[str, int] = {
     "STABILIZE": 0,
@@ -75,6 +76,20 @@ class ArduCopterAutopilot(AutopilotCore):
             Param("PILOT_TKOFF_ALT", 0.0, PARAM_REAL32),
         ):
             self.params[p.name] = p
+
+    def dynamics_params(self) -> QuadrotorParams:
+        """SITL's quad as the capture shows it: hover throttle near MOT_THST_HOVER 0.39, roll and
+        pitch rates at 90 % within about 0.1 s, yaw within about 0.4 s."""
+        mass_kg = 1.0
+        return QuadrotorParams(
+            mass_kg=mass_kg,
+            max_thrust_n=mass_kg * GRAVITY_M_S2 / 0.39,
+            roll_rate_tau_s=0.025,
+            pitch_rate_tau_s=0.025,
+            yaw_rate_tau_s=0.17,
+            rate_delay_s=0.03,
+            physics_hz=max(self.config.physics_hz, 200.0),
+        )
 
     def _build_generators(self):
         gens = super()._build_generators()

@@ -104,13 +104,17 @@ class AutopilotCore:
         self._mav = mavlink.MAVLink(
             None, srcSystem=config.system_id, srcComponent=config.component_id
         )
-        self.vehicle = Quadrotor(QuadrotorParams())
+        self.vehicle = Quadrotor(self.dynamics_params())
         self.hover_thrust = float(self.vehicle.params.hover_thrust)
         self.boot_count = 0
         self.last_gcs_heartbeat_s: float | None = None
         self.gcs_address = (245, 190)
         self._generators: dict[int, Callable[[float], object]] = self._build_generators()
         self.boot(now_s)
+
+    def dynamics_params(self) -> QuadrotorParams:
+        """The airframe and rate loop this flavour flies (PX4: the SIH calibration)."""
+        return QuadrotorParams(physics_hz=max(self.config.physics_hz, 200.0))
 
     # ------------------------------------------------------------------ lifecycle
     def boot(self, now_s: float) -> None:
