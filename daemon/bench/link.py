@@ -73,60 +73,28 @@ def _decode(yaw_rate_rad_s: float, thrust: float, hover: float) -> int:
     return high * _INDEX_BASE + low
 
 
-def _mock_process_main(config, conn) -> None:
-    """Child process: run the mock, report its URL, then its record and CPU time on request."""
-    from vehicle.mock import MockAutopilot
-
-    mock = MockAutopilot(config).start()
-    conn.send((mock.client_url, mock.core.hover_thrust))
-    while True:
-        cmd = conn.recv()
-        if cmd == "begin":
-            mock.setpoints_received.clear()
-            cpu0 = mock.cpu_time_s
-        elif cmd == "collect":
-            rec = [
-                (s.recv_time_s, s.yaw_rate_rad_s, s.thrust)
-                for s in mock.setpoints_received.snapshot()
-            ]
-            conn.send((rec, mock.cpu_time_s - cpu0, mock.overruns))
-        elif cmd == "stop":
-            mock.stop()
-            conn.send(repr(mock.error) if mock.error else "")
-            return
-
-
-class MockProcess:
+class MockOutOfProcess:
     """The mock in its own process (as a real autopilot is): no GIL shared with the link."""
 
     def __init__(self, config) -> None:
-        import multiprocessing
+        from vehicle.mock.process import MockProcess
 
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_mock_process_main, args=(config, child), daemon=True)
+        self._mock = MockProcess(config)
 
     def start(self) -> tuple[str, float]:
-        self._proc.start()
-        if not self._conn.poll(30.0):
-            raise RuntimeError("mock process did not start")
-        return self._conn.recv()
+        self._mock.start()
+        return self._mock.client_url, self._mock.hover_thrust
 
     def begin(self) -> None:
-        self._conn.send("begin")
+        self._mock.clear_setpoints()
+        self._cpu0 = self._mock.get("cpu_time_s")
 
     def collect(self) -> tuple[list, float, int]:
-        self._conn.send("collect")
-        return self._conn.recv()
+        rec = [(s.recv_time_s, s.yaw_rate_rad_s, s.thrust) for s in self._mock.setpoints_received()]
+        return rec, self._mock.get("cpu_time_s") - self._cpu0, self._mock.get("overruns")
 
     def stop(self) -> None:
-        if self._proc.is_alive():
-            self._conn.send("stop")
-            if self._conn.poll(5.0):
-                self._conn.recv()
-            self._proc.join(5.0)
-        if self._proc.is_alive():
-            self._proc.terminate()
+        self._mock.stop()
 
 
 class MockInProcess:
@@ -179,7 +147,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         ekf_ready_s=0.5,
         faults=FaultConfig(drop_to_vehicle=args.drop, latency_s=args.latency_ms / 1000.0),
     )
-    host = MockProcess(config) if not args.in_process else MockInProcess(config)
+    host = MockOutOfProcess(config) if not args.in_process else MockInProcess(config)
     client_url, hover = host.start()
     try:
         async with VehicleLink(LinkConfig(url=client_url)) as link:
