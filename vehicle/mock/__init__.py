@@ -3,7 +3,8 @@ a pymavlink MAVLink 2 autopilot that imitates PX4 (and ArduCopter) for SITL-styl
 
 Public API: ``MockAutopilot(MockConfig(...))`` (thread, real clock; see runner.py),
 ``MockConfig``/``FaultConfig`` (config.py), ``SetpointRecord``/``ReceivedSetpoint``
-(record.py); the flavours ``Px4Autopilot``/``ArduCopterAutopilot`` can also be stepped on a
+(record.py), ``MockProcess`` (process.py: the same mock in a child process, for
+measurements that must not share the GIL with the link); the flavours ``Px4Autopilot``/``ArduCopterAutopilot`` can also be stepped on a
 simulated clock without sockets (core.py).
 """
 
