@@ -179,7 +179,7 @@ def circle(radius_m: float = 0.8) -> Path:
     return _from_curve("circle", xy, closed=True)
 
 
-def rounded_square(side_m: float = 1.6, corner_radius_m: float = 0.35) -> Path:
+def rounded_square(side_m: float = 1.6, corner_radius_m: float = 0.5) -> Path:
     """Square of ``side_m`` with quarter-circle corners of ``corner_radius_m``, right turns.
 
     Starts at the origin heading north along its first side; the centre is at
