@@ -44,11 +44,11 @@ CROSS_META = {
     "meta_rate": 250.0,
 }
 
-#: cross6d departure (intent/LWPR.md): wide initial RFs (init_D = I instead of 25 I) so that few
-#: RFs cover the 6-D cube and each lives long enough to learn; a diagonal metric without meta
-#: learning (meta drove the irrelevant dimensions narrow on the 500 repeated points); and error
-#: statistics and metric learning from ~10 activations on (metric_start 0.01, reference 0.1).
-CROSS6D_OURS = {"init_D": 1.0, "diag_only": True, "meta": False, "metric_start": 0.01}
+#: cross6d departure (intent/LWPR.md): wide initial RFs (init_D = 0.3 I instead of 25 I) so that
+#: few RFs cover the 6-D cube and each is activated often enough to learn; a diagonal metric
+#: without meta learning (meta drove the irrelevant dimensions narrow faster on the 500 repeated
+#: points); error statistics and metric learning from ~10 activations on (metric_start 0.01).
+CROSS6D_OURS = {"init_D": 0.3, "diag_only": True, "meta": False, "metric_start": 0.01}
 
 
 def cross(x: np.ndarray) -> np.ndarray:
