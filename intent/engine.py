@@ -140,7 +140,11 @@ class IntentEngine:
     def _cold_set(self) -> PreparedSet:
         values = tuple(g.copy() for g in self._dense)
         logb = tuple(np.full(g.size, -np.log(g.size)) for g in self._dense)
-        return PreparedSet(0, self._dims, values, logb)
+        return self._build(0, values, logb)
+
+    def _build(self, tick: int, values: tuple, log_belief: tuple) -> PreparedSet:
+        cfg = self.config
+        return PreparedSet.build(tick, self._dims, values, log_belief, cfg.selector, cfg.sigma_sel)
 
     @property
     def tick(self) -> int:
@@ -209,7 +213,7 @@ class IntentEngine:
             conf3[d] = pred.coverage.conf_median
             n_avail3[d] = idx.size
         self._tick += 1
-        self._prepared = PreparedSet(self._tick, self._dims, tuple(values), tuple(logbs))
+        self._prepared = self._build(self._tick, tuple(values), tuple(logbs))
         return TickRecord(
             tick=self._tick - 1,
             raw=u,
@@ -273,6 +277,4 @@ class IntentEngine:
         self._n_hist = int(state["n_hist"])
         self._rewards = rewards
         p = state["prepared"]
-        self._prepared = PreparedSet(
-            int(p["tick"]), self._dims, tuple(p["values"]), tuple(p["log_belief"])
-        )
+        self._prepared = self._build(int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]))

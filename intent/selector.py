@@ -11,6 +11,12 @@ deflection selects the extreme, a centred stick (within half a grid step or
   is exactly the nearest available value;
 - ``nearest`` (the paper's literal reading): the nearest available value.
 
+Both rules are piecewise constant in the stick, so the worker turns each
+available set into a decision table (``decision_table``: sorted breakpoints
+and the value chosen between them; for ``posterior`` the upper envelope of
+the lines ``log b(c) - k c^2 + 2 k c u``). The control loop then selects by
+one bisection per dimension in plain Python, without numpy.
+
 Non-adapted dimensions pick the nearest library level. ``Selector.raw`` is
 the fallback without a prepared set: the nearest dense primitive, flagged
 ``assisted=False``. Raw actions are (3,) arrays in stick units (speed, yaw,
@@ -20,6 +26,7 @@ climb); finite values outside [-1, 1] are clipped, NaN/inf raise ValueError.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,18 +34,74 @@ import numpy as np
 from intent.config import EngineConfig
 from intent.primitives import PrimitiveLibrary
 
+Table = tuple[tuple[float, ...], tuple[float, ...]]
+
+
+def decision_table(
+    values: np.ndarray, log_belief: np.ndarray, selector: str, sigma_sel: float
+) -> Table:
+    """Breakpoints and choices: for stick ``u`` the rule picks ``chosen[bisect_left(breaks, u)]``.
+
+    ``values`` must be sorted ascending. At a breakpoint the lower value wins,
+    as an argmax/argmin over ``values`` would pick it.
+    """
+    v = [float(x) for x in values]
+    if selector == "nearest":
+        return tuple((v[i] + v[i + 1]) * 0.5 for i in range(len(v) - 1)), tuple(v)
+    k = 0.5 / (sigma_sel * sigma_sel)
+    a = (np.asarray(log_belief, dtype=float) - k * np.asarray(values) ** 2).tolist()
+    b = [2.0 * k * x for x in v]
+    hull: list[int] = []  # upper envelope of the lines a_j + b_j u, slopes ascending
+    for j in range(len(v)):
+        if hull and b[hull[-1]] == b[j]:
+            if a[j] <= a[hull[-1]]:
+                continue
+            hull.pop()
+        while len(hull) >= 2:
+            i1, i2 = hull[-2], hull[-1]
+            # i2 never wins if line j overtakes i1 no later than i2 does
+            if (a[i1] - a[j]) * (b[i2] - b[i1]) <= (a[i1] - a[i2]) * (b[j] - b[i1]):
+                hull.pop()
+            else:
+                break
+        hull.append(j)
+    pairs = zip(hull[:-1], hull[1:], strict=True)
+    breaks = tuple((a[h1] - a[h2]) / (b[h2] - b[h1]) for h1, h2 in pairs)
+    return breaks, tuple(v[h] for h in hull)
+
 
 @dataclass(frozen=True, eq=False)
 class PreparedSet:
     """The available set of one tick: per adapted dimension, stick values and log-belief.
 
-    Small and picklable (a few hundred floats), so a worker process can hand it to the control loop.
+    Small and picklable (a few hundred floats), so a worker process can hand it to the control
+    loop. ``build`` also stores the decision tables of a selector rule (``rule`` = (selector,
+    sigma_sel)); a ``Selector`` with another rule derives its own tables instead.
     """
 
     tick: int
     dims: tuple[int, ...]
     values: tuple[np.ndarray, ...]
     log_belief: tuple[np.ndarray, ...]
+    rule: tuple[str, float] | None = None
+    tables: tuple[Table, ...] | None = None
+
+    @classmethod
+    def build(
+        cls,
+        tick: int,
+        dims: tuple[int, ...],
+        values: tuple[np.ndarray, ...],
+        log_belief: tuple[np.ndarray, ...],
+        selector: str,
+        sigma_sel: float,
+    ) -> PreparedSet:
+        """A prepared set with the decision tables of ``selector`` already computed."""
+        tables = tuple(
+            decision_table(v, lb, selector, sigma_sel)
+            for v, lb in zip(values, log_belief, strict=True)
+        )
+        return cls(tick, dims, values, log_belief, (selector, float(sigma_sel)), tables)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PreparedSet):
@@ -127,8 +190,9 @@ class Selector:
         self._mid = tuple((len(g) - 1) // 2 for g in self._grid)
         self._scale = self.library.scale.tolist()
         self._band = config.centre_band
+        self._rule = (config.selector, float(config.sigma_sel))
         self._cached: PreparedSet | None = None
-        self._terms: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+        self._cached_tables: tuple[Table, ...] = ()
 
     def authority_value(self, dim: int, u: float) -> float | None:
         """What the full-authority rule imposes on dimension ``dim`` at stick ``u``, or None."""
@@ -146,16 +210,16 @@ class Selector:
             out.append(self._grid[d][int(round(u[d] * mid)) + mid] if mid else 0.0)
         return out
 
-    def _score_terms(self, prepared: PreparedSet) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-        # log b(c) - k (u - c)^2 = [log b(c) - k c^2] + u [2 k c] - k u^2; the last term is common
-        if prepared is not self._cached:
-            k = self._inv_two_var
-            self._terms = tuple(
-                (lb - k * v * v, 2.0 * k * v)
+    def _tables(self, prepared: PreparedSet) -> tuple[Table, ...]:
+        if prepared.tables is not None and prepared.rule == self._rule:
+            return prepared.tables
+        if prepared is not self._cached:  # built without tables, or for another rule
+            self._cached_tables = tuple(
+                decision_table(v, lb, *self._rule)
                 for v, lb in zip(prepared.values, prepared.log_belief, strict=True)
             )
             self._cached = prepared
-        return self._terms
+        return self._cached_tables
 
     def select(self, prepared: PreparedSet, raw_action: np.ndarray) -> Selection:
         """The primitive for ``raw_action`` from the available set ``prepared``."""
@@ -166,7 +230,7 @@ class Selector:
         u = _checked_floats(raw_action)
         out = self._nearest_levels(u)
         ruled = False
-        terms = None if self._nearest else self._score_terms(prepared)
+        tables = self._tables(prepared)
         for i, d in enumerate(self._adapted):
             ud = u[d]
             forced = self.authority_value(d, ud)
@@ -174,13 +238,8 @@ class Selector:
                 out[d] = forced
                 ruled = True
                 continue
-            values = prepared.values[i]
-            if terms is None:
-                j = int(np.abs(values - ud).argmin())
-            else:
-                base, slope = terms[i]
-                j = int((base + ud * slope).argmax())
-            out[d] = float(values[j])
+            breaks, chosen = tables[i]
+            out[d] = chosen[bisect_left(breaks, ud)]
         scale = self._scale
         phys = [out[0] * scale[0], out[1] * scale[1], out[2] * scale[2]]
         return Selection(np.array(out), np.array(phys), True, ruled, prepared.tick)

@@ -144,16 +144,18 @@ def run(args: argparse.Namespace) -> int:
     rss_start = _rss_mb()
     for i, u in enumerate(raws[args.warmup :]):
         c0, t0 = cpu(), perf()
-        sel = engine.select(u)
+        sel = engine.select(u)  # first call on the set just prepared, caches cold
         t1, c1 = perf(), cpu()
+        engine.select(u)  # the same call again: warm caches, cached score terms
+        t1b = perf()
+        select_again_ns[i] = t1b - t1
+        c1b = cpu()
         rec = engine.observe_and_prepare(u, sel)
         t2, c2 = perf(), cpu()
-        engine.select(u)  # the same stick again: the control loop's cost with warm caches
-        select_again_ns[i] = perf() - t2
         select_ns[i] = t1 - t0
-        observe_ns[i] = t2 - t1
+        observe_ns[i] = t2 - t1b
         select_cpu_ns[i] = c1 - c0
-        observe_cpu_ns[i] = c2 - c1
+        observe_cpu_ns[i] = c2 - c1b
         trusted[i] = rec.trusted_fraction[list(dims)]
         conf[i] = rec.conf_median[list(dims)]
         n_rfs[i] = rec.front_n_rfs[list(dims)]
@@ -194,9 +196,9 @@ def run(args: argparse.Namespace) -> int:
         "tick_us": tick_us,
         # thread CPU time: what the tick costs when the shared box preempts us (wall >= cpu)
         "select_cpu_us": _stats(select_cpu_ns / 1e3),
-        # select is timed right after observe_and_prepare in this thread, with caches cold;
-        # the daemon runs the two halves in different processes, so also the warm figure
-        "select_warm_us": _stats(select_again_ns / 1e3),
+        # select_us is the first call on a freshly prepared set, right after the model update
+        # ran in this same thread (caches cold); select_repeat_us repeats it with warm caches
+        "select_repeat_us": _stats(select_again_ns / 1e3),
         "observe_and_prepare_cpu_us": _stats(observe_cpu_ns / 1e3),
         "load_average": [round(x, 2) for x in os.getloadavg()],
         "rss_start_mb": round(rss_start, 2),

@@ -1,5 +1,6 @@
 """Selector: full authority for any belief, uniform belief = raw, posterior and nearest."""
 
+import bisect
 import dataclasses
 import math
 import pickle
@@ -12,7 +13,7 @@ from hypothesis.extra.numpy import arrays
 
 from intent.config import EngineConfig
 from intent.primitives import symmetric_grid
-from intent.selector import PreparedSet, Selector
+from intent.selector import PreparedSet, Selector, decision_table
 
 CFG = EngineConfig()
 DENSE = symmetric_grid(101)
@@ -143,3 +144,32 @@ def test_prepared_set_and_selection_survive_pickling():
     s = Selector(CFG).select(p, np.array([0.1, 0.2, 0.3]))
     assert pickle.loads(pickle.dumps(p)) == p
     assert pickle.loads(pickle.dumps(s)) == s
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    p=prepared_sets(),
+    u=st.floats(-1, 1),
+    sigma=st.sampled_from([0.01, 0.05, 0.3]),
+    selector=st.sampled_from(["posterior", "nearest"]),
+)
+def test_decision_table_picks_what_the_direct_rule_picks(p, u, sigma, selector):
+    values, logb = p.values[0], p.log_belief[0]
+    breaks, chosen = decision_table(values, logb, selector, sigma)
+    if selector == "nearest":
+        score = -np.abs(values - u)
+    else:
+        score = logb - (u - values) ** 2 / (2 * sigma * sigma)
+    picked = chosen[bisect.bisect_left(breaks, u)]
+    best = score.max()
+    # the table's choice is a maximiser of the rule's score (up to rounding at exact ties)
+    assert score[np.flatnonzero(values == picked)[0]] >= best - 1e-9 * max(1.0, abs(best))
+
+
+def test_sets_built_for_another_rule_are_reinterpreted_by_the_selector():
+    values = np.array([-1.0, 0.0, 0.2, 0.3, 1.0])
+    logb = np.log(np.array([0.01, 0.01, 0.9, 0.07, 0.01]))
+    built = PreparedSet.build(3, (1,), (values,), (logb,), "posterior", 0.05)
+    u = np.array([0.0, 0.27, 0.0])
+    assert Selector(CFG).select(built, u).stick[1] == 0.2
+    assert Selector(dataclasses.replace(CFG, selector="nearest")).select(built, u).stick[1] == 0.3
