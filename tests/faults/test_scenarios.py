@@ -1,0 +1,205 @@
+"""The fault scenarios 1-11 of issue 7 against the real daemon, real MAVSDK and the PX4 mock.
+
+Each test runs the scenario function of ``daemon.bench.faults`` (the same code
+``teleopd bench faults`` times) and asserts what the vehicle received (the mock's setpoint
+record) and what the daemon decided (its per-tick rows, as the flight log gets them).
+Behaviour only: the time bounds (detection within 1.5 s, exit within 2 s, ...) are the
+benchmark's ``passed`` verdict, reported there with the measured milliseconds.
+Scenarios 1 and 9 use an SDL virtual joystick through the real pygame path; for 9 the
+non-finite values are injected right below pygame (the reader's axis read), since SDL
+itself only carries int16. Scenario 12 (bad configs) is ``test_bad_configs.py``; its
+"nothing connects" half is ``test_12_...`` here.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import pytest
+
+from daemon.bench import faults
+from daemon.config import build_section
+from daemon.joystick import JoystickReader
+from tests.support.virtual_joystick import VirtualJoystick
+
+pytestmark = [pytest.mark.faults, pytest.mark.integration]
+
+
+class InjectingReader(JoystickReader):
+    """The real reader; ``inject[axis]`` (when not None) replaces what pygame returned for that axis."""
+
+    def _read_axis(self, axis: int) -> float:
+        value = self.inject.get(axis)
+        return super()._read_axis(axis) if value is None else value
+
+
+class VirtualStickControl:
+    """Drives an SDL virtual joystick in stick units (speed, yaw, climb) with the default axis map."""
+
+    AXES = (
+        (3, -1.0),
+        (0, 1.0),
+        (1, -1.0),
+    )  # (SDL axis, sign): speed axis 3 inverted, yaw 0, climb 1 inverted
+
+    def __init__(self, joystick: VirtualJoystick, reader: InjectingReader) -> None:
+        self.joystick = joystick
+        self.reader = reader
+        self.axes = [0.0] * joystick.naxes
+
+    def set(self, speed: float, yaw: float, climb: float) -> None:
+        """Move the stick; a non-finite value is injected below pygame instead."""
+        for (axis, sign), value in zip(self.AXES, (speed, yaw, climb), strict=True):
+            if math.isfinite(value):
+                self.reader.inject[axis] = None
+                self.axes[axis] = sign * value
+                if self.joystick.attached:
+                    self.joystick.set_axis(axis, sign * value)
+            else:
+                self.reader.inject[axis] = value
+
+    def press(self, action: str = "engage") -> None:
+        """Hold the engage button for its hold time (released by the event loop)."""
+        button = self.reader.cfg.engage_button
+        self.joystick.set_button(button, True)
+        hold = self.reader.cfg.engage_hold_s + 0.15
+        asyncio.get_running_loop().call_later(
+            hold, lambda: self.joystick.attached and self.joystick.set_button(button, False)
+        )
+
+    def unplug(self) -> None:
+        """Detach: SDL raises a device-removed event."""
+        self.joystick.detach()
+
+    def plug(self) -> None:
+        """Attach again, with the axes where the hand left them."""
+        self.joystick.attach(axes=list(self.axes))
+
+
+@pytest.fixture
+def virtual_stick():
+    """(reader, control) over a freshly attached virtual stick."""
+    with VirtualJoystick(naxes=4, nbuttons=4, name="teleopd fault stick") as joystick:
+        reader = InjectingReader(build_section("joystick", {}), centre_tolerance=0.05)
+        reader.inject = {}
+        yield reader, VirtualStickControl(joystick, reader)
+
+
+async def test_1_joystick_unplug_hovers_then_hands_over_and_replug_needs_centre_and_engage(
+    virtual_stick,
+):
+    reader, control = virtual_stick
+    r = await faults.joystick_unplug(stick=reader, stick_control=control)
+    d = r["details"]
+    assert d["first_tick_after_unplug"] == "hover"  # the very next tick commands hover
+    assert d["failsafe_mode"] == "HOLD"
+    assert r["recover_ms"] >= 1000.0  # offboard is stopped, and not before input_loss_s = 1 s
+    assert not d["resumed_off_centre"] and not d["resumed_centred_without_engage"]
+    assert r["bad_setpoints"] == 0
+
+
+async def test_2_slow_worker_ticks_fly_raw_counted_without_gaps():
+    r = await faults.worker_slow()
+    d = r["details"]
+    assert d["deadline_misses"] >= 25 and d["raw_when_missed"]
+    assert r["recover_ms"] is not None  # assistance resumed
+    assert r["bad_setpoints"] == 0
+    assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
+
+
+async def test_3_worker_exception_and_kill_restart_and_assistance_resumes():
+    r = await faults.worker_crash()
+    d = r["details"]
+    assert d["restarts"] >= 2
+    assert d["exception"]["recover_ms"] is not None and d["kill"]["recover_ms"] is not None
+    assert set(d["states_after"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
+    assert r["bad_setpoints"] == 0
+    assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
+
+
+async def test_4_loop_stall_watchdog_hovers_stops_offboard_and_starves_systemd():
+    r = await faults.loop_stall()
+    d = r["details"]
+    assert d["watchdog_trips"] >= 1
+    assert r["detect_ms"] is not None  # a hover setpoint arrived while the loop was blocked
+    assert d["mock_mode_after"] != "OFFBOARD"
+    assert d["sd_watchdog_during_stall"] == 0 and d["sd_watchdog_total"] > 0
+
+
+async def test_5_link_loss_detected_failsafe_reconnects_without_reentering_offboard():
+    r = await faults.link_loss()
+    d = r["details"]
+    assert r["detect_ms"] is not None and r["recover_ms"] is not None  # FAILSAFE, then CONNECTED
+    assert not d["reentered_offboard"] and d["setpoints_after_reconnect"] == 0
+
+
+async def test_6_lossy_link_flight_continues_in_offboard_without_failsafe():
+    r = await faults.lossy_link()
+    d = r["details"]
+    assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and d["offboard_held"]
+    assert d["received_fraction"] < 0.95  # the loss was real
+    assert r["bad_setpoints"] == 0
+    assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
+
+
+async def test_8_refused_offboard_and_rc_switch_are_noticed_released_and_logged():
+    r = await faults.offboard_refused()
+    d = r["details"]
+    assert d["rc_switch_logged"] and d["sent_after_release"] == 0
+    assert d["mock_mode_after"] == "POSCTL"
+
+
+async def test_9_stick_at_and_beyond_limits_stuck_and_non_finite_never_a_bad_setpoint(
+    virtual_stick,
+):
+    reader, control = virtual_stick
+    r = await faults.stick_limits(stick=reader, stick_control=control)
+    d = r["details"]
+    assert r["bad_setpoints"] == 0 and d["received"] > 0
+    assert d["full_yaw_rate_rad_s"] >= 0.9 * d["yaw_cap_rad_s"]  # full authority at full deflection
+    assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
+    assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
+
+
+@pytest.mark.slow
+async def test_10_sigterm_stops_offboard_flushes_and_exits_0_sigkill_leaves_a_readable_log():
+    r = await faults.signals()
+    term, kill = r["details"]["SIGTERM"], r["details"]["SIGKILL"]
+    assert term["exit_code"] == 0
+    assert term["offboard_left_ms"] is not None
+    assert term["log_contiguous_from_0"] and term["log_reaches_signal"]
+    assert kill["log_contiguous_from_0"] and kill["log_rows"] > 0
+    assert r["bad_setpoints"] == 0
+
+
+async def test_11_log_disk_full_flight_continues_warned_and_degraded():
+    r = await faults.log_disk_full()
+    d = r["details"]
+    assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
+    assert d["warned"] and d["rows_dropped"] > 0
+    assert r["detect_ms"] is not None and r["recover_ms"] is not None
+    assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
+
+
+@pytest.mark.slow
+async def test_12_broken_configs_exit_2_before_anything_connects():
+    """A few corpus files through `teleopd run` as a process; a UDP listener proves nothing connected."""
+    r = await faults.bad_configs(limit=4)
+    d = r["details"]
+    assert d["files"] == 4 and d["failures"] == [] and d["packets_to_autopilot"] == 0
+
+
+async def test_7_autopilot_reboot_detected_back_to_connected_daemon_sends_nothing_after():
+    """The daemon itself stops sending at detection and nothing it leaves behind is honoured.
+
+    (MAVSDK may still repeat its last offboard setpoint for a while after the release; the
+    rebooted autopilot, disarmed in Hold, ignores them. The benchmark reports that count.)
+    """
+    r = await faults.autopilot_reboot()
+    d = r["details"]
+    assert d["boot_count"] >= 2
+    assert r["detect_ms"] is not None and r["recover_ms"] is not None  # released, then CONNECTED
+    assert d["daemon_rows_sending_after"] == 0
+    assert d["late_honoured"] == 0
+    assert d["mock_mode_after"] != "OFFBOARD"
