@@ -1,4 +1,4 @@
-# broken on purpose: unknown key (and no secrets in configs)
+# broken on purpose: unknown key
 control:
   rate_hz: 50.0
   deadline_ms: 15.0
@@ -21,4 +21,4 @@ setpoints:
 link:
   url: udpout://127.0.0.1:14599
   connect_timeout_s: 2.0
-  password: hunter2
+  retries: 3

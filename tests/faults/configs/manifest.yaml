@@ -54,8 +54,8 @@ link_heartbeat_zero.yaml:
   expect: link.heartbeat_timeout_s
   why: zero timeout
 link_unknown.yaml:
-  expect: link.password
-  why: unknown key (and no secrets in configs)
+  expect: link.retries
+  why: unknown key
 link_url_scheme.yaml:
   expect: link.url
   why: not a MAVSDK URL
