@@ -1,4 +1,5 @@
-"""The teleopd service: startup, a fixed-rate control loop, shutdown, supervised by an asyncio TaskGroup.
+"""The teleopd service: startup, a fixed-rate control loop, shutdown, supervised by an asyncio
+TaskGroup.
 
 ``Service(cfg, link, stick).run(stop)`` owns one flight: it starts the inference
 worker, the flight log and the stall watchdog, then ticks at ``control.rate_hz``:
@@ -237,8 +238,10 @@ class Service:
         ready = link_ok and tel.armed and sample.usable
         self._fire(Event.READY if ready else Event.NOT_READY)
         if self._offboard_started and self.sm.mode.offboard and link_ok:
-            # the autopilot's own mode decides: once seen in offboard, leaving it means the pilot (RC)
-            # or the autopilot took over; never seen within OFFBOARD_CONFIRM_S means it did not follow
+            # the autopilot's own mode decides: once seen in offboard, leaving it means the pilot
+            # (RC)
+            # or the autopilot took over; never seen within OFFBOARD_CONFIRM_S means it did not
+            # follow
             in_offboard = str(tel.flight_mode).upper() in OFFBOARD_MODES
             if in_offboard:
                 self._offboard_confirmed = True
@@ -312,7 +315,8 @@ class Service:
         state = tel.state
         out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
         sent = False
-        # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a send
+        # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
+        # send
         # would block on its offboard lock until the autopilot answers, so the tick does not send
         if out.setpoint is not None and self.sm.mode.offboard and not self._edge_busy:
             try:
@@ -407,7 +411,9 @@ class Service:
             degraded = self.flightlog.degraded
             if degraded != self.stats.log_degraded:
                 self.stats.log_degraded = degraded
-                self.notifier.status(f"{mode.state.value}{' (flight log degraded)' if degraded else ''}")
+                self.notifier.status(
+                    f"{mode.state.value}{' (flight log degraded)' if degraded else ''}"
+                )
                 self._tick_events.append("log_degraded" if degraded else "log_restored")
             row["log_degraded"] = degraded
             self.flightlog.append(row)
@@ -444,7 +450,8 @@ class Service:
         return self.stats
 
     async def shutdown(self) -> None:
-        """SHUTDOWN: hover, stop offboard, stop the worker, flush and fsync the log (bounded time)."""
+        """SHUTDOWN: hover, stop offboard, stop the worker, flush and fsync the log (bounded
+        time)."""
         self.notifier.stopping()
         self._fire(Event.SHUTDOWN)
         pending = list(self._actions)
@@ -461,7 +468,8 @@ class Service:
 
 
 def install_signal_handlers(stop: asyncio.Event) -> Callable[[], None]:
-    """SIGTERM/SIGINT set ``stop``; a second SIGINT exits immediately with 130. Returns an uninstaller."""
+    """SIGTERM/SIGINT set ``stop``; a second SIGINT exits immediately with 130. Returns an
+    uninstaller."""
     loop = asyncio.get_running_loop()
     count = {"int": 0}
 
@@ -501,7 +509,8 @@ def finite(x: float) -> float:
 
 
 def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
-    """Send MAVSDK's own log lines to Python logging ("teleopd.mavsdk") instead of stdout; drop chatter."""
+    """Send MAVSDK's own log lines to Python logging ("teleopd.mavsdk") instead of stdout; drop
+    chatter."""
     from mavsdk import LogLevel, log_subscribe
 
     mavlog = logging.getLogger("teleopd.mavsdk")

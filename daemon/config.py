@@ -29,12 +29,14 @@ SIM_CONFIG_PATH = REPO_CONFIGS / "sim.yaml"
 
 
 class ConfigError(ValueError):
-    """A config file or key is not acceptable; the message names the key path and what is allowed."""
+    """A config file or key is not acceptable; the message names the key path and what is
+    allowed."""
 
 
 @dataclass(frozen=True)
 class Key:
-    """One config key: kind ('float', 'int', 'bool', 'str', 'choice', 'device', 'path'), range, default, doc."""
+    """One config key: kind ('float', 'int', 'bool', 'str', 'choice', 'device', 'path'), range,
+    default, doc."""
 
     kind: str
     default: Any
@@ -112,7 +114,8 @@ def _axis(axis: int, invert: bool, expo: float) -> dict[str, Key]:
         "axis": Key(
             "int",
             axis,
-            "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, 3 righty, 4/5 triggers)",
+            "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, "
+            "3 righty, 4/5 triggers)",
             0,
             15,
         ),
@@ -124,7 +127,8 @@ def _axis(axis: int, invert: bool, expo: float) -> dict[str, Key]:
         "deadzone": Key(
             "float",
             0.05,
-            "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full deflection",
+            "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full "
+            "deflection",
             0.0,
             0.5,
         ),
@@ -143,28 +147,32 @@ TABLE: dict[str, dict[str, Any]] = {
         "deadline_ms": Key(
             "float",
             15.0,
-            "the next available set must be ready this long after the tick started, else the tick flies raw (counted)",
+            "the next available set must be ready this long after the tick started, else the tick "
+            "flies raw (counted)",
             1.0,
             100.0,
         ),
         "stall_ms": Key(
             "float",
             200.0,
-            "the independent watchdog thread commands hover and stops offboard if no tick for this long",
+            "the independent watchdog thread commands hover and stops offboard if no tick for this "
+            "long",
             20.0,
             5000.0,
         ),
         "input_loss_s": Key(
             "float",
             1.0,
-            "after this long without a joystick in offboard, offboard is stopped so the autopilot's failsafe takes over (hover meanwhile)",
+            "after this long without a joystick in offboard, offboard is stopped so the "
+            "autopilot's failsafe takes over (hover meanwhile)",
             0.0,
             30.0,
         ),
         "link_loss_s": Key(
             "float",
             1.0,
-            "no telemetry from the autopilot for this long (or the link says lost) is link loss (FAILSAFE)",
+            "no telemetry from the autopilot for this long (or the link says lost) is link loss "
+            "(FAILSAFE)",
             0.1,
             30.0,
         ),
@@ -195,7 +203,8 @@ TABLE: dict[str, dict[str, Any]] = {
         "mode": Key(
             "choice",
             "process",
-            "where observe_and_prepare runs: its own process (default), a thread, or inline in the loop",
+            "where observe_and_prepare runs: its own process (default), a thread, or inline in the "
+            "loop",
             choices=("process", "thread", "inline"),
         ),
         "restart_after_misses": Key(
@@ -422,7 +431,8 @@ class FaultsConfig:
 
 @dataclass(frozen=True)
 class DaemonConfig:
-    """The whole resolved configuration; the engine, setpoint and link sections are their owners' types."""
+    """The whole resolved configuration; the engine, setpoint and link sections are their owners'
+    types."""
 
     control: ControlConfig
     worker: WorkerConfig
@@ -449,7 +459,8 @@ _SECTION_TYPES = {
 def _build(table: Mapping[str, Any], data: Any, path: str, cls: type) -> Any:
     if not isinstance(data, Mapping):
         raise ConfigError(
-            f"config key {path}: value {data!r} is not allowed; expected a mapping of {', '.join(table)}"
+            f"config key {path}: value {data!r} is not allowed; expected a mapping of "
+            f"{', '.join(table)}"
         )
     unknown = sorted(str(k) for k in data if k not in table)
     if unknown:
@@ -471,7 +482,8 @@ def _defaults(table: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _foreign(section: str, data: Any) -> Any:
-    """Validate one foreign section with its owner's class; errors are re-raised with the key path."""
+    """Validate one foreign section with its owner's class; errors are re-raised with the key
+    path."""
     if not isinstance(data, Mapping):
         raise ConfigError(
             f"config key {section}: value {data!r} is not allowed; expected a mapping"
@@ -516,7 +528,8 @@ def _from_mapping(cls: type, data: dict[str, Any]) -> Any:
 
 
 def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
-    """Validate a whole config mapping (as read from YAML) into a DaemonConfig, or raise ConfigError."""
+    """Validate a whole config mapping (as read from YAML) into a DaemonConfig, or raise
+    ConfigError."""
     if not isinstance(data, Mapping):
         raise ConfigError(
             f"config {source}: the top level must be a mapping of sections "
@@ -547,7 +560,8 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
     if control.deadline_ms >= 1000.0 * control.period_s:
         raise ConfigError(
             f"config key control.deadline_ms: value {control.deadline_ms!r} is not allowed; "
-            f"expected less than one tick period ({1000.0 * control.period_s:g} ms at control.rate_hz="
+            f"expected less than one tick period ({1000.0 * control.period_s:g} ms at "
+            f"control.rate_hz="
             f"{control.rate_hz:g})"
         )
     if control.stall_ms <= 1000.0 * control.period_s:
@@ -562,7 +576,8 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
             if "rate_hz" in raw and raw["rate_hz"] != control.rate_hz:
                 raise ConfigError(
                     f"config key engine.rate_hz: value {raw['rate_hz']!r} is not allowed; "
-                    f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it out)"
+                    f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it "
+                    f"out)"
                 )
             raw = {**raw, "rate_hz": control.rate_hz}
         values[section] = _foreign(section, raw)
@@ -570,7 +585,8 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
 
 
 def load_config(path: str | Path) -> DaemonConfig:
-    """Read and validate one YAML file; any problem (I/O, YAML, types, ranges) raises ConfigError."""
+    """Read and validate one YAML file; any problem (I/O, YAML, types, ranges) raises
+    ConfigError."""
     path = Path(path)
     try:
         text = path.read_bytes().decode("utf-8")
@@ -588,7 +604,8 @@ def load_config(path: str | Path) -> DaemonConfig:
         raise ConfigError(f"config file {path}: is not valid YAML{where}") from None
     if data is None:
         raise ConfigError(
-            f"config file {path}: is empty; expected a mapping with sections {', '.join(REQUIRED_SECTIONS)}"
+            f"config file {path}: is empty; expected a mapping with sections "
+            f"{', '.join(REQUIRED_SECTIONS)}"
         )
     return config_from_mapping(data, source=str(path))
 
@@ -626,7 +643,8 @@ def build_section(section: str, data: Mapping[str, Any] | None = None) -> Any:
 
 
 def _foreign_docs() -> dict[str, dict[str, tuple[Any, str]]]:
-    """Defaults and allowed values of the engine, setpoints and link sections, from their owners' tables."""
+    """Defaults and allowed values of the engine, setpoints and link sections, from their owners'
+    tables."""
     from intent.config import ENGINE_SPECS, EngineConfig
     from vehicle import link as link_module
     from vehicle import setpoints as sp_module
@@ -650,10 +668,13 @@ def _yaml_scalar(value: Any) -> str:
 def render_default_yaml() -> str:
     """configs/default.yaml: every key at its default with its meaning and allowed values."""
     lines = [
-        "# teleopd configuration: every key, at its default, with what it means and what is allowed.",
-        "# Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py and",
+        "# teleopd configuration: every key, at its default, with what it means and what is "
+        "allowed.",
+        "# Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py "
+        "and",
         "# vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).",
-        "# Sections control, worker, joystick, log, engine, setpoints and link are required in every",
+        "# Sections control, worker, joystick, log, engine, setpoints and link are required in "
+        "every",
         "# config file (keys inside a section default as below); sim and faults are optional.",
         "",
     ]
@@ -677,7 +698,8 @@ def render_default_yaml() -> str:
             for name, (default, doc) in foreign[section].items():
                 if section == "engine" and name == "rate_hz":
                     lines.append(
-                        "  # rate_hz is taken from control.rate_hz (set it here only to the same value)"
+                        "  # rate_hz is taken from control.rate_hz (set it here only to the same "
+                        "value)"
                     )
                     continue
                 lines.append(f"  # {doc}")

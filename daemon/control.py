@@ -1,4 +1,5 @@
-"""The pure per-tick control step: stick + mode + prepared set + vehicle state -> setpoint and events.
+"""The pure per-tick control step: stick + mode + prepared set + vehicle state -> setpoint and
+events.
 
 ``control_step`` does selection (assisted over the prepared set, or the raw fallback),
 the arc -> setpoint conversion and the final clamp; it is plain data in, plain data

@@ -37,7 +37,8 @@ COLUMN_DOCS: dict[str, str] = {
     "wall_time_s": "UNIX time of the tick",
     "lag_ms": "how late the tick started against its schedule",
     "tick_compute_ms": "time from the tick's start to the setpoint handed to MAVSDK",
-    "state": "state machine state (DISCONNECTED, CONNECTED, READY, OFFBOARD_ASSIST, OFFBOARD_RAW, FAILSAFE)",
+    "state": "state machine state (DISCONNECTED, CONNECTED, READY, OFFBOARD_ASSIST, OFFBOARD_RAW, "
+    "FAILSAFE)",
     "assist_on": "the pilot's assistance switch (0/1)",
     "assisted": "this tick's selection used the adapted set (0/1)",
     "deadline_miss": "the prepared set was not ready by the deadline: the tick flew raw (0/1)",
@@ -71,7 +72,7 @@ COLUMN_DOCS: dict[str, str] = {
     "flight_mode": "autopilot flight mode",
     "armed": "vehicle armed (0/1)",
     "link_ok": "autopilot heartbeat fresh (0/1)",
-    "infer_us": "inference (observe_and_prepare) compute time of the answer used this tick, microseconds",
+    "infer_us": "inference (observe_and_prepare) compute time of the latest answer, microseconds",
     "log_degraded": "the log could not be written for a while (0/1)",
     "events": "daemon events this tick, separated by '|'",
 }

@@ -1,4 +1,5 @@
-"""Drift-free fixed-rate scheduling on the monotonic clock, with lag recorded (openpilot's Ratekeeper idea).
+"""Drift-free fixed-rate scheduling on the monotonic clock, with lag recorded (openpilot's
+Ratekeeper idea).
 
 Tick ``n`` is scheduled at ``start + n * period``; waiting sleeps until the next
 scheduled time, so the rate never drifts. A tick that starts late records its lag;

@@ -1,4 +1,5 @@
-"""The sd_notify protocol spoken directly over $NOTIFY_SOCKET (READY=1, WATCHDOG=1, STATUS=, STOPPING=1).
+"""The sd_notify protocol spoken directly over $NOTIFY_SOCKET (READY=1, WATCHDOG=1, STATUS=,
+STOPPING=1).
 
 Outside systemd (no socket given) every call is a silent no-op, so the daemon runs
 unchanged on a laptop. The socket path is passed in by the caller (the CLI reads the

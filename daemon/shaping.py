@@ -3,7 +3,8 @@
 Order per axis: calibrate (centre and range to [-1, 1]) -> invert -> deadzone -> expo ->
 clamp. A non-finite input reads as centred (0) and is reported, so nothing non-finite
 ever leaves this module. Calibration files are JSON written by `teleopd joysticks
---calibrate`: ``{"name": ..., "guid": ..., "axes": {"<index>": {"min": .., "centre": .., "max": ..}}}``
+--calibrate`:
+``{"name": ..., "guid": ..., "axes": {"<index>": {"min": .., "centre": .., "max": ..}}}``
 in SDL's normalised units [-1, 1].
 """
 

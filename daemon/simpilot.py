@@ -1,4 +1,5 @@
-"""A simulated pilot as a stick source: ``sim.pilot.PilotModel`` closing the loop on the link's telemetry.
+"""A simulated pilot as a stick source: ``sim.pilot.PilotModel`` closing the loop on the link's
+telemetry.
 
 ``SimulatedPilotStick(pilot, telemetry)`` offers the same ``poll(now_s) -> StickSample``
 as the joystick reader. It holds the stick centred until ``fly_from(origin)`` is

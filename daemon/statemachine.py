@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 
-class State(str, Enum):
+class State(StrEnum):
     """Engagement states (OFFBOARD is split by whether assistance is active)."""
 
     DISCONNECTED = "DISCONNECTED"
@@ -33,7 +33,7 @@ class State(str, Enum):
     FAILSAFE = "FAILSAFE"
 
 
-class Event(str, Enum):
+class Event(StrEnum):
     """Everything that can move the state machine."""
 
     LINK_UP = "link_up"
@@ -86,7 +86,8 @@ def _offboard_state(assist: bool, worker_ok: bool) -> State:
 
 
 def step(mode: Mode, event: Event) -> tuple[Mode, tuple[str, ...]]:
-    """Apply one event; returns the new mode and the edge actions. Unhandled events change nothing."""
+    """Apply one event; returns the new mode and the edge actions. Unhandled events change
+    nothing."""
     s = mode.state
     rep = dataclasses.replace
     if event is Event.SHUTDOWN:

@@ -45,7 +45,8 @@ class StallWatchdog:
         )
 
     def start(self) -> None:
-        """Start the watchdog thread (call it from the loop's thread: that thread's stack is logged on a trip)."""
+        """Start the watchdog thread (call it from the loop's thread: that thread's stack is logged
+        on a trip)."""
         self._loop_thread_id = threading.get_ident()
         self._last_kick = self.clock()
         self._thread.start()
@@ -75,7 +76,8 @@ class StallWatchdog:
                     "".join(traceback.format_stack(frame)[-8:]) if frame is not None else ""
                 )
                 log.error(
-                    "control loop stalled for %.0f ms: commanding hover and stopping offboard; loop is at:\n%s",
+                    "control loop stalled for %.0f ms: commanding hover and stopping offboard; "
+                    "loop is at:\n%s",
                     silent_s * 1e3,
                     self.stall_stack,
                 )

@@ -1,4 +1,5 @@
-"""Inference worker: ``engine.observe_and_prepare`` off the control loop, with a deadline and restarts.
+"""Inference worker: ``engine.observe_and_prepare`` off the control loop, with a deadline and
+restarts.
 
 Modes (``worker.mode``): ``process`` (default; a spawned process, so neither the GIL
 nor a crash there touches the loop), ``thread``, or ``inline`` (computed inside

@@ -1,4 +1,5 @@
-"""`teleopd bench daemon --json`: the daemon in sim mode (mock PX4, simulated pilot, default config).
+"""`teleopd bench daemon --json`: the daemon in sim mode (mock PX4, simulated pilot, default
+config).
 
 Measured over the offboard flight: tick period jitter (|actual period - nominal|), the
 deadline-miss fraction of assisted ticks, end-to-end latency from the stick sample to the
@@ -39,7 +40,8 @@ def _key(values) -> tuple[int, ...]:
 
 
 def stick_to_setpoint_ms(sent: list, received: list) -> list[float]:
-    """For each sent setpoint, ms from its stick sample to the first matching receive at the mock."""
+    """For each sent setpoint, ms from its stick sample to the first matching receive at the
+    mock."""
     by_key: dict[tuple[int, ...], list[float]] = {}
     for r in received:
         by_key.setdefault(
@@ -190,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, worker=dataclasses.replace(cfg.worker, mode=args.worker))
     logging.basicConfig(level=logging.ERROR)
     print(
-        f"bench daemon: {args.duration:g} s of offboard flight on the mock, worker={cfg.worker.mode}",
+        f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
+        f"worker={cfg.worker.mode}",
         file=sys.stderr,
     )
     result = asyncio.run(_bench(cfg, args.duration))

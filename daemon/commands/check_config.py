@@ -1,4 +1,5 @@
-"""`teleopd check-config FILE`: validate a config file and print the resolved config (exit 2 if bad)."""
+"""`teleopd check-config FILE`: validate a config file and print the resolved config (exit 2 if
+bad)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print the resolved config as JSON instead of YAML"
     )
-    parser.epilog = "Exit codes: 0 valid, 2 invalid (the message names the key path, the value and what is allowed)."
+    parser.epilog = (
+        "Exit codes: 0 valid, 2 invalid (the message names the key path, the value and "
+        "what is allowed)."
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -79,7 +79,8 @@ def calibrate(
         lo, hi = min(values), max(values)
         if not lo < centre < hi:
             print(
-                f"axis {i}: not swept to both sides of its centre (min {lo:.3f}, centre {centre:.3f}, max {hi:.3f}); "
+                f"axis {i}: not swept to both sides of its centre (min {lo:.3f}, centre "
+                f"{centre:.3f}, max {hi:.3f}); "
                 "it keeps the default calibration",
                 file=sys.stderr,
             )
@@ -108,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         for s in sticks:
             print(
-                f"{s['index']}: {s['name']}  guid={s['guid']}  axes={s['axes']} buttons={s['buttons']}"
+                f"{s['index']}: {s['name']}  guid={s['guid']}  axes={s['axes']} "
+                f"buttons={s['buttons']}"
                 f"  {'gamecontroller' if s['gamecontroller'] else 'raw'}"
             )
     return 0

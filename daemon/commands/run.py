@@ -1,4 +1,5 @@
-"""`teleopd run --config FILE`: the service against a real vehicle (field or SITL), under systemd or not.
+"""`teleopd run --config FILE`: the service against a real vehicle (field or SITL), under systemd
+or not.
 
 Validates the config first (exit 2, nothing connects), opens the joystick and the MAVSDK
 link, then runs the control loop until SIGTERM/SIGINT (exit 0) or a runtime failure

@@ -1,4 +1,5 @@
-"""`teleopd sim`: the embedded default, end to end: mock autopilot + simulated pilot + the daemon over loopback.
+"""`teleopd sim`: the embedded default, end to end: mock autopilot + simulated pilot + the daemon
+over loopback.
 
 The mock autopilot (``vehicle.mock.MockAutopilot``, in its own process) or an external
 autopilot (``--external URL``, e.g. PX4 or ArduCopter SITL) is flown by the real daemon
@@ -45,7 +46,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--external",
         metavar="URL",
         default=None,
-        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the mock",
+        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the "
+        "mock",
     )
     parser.add_argument(
         "--autopilot",
@@ -116,7 +118,8 @@ class FlightTrace:
     yaw_stick: list[float] = dataclasses.field(default_factory=list)
 
     def listener(self, row: dict[str, Any]) -> None:
-        """Service listener (runs inside the tick, so it only appends): position and yaw stick in offboard."""
+        """Service listener (runs inside the tick, so it only appends): position and yaw stick in
+        offboard."""
         if self.origin is None or not str(row["state"]).startswith("OFFBOARD"):
             return
         self.positions_ne_m.append(
@@ -165,7 +168,8 @@ async def fly(
     service_hook: Any = None,
     hovering: Any = None,
 ) -> Any:
-    """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the Service.
+    """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
+    Service.
 
     ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
     the daemon is READY: the moment a pilot may engage.
@@ -245,7 +249,8 @@ async def fly(
                 st = service.stats
                 pos = link.telemetry.state.pos_ned_m
                 line(
-                    f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} sent={st.setpoints_sent} "
+                    f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} "
+                    f"sent={st.setpoints_sent} "
                     f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
                 )
                 next_status = now + (0.5 if sys.stderr.isatty() else 5.0)

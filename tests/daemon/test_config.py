@@ -1,4 +1,5 @@
-"""Config validation: a corpus of broken files, each rejected with exit 2 and its key path; good files load."""
+"""Config validation: a corpus of broken files, each rejected with exit 2 and its key path; good
+files load."""
 
 from __future__ import annotations
 

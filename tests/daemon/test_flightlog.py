@@ -85,7 +85,8 @@ def test_sigkill_leaves_log_readable_up_to_last_block(tmp_path):
         import sys, time
         from daemon.config import build_section
         from daemon.flightlog import FlightLog
-        flog = FlightLog(build_section("log", {{"dir": {str(tmp_path / "logs")!r}, "flush_every_ticks": 10}}))
+        cfg = build_section("log", {{"dir": {str(tmp_path / "logs")!r}, "flush_every_ticks": 10}})
+        flog = FlightLog(cfg)
         for i in range(95):
             flog.append({{"tick": i, "t_s": i * 0.02}})
         while flog.rows_written < 90:

@@ -90,7 +90,8 @@ def test_sdnotify_speaks_the_datagram_protocol(tmp_path):
 
 
 def _drive(worker, ticks, period_s=0.02, deadline_s=0.015):
-    """Wait for the worker to be ready, then submit ``ticks`` (an int or a range) at ``period_s``."""
+    """Wait for the worker to be ready, then submit ``ticks`` (an int or a range) at
+    ``period_s``."""
     selector = Selector(EngineConfig())
     answers, events, submitted = [], [], []
     t_end = time.monotonic() + 20

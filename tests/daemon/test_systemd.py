@@ -1,4 +1,5 @@
-"""The systemd unit: `systemd-analyze verify` accepts it and its security exposure is at most 2.0 (OK)."""
+"""The systemd unit: `systemd-analyze verify` accepts it and its security exposure is at most 2.0
+(OK)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ pytestmark = pytest.mark.skipif(ANALYZE is None, reason="systemd-analyze is not 
 
 
 def _installed_copy(tmp_path: Path) -> Path:
-    """The unit with ExecStart pointing at this checkout's teleopd (the install path does not exist here)."""
+    """The unit with ExecStart pointing at this checkout's teleopd (the install path does not exist
+    here)."""
     teleopd = Path(sys.executable).with_name("teleopd")
     text = UNIT.read_text().replace("/opt/teleopd/.venv/bin/teleopd", str(teleopd))
     copy = tmp_path / "teleopd.service"

@@ -1,4 +1,5 @@
-"""End to end: the real daemon, real MAVSDK, the mock PX4 over loopback and pygame on an SDL virtual joystick.
+"""End to end: the real daemon, real MAVSDK, the mock PX4 over loopback and pygame on an SDL
+virtual joystick.
 
 A script moves the virtual stick and presses its buttons while ``teleopd sim``'s flight
 sequence (arm, take off, engage by button, fly, disengage) runs; the tests then check
@@ -30,16 +31,21 @@ from vehicle.setpoints import hover_setpoint
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 ENGAGE, ASSIST = 0, 1
+LENIENT_LINK = {"heartbeat_timeout_s": 5.0, "message_timeout_s": 5.0}
 SPEED_AXIS, YAW_AXIS = 3, 0
 
 
-def _cfg(tmp_path, duration_s: float, **faults):
+def _cfg(tmp_path, duration_s: float, stall_ms: float = 1000.0, **faults):
+    """The embedded sim config for a test; stall and link-loss detection relaxed where they are not
+    under test, so that a heavily loaded CI machine does not trip them."""
     cfg = load_config(SIM_CONFIG_PATH)
     return dataclasses.replace(
         cfg,
         sim=dataclasses.replace(cfg.sim, duration_s=duration_s, takeoff_alt_m=2.0),
         log=dataclasses.replace(cfg.log, dir=str(tmp_path / "logs"), flush_every_ticks=25),
         faults=dataclasses.replace(cfg.faults, **faults),
+        # link loss is not under test here: a heavily loaded CI box must not look like one
+        control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=stall_ms),
     )
 
 
@@ -61,19 +67,19 @@ def _rows(tmp_path):
     return [r for p in paths for r in read_flight_log(p)[1]]
 
 
-def _yaw_rate(mock, seconds: float) -> float:
-    """Mean yaw rate of the mock vehicle over ``seconds`` (unwrapped heading)."""
-    yaw0 = mock.state.yaw_rad
-    time.sleep(seconds)
-    return math.remainder(mock.state.yaw_rad - yaw0, 2 * math.pi) / seconds
+async def _yaw_rate(mock, seconds: float) -> float:
+    """Mean yaw rate of the mock vehicle over ``seconds`` (heading change, wrapped)."""
+    yaw0, t0 = mock.state.yaw_rad, time.monotonic()
+    await asyncio.sleep(seconds)
+    return math.remainder(mock.state.yaw_rad - yaw0, 2 * math.pi) / (time.monotonic() - t0)
 
 
 async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick(tmp_path):
-    cfg = _cfg(tmp_path, duration_s=20.0)
+    cfg = _cfg(tmp_path, duration_s=30.0)  # the script disengages by button well before the end
     marks: dict[str, float] = {}
     yaw_rates: dict[str, float] = {}
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
-        async with connected_link(mock, healthy=False) as link:
+        async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
             hovering = asyncio.Event()
             reader = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
@@ -88,10 +94,10 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
                     {SPEED_AXIS: -0.4, YAW_AXIS: 0.7}
                 )  # forward (SDL: negative) and right
                 await asyncio.sleep(1.0)
-                yaw_rates["right"] = await asyncio.to_thread(_yaw_rate, mock, 2.0)
+                yaw_rates["right"] = await _yaw_rate(mock, 1.5)
                 stick.set_axis(YAW_AXIS, -0.7)
                 await asyncio.sleep(1.0)
-                yaw_rates["left"] = await asyncio.to_thread(_yaw_rate, mock, 2.0)
+                yaw_rates["left"] = await _yaw_rate(mock, 1.5)
                 stick.set_axis(YAW_AXIS, 0.3)
                 await _hold(stick, ASSIST, 0.1)
                 await _until(lambda: svc.sm.mode.state is State.OFFBOARD_RAW, 2)
@@ -106,7 +112,10 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
                 await _hold(stick, ENGAGE)
                 await _until(lambda: not svc.sm.mode.offboard, 5)
                 marks["disengaged"] = time.monotonic()
+                await asyncio.sleep(0.5)
+                stop.set()  # end the flight early: the pilot has handed back
 
+            stop = asyncio.Event()
             script = asyncio.create_task(pilot_script())
             service = await fly(
                 cfg,
@@ -115,6 +124,7 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
                 status=False,
                 service_hook=lambda s: holder.update(svc=s),
                 hovering=hovering,
+                stop=stop,
             )
             await script
 
@@ -158,7 +168,7 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
     hover = hover_setpoint(cfg.setpoints)
     marks: dict[str, float] = {}
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
-        async with connected_link(mock, healthy=False) as link:
+        async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
             hovering = asyncio.Event()
             reader = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
@@ -229,7 +239,7 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
         worker_delay_ticks=window[1],
     )
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
-        async with connected_link(mock, healthy=False) as link:
+        async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
             hovering = asyncio.Event()
             reader = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
@@ -256,8 +266,13 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
     rows = _rows(tmp_path)
     by_tick = {int(r["tick"]): r for r in rows}
     in_window = [by_tick[t] for t in range(window[0] + 1, window[0] + window[1])]
-    # every tick in the window still sent a pilot setpoint (no gap), and the late ones flew raw, counted
-    assert all(r["sp_kind"] == "pilot" for r in in_window)
+    # every tick in the window still sent a pilot setpoint (no gap), and the late ones flew raw,
+    # counted
+    assert all(r["sp_kind"] == "pilot" for r in in_window), [
+        (r["tick"], r["state"], r["sp_kind"], r["events"])
+        for r in in_window
+        if r["sp_kind"] != "pilot"
+    ]
     misses = [r for r in in_window if r["deadline_miss"] == "1"]
     assert len(misses) >= window[1] // 2
     assert all(r["assisted"] == "0" for r in misses)
@@ -281,13 +296,15 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
 
 async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_fed(tmp_path):
     stall_tick = 600
-    cfg = _cfg(tmp_path, duration_s=9.0, loop_stall_at_tick=stall_tick, loop_stall_ms=800.0)
+    cfg = _cfg(
+        tmp_path, duration_s=9.0, stall_ms=200.0, loop_stall_at_tick=stall_tick, loop_stall_ms=800.0
+    )
     hover = hover_setpoint(cfg.setpoints)
     sock_path = tmp_path / "notify.sock"
     listener = _NotifySocket(sock_path)
     listener.start()
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
-        async with connected_link(mock, healthy=False) as link:
+        async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
             hovering = asyncio.Event()
 
@@ -343,7 +360,8 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
 
 
 class _NotifySocket(threading.Thread):
-    """A datagram socket standing where systemd's $NOTIFY_SOCKET would be; records (time, message)."""
+    """A datagram socket standing where systemd's $NOTIFY_SOCKET would be; records (time,
+    message)."""
 
     def __init__(self, path):
         super().__init__(daemon=True)

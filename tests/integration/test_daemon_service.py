@@ -1,4 +1,5 @@
-"""`teleopd run` as a real process against the mock: sd_notify READY/WATCHDOG/STOPPING, SIGTERM -> exit 0, log complete."""
+"""`teleopd run` as a real process against the mock: sd_notify READY/WATCHDOG/STOPPING, SIGTERM ->
+exit 0, log complete."""
 
 from __future__ import annotations
 

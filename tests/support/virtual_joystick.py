@@ -1,4 +1,5 @@
-"""SDL virtual joysticks for tests, attached through ctypes on the SDL2 instance pygame itself loaded.
+"""SDL virtual joysticks for tests, attached through ctypes on the SDL2 instance pygame itself
+loaded.
 
 The pygame wheel bundles its own libSDL2; this helper finds that exact library in the
 process's memory map (after ``import pygame``) so a stick attached here is the one
@@ -91,7 +92,8 @@ def _to_int16(value: float) -> int:
 
 
 class VirtualJoystick:
-    """One attached SDL virtual joystick; attach on construction (or ``attach()``), detach to unplug."""
+    """One attached SDL virtual joystick; attach on construction (or ``attach()``), detach to
+    unplug."""
 
     def __init__(
         self,
