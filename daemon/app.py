@@ -64,6 +64,7 @@ class Stats:
     hover_ticks: int = 0
     lagging_ticks: int = 0
     watchdog_trips: int = 0
+    tick_errors: int = 0
     log_degraded: bool = False
     state: str = State.DISCONNECTED.value
     tick_start_s: list[float] = field(default_factory=list)
@@ -294,6 +295,37 @@ class Service:
                 self.tracker.reset()
 
     async def _tick(self, tick: int, start_s: float, lag_s: float) -> None:
+        """One tick, with a safety net: an unexpected error sends hover (in offboard) and is logged.
+
+        A failing tick neither kicks the stall watchdog nor feeds systemd, so errors that persist
+        end in the stall watchdog's hover-and-stop, as a stalled loop would.
+        """
+        try:
+            await self._tick_body(tick, start_s, lag_s)
+        except Exception as exc:
+            self.stats.tick_errors += 1
+            if self.stats.tick_errors <= 5 or self.stats.tick_errors % 500 == 0:
+                log.exception(
+                    "tick %d failed (%d so far): sending hover", tick, self.stats.tick_errors
+                )
+            if self.sm.mode.offboard and not self._edge_busy:
+                with contextlib.suppress(Exception):
+                    await self.link.send(self.hover)
+            self.stats.ticks += 1
+            row = {
+                "t_s": start_s - self.t0_s,
+                "tick": tick,
+                "wall_time_s": time.time(),
+                "lag_ms": lag_s * 1e3,
+                "state": self.sm.mode.state.value,
+                "sp_kind": "hover",
+                "events": "|".join(self._tick_events + [f"tick_error:{type(exc).__name__}"]),
+            }
+            self._tick_events = []
+            if self.flightlog is not None:
+                self.flightlog.append(row)
+
+    async def _tick_body(self, tick: int, start_s: float, lag_s: float) -> None:
         faults = self.cfg.faults
         if tick == faults.loop_stall_at_tick and faults.loop_stall_ms > 0:
             time.sleep(faults.loop_stall_ms / 1000.0)  # fault hook: a blocking call inside the loop

@@ -14,7 +14,7 @@ import threading
 
 
 class SdNotifier:
-    """Sends notifications to systemd; thread-safe, never raises on a send failure."""
+    """Sends notifications to systemd; thread-safe, never blocks, never raises on a send failure."""
 
     def __init__(self, socket_path: str | None, watchdog_usec: int | None = None) -> None:
         self.address: str | bytes | None = None
@@ -26,7 +26,10 @@ class SdNotifier:
             self.address = (
                 b"\0" + socket_path[1:].encode() if socket_path.startswith("@") else socket_path
             )
-            self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC)
+            # non-blocking: a notify socket that is not drained must never block the control loop
+            self._sock = socket.socket(
+                socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC | socket.SOCK_NONBLOCK
+            )
 
     @classmethod
     def from_environ(cls, environ: dict[str, str]) -> SdNotifier:

@@ -16,11 +16,13 @@ is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then rep
 ``"worker_fault"`` and, at its first on-time answer, ``"worker_healthy"``.
 
 Fault hooks (``FaultsConfig``): injected delay per tick window, an injected exception,
-and a hard process exit, all executed inside the worker itself.
+and a hard process exit, all executed inside the worker itself (the crash/exit hooks at
+the first job at or after their tick, once).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import multiprocessing as mp
 import os
@@ -64,9 +66,11 @@ def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) ->
         delay_s = faults.worker_delay_s(tick)
         if delay_s > 0:
             time.sleep(delay_s)
-        if tick == faults.worker_exit_at_tick and in_process:
+        # the hooks fire at the first job at or after their tick (a busy worker skips ticks);
+        # the supervisor disarms a hook that has fired before it starts the replacement
+        if 0 <= faults.worker_exit_at_tick <= tick and in_process:
             os._exit(17)
-        if tick == faults.worker_crash_at_tick:
+        if 0 <= faults.worker_crash_at_tick <= tick:
             raise RuntimeError(f"injected worker crash at tick {tick}")
         record = engine.observe_and_prepare(raw, selection)
         return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
@@ -215,6 +219,7 @@ class InferenceWorker:
         self._in_flight: tuple[int, float] | None = None  # (tick, submit_s)
         self._restart_at_s: float | None = None
         self._spawned_s = 0.0
+        self._max_submitted_tick = -1
 
     def start(self) -> None:
         """Start the first backend."""
@@ -225,7 +230,19 @@ class InferenceWorker:
         self.ready = False
         self._in_flight = None
         self._spawned_s = time.monotonic()
-        self._backend = _BACKENDS[self.cfg.mode](self.engine_cfg, self.cfg.seed, self.faults)
+        self._backend = _BACKENDS[self.cfg.mode](
+            self.engine_cfg, self.cfg.seed, self._armed_faults()
+        )
+
+    def _armed_faults(self) -> FaultsConfig:
+        """The fault hooks for a new backend: a crash/exit hook whose tick was reached has fired."""
+        f = self.faults
+        reached = self._max_submitted_tick
+        if 0 <= f.worker_crash_at_tick <= reached:
+            f = dataclasses.replace(f, worker_crash_at_tick=-1)
+        if 0 <= f.worker_exit_at_tick <= reached:
+            f = dataclasses.replace(f, worker_exit_at_tick=-1)
+        return f
 
     def _fault(self, reason: str, now_s: float) -> None:
         log.warning(
@@ -252,6 +269,7 @@ class InferenceWorker:
             self.dropped_submissions += 1
             return False
         self._in_flight = (tick, now_s)
+        self._max_submitted_tick = max(self._max_submitted_tick, tick)
         try:
             self._backend.send((tick, raw, selection, now_s))
         except (OSError, ValueError, BrokenPipeError) as exc:
