@@ -427,11 +427,12 @@ class Bank:
         uniform = R == 1 or bool(n_reg.min() == R)
         lam = rec[:, S["lam"]]
         n_data = rec[:, S["n_data"]]
-        lam0 = rec[:, C["lam0"]].copy()
-        nd0 = rec[:, C["n_data0"]].copy()
+        # views: lam and n_data change only in step e, after their last use here
+        lam0 = rec[:, C["lam0"]]
+        nd0 = rec[:, C["n_data0"]]
         if uniform:
             last = R - 1
-            lam_last = rec[:, C["lam0"] + last].copy()
+            lam_last = rec[:, C["lam0"] + last]
             nd_last = rec[:, C["n_data0"] + last]
         else:
             ar = np.arange(A)
@@ -469,8 +470,8 @@ class Bank:
         lam_r = lam[:, :R]
         if uniform:
             act_r = None
-            lam_eff = lam_r.copy()
-            w_eff = np.broadcast_to(w[:, None], (A, R))
+            lam_eff = lam_r
+            w_eff = w[:, None]
         else:
             act_r = self._r_index[:R] < n_reg[:, None]
             lam_eff = np.where(act_r, lam_r, 1.0)
@@ -550,7 +551,7 @@ class Bank:
 
         # d. add a PLS direction
         if n_in > 1 and int(n_reg.min()) < n_in:
-            self._maybe_add_projection(rec, n_reg)
+            self._maybe_add_projection(rec, n_reg, nd_last, lam_last)
 
         # e. forgetting schedule over the directions in use (after a possible addition)
         n_reg = rec[:, C["n_reg"]].astype(np.int64)
@@ -731,18 +732,16 @@ class Bank:
         alpha[...] = np.where(on, a_new, alpha)
         h[...] = np.where(on, h_new, h)
 
-    def _maybe_add_projection(self, rec, n_reg):
-        """Step d: add a PLS direction where the MSE ratio test and the data counts say so."""
+    def _maybe_add_projection(self, rec, n_reg, nd_last, lam_last):
+        """Step d: add a PLS direction where the MSE ratio test and the data counts say so
+        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction)."""
         p, S = self.cfg.p, self._s
-        A = rec.shape[0]
-        ar = np.arange(A)
-        last = n_reg - 1
-        n_data = rec[:, S["n_data"]]
-        lam = rec[:, S["lam"]]
-        nd_last = n_data[ar, last]
-        ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam[ar, last]) > 0.5)
+        ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam_last) > 0.5)
         if not ready.any():
             return
+        ar = np.arange(rec.shape[0])
+        last = n_reg - 1
+        n_data = rec[:, S["n_data"]]
         sec = rec[:, S["sum_e_cv2"]]
         sum_w = rec[:, S["sum_w"]]
         prev = np.maximum(n_reg - 2, 0)
