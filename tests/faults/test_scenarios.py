@@ -166,6 +166,9 @@ async def test_9_stick_at_and_beyond_limits_stuck_and_non_finite_never_a_bad_set
 async def test_10_sigterm_stops_offboard_flushes_and_exits_0_sigkill_leaves_a_readable_log():
     r = await faults.signals()
     term, kill = r["details"]["SIGTERM"], r["details"]["SIGKILL"]
+    service = r["details"]["SIGTERM_service"]
+    assert service["offboard_left_ms"] is not None and service["mock_mode_after"] != "OFFBOARD"
+    assert service["log_complete_to_last_tick"]
     assert term["exit_code"] == 0
     assert term["offboard_left_ms"] is not None
     assert term["log_contiguous_from_0"] and term["log_reaches_signal"]
