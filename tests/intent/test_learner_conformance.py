@@ -8,6 +8,7 @@ A learner is any class in an ``intent`` module with ``update``, ``to_dict``, ``f
 import importlib
 import inspect
 import json
+import pickle
 import pkgutil
 
 import numpy as np
@@ -130,4 +131,15 @@ def test_serialise_round_trip_continues_identically(name):
     assert state(clone) == state(learner)
     feed(learner, X[30:], Y[30:])
     feed(clone, X[30:], Y[30:])
+    np.testing.assert_array_equal(predict(clone, X), predict(learner, X))
+
+
+@pytest.mark.parametrize("name", sorted(LEARNERS))
+def test_pickles_for_the_worker_process(name):
+    make, feed, predict = LEARNERS[name]
+    X, Y = data(4)
+    learner = make()
+    feed(learner, X, Y)
+    clone = pickle.loads(pickle.dumps(learner))
+    assert state(clone) == state(learner)
     np.testing.assert_array_equal(predict(clone, X), predict(learner, X))
