@@ -816,6 +816,10 @@ async def stick_limits(
             full_yaw_rate_rad_s=round(max(full_yaw, default=0.0), 3),
             yaw_cap_rad_s=cap,
             received=len(rig.received(t0, t1)),
+            nonfinite_ticks=sum(
+                "nonfinite" in r["events"] or "non_finite" in r["events"]
+                for r in rig.rows_between(t0, t1)
+            ),
         )
 
 

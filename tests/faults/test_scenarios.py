@@ -6,7 +6,7 @@ record) and what the daemon decided (its per-tick rows, as the flight log gets t
 Behaviour only: the time bounds (detection within 1.5 s, exit within 2 s, ...) are the
 benchmark's ``passed`` verdict, reported there with the measured milliseconds.
 Scenarios 1 and 9 use an SDL virtual joystick through the real pygame path; for 9 the
-non-finite values are injected right below pygame (the reader's axis read), since SDL
+non-finite values are injected right below pygame (the reader's ``raw_filter`` seam), since SDL
 itself only carries int16. Scenario 12 (bad configs) is ``test_bad_configs.py``; its
 "nothing connects" half is ``test_12_...`` here.
 """
@@ -26,14 +26,6 @@ from tests.support.virtual_joystick import VirtualJoystick
 pytestmark = [pytest.mark.faults, pytest.mark.integration]
 
 
-class InjectingReader(JoystickReader):
-    """The real reader; ``inject[axis]`` (when not None) replaces what pygame returned for that axis."""
-
-    def _read_axis(self, axis: int) -> float:
-        value = self.inject.get(axis)
-        return super()._read_axis(axis) if value is None else value
-
-
 class VirtualStickControl:
     """Drives an SDL virtual joystick in stick units (speed, yaw, climb) with the default axis map."""
 
@@ -43,21 +35,22 @@ class VirtualStickControl:
         (1, -1.0),
     )  # (SDL axis, sign): speed axis 3 inverted, yaw 0, climb 1 inverted
 
-    def __init__(self, joystick: VirtualJoystick, reader: InjectingReader) -> None:
+    def __init__(self, joystick: VirtualJoystick, reader: JoystickReader, inject: dict) -> None:
         self.joystick = joystick
         self.reader = reader
+        self.inject = inject
         self.axes = [0.0] * joystick.naxes
 
     def set(self, speed: float, yaw: float, climb: float) -> None:
         """Move the stick; a non-finite value is injected below pygame instead."""
         for (axis, sign), value in zip(self.AXES, (speed, yaw, climb), strict=True):
             if math.isfinite(value):
-                self.reader.inject[axis] = None
+                self.inject[axis] = None
                 self.axes[axis] = sign * value
                 if self.joystick.attached:
                     self.joystick.set_axis(axis, sign * value)
             else:
-                self.reader.inject[axis] = value
+                self.inject[axis] = value
 
     def press(self, action: str = "engage") -> None:
         """Hold the engage button for its hold time (released by the event loop)."""
@@ -79,11 +72,17 @@ class VirtualStickControl:
 
 @pytest.fixture
 def virtual_stick():
-    """(reader, control) over a freshly attached virtual stick."""
+    """(reader, control) over a freshly attached virtual stick; NaN/inf go in through ``raw_filter``."""
+    inject: dict[int, float | None] = {}
+
+    def below_pygame(axis: int, value: float) -> float:
+        injected = inject.get(axis)
+        return value if injected is None else injected
+
     with VirtualJoystick(naxes=4, nbuttons=4, name="teleopd fault stick") as joystick:
-        reader = InjectingReader(build_section("joystick", {}), centre_tolerance=0.05)
-        reader.inject = {}
-        yield reader, VirtualStickControl(joystick, reader)
+        cfg = build_section("joystick", {})
+        reader = JoystickReader(cfg, centre_tolerance=0.05, raw_filter=below_pygame)
+        yield reader, VirtualStickControl(joystick, reader, inject)
 
 
 async def test_1_joystick_unplug_hovers_then_hands_over_and_replug_needs_centre_and_engage(
@@ -157,6 +156,7 @@ async def test_9_stick_at_and_beyond_limits_stuck_and_non_finite_never_a_bad_set
     r = await faults.stick_limits(stick=reader, stick_control=control)
     d = r["details"]
     assert r["bad_setpoints"] == 0 and d["received"] > 0
+    assert d["nonfinite_ticks"] > 0  # the NaN/inf really arrived below pygame
     assert d["full_yaw_rate_rad_s"] >= 0.9 * d["yaw_cap_rad_s"]  # full authority at full deflection
     assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
     assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
