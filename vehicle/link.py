@@ -117,6 +117,10 @@ class LinkTelemetry:
     status_texts: tuple[str, ...] = field(default_factory=tuple)
 
 
+def _finite(values: tuple) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
 def _wrap(exc: BaseException, what: str) -> VehicleError:
     result = getattr(exc, "result", None)
     name = getattr(result, "name", None)
@@ -311,21 +315,31 @@ class VehicleLink:
         self._telemetry_changed.set()
 
     def _on_attitude(self, a) -> None:
-        self._att = (math.radians(a.roll_deg), math.radians(a.pitch_deg), math.radians(a.yaw_deg))
+        att = (math.radians(a.roll_deg), math.radians(a.pitch_deg), math.radians(a.yaw_deg))
+        if not _finite(att):
+            return  # keep the last good attitude: NaN must never reach the setpoint maths
+        self._att = att
         self._att_time_s = a.timestamp_us * 1e-6 if a.timestamp_us else self._clock()
         self._touch()
 
     def _on_rates(self, w) -> None:
-        self._rates = (w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s)
+        rates = (w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s)
+        if not _finite(rates):
+            return
+        self._rates = rates
         self._touch()
 
     def _on_position_velocity(self, pv) -> None:
         p, v = pv.position, pv.velocity
-        self._pos = (p.north_m, p.east_m, p.down_m)
-        self._vel = (v.north_m_s, v.east_m_s, v.down_m_s)
+        pos, vel = (p.north_m, p.east_m, p.down_m), (v.north_m_s, v.east_m_s, v.down_m_s)
+        if not (_finite(pos) and _finite(vel)):
+            return
+        self._pos, self._vel = pos, vel
         self._touch()
 
     def _on_position(self, p) -> None:
+        if not _finite((p.relative_altitude_m,)):
+            return
         self._rel_alt = p.relative_altitude_m
         self._touch()
 

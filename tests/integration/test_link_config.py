@@ -47,3 +47,22 @@ async def test_no_autopilot_is_a_vehicle_error() -> None:
         await link.connect()
     with pytest.raises(VehicleError, match="not connected"):
         await link.arm()
+
+
+def test_non_finite_telemetry_keeps_the_last_good_values() -> None:
+    from types import SimpleNamespace as NS
+
+    link = VehicleLink(LinkConfig())
+    link._on_attitude(NS(roll_deg=10.0, pitch_deg=0.0, yaw_deg=90.0, timestamp_us=1_000_000))
+    link._on_attitude(
+        NS(roll_deg=math.nan, pitch_deg=0.0, yaw_deg=math.inf, timestamp_us=2_000_000)
+    )
+    pos = NS(north_m=1.0, east_m=2.0, down_m=-3.0)
+    link._on_position_velocity(
+        NS(position=pos, velocity=NS(north_m_s=0.5, east_m_s=0.0, down_m_s=0.0))
+    )
+    bad = NS(north_m_s=math.nan, east_m_s=0.0, down_m_s=0.0)
+    link._on_position_velocity(NS(position=pos, velocity=bad))
+    state = link.telemetry.state
+    assert state.is_finite()
+    assert state.roll_rad == pytest.approx(math.radians(10.0)) and state.vel_ned_m_s[0] == 0.5
