@@ -75,6 +75,34 @@ def _slope(xs: list[float], ys: list[float]) -> float:
     return 0.0 if sxx == 0 else sum((x - mx) * (y - my) for x, y in zip(xs, ys, strict=True)) / sxx
 
 
+class Histogram:
+    """Fixed-size histogram of microsecond durations (10 us bins up to 1 s), so percentiles of an
+    hour of ticks cost no growing memory (the soak must not measure its own bookkeeping)."""
+
+    BIN_US = 10.0
+    BINS = 100_000
+
+    def __init__(self) -> None:
+        self.counts = [0] * (self.BINS + 1)
+        self.n = 0
+
+    def add(self, value_us: float) -> None:
+        """Count one duration (beyond 1 s goes to the last bin)."""
+        self.counts[min(self.BINS, max(0, int(value_us / self.BIN_US)))] += 1
+        self.n += 1
+
+    def percentile(self, q: float) -> float:
+        """Upper edge of the bin holding the q-quantile (0 when empty)."""
+        if not self.n:
+            return 0.0
+        target, seen = q * self.n, 0
+        for i, c in enumerate(self.counts):
+            seen += c
+            if seen >= target and c:
+                return (i + 1) * self.BIN_US
+        return self.BINS * self.BIN_US
+
+
 def _percentile(values: list[float], q: float) -> float:
     if not values:
         return 0.0
@@ -343,9 +371,13 @@ def soak(
         rss_t, rss_mb = [], []
         bucket_misses: list[int] = []
         bucket_infer_p50: list[float] = []
-        infer_us: list[float] = []
-        tick_us: list[float] = []
-        misses = misses_in_bucket = 0
+        infer_hist, tick_hist = Histogram(), Histogram()
+        bucket_infer: list[float] = []  # cleared every bucket
+        misses = misses_in_bucket = cpu_misses_in_bucket = 0
+        cpu_hist = Histogram()
+        bucket_cpu: list[float] = []
+        bucket_cpu_misses: list[int] = []
+        bucket_cpu_p50: list[float] = []
         bad_setpoints = sent = offboard_ticks = 0
         alt_min, alt_max = math.inf, -math.inf
         submitted_previous = False
@@ -361,7 +393,8 @@ def soak(
             for answer in worker.poll(time.monotonic(), deadline_s):
                 tracker.offer(answer)
                 last_infer_us = answer.compute_us
-                infer_us.append(answer.compute_us)
+                infer_hist.add(answer.compute_us)
+                bucket_infer.append(answer.compute_us)
             state = vehicle.state()
             stick = pilot.stick(t, vehicle.altitude_m)
             if not engaged:
@@ -384,17 +417,23 @@ def soak(
                     vehicle.set_mode(
                         "OFFBOARD"
                     )  # MAVSDK's start(): a setpoint first, then the mode
+            cpu0 = time.thread_time()  # the inline worker computes inside submit
             submitted_previous = out.selection is not None and worker.submit(
                 tick, out.raw, out.selection, time.monotonic()
             )
-            tick_us.append((time.perf_counter() - start) * 1e6)
+            cpu_us = (time.thread_time() - cpu0) * 1e6
+            cpu_hist.add(cpu_us)
+            bucket_cpu.append(cpu_us)
+            cpu_misses_in_bucket += cpu_us > deadline_s * 1e6
+            tick_compute_us = (time.perf_counter() - start) * 1e6
+            tick_hist.add(tick_compute_us)
             sp = out.setpoint
             row = {
                 "t_s": t,
                 "tick": tick,
                 "wall_time_s": time.time(),
                 "lag_ms": 0.0,
-                "tick_compute_ms": tick_us[-1] / 1000.0,
+                "tick_compute_ms": tick_compute_us / 1000.0,
                 "state": mode.state.value,
                 "assist_on": mode.assist,
                 "assisted": out.assisted,
@@ -441,8 +480,12 @@ def soak(
             alt_min, alt_max = min(alt_min, vehicle.altitude_m), max(alt_max, vehicle.altitude_m)
             if (tick + 1) % bucket == 0:
                 bucket_misses.append(misses_in_bucket)
-                bucket_infer_p50.append(_percentile(infer_us[-bucket:], 0.5))
+                bucket_infer_p50.append(_percentile(bucket_infer, 0.5))
+                bucket_infer = []
                 misses_in_bucket = 0
+                bucket_cpu_misses.append(cpu_misses_in_bucket)
+                bucket_cpu_p50.append(_percentile(bucket_cpu, 0.5))
+                cpu_misses_in_bucket, bucket_cpu = 0, []
             if tick % 500 == 0:
                 rss_t.append(t - t0)
                 rss_mb.append(_rss_mb())
@@ -479,6 +522,13 @@ def soak(
         early = sum(rates[:half]) / half if half else 0.0
         late = sum(rates[half:]) / (len(rates) - half) if len(rates) > half else 0.0
         flat = late <= 1.5 * early + FLAT_SLACK_PER_10K
+        # The same judgement on the inference's CPU time (thread time), which the box's load
+        # does not inflate: does the learner itself get slower over the hour?
+        cpu_rates = [1e4 * m / bucket for m in bucket_cpu_misses]
+        ch = len(cpu_rates) // 2
+        c_early = sum(cpu_rates[:ch]) / ch if ch else 0.0
+        c_late = sum(cpu_rates[ch:]) / (len(cpu_rates) - ch) if len(cpu_rates) > ch else 0.0
+        cpu_flat = c_late <= 1.5 * c_early + FLAT_SLACK_PER_10K
         growth = rss_mb[-1] - rss_mb[warm[0]] if warm else rss_mb[-1] - rss_mb[0]
         hours = sim_seconds / 3600.0
         result = {
@@ -506,13 +556,20 @@ def soak(
                 "flat": flat,
             },
             "inference_us": {
-                "p50": round(_percentile(infer_us, 0.5), 1),
-                "p99": round(_percentile(infer_us, 0.99), 1),
+                "p50": infer_hist.percentile(0.5),
+                "p99": infer_hist.percentile(0.99),
                 "p50_per_bucket": [round(x, 1) for x in bucket_infer_p50],
             },
+            "inference_cpu_us": {
+                "p50": cpu_hist.percentile(0.5),
+                "p99": cpu_hist.percentile(0.99),
+                "p50_per_bucket": [round(x, 1) for x in bucket_cpu_p50],
+                "over_deadline_per_10k_ticks": [round(r, 1) for r in cpu_rates],
+                "flat": cpu_flat,
+            },
             "tick_us": {
-                "p50": round(_percentile(tick_us, 0.5), 1),
-                "p99": round(_percentile(tick_us, 0.99), 1),
+                "p50": tick_hist.percentile(0.5),
+                "p99": tick_hist.percentile(0.99),
             },
             "log": {
                 "records": n_ticks,
@@ -546,6 +603,7 @@ def soak(
                 "rss_growth_mb_per_sim_hour": TARGET_RSS_GROWTH_MB_PER_HOUR,
                 "rss_met": growth <= TARGET_RSS_GROWTH_MB_PER_HOUR * max(1.0, hours),
                 "deadline_miss_rate_flat": flat,
+                "cpu_over_deadline_rate_flat": cpu_flat,
                 "no_lost_records": lost == 0 and flightlog.rows_dropped == 0,
                 "log_bounded": bytes_on_disk <= log_max_files * block_bound
                 and len(kept) <= log_max_files,
