@@ -177,7 +177,7 @@ async def test_replayed_duplicated_and_nan_frames_from_the_autopilot_id_stay_har
             # A sibling component of the autopilot's system (a gimbal, 154): MAVSDK's telemetry
             # takes the system's messages from any component, so this cannot be filtered either.
             frames += [f for f in foreign_frames(((1, 154),)) if b"spoofed" not in f]
-            frames += [_nan_attitude(1)] * 10
+            frames += [_nan_attitude(1)] * 10 + [_nan_attitude(1, angle=math.inf)] * 10
             frames += [
                 _frame(1, 1, mavlink.MAVLink_local_position_ned_message(0, *[math.nan] * 6))
             ] * 5
