@@ -48,7 +48,8 @@ log = logging.getLogger("teleopd")
 
 SHUTDOWN_BUDGET_S = 1.5
 OFFBOARD_MODES = frozenset({"OFFBOARD", "GUIDED", "GUIDED_NOGPS"})
-OFFBOARD_CONFIRM_S = 2.0
+OFFBOARD_CONFIRM_S = 2.0  # the autopilot must report offboard this soon after the start
+OFFBOARD_LEFT_S = 0.25  # ... and a different mode for this long means it left offboard
 
 
 @dataclass
@@ -124,6 +125,7 @@ class Service:
         self._input_lost_since: float | None = None
         self._offboard_started = False
         self._offboard_confirmed = False
+        self._other_mode_since: float | None = None
         self._offboard_started_s = 0.0
         self._auto_engaged = False
         self._actions: set[asyncio.Task] = set()
@@ -176,6 +178,7 @@ class Service:
             await self.link.start_offboard(initial)
             self._offboard_started = True
             self._offboard_confirmed = False
+            self._other_mode_since = None
             self._offboard_started_s = self.clock()
             self.watchdog.armed = True
             self._tick_events.append("offboard_started")
@@ -239,16 +242,22 @@ class Service:
         ready = link_ok and tel.armed and sample.usable
         self._fire(Event.READY if ready else Event.NOT_READY)
         if self._offboard_started and self.sm.mode.offboard and link_ok:
-            # the autopilot's own mode decides: once seen in offboard, leaving it means the pilot
-            # (RC)
-            # or the autopilot took over; never seen within OFFBOARD_CONFIRM_S means it did not
-            # follow
-            in_offboard = str(tel.flight_mode).upper() in OFFBOARD_MODES
-            if in_offboard:
+            # the autopilot's own mode decides: once it was seen in offboard, another mode for
+            # OFFBOARD_LEFT_S (a lossy link can show a stale heartbeat for a moment) means the pilot
+            # (RC) or the autopilot took over; not seen within OFFBOARD_CONFIRM_S: it did not follow
+            if str(tel.flight_mode).upper() in OFFBOARD_MODES:
                 self._offboard_confirmed = True
-            elif self._offboard_confirmed or now_s - self._offboard_started_s > OFFBOARD_CONFIRM_S:
-                self._tick_events.append(f"autopilot_left_offboard:{tel.flight_mode}")
-                self._fire(Event.OFFBOARD_LOST)
+                self._other_mode_since = None
+            else:
+                if self._other_mode_since is None:
+                    self._other_mode_since = now_s
+                if self._offboard_confirmed:
+                    gone = now_s - self._other_mode_since >= OFFBOARD_LEFT_S
+                else:
+                    gone = now_s - self._offboard_started_s > OFFBOARD_CONFIRM_S
+                if gone:
+                    self._tick_events.append(f"autopilot_left_offboard:{tel.flight_mode}")
+                    self._fire(Event.OFFBOARD_LOST)
         for ev in sample.events:
             self._tick_events.append(ev)
             if ev == "engage":
@@ -348,8 +357,7 @@ class Service:
         out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
         sent = False
         # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
-        # send
-        # would block on its offboard lock until the autopilot answers, so the tick does not send
+        # send would block on its offboard lock until the autopilot answers: the tick does not send
         if out.setpoint is not None and self.sm.mode.offboard and not self._edge_busy:
             try:
                 await self.link.send(out.setpoint)

@@ -108,8 +108,7 @@ class JoystickReader:
 
     cfg: JoystickConfig
     centre_tolerance: float = 0.05
-    #: test seam below the shaping: (axis index, raw SDL value) -> value; fault tests inject
-    # NaN/inf/stuck
+    #: test seam below the shaping: (axis index, raw SDL value) -> value (NaN, inf, stuck...)
     raw_filter: Callable[[int, float], float] | None = None
     _device: _Device | None = field(default=None, init=False)
     _needs_centre: bool = field(default=True, init=False)

@@ -266,8 +266,7 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
     rows = _rows(tmp_path)
     by_tick = {int(r["tick"]): r for r in rows}
     in_window = [by_tick[t] for t in range(window[0] + 1, window[0] + window[1])]
-    # every tick in the window still sent a pilot setpoint (no gap), and the late ones flew raw,
-    # counted
+    # every tick in the window still sent a pilot setpoint (no gap); the late ones flew raw, counted
     assert all(r["sp_kind"] == "pilot" for r in in_window), [
         (r["tick"], r["state"], r["sp_kind"], r["events"])
         for r in in_window
