@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -49,9 +50,17 @@ def _sample(reader, seconds: float, rate_hz: float) -> list[tuple[float, ...]]:
 
 
 def calibrate(
-    device: int | str, output: str, seconds: float, centre_seconds: float, rate_hz: float
+    device: int | str,
+    output: str,
+    seconds: float,
+    centre_seconds: float,
+    rate_hz: float,
+    on_phase: Callable[[str], None] | None = None,
 ) -> int:
-    """Run both phases and write the calibration file; returns an exit code."""
+    """Run both phases and write the calibration file; returns an exit code.
+
+    ``on_phase("sweep")`` / ``on_phase("rest")`` is called as each phase starts (a UI or test hook).
+    """
     from daemon.config import build_section
     from daemon.joystick import JoystickReader
     from daemon.shaping import AxisCalibration, save_calibration
@@ -65,8 +74,12 @@ def calibrate(
         f"calibrating {dev.name} ({dev.guid}): move every axis to both limits for {seconds:g} s",
         file=sys.stderr,
     )
+    if on_phase is not None:
+        on_phase("sweep")
     sweep = _sample(reader, seconds, rate_hz)
     print(f"now let go: sticks resting centred for {centre_seconds:g} s", file=sys.stderr)
+    if on_phase is not None:
+        on_phase("rest")
     rest = _sample(reader, centre_seconds, rate_hz)
     if not sweep or not rest:
         print("teleopd: no readings from the stick", file=sys.stderr)

@@ -9,6 +9,7 @@ import time
 import pytest
 
 from daemon.cli import main
+from daemon.commands.joysticks import calibrate
 from daemon.config import build_section
 from daemon.joystick import JoystickReader
 from tests.support.virtual_joystick import VirtualJoystick
@@ -25,37 +26,28 @@ def test_list_shows_the_virtual_stick(capsys):
 def test_calibrate_writes_a_file_the_reader_uses(tmp_path):
     out = tmp_path / "cal.json"
     with VirtualJoystick(naxes=2, nbuttons=2, name="cal stick") as stick:
+        movers = []
 
-        def move():
-            for value in (-0.9, 0.8, 0.0):
-                stick.set_axes({0: value, 1: -value})
-                time.sleep(0.15)
-            time.sleep(0.3)
-            stick.set_axes({0: 0.1, 1: -0.05})  # resting slightly off true centre
+        def on_phase(phase):
+            if phase == "sweep":  # the pilot sweeps both axes to their limits
 
-        mover = threading.Thread(target=move)
-        mover.start()
-        code = main(
-            [
-                "joysticks",
-                "--calibrate",
-                "--device",
-                "cal stick",
-                "--output",
-                str(out),
-                "--seconds",
-                "0.8",
-                "--centre-seconds",
-                "0.5",
-            ]
-        )
-        mover.join()
+                def sweep():
+                    for value in (-0.9, 0.8, 0.0):
+                        stick.set_axes({0: value, 1: -value})
+                        time.sleep(0.2)
+
+                movers.append(threading.Thread(target=sweep))
+                movers[-1].start()
+            else:  # lets go: the sticks rest slightly off true centre
+                movers[-1].join()
+                stick.set_axes({0: 0.1, 1: -0.05})
+
+        code = calibrate("cal stick", str(out), 1.0, 0.4, 100.0, on_phase=on_phase)
         assert code == 0
         data = json.loads(out.read_text())
         axis0 = data["axes"]["0"]
-        assert axis0["min"] == pytest.approx(-0.9, abs=1e-3) and axis0["max"] == pytest.approx(
-            0.8, abs=1e-3
-        )
+        assert axis0["min"] == pytest.approx(-0.9, abs=1e-3)
+        assert axis0["max"] == pytest.approx(0.8, abs=1e-3)
         assert axis0["centre"] == pytest.approx(0.1, abs=1e-3)
         reader = JoystickReader(
             build_section(
@@ -67,9 +59,7 @@ def test_calibrate_writes_a_file_the_reader_uses(tmp_path):
                 },
             )
         )
-        assert reader.poll(0.0).stick[1] == pytest.approx(
-            0.0, abs=1e-3
-        )  # the resting position reads centred
+        assert reader.poll(0.0).stick[1] == pytest.approx(0.0, abs=1e-3)  # resting reads centred
         stick.set_axis(0, 0.8)
         assert reader.poll(0.1).stick[1] == pytest.approx(1.0, abs=1e-3)
 
