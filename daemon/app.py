@@ -66,6 +66,7 @@ class Stats:
     lagging_ticks: int = 0
     watchdog_trips: int = 0
     tick_errors: int = 0
+    reengagements: int = 0
     log_degraded: bool = False
     state: str = State.DISCONNECTED.value
     tick_start_s: list[float] = field(default_factory=list)

@@ -26,6 +26,7 @@ class SimulatedPilotStick:
         self.pilot = pilot
         self.telemetry = telemetry
         self.origin_ned_m: np.ndarray | None = None
+        self._paused_origin: np.ndarray | None = None
         self._t0_s: float | None = None
         self._pending: list[str] = []
         self.last_stick = (0.0, 0.0, 0.0)
@@ -38,8 +39,16 @@ class SimulatedPilotStick:
         self._t0_s = None
 
     def centre(self) -> None:
-        """Stop flying: the hand goes back to centre."""
+        """Stop flying: the hand goes back to centre (``resume()`` flies on, same origin)."""
+        self._paused_origin = (
+            self.origin_ned_m if self.origin_ned_m is not None else self._paused_origin
+        )
         self.origin_ned_m = None
+
+    def resume(self) -> None:
+        """Fly on after ``centre()``, anchored where the flight started."""
+        if self._paused_origin is not None:
+            self.origin_ned_m = self._paused_origin
 
     def press(self, action: str) -> None:
         """Press a button action ("engage", "assist_toggle") at the next poll."""

@@ -17,6 +17,7 @@ Exit codes: 0 flown, 1 runtime failure (no autopilot, refused arming, ...), 2 ba
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import sys
@@ -245,6 +246,18 @@ async def fly(
                 loop_task.result()
                 break
             now = time.monotonic()
+            if simulated is not None and service.sm.mode.state is State.READY:
+                # control was handed back (a failsafe); a pilot centres the stick and engages again
+                simulated.centre()
+                await asyncio.sleep(0.1)
+                simulated.press("engage")
+                with contextlib.suppress(RuntimeError):
+                    await until(lambda: service.sm.mode.flying_pilot, 3.0, "re-engage")
+                if service.sm.mode.flying_pilot:
+                    simulated.resume()
+                    service.stats.reengagements += 1
+                    line(f"re-engaged after a failsafe ({service.stats.reengagements})")
+                continue
             if now >= next_status:
                 st = service.stats
                 pos = link.telemetry.state.pos_ned_m
