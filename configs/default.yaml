@@ -28,7 +28,7 @@ worker:
   # where observe_and_prepare runs: its own process (default), a thread, or inline in the loop; one of 'process', 'thread', 'inline'
   mode: process
   # a worker whose answer is this many ticks overdue is considered hung and restarted; an integer in [2, 10000]
-  restart_after_misses: 25
+  restart_after_misses: 50
   # wait this long before starting a replacement worker; a finite number in [0, 30]
   restart_backoff_s: 0.5
   # seed of the intent engine (deterministic given the seed); an integer in [0, 2.14748e+09]

@@ -209,7 +209,7 @@ TABLE: dict[str, dict[str, Any]] = {
         ),
         "restart_after_misses": Key(
             "int",
-            25,
+            50,
             "a worker whose answer is this many ticks overdue is considered hung and restarted",
             2,
             10000,

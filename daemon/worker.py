@@ -22,6 +22,7 @@ the first job at or after their tick, once).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import multiprocessing as mp
@@ -106,6 +107,8 @@ def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -
 
 
 class _ProcessBackend:
+    """A spawned worker process; started and reaped on helper threads, never in the loop."""
+
     def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
@@ -115,8 +118,16 @@ class _ProcessBackend:
             name="teleopd-inference",
             daemon=True,
         )
-        self.proc.start()
-        child.close()
+        self._started = threading.Event()
+
+        def start() -> None:
+            try:
+                self.proc.start()
+            finally:
+                child.close()
+                self._started.set()
+
+        threading.Thread(target=start, name="teleopd-worker-start", daemon=True).start()
 
     def send(self, job: tuple) -> None:
         self.conn.send(job)
@@ -128,19 +139,27 @@ class _ProcessBackend:
         return out
 
     def alive(self) -> bool:
-        return self.proc.is_alive()
+        return not self._started.is_set() or self.proc.is_alive()
 
-    def stop(self) -> None:
-        try:
-            self.conn.send(None)
-        except (OSError, ValueError):
-            pass
-        self.proc.join(timeout=0.5)
-        if self.proc.is_alive():
-            self.proc.kill()
-            self.proc.join(timeout=1.0)
-        self.conn.close()
-        self.proc.close()
+    def stop(self, graceful: bool = True) -> None:
+        conn, proc, started = self.conn, self.proc, self._started
+        if graceful:
+            with contextlib.suppress(OSError, ValueError):
+                conn.send(None)
+
+        def reap() -> None:
+            started.wait(30.0)
+            if proc._popen is None:  # never started
+                conn.close()
+                return
+            proc.join(timeout=0.5 if graceful else 0.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=2.0)
+            conn.close()
+
+        self.reaper = threading.Thread(target=reap, name="teleopd-worker-reap", daemon=True)
+        self.reaper.start()
 
 
 class _ThreadBackend:
@@ -171,7 +190,7 @@ class _ThreadBackend:
     def alive(self) -> bool:
         return self.thread.is_alive()
 
-    def stop(self) -> None:
+    def stop(self, graceful: bool = True) -> None:
         self.jobs.put(None)  # a hung thread is abandoned (daemon thread); its answers are ignored
 
 
@@ -191,7 +210,7 @@ class _InlineBackend:
     def alive(self) -> bool:
         return True
 
-    def stop(self) -> None:
+    def stop(self, graceful: bool = True) -> None:
         self.pending = []
 
 
@@ -249,7 +268,7 @@ class InferenceWorker:
             "inference worker fault (%s): restarting in %.2f s", reason, self.cfg.restart_backoff_s
         )
         if self._backend is not None:
-            self._backend.stop()
+            self._backend.stop(graceful=False)
             self._backend = None
         self._in_flight = None
         self.restarts += 1
@@ -334,7 +353,10 @@ class InferenceWorker:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def stop(self) -> None:
-        """Stop the backend (at shutdown)."""
+        """Stop the backend (at shutdown; waits up to a second for a worker process to exit)."""
         if self._backend is not None:
             self._backend.stop()
+            reaper = getattr(self._backend, "reaper", None)
+            if reaper is not None:
+                reaper.join(timeout=1.0)
             self._backend = None
