@@ -110,8 +110,10 @@ def base_mapping(log_dir: str) -> dict[str, Any]:
     from daemon.config import default_mapping
 
     m = default_mapping()
+    # stall_ms 1000 where the stall watchdog is not under test: on a loaded shared box the
+    # scheduler alone can hold the loop past 200 ms, and a trip would end the scenario early
     m["control"].update(
-        rate_hz=RATE_HZ, deadline_ms=15.0, stall_ms=200.0, input_loss_s=1.0, link_loss_s=1.0
+        rate_hz=RATE_HZ, deadline_ms=15.0, stall_ms=1000.0, input_loss_s=1.0, link_loss_s=1.0
     )
     m["worker"].update(mode="process", restart_backoff_s=0.2)
     m["log"].update(dir=log_dir, flush_every_ticks=25)

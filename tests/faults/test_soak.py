@@ -16,6 +16,7 @@ from daemon.cli import main as teleopd
 pytestmark = [pytest.mark.faults, pytest.mark.slow]
 
 
+@pytest.mark.timeout(900)  # 6000 real inference ticks: about a minute on an idle 2-core box
 def test_two_simulated_minutes_lose_nothing_and_stay_bounded(tmp_path) -> None:
     """120 s at 50 Hz with a tiny rotation limit, so the log rotates and prunes many times."""
     result = soak(
