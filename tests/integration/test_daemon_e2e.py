@@ -334,6 +334,7 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
                 hovering=hovering,
             )
             await script
+            service.notifier.close()
             listener.stop.set()
             listener.join()
     assert holder["engaged_tick"] < stall_tick - 30
