@@ -27,6 +27,7 @@ import logging
 import math
 import os
 import platform
+import re
 import signal
 import socket
 import subprocess
@@ -1018,7 +1019,6 @@ async def signals() -> dict[str, Any]:
                     tail = (log_dir.parent / "stderr.txt").read_text(errors="replace")[-800:]
                     raise RuntimeError(f"{exc}; its stderr ends: {tail}") from None
                 t_sig = time.monotonic()
-                wall_sig = time.time()
                 proc.send_signal(sig)
                 left = None
                 while proc.poll() is None and time.monotonic() - t_sig < 5.0:
@@ -1033,7 +1033,15 @@ async def signals() -> dict[str, Any]:
                     left = time.monotonic()
                 received = mock.setpoints_received.snapshot()
                 last_rx = max((r.recv_time_s for r in received), default=t_sig)
-                ticks, last_wall = _read_ticks(log_dir)
+                ticks, _ = _read_ticks(log_dir)
+                # the child's closing summary says how many ticks the service ran (SIGTERM only);
+                # wall_time_s cannot place rows against the signal: the log keeps 9 digits of it
+                summary = re.search(
+                    r"^\s*ticks\s+(\d+)",
+                    (log_dir.parent / "stderr.txt").read_text(errors="replace"),
+                    re.MULTILINE,
+                )
+                summary_ticks = int(summary.group(1)) if summary else None
                 contiguous = (
                     bool(ticks)
                     and ticks == list(range(ticks[0], ticks[0] + len(ticks)))
@@ -1045,8 +1053,10 @@ async def signals() -> dict[str, Any]:
                     "offboard_left_ms": None if left is None else round((left - t_sig) * 1e3, 1),
                     "log_rows": len(ticks),
                     "log_contiguous_from_0": contiguous,
-                    "log_reaches_signal": last_wall >= wall_sig - 2 * TICK_MS / 1e3,
-                    "log_last_row_vs_signal_ms": round((last_wall - wall_sig) * 1e3, 1),
+                    "log_complete_to_summary": summary_ticks is not None
+                    and len(ticks) == summary_ticks
+                    and contiguous,
+                    "summary_ticks": summary_ticks,
                     "last_setpoint_after_signal_ms": round((last_rx - t_sig) * 1e3, 1),
                     "bad_setpoints": sum(not _rx_ok(r) for r in received),
                 }
@@ -1065,7 +1075,7 @@ async def signals() -> dict[str, Any]:
             == 0  # `teleopd sim` disengages and lands first: its exit_s is longer
             and term["offboard_left_ms"] is not None
             and term["log_contiguous_from_0"]
-            and term["log_reaches_signal"]
+            and term["log_complete_to_summary"]
             and kill["log_contiguous_from_0"]
             and kill["log_rows"] > 0
         )

@@ -171,7 +171,7 @@ async def test_10_sigterm_stops_offboard_flushes_and_exits_0_sigkill_leaves_a_re
     assert service["log_complete_to_last_tick"]
     assert term["exit_code"] == 0
     assert term["offboard_left_ms"] is not None
-    assert term["log_contiguous_from_0"] and term["log_reaches_signal"]
+    assert term["log_contiguous_from_0"] and term["log_complete_to_summary"]
     assert kill["log_contiguous_from_0"] and kill["log_rows"] > 0
     assert r["bad_setpoints"] == 0
 
