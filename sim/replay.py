@@ -21,8 +21,8 @@ input by more than 10 % of the range (0.2 stick units).
 from __future__ import annotations
 
 import csv
-import gzip
 import io
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -39,20 +39,37 @@ CHANGED_THRESHOLD = 0.2
 DEFAULT_COLUMNS = ("stick_yaw", "yaw")
 
 
+def _gunzip_members(data: bytes) -> bytes:
+    """Concatenated gzip members (the daemon writes one per block), up to a torn last one."""
+    out = []
+    while data:
+        d = zlib.decompressobj(wbits=31)
+        try:
+            chunk = d.decompress(data)
+        except zlib.error:
+            break
+        if not d.eof:
+            break  # a torn final member is dropped whole: keep the complete ones before it
+        out.append(chunk)
+        data = d.unused_data
+    return b"".join(out)
+
+
 def read_stick_log(path: str | FsPath) -> dict[str, np.ndarray]:
     """All numeric columns of a CSV / CSV.gz log by name; ``t_s`` required and increasing."""
     path = FsPath(path)
     raw = path.read_bytes()
     if raw[:2] == b"\x1f\x8b":
-        raw = gzip.decompress(raw)
-    reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+        raw = _gunzip_members(raw)
+    reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
         raise ValueError(f"{path}: empty file") from None
     if "t_s" not in header:
         raise ValueError(f"{path}: no t_s column (columns: {', '.join(header)})")
-    rows = [r for r in reader if r and not r[0].startswith("#")]
+    # a torn last row (a flight log cut by SIGKILL) has fewer fields: leave it out
+    rows = [r for r in reader if len(r) == len(header) and not r[0].startswith("#")]
     columns: dict[str, np.ndarray] = {}
     for i, name in enumerate(header):
         try:

@@ -25,11 +25,15 @@ def _pilot_csv(path, seconds: float = 6.0, hz: float = 10.0) -> None:
 
 
 def _flight_log_gz(path, seconds: float = 4.0, hz: float = 50.0) -> None:
+    """Like the daemon's log: one gzip member per block of rows, and a torn final member."""
     t = np.arange(0.0, seconds, 1.0 / hz)
     yaw = 0.5 * np.sign(np.sin(2 * math.pi * 0.5 * t))
-    rows = ["t_s,stick_speed,stick_yaw,stick_climb,mode"]
-    rows += [f"{a:.4f},0.4,{y:.3f},0.0,ASSISTED" for a, y in zip(t, yaw, strict=True)]
-    path.write_bytes(gzip.compress(("\n".join(rows) + "\n").encode()))
+    rows = [f"{a:.4f},0.4,{y:.3f},0.0,ASSISTED\n" for a, y in zip(t, yaw, strict=True)]
+    blocks = [b"t_s,stick_speed,stick_yaw,stick_climb,mode\n"]
+    blocks += ["".join(rows[i : i + 50]).encode() for i in range(0, len(rows), 50)]
+    data = b"".join(gzip.compress(b) for b in blocks)
+    torn = gzip.compress(b"9.0000,0.4,0.900,0.0,ASSISTED\n")[:-9]
+    path.write_bytes(data + torn)
 
 
 def test_resample_is_linear_interpolation_on_the_tick():
@@ -61,6 +65,7 @@ def test_cli_reads_the_daemons_gzip_flight_log(tmp_path, capsys):
     cols = read_stick_log(log)
     assert {"t_s", "stick_speed", "stick_yaw", "stick_climb"} <= set(cols)
     assert "mode" not in cols  # a non-numeric column is skipped
+    assert cols["t_s"].size == 200 and cols["t_s"][-1] < 4.0  # the torn last block is left out
     code = main(["replay", str(log), "--json", "--conditions", "raw,lpf", "--plot", str(tmp_path)])
     out, err = capsys.readouterr()
     assert code == 0, err
