@@ -67,26 +67,15 @@ def test_runner_is_deterministic_and_flies_the_path():
     assert np.all(np.isfinite(a.cmd_yaw_rate_rad_s))
 
 
-def test_runner_refuses_a_path_the_range_cannot_fly(capsys):
+def test_runner_refuses_a_path_the_range_cannot_fly(tmp_path, capsys):
     setup = TrialSetup(make_path("circle", radius_m=0.2), profile("novice"))
     with pytest.raises(ValueError, match="cannot be flown"):
         check_feasible(setup)
-    assert (
-        main(
-            [
-                "experiment",
-                "--path",
-                "lemniscate",
-                "--trials",
-                "1",
-                "--conditions",
-                "raw",
-                "--config",
-                "/nonexistent.yaml",
-            ]
-        )
-        == 2
-    )
+    config = tmp_path / "tight.yaml"
+    config.write_text(yaml.safe_dump({"path": {"name": "circle", "radius_m": 0.2}}))
+    assert main(["experiment", "--config", str(config), "--trials", "1"]) == 2
+    assert "cannot be flown" in capsys.readouterr().err
+    assert main(["experiment", "--config", str(tmp_path / "missing.yaml")]) == 2
 
 
 def test_experiment_config_rejects_unknown_keys_by_name():
