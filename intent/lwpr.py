@@ -250,6 +250,20 @@ def _sum_last(x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _dot_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sum of a * b over a short last axis, left to right (cheaper than einsum at these sizes)."""
+    return _sum_last(a * b)
+
+
+def _max_abs_last(x: np.ndarray) -> np.ndarray:
+    """Largest magnitude over a short last axis (unrolled: numpy's axis reduction is slower here)."""
+    x = np.abs(x)
+    out = x[..., 0].copy()
+    for i in range(1, x.shape[-1]):
+        np.maximum(out, x[..., i], out=out)
+    return out
+
+
 class Bank:
     """``B`` independent LWPR sub-models over the same inputs, their RFs packed in one array.
 
@@ -372,7 +386,7 @@ class Bank:
         dx = xn - rows[..., self._s["c"]]
         D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
         if self._diag_D:
-            return np.einsum("bmi,bmi->bm", rows[..., self._s["D_diag"]], dx * dx), m
+            return _dot_last(rows[..., self._s["D_diag"]], dx * dx), m
         return np.einsum("bmi,bmi->bm", np.einsum("bmij,bmj->bmi", D, dx), dx), m
 
     # ------------------------------------------------------------------ update
@@ -462,11 +476,13 @@ class Bank:
         xres[:, 0] = xmz
         s_old = np.empty((A, R))
         for r in range(R):
-            s_old[:, r] = np.einsum("ai,ai->a", U[:, r], xres[:, r])
+            s_old[:, r] = _dot_last(U[:, r], xres[:, r])
             if r + 1 < R:
                 xres[:, r + 1] = xres[:, r] - P[:, r] * s_old[:, r, None]
         beta = rec[:, S["beta"]][:, :R]
-        yres = np.cumsum(beta * s_old, axis=1)
+        yres = beta * s_old  # cumulative sum over the directions, in place
+        for r in range(1, R):
+            yres[:, r] += yres[:, r - 1]
         lam_r = lam[:, :R]
         if uniform:
             act_r = None
@@ -490,7 +506,7 @@ class Bank:
         stats[...] = stats * lam_eff[:, None, :] + incr
         SXY = rec[:, S["SXresYres"]].reshape(A, n_in, n_in)[:, :R]
         SXY[...] = SXY * (0.9 + 0.1 * lam_eff)[..., None] + (w_eff * target)[..., None] * xres
-        unorm2 = np.einsum("ari,ari->ar", SXY, SXY)
+        unorm2 = _dot_last(SXY, SXY)
         u_ok = unorm2 > 1e-24
         if u_ok.all():
             U[...] = SXY / np.sqrt(unorm2)[..., None]
@@ -510,7 +526,7 @@ class Bank:
         s_new = np.empty((A, R))
         xr = xmz
         for r in range(R):
-            s_new[:, r] = np.einsum("ai,ai->a", U[:, r], xr)
+            s_new[:, r] = _dot_last(U[:, r], xr)
             if r + 1 < R:
                 xr = xr - P[:, r] * s_new[:, r, None]
         last_ok = nd_last > 2.0 * n_in
@@ -617,7 +633,7 @@ class Bank:
             dqdM = dx * dx * aux
             dwdM = dqdM * dwdq[:, None]
             dJdM = wW[:, None] * (pen2 * Dd * aux) + dwdM * dJ1dw[:, None]
-            maxM = np.max(np.abs(Md), axis=1)
+            maxM = _max_abs_last(Md)
             T = trans[:, None]
             if meta:
                 ddwdMdM = ddwdqdq[:, None] * dqdM * dqdM + 2.0 * dwdq[:, None] * dx * dx
@@ -830,9 +846,12 @@ class Bank:
             return np.zeros(n), np.full(n, NO_PREDICTION_CONF), np.zeros(n, dtype=bool)
         rows = self.rows[b, :m]
         col = self._col
-        dx = Xn[:, None, :] - L.view(rows, "c")[None]
-        Ddx = np.einsum("mij,nmj->nmi", L.view(rows, "D"), dx)
-        q = np.einsum("nmi,nmi->nm", Ddx, dx)
+        dx = Xn[:, None, :] - rows[:, self._s["c"]]  # (n, m, n_in)
+        if self._diag_D:
+            q = _dot_last(dx * dx, rows[:, self._s["D_diag"]])
+        else:
+            Ddx = np.einsum("mij,nmj->nmi", L.view(rows, "D"), dx)
+            q = np.einsum("nmi,nmi->nm", Ddx, dx)
         w = self._kernel(q)[0]
         trust = rows[:, col["trust"]] > 0.0
         sel = (w > cutoff) & trust[None, :]
@@ -846,18 +865,26 @@ class Bank:
         P = L.view(rows, "P")
         beta = L.view(rows, "beta")
         SSs2 = L.view(rows, "SSs2")
-        xr = Xn[:, None, :] - L.view(rows, "mean_x")[None]
-        yk = np.broadcast_to(rows[:, col["beta0"]], (n, m)).copy()
+        xr = Xn[:, None, :] - rows[:, self._s["mean_x"]]
+        yk = np.empty((n, m))
+        yk[...] = rows[:, col["beta0"]]
         s2 = np.zeros((n, m))
+        all_use = int(n_use.min()) == R
         for r in range(R):
-            use = (r < n_use)[None, :]
-            s = np.einsum("mi,nmi->nm", U[:, r], xr)
-            yk += np.where(use, s * beta[:, r], 0.0)
+            # directions an RF does not use get beta 0 and SSs2 inf: they add exactly 0
+            if all_use:
+                beta_r, SSs2_r = beta[:, r], SSs2[:, r]
+            else:
+                use = r < n_use
+                beta_r = np.where(use, beta[:, r], 0.0)
+                SSs2_r = np.where(use, SSs2[:, r], np.inf)
+            s = _dot_last(xr, U[:, r])
+            yk += s * beta_r
             if with_conf:
-                s2 += np.where(use, s * s / SSs2[:, r], 0.0)
+                s2 += s * s / SSs2_r
             if r + 1 < R:
-                xr = xr - P[:, r][None] * s[..., None]
-        ws = np.where(sel, w, 0.0)
+                xr = xr - P[:, r] * s[..., None]
+        ws = w * sel
         sum_w = ws.sum(axis=1)
         has = sum_w > 0.0
         safe = np.where(has, sum_w, 1.0)
