@@ -186,6 +186,7 @@ class Service:
         except Exception as exc:  # VehicleError or MAVSDK refusal: give up the claim, log it
             log.warning("autopilot refused offboard: %s", exc)
             self._tick_events.append("offboard_refused")
+            self._auto_engaged = False  # auto-engage may try again
             self._fire(Event.OFFBOARD_LOST)
         finally:
             self._edge_busy -= 1
@@ -270,12 +271,15 @@ class Service:
                 self._fire(Event.ASSIST_TOGGLE)
             elif ev == "arm":
                 self._spawn(self._toggle_arm())
+        # auto-engage (sim): once, when the vehicle hovers in the air after its take-off
         if (
             cfg.auto_engage
             and not self._auto_engaged
             and self.sm.mode.state is State.READY
             and sample.usable
             and sample.centred
+            and tel.in_air
+            and str(tel.flight_mode).upper() not in ("TAKEOFF", "LAND", "UNKNOWN")
         ):
             self._auto_engaged = True
             self._fire(Event.ENGAGE)

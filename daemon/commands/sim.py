@@ -222,7 +222,11 @@ async def fly(
             timeout_s=60.0,
             what=f"hover at {alt} m",
         )
-        await until(lambda: service.sm.mode.state is State.READY, 10.0, "READY")
+        await until(
+            lambda: service.sm.mode.state is State.READY or service.sm.mode.flying_pilot,
+            10.0,
+            "READY",
+        )
         origin = link.telemetry.state.pos_ned_m.copy()
         if hovering is not None:
             hovering.set()

@@ -238,6 +238,8 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
         worker_delay_from_tick=window[0],
         worker_delay_ticks=window[1],
     )
+    # this flight is engaged by auto-engage (no button): it must wait for the hover after take-off
+    cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, auto_engage=True))
     with running_mock("px4") as mock, VirtualJoystick(naxes=4, nbuttons=4) as stick:
         async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
@@ -247,9 +249,9 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
             async def pilot_script():
                 await asyncio.wait_for(hovering.wait(), 60)
                 svc = holder["svc"]
-                await _hold(stick, ENGAGE)
                 await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES and svc._offboard_started)
                 holder["engaged_tick"] = svc.stats.ticks
+                holder["engaged_alt_m"] = -mock.state.pos_ned_m[2]
                 stick.set_axes({SPEED_AXIS: -0.3, YAW_AXIS: 0.4})
 
             script = asyncio.create_task(pilot_script())
@@ -263,6 +265,7 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
             )
             await script
     assert holder["engaged_tick"] < window[0] - 30
+    assert holder["engaged_alt_m"] > 1.5  # auto-engage waited for the hover after take-off
     rows = _rows(tmp_path)
     by_tick = {int(r["tick"]): r for r in rows}
     in_window = [by_tick[t] for t in range(window[0] + 1, window[0] + window[1])]
