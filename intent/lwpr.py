@@ -291,6 +291,8 @@ class Bank:
         self._learn_f = self._learn_mask.astype(float)
         self._eye = np.eye(n)
         self._r_index = np.arange(n)
+        self._slot_index = np.arange(self.capacity)
+        self._model_index = np.arange(n_models)
         L = self.layout
         # column slices of every field, plus adjacent blocks and strided diagonals for the hot path
         sl = dict(L.slices)
@@ -377,6 +379,13 @@ class Bank:
         w = np.where(inside, base * base, 0.0)
         return w, np.where(inside, -0.5 * base, 0.0), np.where(inside, 0.125, 0.0)
 
+    def _kernel_derivatives(self, q, bi, ri, w) -> tuple[np.ndarray, np.ndarray]:
+        """dw/dq and d2w/dq2 of the learning RFs (``q[bi, ri]``, activations ``w``): the same
+        values as :meth:`_kernel`, computed only where they are used."""
+        if self.cfg.p["kernel"] == "gaussian":
+            return -0.5 * w, 0.25 * w
+        return self._kernel(q[bi, ri])[1:]
+
     def activations(self, xn: np.ndarray) -> tuple[np.ndarray, int]:
         """Quadratic forms q (B, m) of normalised input xn for the first m RF slots (invalid
         slots hold whatever their stale rows give; callers mask them with ``n_rfs``)."""
@@ -384,9 +393,9 @@ class Bank:
         rows = self.rows[:, :m]
         n = self.cfg.n_in
         dx = xn - rows[..., self._s["c"]]
-        D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
         if self._diag_D:
             return _dot_last(rows[..., self._s["D_diag"]], dx * dx), m
+        D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
         return np.einsum("bmi,bmi->bm", np.einsum("bmij,bmj->bmi", D, dx), dx), m
 
     # ------------------------------------------------------------------ update
@@ -409,18 +418,20 @@ class Bank:
         if m == 0:
             self._add_or_prune(xn, yn, np.zeros((self.n_models, 0)), 0)
             return yp_out
-        w_all, dwdq_all, ddwdqdq_all = self._kernel(q)
+        if self.cfg.p["kernel"] == "gaussian":
+            w_all = np.exp(-0.5 * q)
+        else:
+            w_all = self._kernel(q)[0]
         if self.n_rfs.min() < m:
-            w_all *= np.arange(m) < self.n_rfs[:, None]
+            w_all *= self._slot_index[:m] < self.n_rfs[:, None]
         bi, ri = np.nonzero(w_all > UPDATE_THRESHOLD)
         if bi.size:
             flat = bi * self.capacity + ri
             rows_flat = self.rows.reshape(-1, self.layout.width)
             rec = rows_flat[flat]
             w = w_all[bi, ri]
-            yp_n, trust = self._update_rows(
-                rec, xn, yn[bi], w, dwdq_all[bi, ri], ddwdqdq_all[bi, ri]
-            )
+            dwdq, ddwdqdq = self._kernel_derivatives(q, bi, ri, w)
+            yp_n, trust = self._update_rows(rec, xn, yn[bi], w, dwdq, ddwdqdq)
             rows_flat[flat] = rec
             if want_value:
                 wt = w * trust
@@ -562,20 +573,24 @@ class Bank:
         # c. distance metric from the PRESS gradient
         if p["update_D"] and any_err:
             self._update_metric(
-                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, err_on, last_ok
+                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, err_on, last_ok, uniform
             )
 
         # d. add a PLS direction
+        added = False
         if n_in > 1 and int(n_reg.min()) < n_in:
-            self._maybe_add_projection(rec, n_reg, nd_last, lam_last)
+            added = self._maybe_add_projection(rec, n_reg, nd_last, lam_last)
 
         # e. forgetting schedule over the directions in use (after a possible addition)
-        n_reg = rec[:, C["n_reg"]].astype(np.int64)
+        R2 = R
+        if added:
+            n_reg = rec[:, C["n_reg"]].astype(np.int64)
+            R2 = int(n_reg.max())
+            uniform = R2 == 1 or bool(n_reg.min() == R2)
         tau = p["tau_lambda"]
-        R2 = int(n_reg.max())
         nd = n_data[:, :R2]
         lm = lam[:, :R2]
-        if R2 == 1 or n_reg.min() == R2:
+        if uniform:
             nd[...] = nd * lm + 1.0
             lm[...] = tau * lm + p["final_lambda"] * (1.0 - tau)
         else:
@@ -584,7 +599,9 @@ class Bank:
             lm[...] = np.where(act, tau * lm + p["final_lambda"] * (1.0 - tau), lm)
         return yp_n, trust
 
-    def _update_metric(self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, ok, last_ok):
+    def _update_metric(
+        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, ok, last_ok, uniform=False
+    ):
         """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning)."""
         p, S, C = self.cfg.p, self._s, self._col
         n_in = self.cfg.n_in
@@ -604,6 +621,8 @@ class Bank:
         sec = rec[:, S["sum_e_cv2"]]
         if R == 1:
             E = sec[:, 0].copy()
+        elif uniform:  # every row has R directions: plain column picks, no fancy indexing
+            E = np.where(last_ok, sec[:, R - 1], sec[:, R - 2])
         else:
             ar = np.arange(A)
             E = np.where(
@@ -750,11 +769,12 @@ class Bank:
 
     def _maybe_add_projection(self, rec, n_reg, nd_last, lam_last):
         """Step d: add a PLS direction where the MSE ratio test and the data counts say so
-        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction)."""
+        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction); returns
+        whether any row got one."""
         p, S = self.cfg.p, self._s
         ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam_last) > 0.5)
         if not ready.any():
-            return
+            return False
         ar = np.arange(rec.shape[0])
         last = n_reg - 1
         n_data = rec[:, S["n_data"]]
@@ -779,6 +799,7 @@ class Bank:
             L.view(row, "lam")[r] = p["init_lambda"]
             row[self._col["n_reg"]] = r + 1
             row[self._col["SSp"]] = 0.0
+        return bool(add.any())
 
     # ------------------------------------------------------------------ add / prune
     def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all: np.ndarray, m: int) -> None:
@@ -788,7 +809,7 @@ class Bank:
         L = self.layout
         if m:
             ind_max = np.argmax(w_all, axis=1)
-            w_max = w_all[np.arange(self.n_models), ind_max]
+            w_max = w_all[self._model_index, ind_max]
         else:
             ind_max = np.zeros(self.n_models, dtype=np.int64)
             w_max = np.zeros(self.n_models)
