@@ -1,4 +1,4 @@
-"""`teleopd bench faults --json`: the twelve fault scenarios, timed, against the real daemon and the mock.
+"""`teleopd bench faults --json`: the twelve fault scenarios, timed, on the real daemon and mock.
 
 Each scenario starts the PX4 mock (``vehicle.mock``) on loopback, connects the real
 ``VehicleLink`` (MAVSDK), takes off, runs the real ``daemon.app.Service`` with a stick
@@ -162,7 +162,7 @@ def max_gap_ms(times_s: list[float]) -> float:
 
 
 class ModeWatcher:
-    """Samples the mock's flight mode every 2 ms from its own thread (it sees through a stalled loop)."""
+    """Samples the mock's flight mode every 2 ms on its own thread (it sees past a stalled loop)."""
 
     def __init__(self, mock: Any) -> None:
         import threading
@@ -364,7 +364,7 @@ def _is_hover(sp: Any, cfg: Any) -> bool:
 
 # ---------------------------------------------------------------------------- scenarios 1-9, 11
 async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[str, Any]:
-    """1: unplug in offboard -> hover within a tick, offboard stopped after input_loss_s; replug off-centre."""
+    """1: unplug in offboard -> hover next tick, offboard stopped after input_loss_s; replug."""
     async with Rig({"control": {"input_loss_s": 1.0}}, stick, stick_control) as rig:
         ctl = rig.stick_control
         ctl.set(0.4, 0.3, 0.0)
@@ -423,7 +423,7 @@ async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[
 
 
 async def worker_slow() -> dict[str, Any]:
-    """2: injected worker delays above the deadline: those ticks raw and counted, no setpoint gap."""
+    """2: worker delays above the deadline: those ticks raw and counted, no setpoint gap."""
     start_tick, n = 400, 50
     async with Rig(
         {
@@ -463,7 +463,7 @@ async def worker_slow() -> dict[str, Any]:
 
 
 async def worker_crash() -> dict[str, Any]:
-    """3: an exception inside the worker, then its process killed: restarted, assistance resumes, no gap.
+    """3: an exception in the worker, then its process killed: restarted, assistance back, no gap.
 
     The exception is raised by the worker's own engine on a poisoned job sent down its real pipe
     (the config hook ``worker_crash_at_tick`` fires only if that exact tick was submitted, which a
@@ -634,7 +634,7 @@ def _ms_after(obj: Any, attr: str, t0: float) -> float | None:
 
 
 async def link_loss() -> dict[str, Any]:
-    """5: mock frozen 3 s: loss detected within 1.5 s (FAILSAFE), reconnection, no re-entry into offboard."""
+    """5: mock frozen 3 s: loss seen within 1.5 s (FAILSAFE), reconnection, no offboard re-entry."""
     async with Rig() as rig:
         t_f = time.monotonic()
         rig.mock.freeze(3.0)
@@ -697,7 +697,7 @@ async def lossy_link() -> dict[str, Any]:
 
 
 async def autopilot_reboot() -> dict[str, Any]:
-    """7: the autopilot reboots mid-flight: detected, back to CONNECTED, nothing sent as if in offboard."""
+    """7: the autopilot reboots mid-flight: detected, CONNECTED, nothing sent as if in offboard."""
     async with Rig() as rig:
         t_r = time.monotonic()
         rig.mock.reboot()
@@ -727,7 +727,7 @@ async def autopilot_reboot() -> dict[str, Any]:
 
 
 async def offboard_refused() -> dict[str, Any]:
-    """8: the autopilot refuses offboard, then a pilot RC switch drops out of it: noticed, released, logged."""
+    """8: autopilot refuses offboard, later an RC switch leaves it: noticed, released, logged."""
     async with Rig(engage=False) as rig:
         rig.mock.set_refuse_offboard(True)
         t_e = time.monotonic()
@@ -782,7 +782,7 @@ STICK_SEQUENCE: list[tuple[float, float, float]] = [
 async def stick_limits(
     stick: Any = None, stick_control: Any = None, sequence: Any = None
 ) -> dict[str, Any]:
-    """9: stick at and beyond the limits, stuck, non-finite: never a bad setpoint; full authority holds."""
+    """9: stick at/beyond the limits, stuck, non-finite: never a bad setpoint; full authority."""
     seq = sequence if sequence is not None else STICK_SEQUENCE
     async with Rig(None, stick, stick_control) as rig:
         t0 = time.monotonic()
@@ -827,7 +827,7 @@ async def stick_limits(
 
 
 async def log_disk_full() -> dict[str, Any]:
-    """11: the flight log's disk fills and its directory goes away: flight continues, warning, degraded state."""
+    """11: the log's disk fills and its directory goes: flight continues, warning, degraded."""
     records: list[logging.LogRecord] = []
 
     class Catch(logging.Handler):
@@ -992,7 +992,7 @@ async def _service_sigterm() -> dict[str, Any]:
 
 
 async def signals() -> dict[str, Any]:
-    """10: SIGTERM in offboard: offboard stopped, log complete, exit 0 within 2 s; SIGKILL: log readable.
+    """10: SIGTERM in offboard: offboard stopped, log complete, exit 0 in 2 s; SIGKILL: log ok.
 
     Three runs: SIGTERM to this process with the Service in offboard (the 2 s budget: signal ->
     run() returned); SIGTERM and SIGKILL to a `teleopd sim --external` child flying the mock

@@ -27,7 +27,7 @@ pytestmark = [pytest.mark.faults, pytest.mark.integration]
 
 
 class VirtualStickControl:
-    """Drives an SDL virtual joystick in stick units (speed, yaw, climb) with the default axis map."""
+    """Drives an SDL virtual joystick in stick units (speed, yaw, climb), default axis map."""
 
     AXES = (
         (3, -1.0),
@@ -72,7 +72,7 @@ class VirtualStickControl:
 
 @pytest.fixture
 def virtual_stick():
-    """(reader, control) over a freshly attached virtual stick; NaN/inf go in through ``raw_filter``."""
+    """(reader, control) over a fresh virtual stick; NaN/inf go in through ``raw_filter``."""
     inject: dict[int, float | None] = {}
 
     def below_pygame(axis: int, value: float) -> float:
@@ -187,7 +187,7 @@ async def test_11_log_disk_full_flight_continues_warned_and_degraded():
 
 @pytest.mark.slow
 async def test_12_broken_configs_exit_2_before_anything_connects():
-    """A few corpus files through `teleopd run` as a process; a UDP listener proves nothing connected."""
+    """A few corpus files through `teleopd run` as a process; a UDP listener: nothing connects."""
     r = await faults.bad_configs(limit=4)
     d = r["details"]
     assert d["files"] == 4 and d["failures"] == [] and d["packets_to_autopilot"] == 0
