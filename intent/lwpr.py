@@ -579,7 +579,9 @@ class Bank:
         # d. add a PLS direction
         added = False
         if n_in > 1 and int(n_reg.min()) < n_in:
-            added = self._maybe_add_projection(rec, n_reg, nd_last, lam_last)
+            added = self._maybe_add_projection(
+                rec, n_reg, nd_last, lam_last, R if uniform else 0
+            )
 
         # e. forgetting schedule over the directions in use (after a possible addition)
         R2 = R
@@ -767,23 +769,32 @@ class Bank:
         alpha[...] = np.where(on, a_new, alpha)
         h[...] = np.where(on, h_new, h)
 
-    def _maybe_add_projection(self, rec, n_reg, nd_last, lam_last):
+    def _maybe_add_projection(self, rec, n_reg, nd_last, lam_last, uniform_R=0):
         """Step d: add a PLS direction where the MSE ratio test and the data counts say so
-        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction); returns
-        whether any row got one."""
+        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction; ``uniform_R``:
+        the common projection count of all rows, 0 if they differ); returns whether any row got
+        one."""
         p, S = self.cfg.p, self._s
         ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam_last) > 0.5)
         if not ready.any():
             return False
-        ar = np.arange(rec.shape[0])
-        last = n_reg - 1
         n_data = rec[:, S["n_data"]]
         sec = rec[:, S["sum_e_cv2"]]
         sum_w = rec[:, S["sum_w"]]
-        prev = np.maximum(n_reg - 2, 0)
-        mse_r = sec[ar, last] / sum_w[ar, last] + 1e-10
-        mse_r1 = sec[ar, prev] / sum_w[ar, prev] + 1e-10
+        if uniform_R:  # every row has uniform_R directions: plain column picks
+            last = uniform_R - 1
+            prev = max(uniform_R - 2, 0)
+            mse_r = sec[:, last] / sum_w[:, last] + 1e-10
+            mse_r1 = sec[:, prev] / sum_w[:, prev] + 1e-10
+        else:
+            ar = np.arange(rec.shape[0])
+            last = n_reg - 1
+            prev = np.maximum(n_reg - 2, 0)
+            mse_r = sec[ar, last] / sum_w[ar, last] + 1e-10
+            mse_r1 = sec[ar, prev] / sum_w[ar, prev] + 1e-10
         add = ready & (mse_r < p["add_threshold"] * mse_r1) & (nd_last > 0.99 * n_data[:, 0])
+        if not add.any():
+            return False
         L = self.layout
         for a in np.flatnonzero(add):
             r = int(n_reg[a])
@@ -799,7 +810,7 @@ class Bank:
             L.view(row, "lam")[r] = p["init_lambda"]
             row[self._col["n_reg"]] = r + 1
             row[self._col["SSp"]] = 0.0
-        return bool(add.any())
+        return True
 
     # ------------------------------------------------------------------ add / prune
     def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all: np.ndarray, m: int) -> None:
