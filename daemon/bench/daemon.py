@@ -99,31 +99,26 @@ async def _bench(cfg, duration_s: float) -> dict:
             cpu = {}
             _state = {"armed": False}
 
+            def snapshot(service) -> tuple:
+                """Clock, CPU and counters at one instant: the measured window is t1 - t0."""
+                return (
+                    time.monotonic(),
+                    _cpu_self(),
+                    0.0,
+                    service.worker.process_cpu_s(),
+                    service.stats.ticks,
+                    service.stats.deadline_misses,
+                    service.stats.assisted_ticks,
+                    len(service.stats.sent),
+                )
+
             def on_row(row):
                 service = marks["service"]
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True
-                    cpu["t0"] = (
-                        time.monotonic(),
-                        _cpu_self(),
-                        0.0,
-                        service.worker.process_cpu_s(),
-                        service.stats.ticks,
-                        service.stats.deadline_misses,
-                        service.stats.assisted_ticks,
-                        len(service.stats.sent),
-                    )
+                    cpu["t0"] = snapshot(service)
                 if trace.origin is None and _state["armed"] and "t1" not in cpu:
-                    cpu["t1"] = (
-                        time.monotonic(),
-                        _cpu_self(),
-                        0.0,
-                        service.worker.process_cpu_s(),
-                        service.stats.ticks,
-                        service.stats.deadline_misses,
-                        service.stats.assisted_ticks,
-                        len(service.stats.sent),
-                    )
+                    cpu["t1"] = snapshot(service)
 
             def _cpu_self() -> float:
                 ru = resource.getrusage(resource.RUSAGE_SELF)
