@@ -11,6 +11,10 @@ rows are counted in ``rows_dropped``, and writing resumes when a new part can be
 
 Schema (``CORE_COLUMNS``, then the intent engine's ``TickRecord.as_flat_dict()`` keys
 prefixed ``eng_``): see ``COLUMN_DOCS``. Booleans are 0/1, missing values are empty.
+The time columns (``EXACT_COLUMNS``: ``t_s``, ``wall_time_s``) are written repr-exact (the
+shortest text that reads back as the same float64: ``wall_time_s`` ~1.8e9 keeps its
+sub-microsecond part); every other float has 9 significant digits (more than float32 on the
+MAVLink wire carries, and far finer than any sensor).
 """
 
 from __future__ import annotations
@@ -78,17 +82,19 @@ COLUMN_DOCS: dict[str, str] = {
 }
 CORE_COLUMNS: tuple[str, ...] = tuple(COLUMN_DOCS)
 ENGINE_PREFIX = "eng_"
+EXACT_COLUMNS: frozenset[str] = frozenset({"t_s", "wall_time_s"})  # floats written repr-exact
 
 
-def _fmt(value: Any) -> str:
+def _fmt(value: Any, exact: bool = False) -> str:
+    """One CSV field: floats with 9 significant digits, or repr-exact when ``exact``."""
     if value is None:
         return ""
     if isinstance(value, bool):
         return "1" if value else "0"
     if isinstance(value, float):
-        return f"{value:.9g}"
+        return float.__repr__(value) if exact else f"{value:.9g}"
     if hasattr(value, "item"):
-        return _fmt(value.item())
+        return _fmt(value.item(), exact)
     text = str(value)
     if any(c in text for c in ',"\n\r'):
         return '"' + text.replace('"', '""') + '"'
@@ -103,6 +109,7 @@ class FlightLog:
     ) -> None:
         self.cfg = cfg
         self.columns: tuple[str, ...] = CORE_COLUMNS + tuple(extra_columns)
+        self._exact = tuple(c in EXACT_COLUMNS for c in self.columns)
         self.directory = Path(cfg.dir)
         self.stamp = stamp or time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
         self.part = 0
@@ -122,7 +129,8 @@ class FlightLog:
     # ---- the loop side (cheap) ----
     def append(self, row: Mapping[str, Any]) -> None:
         """Add one tick's record (keys from ``columns``; absent keys are empty)."""
-        self._rows.append(",".join(_fmt(row.get(c)) for c in self.columns) + "\n")
+        fields = (_fmt(row.get(c), x) for c, x in zip(self.columns, self._exact, strict=True))
+        self._rows.append(",".join(fields) + "\n")
         if len(self._rows) >= self.cfg.flush_every_ticks:
             self.flush()
 

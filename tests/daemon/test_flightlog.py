@@ -8,8 +8,14 @@ import signal
 import stat
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from daemon.config import build_section
 from daemon.flightlog import CORE_COLUMNS, FlightLog, read_flight_log
@@ -106,3 +112,28 @@ def test_sigkill_leaves_log_readable_up_to_last_block(tmp_path):
     with open(path, "ab") as f:  # a torn final block is skipped, not fatal
         f.write(gzip.compress(b"90,1.8\n")[:-6])
     assert len(read_flight_log(path)[1]) == 90
+
+
+_TIMES = st.tuples(
+    st.floats(0.0, 1e6, allow_nan=False),  # t_s: up to ~11 days of flight
+    st.floats(1.0e9, 4.0e9, allow_nan=False),  # wall_time_s: UNIX time, 2001..2096
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(times=st.lists(_TIMES, min_size=1, max_size=20))
+def test_time_columns_round_trip_to_a_microsecond_the_rest_stays_compact(times):
+    with tempfile.TemporaryDirectory() as tmp:
+        flog = FlightLog(build_section("log", {"dir": tmp, "flush_every_ticks": 7}))
+        now = time.time()
+        rows = [(now - 3.0, now)] + [(t, w) for t, w in times] + [(np.float64(0.1), now + 1e-6)]
+        for i, (t_s, wall_s) in enumerate(rows):
+            flog.append({"tick": i, "t_s": t_s, "wall_time_s": wall_s, "stick_speed": 0.1 + 0.2})
+        flog.close()
+        [path] = flog.paths
+        _, read = read_flight_log(Path(path))
+    assert len(read) == len(rows)
+    for (t_s, wall_s), r in zip(rows, read, strict=True):
+        assert abs(float(r["t_s"]) - t_s) <= 1e-6
+        assert abs(float(r["wall_time_s"]) - wall_s) <= 1e-6
+        assert r["stick_speed"] == "0.3"  # other floats keep 9 significant digits
