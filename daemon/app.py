@@ -8,10 +8,14 @@ worker, the flight log and the stall watchdog, then ticks at ``control.rate_hz``
     prepared set or raw) -> link.send -> worker.submit -> flight-log row -> watchdog kick
 
 Edge actions (start/stop offboard, arm) run as their own tasks so that the setpoint
-stream never waits for an autopilot acknowledgement. ``stop`` is an ``asyncio.Event``
-set by SIGTERM/SIGINT (``install_signal_handlers``; a second SIGINT exits at once with
-130). Shutdown commands hover, stops offboard, flushes and fsyncs the log within
-``SHUTDOWN_BUDGET_S``. ``stats`` holds the counters the CLI summary and the benchmark read.
+stream never waits for an autopilot acknowledgement. A "release" (link lost, autopilot
+rebooted, autopilot or pilot left offboard, stall watchdog acted) also ends MAVSDK's own
+20 Hz re-sending of the last setpoint (``link.release_offboard``, commanding no mode), as
+soon as no start/stop or stall action is inside MAVSDK's offboard plugin.
+``stop`` is an ``asyncio.Event`` set by SIGTERM/SIGINT (``install_signal_handlers``; a
+second SIGINT exits at once with 130). Shutdown commands hover, stops offboard, flushes
+and fsyncs the log within ``SHUTDOWN_BUDGET_S``. ``stats`` holds the counters the CLI
+summary and the benchmark read.
 
 The stick source is anything with ``poll(now_s) -> StickSample`` and ``close()``
 (``daemon.joystick.JoystickReader``, or the simulated pilot of ``teleopd sim``); the link
@@ -26,6 +30,7 @@ import logging
 import math
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -136,6 +141,9 @@ class Service:
         self.listeners: list[Callable[[dict[str, Any]], None]] = []
         self.stall_hover_sent_s: float | None = None
         self.stall_stopped_s: float | None = None
+        self._stall_lock = threading.Lock()  # held while the watchdog thread is inside MAVSDK
+        self._release_pending = False
+        self.releases = 0  # MAVSDK setpoint streams ended by a release
 
     # ------------------------------------------------------------ edges
     def _on_stall(self, silent_s: float) -> None:
@@ -145,6 +153,10 @@ class Service:
         offboard plugin behind the link (thread-safe C calls), so the autopilot's own failsafe
         (Hold) takes over even while the loop is blocked.
         """
+        with self._stall_lock:
+            self._stall_action()
+
+    def _stall_action(self) -> None:
         stop = getattr(self.link, "emergency_stop", None)
         if stop is not None:
             stop(self.hover)
@@ -173,10 +185,54 @@ class Service:
         self._actions.add(task)
         task.add_done_callback(self._actions.discard)
 
+    async def _release_stream(self) -> None:
+        """End MAVSDK's re-sending of our last setpoint after a release, without blocking the loop.
+
+        Waits (polling) while a start/stop offboard or the stall watchdog's action is inside
+        MAVSDK's offboard plugin; skips if control was claimed again meanwhile. A failure (dead
+        link) is logged: the autopilot's own offboard-loss failsafe covers that case.
+        """
+        try:
+            while True:
+                if self.sm.mode.offboard:
+                    return  # engaged again meanwhile: the new claim owns the stream
+                if not self._edge_busy and self._stall_lock.acquire(blocking=False):
+                    try:
+                        if self.link.release_offboard():
+                            break
+                    finally:
+                        self._stall_lock.release()
+                await asyncio.sleep(0.01)
+            self.releases += 1
+            self._tick_events.append("setpoint_stream_released")
+        except Exception as exc:
+            log.warning("ending MAVSDK's setpoint stream after a release failed: %s", exc)
+            self._tick_events.append(f"release_error:{type(exc).__name__}")
+        finally:
+            self._release_pending = False
+
+    def _release(self) -> None:
+        """Stop claiming control: no more sends from the ticks or the watchdog, and (as a task)
+        no more resends from MAVSDK."""
+        self.watchdog.armed = False
+        self._offboard_started = False
+        if not self._release_pending:
+            self._release_pending = True
+            self._spawn(self._release_stream())
+
     async def _start_offboard(self, initial: Any) -> None:
         self._edge_busy += 1
         try:
             await self.link.start_offboard(initial)
+            if not self.sm.mode.offboard:
+                # the claim was withdrawn while the autopilot answered: a pending release ends the
+                # stream once this start has returned; otherwise (disengaged) stop offboard now
+                log.info("offboard started after the claim was withdrawn: undoing it")
+                self._tick_events.append("offboard_started_late")
+                if not self._release_pending:
+                    self._offboard_started = True  # so that the stop acts
+                    self._spawn(self._stop_offboard())
+                return
             self._offboard_started = True
             self._offboard_confirmed = False
             self._other_mode_since = None
@@ -224,8 +280,7 @@ class Service:
             elif action == "stop_offboard":
                 self._spawn(self._stop_offboard())
             elif action == "release":
-                self.watchdog.armed = False
-                self._offboard_started = False
+                self._release()
         after = self.sm.mode.state
         if after is not before:
             self._tick_events.append(f"{before.value}->{after.value}")
@@ -499,12 +554,11 @@ class Service:
         time)."""
         self.notifier.stopping()
         self._fire(Event.SHUTDOWN)
-        pending = list(self._actions)
-        if pending:
-            with contextlib.suppress(asyncio.TimeoutError, TimeoutError):
-                await asyncio.wait_for(
-                    asyncio.gather(*pending, return_exceptions=True), SHUTDOWN_BUDGET_S
-                )
+        loop = asyncio.get_running_loop()
+        end_s = loop.time() + SHUTDOWN_BUDGET_S
+        # an action may spawn another (a late offboard start is undone by a stop): wait for all
+        while self._actions and (remaining_s := end_s - loop.time()) > 0:
+            await asyncio.wait(list(self._actions), timeout=remaining_s)
         self.watchdog.stop()
         self.worker.stop()
         self.stick.close()

@@ -22,7 +22,8 @@ Public API
   MAVSDK's LandedState names ("ON_GROUND", "TAKING_OFF", "IN_AIR", "LANDING");
   ``autopilot`` ("px4" | "ardupilot": pick the thrust meaning from it);
   ``await wait_healthy(timeout_s)``;
-  ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``;
+  ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``,
+  ``release_offboard()`` (end MAVSDK's setpoint resend without commanding a mode);
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
   link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],
   ``await wait_link_state(connected, timeout_s)``. Telemetry rates are requested explicitly
@@ -35,6 +36,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -149,6 +151,8 @@ class VehicleLink:
         self._telemetry_changed = asyncio.Event()
         self._telemetry = self._action = self._offboard = self._direct = None
         self._system_id = -1
+        self._offboard_calls = 0  # start/stop offboard commands in flight (see release_offboard)
+        self._offboard_calls_lock = threading.Lock()
         self._reset_telemetry()
 
     def _reset_telemetry(self) -> None:
@@ -562,11 +566,55 @@ class VehicleLink:
         then switch to offboard.
         """
         await self.send(initial)
-        await self._do("start offboard", lambda: self._offboard.start())
+        await self._offboard_command("start offboard", lambda offboard: offboard.start())
 
     async def stop_offboard(self) -> None:
         """Leave offboard (PX4 goes to Hold, ArduCopter to BRAKE)."""
-        await self._do("stop offboard", lambda: self._offboard.stop())
+        await self._offboard_command("stop offboard", lambda offboard: offboard.stop())
+
+    async def _offboard_command(self, what: str, call: Callable[[Any], Any]) -> None:
+        """A blocking start/stop of MAVSDK's offboard plugin on an executor thread, counted until
+        that thread returns (a timeout here does not end it), so ``release_offboard`` never
+        destroys the plugin under it."""
+        self._require()
+        plugin = self._offboard._plugin
+        with self._offboard_calls_lock:
+            self._offboard_calls += 1
+
+        def blocking() -> Any:
+            try:
+                return call(plugin)
+            finally:
+                with self._offboard_calls_lock:
+                    self._offboard_calls -= 1
+
+        loop = asyncio.get_running_loop()
+        await self._do(what, lambda: loop.run_in_executor(None, blocking))
+
+    def release_offboard(self) -> bool:
+        """Stop MAVSDK's own 20 Hz re-sending of the last setpoint without commanding any mode.
+
+        For a release (link lost, autopilot rebooted, the pilot or the autopilot left offboard):
+        the autopilot keeps the mode it chose, which ``stop_offboard`` (a Hold command) would
+        override. MAVSDK has no call for this, but destroying its offboard plugin ends the resend,
+        so the link swaps in a fresh plugin: a sub-millisecond call that waits for nothing on the
+        network. Returns False (and changes nothing) while a start/stop offboard is in flight
+        (MAVSDK is inside that plugin): call again once it has returned.
+        """
+        if self._system is None or self._offboard is None:
+            return True
+        if self._offboard_calls:
+            return False
+        from mavsdk.asyncio.plugins.offboard import OffboardAsync
+
+        old, self._offboard = self._offboard, OffboardAsync(self._system)
+        plugin = getattr(old, "_plugin", None)
+        if plugin is not None and hasattr(plugin, "destroy"):
+            try:
+                plugin.destroy()
+            except Exception as exc:
+                raise _wrap(exc, "release offboard") from exc
+        return True
 
     async def offboard_active(self) -> bool:
         """Whether MAVSDK believes offboard is active."""

@@ -193,16 +193,19 @@ async def test_12_broken_configs_exit_2_before_anything_connects():
     assert d["files"] == 4 and d["failures"] == [] and d["packets_to_autopilot"] == 0
 
 
-async def test_7_autopilot_reboot_detected_back_to_connected_daemon_sends_nothing_after():
-    """The daemon itself stops sending at detection and nothing it leaves behind is honoured.
+async def test_7_autopilot_reboot_detected_back_to_connected_nothing_reaches_the_rebooted_mock():
+    """Neither the daemon nor MAVSDK's own resend of the last offboard setpoint reaches the
+    rebooted autopilot: on the release the daemon ends MAVSDK's stream too.
 
-    (MAVSDK may still repeat its last offboard setpoint for a while after the release; the
-    rebooted autopilot, disarmed in Hold, ignores them. The benchmark reports that count.)
+    ``setpoints_after_detection`` counts, from the mock's setpoint record, what arrived later than
+    0.1 s (packets in flight) after the daemon left offboard.
     """
     r = await faults.autopilot_reboot()
     d = r["details"]
     assert d["boot_count"] >= 2
     assert r["detect_ms"] is not None and r["recover_ms"] is not None  # released, then CONNECTED
+    assert "setpoint_stream_released" in d["events"]
+    assert d["setpoints_after_detection"] == 0  # the mock's record: nothing after the grace
     assert d["daemon_rows_sending_after"] == 0
-    assert d["late_honoured"] == 0
     assert d["mock_mode_after"] != "OFFBOARD"
+    assert r["passed"]
