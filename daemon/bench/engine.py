@@ -20,6 +20,8 @@ import sys
 import time
 from typing import Any
 
+from daemon.bench import print_result
+
 TARGET_SELECT_P99_US = 50.0
 TARGET_OBSERVE_P99_US = {1: 3000.0, 3: 8000.0}
 TARGET_RSS_GROWTH_MB = 2.0
@@ -226,8 +228,5 @@ def run(args: argparse.Namespace) -> int:
         f"p50/p99 {observe_us['p50']}/{observe_us['p99']} us, rss growth {rss_growth:.2f} MB",
         file=sys.stderr,
     )
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(json.dumps(result, indent=2))
+    print_result(result, compact=args.json)
     return 0

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import math
 import os
 import platform
@@ -26,6 +25,8 @@ import socket
 import sys
 import time
 from typing import Any
+
+from daemon.bench import print_result
 
 TARGET_P99_MS = 5.0
 TARGET_DELIVERED = 0.999
@@ -267,8 +268,5 @@ def run(args: argparse.Namespace) -> int:
         f"mock CPU {result['mock_cpu_fraction']:.1%} of a core",
         file=sys.stderr,
     )
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(json.dumps(result, indent=2))
+    print_result(result, compact=args.json)
     return 0

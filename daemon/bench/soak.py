@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import platform
@@ -28,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from daemon.bench import print_result
 
 TARGET_RSS_GROWTH_MB_PER_HOUR = 5.0
 #: A "flat" miss rate: the late half may exceed the early half by at most this (per 10 000 ticks)
@@ -641,10 +642,7 @@ def run(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         print(f"teleopd bench soak: {exc}", file=sys.stderr)
         return 1
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(json.dumps(result, indent=2))
+    print_result(result, compact=args.json)
     t = result["targets"]
     print(
         f"soak: {result['sim_seconds']:.0f} s simulated in {result['wall_s']:.0f} s; rss growth "
