@@ -142,8 +142,6 @@ class VehicleLink:
         self._system = None
         self._connection_handle = None
         self._tasks: list[asyncio.Task] = []
-        self._blocking_calls: set[asyncio.Future] = set()  # MAVSDK C calls still in flight
-        self._blocking_call_grace_s = 10.0
         self.autopilot = "unknown"
         self.link_events: list[tuple[float, str]] = []
         self.rate_request_failures: list[str] = []
@@ -246,9 +244,6 @@ class VehicleLink:
         for task in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
-        if self._blocking_calls:
-            # bounded: MAVSDK's own command timeout ends these calls well within this
-            await asyncio.wait(set(self._blocking_calls), timeout=self._blocking_call_grace_s)
         for name in ("_telemetry", "_action", "_offboard", "_direct"):
             plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
@@ -279,14 +274,8 @@ class VehicleLink:
             ("home", t.set_rate_home, 1.0),
         )
         for name, setter, rate in requests:
-            # MAVSDK's blocking C call goes on in its executor thread after a timeout here; keep
-            # its future so close() can let it return before MAVSDK is destroyed under it (a call
-            # still inside a destroyed MAVSDK never returns and hangs the loop's executor).
-            call = asyncio.ensure_future(setter(rate))
-            self._blocking_calls.add(call)
-            call.add_done_callback(self._blocking_calls.discard)
             try:
-                await asyncio.wait_for(asyncio.shield(call), self.config.command_timeout_s)
+                await asyncio.wait_for(setter(rate), self.config.command_timeout_s)
             except (
                 Exception
             ) as exc:  # a refused stream degrades telemetry, it does not stop the link
