@@ -69,7 +69,9 @@ def _rss_mb() -> float:
         return 0.0
 
 
-def _pilot_signal(n_ticks: int, rate_hz: float, seed: int, dims: int):
+def pilot_signal(n_ticks: int, rate_hz: float, seed: int, dims: int) -> Any:
+    """The benchmark's synthetic stick, (n_ticks, 3) in stick units: smooth yaw plus noise
+    (and varying speed and climb for ``dims`` 3); deterministic given ``seed``."""
     import numpy as np
 
     rng = np.random.default_rng(seed + 1)
@@ -120,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     engine = IntentEngine(cfg, seed=args.seed)
-    raws = _pilot_signal(args.warmup + args.ticks, cfg.rate_hz, args.seed, args.dims)
+    raws = pilot_signal(args.warmup + args.ticks, cfg.rate_hz, args.seed, args.dims)
     print(
         f"bench engine: N={cfg.n_primitives} k={cfg.queue_length} m={cfg.window} "
         f"dims={args.dims}, {args.warmup} warm-up + {args.ticks} timed ticks",

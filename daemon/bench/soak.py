@@ -11,14 +11,18 @@ out: they cannot run on a simulated clock (the fault scenarios cover them in rea
 Measured: RSS over time (growth, and its slope per simulated hour after warm-up), deadline
 misses per 10 000 ticks in consecutive buckets (the inference compute time is real, so a
 learner that slows down shows up) and their trend, the flight log's size on disk against
-its rotation bound, and whether every tick's record was written (none lost). Prints one
-JSON object on stdout; progress on stderr. ``soak(...)`` is the same run as a function.
+its rotation bound, and whether every tick's record was written (none lost). Per bucket
+(``buckets``, see ``daemon.bench.soak_buckets``) also the learner's workload (front-model
+receptive fields), the ASSIST share, and the box's load measured by a fixed reference workload,
+so that a trend can be told apart as the soak's own or the machine's. Prints one JSON object
+on stdout; progress on stderr. ``soak(...)`` is the same run as a function.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import os
 import platform
@@ -29,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from daemon.bench import print_result
+from daemon.bench.soak_buckets import BucketMeter, ReferenceProbe
 
 TARGET_RSS_GROWTH_MB_PER_HOUR = 5.0
 #: A "flat" miss rate: the late half may exceed the early half by at most this (per 10 000 ticks)
@@ -104,11 +109,18 @@ class Histogram:
         return self.BINS * self.BIN_US
 
 
-def _percentile(values: list[float], q: float) -> float:
-    if not values:
-        return 0.0
-    s = sorted(values)
-    return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]
+def _trends(buckets: list[dict[str, Any]]) -> dict[str, float]:
+    """Least-squares slope per bucket of the figures that tell a leak from load or workload."""
+    xs = list(range(len(buckets)))
+    series = {
+        "infer_cpu_p50_us": [b["infer_cpu_us"]["p50"] for b in buckets],
+        "probe_cpu_us": [b["probe_cpu_us"] for b in buckets],
+        "infer_cpu_p50_over_probe": [b["infer_cpu_p50_over_probe"] or 0.0 for b in buckets],
+        "front_rfs_mean": [b["front_rfs_mean"] for b in buckets],
+        "tick_p50_us": [b["tick_us"]["p50"] for b in buckets],
+        "gc_tracked_objects": [float(b["gc_tracked_objects"]) for b in buckets],
+    }
+    return {name: round(_slope(xs, ys), 4) for name, ys in series.items()}
 
 
 class SimulatedVehicle:
@@ -322,12 +334,13 @@ def soak(
     log_max_files: int = 4,
     seed: int = 0,
     progress: bool = True,
+    probe: bool = True,
 ) -> dict[str, Any]:
     """Fly ``sim_seconds`` on a simulated clock; return the measurements (the benchmark's JSON)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
     from daemon.control import PreparedTracker, control_step
     from daemon.flightlog import ENGINE_PREFIX, FlightLog, read_flight_log
-    from daemon.statemachine import Event, StateMachine
+    from daemon.statemachine import Event, State, StateMachine
     from daemon.worker import InferenceWorker
     from intent.selector import Selector
 
@@ -362,23 +375,18 @@ def soak(
 
         from intent.engine import IntentEngine
 
-        probe = IntentEngine(cfg.engine, seed=seed)
+        cold = IntentEngine(cfg.engine, seed=seed)
         centred = np.zeros(3)
-        flat = probe.observe_and_prepare(centred, probe.select(centred)).as_flat_dict()
+        flat = cold.observe_and_prepare(centred, cold.select(centred)).as_flat_dict()
         extra = [ENGINE_PREFIX + k for k in flat]
-        del probe
+        del cold
         flightlog = FlightLog(log_cfg, extra_columns=extra, stamp="soak")
 
         rss_t, rss_mb = [], []
-        bucket_misses: list[int] = []
-        bucket_infer_p50: list[float] = []
         infer_hist, tick_hist = Histogram(), Histogram()
-        bucket_infer: list[float] = []  # cleared every bucket
-        misses = misses_in_bucket = cpu_misses_in_bucket = 0
+        misses = 0
         cpu_hist = Histogram()
-        bucket_cpu: list[float] = []
-        bucket_cpu_misses: list[int] = []
-        bucket_cpu_p50: list[float] = []
+        meter = BucketMeter(deadline_s * 1e6, ReferenceProbe(cfg.engine, seed) if probe else None)
         bad_setpoints = sent = offboard_ticks = 0
         alt_min, alt_max = math.inf, -math.inf
         submitted_previous = False
@@ -395,7 +403,7 @@ def soak(
                 tracker.offer(answer)
                 last_infer_us = answer.compute_us
                 infer_hist.add(answer.compute_us)
-                bucket_infer.append(answer.compute_us)
+                meter.answer(answer.compute_us, answer.record)
             state = vehicle.state()
             stick = pilot.stick(t, vehicle.altitude_m)
             if not engaged:
@@ -408,7 +416,6 @@ def soak(
                 else (None, False)
             )
             misses += miss
-            misses_in_bucket += miss
             out = control_step(mode, stick, prepared, state, selector, cfg.setpoints)
             if out.setpoint is not None:
                 bad_setpoints += not _in_envelope(out.setpoint, cfg.setpoints)
@@ -423,11 +430,14 @@ def soak(
                 tick, out.raw, out.selection, time.monotonic()
             )
             cpu_us = (time.thread_time() - cpu0) * 1e6
-            cpu_hist.add(cpu_us)
-            bucket_cpu.append(cpu_us)
-            cpu_misses_in_bucket += cpu_us > deadline_s * 1e6
+            if submitted_previous:
+                cpu_hist.add(cpu_us)
+                meter.inference(cpu_us)
             tick_compute_us = (time.perf_counter() - start) * 1e6
             tick_hist.add(tick_compute_us)
+            meter.tick(
+                miss, mode.state == State.OFFBOARD_ASSIST, submitted_previous, tick_compute_us
+            )
             sp = out.setpoint
             row = {
                 "t_s": t,
@@ -479,17 +489,13 @@ def soak(
             flightlog.append(row)
             offboard_ticks += vehicle.flight_mode == "OFFBOARD"
             alt_min, alt_max = min(alt_min, vehicle.altitude_m), max(alt_max, vehicle.altitude_m)
-            if (tick + 1) % bucket == 0:
-                bucket_misses.append(misses_in_bucket)
-                bucket_infer_p50.append(_percentile(bucket_infer, 0.5))
-                bucket_infer = []
-                misses_in_bucket = 0
-                bucket_cpu_misses.append(cpu_misses_in_bucket)
-                bucket_cpu_p50.append(_percentile(bucket_cpu, 0.5))
-                cpu_misses_in_bucket, bucket_cpu = 0, []
             if tick % 500 == 0:
                 rss_t.append(t - t0)
                 rss_mb.append(_rss_mb())
+            if (tick + 1) % bucket == 0:
+                row = meter.close(t - t0, _rss_mb(), flightlog.part)
+                if progress:
+                    print(f"soak bucket: {json.dumps(row)}", file=sys.stderr)
             if progress and tick % 5000 == 0 and tick:
                 print(
                     f"soak: {t - t0:7.0f} s simulated, {time.perf_counter() - wall0:6.0f} s wall, "
@@ -518,14 +524,15 @@ def soak(
         lost = n_ticks - flightlog.rows_written
         warm = [i for i, x in enumerate(rss_t) if x >= min(WARMUP_S, 0.25 * sim_seconds)]
         slope_mb_s = _slope([rss_t[i] for i in warm], [rss_mb[i] for i in warm])
-        rates = [1e4 * m / bucket for m in bucket_misses]
+        buckets = meter.buckets
+        rates = [b["misses_per_10k"] for b in buckets]
         half = len(rates) // 2
         early = sum(rates[:half]) / half if half else 0.0
         late = sum(rates[half:]) / (len(rates) - half) if len(rates) > half else 0.0
         flat = late <= 1.5 * early + FLAT_SLACK_PER_10K
         # The same judgement on the inference's CPU time (thread time), which the box's load
         # does not inflate: does the learner itself get slower over the hour?
-        cpu_rates = [1e4 * m / bucket for m in bucket_cpu_misses]
+        cpu_rates = [b["cpu_over_deadline_per_10k"] for b in buckets]
         ch = len(cpu_rates) // 2
         c_early = sum(cpu_rates[:ch]) / ch if ch else 0.0
         c_late = sum(cpu_rates[ch:]) / (len(cpu_rates) - ch) if len(cpu_rates) > ch else 0.0
@@ -559,15 +566,17 @@ def soak(
             "inference_us": {
                 "p50": infer_hist.percentile(0.5),
                 "p99": infer_hist.percentile(0.99),
-                "p50_per_bucket": [round(x, 1) for x in bucket_infer_p50],
+                "p50_per_bucket": [b["infer_wall_us"]["p50"] for b in buckets],
             },
             "inference_cpu_us": {
                 "p50": cpu_hist.percentile(0.5),
                 "p99": cpu_hist.percentile(0.99),
-                "p50_per_bucket": [round(x, 1) for x in bucket_cpu_p50],
-                "over_deadline_per_10k_ticks": [round(r, 1) for r in cpu_rates],
+                "p50_per_bucket": [b["infer_cpu_us"]["p50"] for b in buckets],
+                "over_deadline_per_10k_ticks": cpu_rates,
                 "flat": cpu_flat,
             },
+            "buckets": buckets,
+            "trends_per_bucket": _trends(buckets),
             "tick_us": {
                 "p50": tick_hist.percentile(0.5),
                 "p99": tick_hist.percentile(0.99),

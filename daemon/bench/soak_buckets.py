@@ -1,0 +1,157 @@
+"""Per-bucket figures of the soak: what each stretch of simulated time cost, and why.
+
+A bucket is a run of consecutive ticks. For each one the soak reports deadline misses, the
+inference's wall and CPU percentiles, the front model's receptive-field count (the learner's
+workload), the state machine's share of ASSIST ticks, and three views of the machine: the
+1-minute load, the share of CPU time the hypervisor stole, and a fixed reference workload
+(``ReferenceProbe``: the same engine ticks on the same inputs every bucket) whose CPU time
+changes only when the box does. Inference CPU divided by the probe's is then the load-free
+cost of the soak's own work; a trend there is the soak's (a leak or a workload change), a trend
+only in the raw figures is the box's.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import time
+from typing import Any
+
+PROBE_WARMUP_TICKS = 20
+PROBE_TIMED_TICKS = 30
+
+
+def percentile(values: list[float], q: float) -> float:
+    """The q-quantile of ``values`` by nearest rank (0 when empty)."""
+    if not values:
+        return 0.0
+    s = sorted(values)
+    return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]
+
+
+def cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs since boot from /proc/stat ((0, 0) where unreadable)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    steal = fields[7] if len(fields) > 7 else 0
+    return steal, sum(fields[:8])
+
+
+class ReferenceProbe:
+    """A fixed engine workload (fresh engine, same seed, same synthetic inputs) timed in CPU.
+
+    Its cost depends only on the machine, so its drift over the soak measures the box's load.
+    """
+
+    def __init__(self, engine_config: Any, seed: int) -> None:
+        import numpy as np
+
+        from daemon.bench.engine import pilot_signal
+
+        self.config = engine_config
+        self.seed = seed
+        n = PROBE_WARMUP_TICKS + PROBE_TIMED_TICKS
+        self.raws = [np.array(u) for u in pilot_signal(n, engine_config.rate_hz, seed, 1)]
+
+    def cpu_us(self) -> float:
+        """Median thread-CPU microseconds of one ``observe_and_prepare`` of the fixed workload."""
+        from intent.engine import IntentEngine
+
+        engine = IntentEngine(self.config, seed=self.seed)
+        times = []
+        for i, u in enumerate(self.raws):
+            sel = engine.select(u)
+            c0 = time.thread_time()
+            engine.observe_and_prepare(u, sel)
+            if i >= PROBE_WARMUP_TICKS:
+                times.append((time.thread_time() - c0) * 1e6)
+        return percentile(times, 0.5)
+
+
+class BucketMeter:
+    """Accumulates one bucket's ticks; ``close`` returns its figures and starts the next."""
+
+    def __init__(self, deadline_us: float, probe: ReferenceProbe | None) -> None:
+        self.deadline_us = deadline_us
+        self.probe = probe
+        self.buckets: list[dict[str, Any]] = []
+        self._start()
+
+    def _start(self) -> None:
+        self.ticks = self.misses = self.assist = self.submitted = 0
+        self.infer_wall_us: list[float] = []
+        self.infer_cpu_us: list[float] = []
+        self.tick_us: list[float] = []
+        self.front_rfs: list[int] = []
+        self.trusted: list[float] = []
+        self._wall0 = time.perf_counter()
+        self._jiffies0 = cpu_jiffies()
+        self._gc0 = sum(s["collections"] for s in gc.get_stats())
+
+    def tick(self, miss: bool, assist: bool, submitted: bool, tick_us: float) -> None:
+        """Count one control tick."""
+        self.ticks += 1
+        self.misses += bool(miss)
+        self.assist += bool(assist)
+        self.submitted += bool(submitted)
+        self.tick_us.append(tick_us)
+
+    def inference(self, cpu_us: float) -> None:
+        """Count the CPU time of one submitted inference job."""
+        self.infer_cpu_us.append(cpu_us)
+
+    def answer(self, wall_us: float, record: Any) -> None:
+        """Count one worker answer: its wall compute time and its record's model figures."""
+        self.infer_wall_us.append(wall_us)
+        if record is not None:
+            self.front_rfs.append(int(record.front_n_rfs.sum()))
+            self.trusted.append(float(record.trusted_fraction.max()))
+
+    def close(self, sim_end_s: float, rss_mb: float, log_part: int) -> dict[str, Any]:
+        """Finish the bucket: its figures (also appended to ``buckets``)."""
+        steal0, total0 = self._jiffies0
+        steal1, total1 = cpu_jiffies()
+        n = max(1, self.ticks)
+        cpu = self.infer_cpu_us
+        cpu_p50 = percentile(cpu, 0.5)
+        probe_us = self.probe.cpu_us() if self.probe is not None else 0.0
+        rfs = self.front_rfs
+        row = {
+            "end_sim_s": round(sim_end_s, 1),
+            "ticks": self.ticks,
+            "misses_per_10k": round(1e4 * self.misses / n, 1),
+            "cpu_over_deadline_per_10k": round(1e4 * sum(c > self.deadline_us for c in cpu) / n, 1),
+            "assist_share": round(self.assist / n, 4),
+            "submitted_share": round(self.submitted / n, 4),
+            "infer_wall_us": {
+                "p50": round(percentile(self.infer_wall_us, 0.5), 1),
+                "p99": round(percentile(self.infer_wall_us, 0.99), 1),
+            },
+            "infer_cpu_us": {"p50": round(cpu_p50, 1), "p99": round(percentile(cpu, 0.99), 1)},
+            "tick_us": {
+                "p50": round(percentile(self.tick_us, 0.5), 1),
+                "p99": round(percentile(self.tick_us, 0.99), 1),
+            },
+            "front_rfs_mean": round(sum(rfs) / len(rfs), 2) if rfs else 0.0,
+            "front_rfs_max": max(rfs) if rfs else 0,
+            "trusted_fraction_mean": (
+                round(sum(self.trusted) / len(self.trusted), 4) if self.trusted else 0.0
+            ),
+            "probe_cpu_us": round(probe_us, 1),
+            "infer_cpu_p50_over_probe": round(cpu_p50 / probe_us, 3) if probe_us > 0 else None,
+            "wall_s": round(time.perf_counter() - self._wall0, 2),
+            "load_1min": round(os.getloadavg()[0], 2),
+            "steal_share": round((steal1 - steal0) / (total1 - total0), 4)
+            if total1 > total0
+            else 0.0,
+            "rss_mb": round(rss_mb, 2),
+            "gc_collections": sum(s["collections"] for s in gc.get_stats()) - self._gc0,
+            "gc_tracked_objects": len(gc.get_objects()),
+            "log_part": log_part,
+        }
+        self.buckets.append(row)
+        self._start()
+        return row
