@@ -152,6 +152,11 @@ class IntentEngine:
         return self._tick
 
     @property
+    def reward_models(self) -> tuple[RewardModel, ...]:
+        """The reward model of each adapted dimension (for inspection; the engine owns them)."""
+        return tuple(self._rewards)
+
+    @property
     def prepared(self) -> PreparedSet:
         """The available set for the next ``select``."""
         return self._prepared

@@ -13,6 +13,13 @@ k, H and the queue's receptive-field cap, whatever the flight's length.
 ``Coverage`` reports what fraction of the dense candidates the front model
 covers with a trustworthy field carrying error statistics (design section 4
 warns this can silently be zero) and the spread of its confidence.
+
+With ``beta = 0`` (the prior-only engine) the belief ignores the likelihood, so the model
+does not learn or predict at all: ``step`` only advances the generator as the training
+draw would (the selections stay those of a learning model with a likelihood weight of
+zero) and returns the cold prediction (no trusted candidate, zero mean and confidence, no
+receptive field). The queue stays empty, ``n_labelled`` stays 0 and ``state_dict`` holds
+the empty queue and buffers.
 """
 
 from __future__ import annotations
@@ -88,6 +95,13 @@ class RewardModel:
         self._raw: deque[float] = deque(maxlen=cfg.label_delay)
         self._pending: deque[tuple[WindowSummary, np.ndarray]] = deque()
         self.n_labelled = 0
+        #: False for beta = 0: the likelihood is unused, so nothing is learned or predicted
+        self.learning = cfg.beta > 0.0
+        n = dense.shape[0]
+        cold = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool))
+        for a in cold:
+            a.setflags(write=False)
+        self._cold = RewardPrediction(*cold, Coverage(0.0, 0.0, 0.0, 0))
 
     def reset(self) -> None:
         """Forget everything learned: empty queue and buffers."""
@@ -116,6 +130,9 @@ class RewardModel:
         the window including this tick's selection.
         """
         cfg = self.cfg
+        if not self.learning:
+            stratified_indices(rng, self.dense.shape[0], cfg.train_samples - 1)  # same stream
+            return self._cold
         self._raw.append(raw_value)
         if len(self._pending) == cfg.label_delay:
             old_summary, drawn = self._pending.popleft()
