@@ -56,6 +56,7 @@ _LINK_RANGES: dict[str, Range] = {
     "command_timeout_s": Range(0.5, 120.0),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
+_DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
 _ARDUPILOT_GUIDED = 4
 _ARDUPILOT_NOT_ARMABLE = ("LAND", "HOLD", "RETURN_TO_LAUNCH")  # MAVSDK's names for LAND, BRAKE, RTL
 _URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
@@ -153,6 +154,8 @@ class VehicleLink:
         self._system_id = -1
         self._offboard_calls = 0  # start/stop offboard commands in flight (see release_offboard)
         self._offboard_calls_lock = threading.Lock()
+        self._calls_in_flight = 0  # blocking MAVSDK calls still inside the C library
+        self._calls_idle = threading.Condition()
         self._reset_telemetry()
 
     def _reset_telemetry(self) -> None:
@@ -244,16 +247,73 @@ class VehicleLink:
         for task in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
+        plugins = []
         for name in ("_telemetry", "_action", "_offboard", "_direct"):
             plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
-                with contextlib.suppress(Exception):
-                    plugin.destroy()
-        if self._mavsdk is not None:
-            mavsdk, self._mavsdk = self._mavsdk, None
-            mavsdk.destroy()
+                plugins.append(plugin)
+        mavsdk, self._mavsdk = self._mavsdk, None
         self._system = None
         self._connected = False
+
+        def destroy() -> None:
+            for plugin in plugins:
+                with contextlib.suppress(Exception):
+                    plugin.destroy()
+            if mavsdk is not None:
+                mavsdk.destroy()
+
+        with self._calls_idle:
+            busy = self._calls_in_flight > 0
+        if busy:
+            # A blocking call inside MAVSDK returns once MAVSDK's own timeout ends it, but never if
+            # MAVSDK is destroyed under it: destroy it from a daemon thread once they are back.
+            threading.Thread(
+                target=self._destroy_when_idle, args=(destroy,), name="mavsdk-reaper", daemon=True
+            ).start()
+        else:
+            destroy()
+
+    def _destroy_when_idle(self, destroy: Callable[[], None]) -> None:
+        with self._calls_idle:
+            self._calls_idle.wait_for(lambda: self._calls_in_flight == 0, _DESTROY_GRACE_S)
+        destroy()
+
+    async def _call_blocking(self, fn: Callable[[], Any]) -> Any:
+        """Run a blocking MAVSDK call on its own daemon thread and await its answer.
+
+        Cancelling the wait (a timeout) leaves the call running inside MAVSDK; it is counted until
+        it returns so ``close`` never destroys MAVSDK under it, and as a daemon thread it never
+        holds up the event loop's shutdown (the default executor's threads would).
+        """
+        loop = asyncio.get_running_loop()
+        answer = loop.create_future()
+
+        def deliver(result: Any, exc: BaseException | None) -> None:
+            if answer.done():
+                return
+            if exc is None:
+                answer.set_result(result)
+            else:
+                answer.set_exception(exc)
+
+        def run() -> None:
+            result, exc = None, None
+            try:
+                result = fn()
+            except Exception as caught:
+                exc = caught
+            finally:
+                with self._calls_idle:
+                    self._calls_in_flight -= 1
+                    self._calls_idle.notify_all()
+            with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                loop.call_soon_threadsafe(deliver, result, exc)
+
+        with self._calls_idle:
+            self._calls_in_flight += 1
+        threading.Thread(target=run, name="mavsdk-call", daemon=True).start()
+        return await answer
 
     # ------------------------------------------------------------------ telemetry
     async def _request_rates(self) -> None:
@@ -262,7 +322,7 @@ class VehicleLink:
         """
         self._last_rate_request_s = self._clock()
         fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
-        t = self._telemetry
+        t = self._telemetry._plugin  # MAVSDK's blocking calls, run by _call_blocking
         requests = (
             ("attitude_euler", t.set_rate_attitude_euler, fast),
             ("attitude_quaternion", t.set_rate_attitude_quaternion, fast),
@@ -275,7 +335,10 @@ class VehicleLink:
         )
         for name, setter, rate in requests:
             try:
-                await asyncio.wait_for(setter(rate), self.config.command_timeout_s)
+                await asyncio.wait_for(
+                    self._call_blocking(lambda setter=setter, rate=rate: setter(rate)),
+                    self.config.command_timeout_s,
+                )
             except (
                 Exception
             ) as exc:  # a refused stream degrades telemetry, it does not stop the link
@@ -516,10 +579,11 @@ class VehicleLink:
         if self._system is None:
             raise VehicleError("not connected: call connect() first")
 
-    async def _do(self, what: str, call) -> None:
+    async def _do(self, what: str, call: Callable[[], Any]) -> Any:
+        """Run the blocking MAVSDK call ``call`` within command_timeout_s; VehicleError if not."""
         self._require()
         try:
-            await asyncio.wait_for(call(), self.config.command_timeout_s)
+            return await asyncio.wait_for(self._call_blocking(call), self.config.command_timeout_s)
         except TimeoutError as exc:
             raise VehicleError(
                 f"{what} failed: no answer in {self.config.command_timeout_s:g} s"
@@ -550,10 +614,7 @@ class VehicleLink:
         """
         rate = self._attitude_rate(setpoint)
         self._require()
-        sync_plugin = getattr(self._offboard, "_plugin", None)
-        if sync_plugin is None:
-            await self._do("send setpoint", lambda: self._offboard.set_attitude_rate(rate))
-            return
+        sync_plugin = self._offboard._plugin
         # The C call only queues one MAVLink message (and releases the GIL), so it runs right
         # here: an executor hop would wait for the GIL behind telemetry callbacks (5 ms tails).
         try:
@@ -573,7 +634,7 @@ class VehicleLink:
         await self._offboard_command("stop offboard", lambda offboard: offboard.stop())
 
     async def _offboard_command(self, what: str, call: Callable[[Any], Any]) -> None:
-        """A blocking start/stop of MAVSDK's offboard plugin on an executor thread, counted until
+        """A blocking start/stop of MAVSDK's offboard plugin on its own thread, counted until
         that thread returns (a timeout here does not end it), so ``release_offboard`` never
         destroys the plugin under it."""
         self._require()
@@ -588,8 +649,7 @@ class VehicleLink:
                 with self._offboard_calls_lock:
                     self._offboard_calls -= 1
 
-        loop = asyncio.get_running_loop()
-        await self._do(what, lambda: loop.run_in_executor(None, blocking))
+        await self._do(what, blocking)
 
     def release_offboard(self) -> bool:
         """Stop MAVSDK's own 20 Hz re-sending of the last setpoint without commanding any mode.
@@ -633,7 +693,7 @@ class VehicleLink:
         if self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE:
             await self._ardupilot_set_mode(_ARDUPILOT_GUIDED)
             await self.wait_for(lambda t: t.flight_mode == "OFFBOARD", 3.0, "GUIDED before arming")
-        await self._do("arm", lambda: self._action.arm())
+        await self._do("arm", lambda: self._action._plugin.arm())
 
     async def _ardupilot_set_mode(self, custom_mode: int) -> None:
         """DO_SET_MODE with an ArduCopter custom mode, through MAVSDK's MAVLink-direct plugin."""
@@ -655,13 +715,8 @@ class VehicleLink:
             "param7": 0.0,
         }
         msg = MavlinkMessage("COMMAND_LONG", 0, 0, fields["target_system"], 1, json.dumps(fields))
-        holder: list = []
-
-        async def call() -> None:
-            holder.append(await self._direct.send_command(msg))
-
-        await self._do("set mode", call)
-        ack = json.loads(holder[0].fields_json or "{}") if holder and holder[0] is not None else {}
+        reply = await self._do("set mode", lambda: self._direct._plugin.send_command(msg))
+        ack = json.loads(reply.fields_json or "{}") if reply is not None else {}
         if ack.get("result") != 0:
             raise VehicleError(
                 f"set mode {custom_mode} failed: MAV_RESULT {ack.get('result', 'none')}"
@@ -669,7 +724,7 @@ class VehicleLink:
 
     async def disarm(self) -> None:
         """Disarm the motors (refused in the air)."""
-        await self._do("disarm", lambda: self._action.disarm())
+        await self._do("disarm", lambda: self._action._plugin.disarm())
 
     async def takeoff(self, altitude_m: float | None = None) -> None:
         """Take off to altitude_m above home (or the autopilot's default)."""
@@ -679,17 +734,18 @@ class VehicleLink:
                     f"altitude_m={altitude_m!r} is not allowed: expected a number in [0.5, 500]"
                 )
             await self._do(
-                "set takeoff altitude", lambda: self._action.set_takeoff_altitude(float(altitude_m))
+                "set takeoff altitude",
+                lambda: self._action._plugin.set_takeoff_altitude(float(altitude_m)),
             )
-        await self._do("takeoff", lambda: self._action.takeoff())
+        await self._do("takeoff", lambda: self._action._plugin.takeoff())
 
     async def land(self) -> None:
         """Land where the vehicle is."""
-        await self._do("land", lambda: self._action.land())
+        await self._do("land", lambda: self._action._plugin.land())
 
     async def hold(self) -> None:
         """Stop and hold position (PX4 Hold, ArduCopter BRAKE)."""
-        await self._do("hold", lambda: self._action.hold())
+        await self._do("hold", lambda: self._action._plugin.hold())
 
     async def set_param_int(self, name: str, value: int) -> None:
         """Set an integer autopilot parameter (e.g. ArduCopter GUID_OPTIONS)."""
@@ -697,7 +753,7 @@ class VehicleLink:
 
         self._require()
         param = ParamAsync(self._system)
-        await self._do(f"set {name}", lambda: param.set_param_int(name, int(value)))
+        await self._do(f"set {name}", lambda: param._plugin.set_param_int(name, int(value)))
 
     async def set_param_float(self, name: str, value: float) -> None:
         """Set a float autopilot parameter."""
@@ -705,4 +761,4 @@ class VehicleLink:
 
         self._require()
         param = ParamAsync(self._system)
-        await self._do(f"set {name}", lambda: param.set_param_float(name, float(value)))
+        await self._do(f"set {name}", lambda: param._plugin.set_param_float(name, float(value)))

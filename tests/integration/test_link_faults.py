@@ -9,7 +9,8 @@ import time
 
 import pytest
 
-from tests.support.mock_autopilot import connected_link, running_mock
+from tests.support.mock_autopilot import connected_link, link_config, running_mock
+from vehicle.link import VehicleError, VehicleLink
 from vehicle.state import RateSetpoint
 
 pytestmark = pytest.mark.integration
@@ -74,3 +75,27 @@ async def test_ardupilot_reboot_link_recovers_and_asks_for_telemetry_again() -> 
             assert mock.core.intervals_s.get(30) == pytest.approx(
                 1.0 / link.config.telemetry_rate_hz
             )
+
+
+async def test_close_during_an_unanswered_command_leaves_mavsdk_alive_until_it_returns() -> None:
+    """A command that timed out on our side is still inside MAVSDK's blocking C call. close()
+    must not wait for it, must not hold up the event loop's executor, and must not destroy
+    MAVSDK under it (the call would then never return): MAVSDK goes once the call is back."""
+    with running_mock("px4") as mock:
+        link = VehicleLink(link_config(mock, command_timeout_s=0.5))
+        await link.connect()
+        await link.wait_healthy(timeout_s=15.0)
+        mavsdk = link._mavsdk._mavsdk  # the native instance; its _handle is None once destroyed
+        mock.freeze(5.0)  # nothing answers the command
+        with pytest.raises(VehicleError, match="no answer"):
+            await link.hold()
+        assert link._calls_in_flight == 1  # still inside MAVSDK, waiting for its own timeout
+        await link.close()
+        assert link._calls_in_flight == 1  # close() returned without waiting for the call
+        assert mavsdk._handle is not None  # and did not destroy MAVSDK under it
+        await asyncio.wait_for(asyncio.get_running_loop().shutdown_default_executor(), 5.0)
+        deadline = time.monotonic() + 20.0
+        while mavsdk._handle is not None and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
+        assert link._calls_in_flight == 0  # MAVSDK's timeout ended the call...
+        assert mavsdk._handle is None  # ...and then the reaper destroyed MAVSDK

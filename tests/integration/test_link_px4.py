@@ -61,7 +61,7 @@ async def test_offboard_refused_without_setpoints_and_by_fault() -> None:
             await fly_to_hover(link, mock, altitude_m=2.0)
             # MAVSDK itself refuses to start without a setpoint
             with pytest.raises(VehicleError, match="start offboard"):
-                await link._do("start offboard", link._offboard.start)
+                await link._do("start offboard", link._offboard._plugin.start)
             # the autopilot refuses: no recent setpoint stream (refuse_offboard fault)
             mock.set_refuse_offboard(True)
             with pytest.raises(VehicleError, match="start offboard failed"):
