@@ -255,12 +255,14 @@ def _dot_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _sum_last(a * b)
 
 
-def _max_abs_last(x: np.ndarray) -> np.ndarray:
-    """Largest magnitude over a short last axis (unrolled: numpy's axis reduction is slower here)."""
-    x = np.abs(x)
-    out = x[..., 0].copy()
-    for i in range(1, x.shape[-1]):
-        np.maximum(out, x[..., i], out=out)
+def _sum_rows(x: np.ndarray) -> np.ndarray:
+    """Sum over a short first axis, first row to last as the reference's loops do (cheaper than
+    numpy's reduction at these sizes); a single row is returned as a view."""
+    if x.shape[0] == 1:
+        return x[0]
+    out = x[0] + x[1]
+    for i in range(2, x.shape[0]):
+        out += x[i]
     return out
 
 
@@ -312,6 +314,13 @@ class Bank:
             sum_w0=L.slices["sum_w"].start,
         )
         self._col = col
+        # first row of every field in the transposed (F, A) block of the active RFs
+        self._o = {name: sl.start for name, sl in L.slices.items()}
+        self._r_col = np.arange(n)[:, None]
+        self._learn_mask = self._learn_mask[:, :, None]
+        self._learn_f = self._learn_f[:, :, None]
+        self._tau = cfg.p["tau_lambda"]
+        self._lam_step = cfg.p["final_lambda"] * (1.0 - cfg.p["tau_lambda"])
 
     # ------------------------------------------------------------------ bookkeeping
     def reset_model(self, b: int) -> None:
@@ -428,11 +437,11 @@ class Bank:
         if bi.size:
             flat = bi * self.capacity + ri
             rows_flat = self.rows.reshape(-1, self.layout.width)
-            rec = rows_flat[flat]
+            rec = rows_flat[flat].T.copy()  # (F, A): each field a contiguous row block
             w = w_all[bi, ri]
             dwdq, ddwdqdq = self._kernel_derivatives(q, bi, ri, w)
             yp_n, trust = self._update_rows(rec, xn, yn[bi], w, dwdq, ddwdqdq)
-            rows_flat[flat] = rec
+            rows_flat[flat] = rec.T
             if want_value:
                 wt = w * trust
                 num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
@@ -442,304 +451,298 @@ class Bank:
         return yp_out
 
     def _update_rows(self, rec, xn, y, w, dwdq, ddwdqdq):
-        """Update the packed rows ``rec`` (A, F) of the active RFs in place (steps a-e of
-        LWPR.md); returns each RF's post-update fit and whether it is trustworthy."""
-        p, S, C = self.cfg.p, self._s, self._col
-        n_in = self.cfg.n_in
-        A = rec.shape[0]
-        n_reg = rec[:, C["n_reg"]].astype(np.int64)
-        R = int(n_reg.max())
-        uniform = R == 1 or bool(n_reg.min() == R)
-        lam = rec[:, S["lam"]]
-        n_data = rec[:, S["n_data"]]
-        # views: lam and n_data change only in step e, after their last use here
-        lam0 = rec[:, C["lam0"]]
-        nd0 = rec[:, C["n_data0"]]
+        """Update the active RFs in place (steps a-e of LWPR.md); ``rec`` (F, A) holds one RF
+        per column, so every field is a contiguous (rows, A) block and per-RF scalars (A,)
+        broadcast over it. Returns each RF's post-update fit and whether it is trustworthy."""
+        p, o = self.cfg.p, self._o
+        n = self.cfg.n_in
+        A = rec.shape[1]
+        n_reg_f = rec[o["n_reg"]]
+        R = int(n_reg_f.max())
+        uniform = R == 1 or n_reg_f.min() == R
+        lam = rec[o["lam"] : o["lam"] + n]
+        n_data = rec[o["n_data"] : o["n_data"] + n]
+        lam0 = lam[0]
+        nd0 = n_data[0]
+        # views: lam and n_data change only in step e, after their last use
         if uniform:
-            last = R - 1
-            lam_last = rec[:, C["lam0"] + last]
-            nd_last = rec[:, C["n_data0"] + last]
+            n_reg = None
+            lam_last = lam[R - 1]
+            nd_last = n_data[R - 1]
         else:
+            n_reg = n_reg_f.astype(np.int64)
             ar = np.arange(A)
-            last = n_reg - 1
-            lam_last = lam[ar, last]
-            nd_last = n_data[ar, last]
+            lam_last = lam[n_reg - 1, ar]
+            nd_last = n_data[n_reg - 1, ar]
 
-        # a. weighted means with forgetting (mean_x and beta0 are adjacent: one update)
-        swl = rec[:, C["sum_w0"]] * lam0
+        # a. weighted means with forgetting (mean_x and beta0 are adjacent: one block)
+        swl = rec[o["sum_w"]] * lam0
         inv = 1.0 / (swl + w)
-        xy = np.empty((A, n_in + 1))
-        xy[:, :n_in] = xn
-        xy[:, n_in] = y
-        mb = rec[:, S["mean_x_beta0"]]
-        mb[...] = (swl[:, None] * mb + w[:, None] * xy) * inv[:, None]
+        xy = np.empty((n + 1, A))
+        xy[:n] = xn[:, None]
+        xy[n] = y
+        mb = rec[o["mean_x"] : o["mean_x"] + n + 1]
+        mb *= swl
+        mb += w * xy
+        mb *= inv
         xy -= mb
-        xmz = xy[:, :n_in]
-        ymz = xy[:, n_in]
-        var_x = rec[:, S["var_x"]]
-        var_x[...] = (swl[:, None] * var_x + w[:, None] * (xmz * xmz)) * inv[:, None]
-        beta0 = mb[:, n_in]
+        xmz = xy[:n]
+        ymz = xy[n]
+        var_x = rec[o["var_x"] : o["var_x"] + n]
+        var_x *= swl
+        var_x += w * (xmz * xmz)
+        var_x *= inv
+        beta0 = mb[n]
 
-        # b. PLS regression: project with the old U, P
-        U = rec[:, S["U"]].reshape(A, n_in, n_in)[:, :R]
-        P = rec[:, S["P"]].reshape(A, n_in, n_in)[:, :R]
-        xres = np.empty((A, R, n_in))
-        xres[:, 0] = xmz
-        s_old = np.empty((A, R))
+        # b. PLS regression: project with the old U, P (direction r is rows r*n .. r*n+n-1)
+        U = rec[o["U"] : o["U"] + R * n]
+        P = rec[o["P"] : o["P"] + R * n]
+        xres = np.empty((R, n, A))
+        xres[0] = xmz
+        s_old = np.empty((R, A))
         for r in range(R):
-            s_old[:, r] = _dot_last(U[:, r], xres[:, r])
+            s_old[r] = _sum_rows(U[r * n : r * n + n] * xres[r])
             if r + 1 < R:
-                xres[:, r + 1] = xres[:, r] - P[:, r] * s_old[:, r, None]
-        beta = rec[:, S["beta"]][:, :R]
-        yres = beta * s_old  # cumulative sum over the directions, in place
-        for r in range(1, R):
-            yres[:, r] += yres[:, r - 1]
-        lam_r = lam[:, :R]
+                xres[r + 1] = xres[r] - P[r * n : r * n + n] * s_old[r]
+        beta = rec[o["beta"] : o["beta"] + R]
+        # cum[r + 1] = sum_{k <= r} beta_k s_k (old betas), so ev[0] = y~ (target of direction 1)
+        # and ev[r + 1] = e_cv of direction r (target of direction r + 1)
+        cum = np.empty((R + 1, A))
+        cum[0] = 0.0
+        cum[1:] = beta * s_old
+        for r in range(2, R + 1):
+            cum[r] += cum[r - 1]
+        ev = ymz - cum
+        target = ev[:R]
+        e_cv = ev[1:]
         if uniform:
             act_r = None
-            lam_eff = lam_r
-            w_eff = w[:, None]
-        else:
-            act_r = self._r_index[:R] < n_reg[:, None]
-            lam_eff = np.where(act_r, lam_r, 1.0)
-            w_eff = w[:, None] * act_r
+            lam_eff = lam[:R]
+            w_eff = w
+        else:  # directions an RF does not have: forgetting 1, weight 0 (left unchanged)
+            act_r = self._r_col[:R] < n_reg
+            lam_eff = np.where(act_r, lam[:R], 1.0)
+            w_eff = w * act_r
         # sum_w, SSs2, SSYres share the forgetting factor: one block update
-        stats = rec[:, S["sum_w_SSs2_SSYres"]].reshape(A, 3, n_in)[:, :, :R]
-        e_cv = ymz[:, None] - yres
-        target = np.empty((A, R))
-        target[:, 0] = ymz
-        target[:, 1:] = e_cv[:, :-1]
-        wsj = w_eff * s_old
-        incr = np.empty((A, 3, R))
-        incr[:, 0] = w_eff
-        incr[:, 1] = s_old * wsj
-        incr[:, 2] = target * wsj
-        stats[...] = stats * lam_eff[:, None, :] + incr
-        SXY = rec[:, S["SXresYres"]].reshape(A, n_in, n_in)[:, :R]
-        SXY[...] = SXY * (0.9 + 0.1 * lam_eff)[..., None] + (w_eff * target)[..., None] * xres
-        unorm2 = _dot_last(SXY, SXY)
-        u_ok = unorm2 > 1e-24
-        if u_ok.all():
-            U[...] = SXY / np.sqrt(unorm2)[..., None]
+        stats = rec[o["sum_w"] : o["sum_w"] + 3 * n].reshape(3, n, A)[:, :R]
+        ws = w_eff * s_old
+        incr = np.empty((3, R, A))
+        incr[0] = w_eff
+        incr[1] = s_old * ws
+        incr[2] = target * ws
+        stats *= lam_eff
+        stats += incr
+        SXY = rec[o["SXresYres"] : o["SXresYres"] + R * n].reshape(R, n, A)
+        SXY *= (0.9 + 0.1 * lam_eff)[:, None]
+        SXY += (w_eff * target)[:, None] * xres
+        unorm2 = _sum_rows((SXY * SXY).swapaxes(0, 1))
+        U3 = U.reshape(R, n, A)
+        if unorm2.min() > 1e-24:
+            U3[...] = SXY / np.sqrt(unorm2)[:, None]
         else:
-            U[...] = np.where(
-                u_ok[..., None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[..., None], U
+            u_ok = unorm2 > 1e-24
+            U3[...] = np.where(
+                u_ok[:, None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[:, None], U3
             )
-        SSX = rec[:, S["SSXres"]].reshape(A, n_in, n_in)[:, :R]
-        SSX[...] = lam_eff[..., None] * SSX + wsj[..., None] * xres
-        SSs2 = stats[:, 1]
+        SSX = rec[o["SSXres"] : o["SSXres"] + R * n].reshape(R, n, A)
+        SSX *= lam_eff[:, None]
+        SSX += ws[:, None] * xres
+        SSs2 = stats[1]
         inv_s2 = 1.0 / SSs2
-        beta[...] = stats[:, 2] * inv_s2
-        P[...] = SSX * inv_s2[..., None]
-        rec[:, C["SSp"]] = lam_last * rec[:, C["SSp"]] + _sum_last(wsj * wsj * inv_s2)
+        beta[...] = stats[2] * inv_s2
+        P.reshape(R, n, A)[...] = SSX * inv_s2[:, None]
+        SSp = rec[o["SSp"]]
+        SSp *= lam_last
+        SSp += _sum_rows(ws * ws * inv_s2)
 
         # project again with the new U, P
-        s_new = np.empty((A, R))
+        s_new = np.empty((R, A))
         xr = xmz
         for r in range(R):
-            s_new[:, r] = _dot_last(U[:, r], xr)
+            s_new[r] = _sum_rows(U[r * n : r * n + n] * xr)
             if r + 1 < R:
-                xr = xr - P[:, r] * s_new[:, r, None]
-        last_ok = nd_last > 2.0 * n_in
+                xr = xr - P[r * n : r * n + n] * s_new[r]
+        last_ok = nd_last > 2.0 * n
         bs = beta * s_new
-        if uniform:
-            ypred = np.where(last_ok, _sum_last(bs), _sum_last(bs[:, : R - 1]))
-            e_cv_R = np.where(last_ok, e_cv[:, R - 1], e_cv[:, max(R - 2, 0)])
+        if uniform:  # the last direction counts once its n_data > 2N: adding 0 * it is exact
+            head = _sum_rows(bs[: R - 1]) if R > 1 else 0.0
+            ypred = head + bs[R - 1] * last_ok
+            e_cv_R = np.where(last_ok, e_cv[R - 1], e_cv[max(R - 2, 0)])
         else:
             n_use = n_reg - (~last_ok)
-            use_r = self._r_index[:R] < n_use[:, None]
-            ypred = _sum_last(np.where(use_r, bs, 0.0))
-            e_cv_R = e_cv[ar, np.maximum(n_use - 1, 0)]
+            ypred = _sum_rows(np.where(self._r_col[:R] < n_use, bs, 0.0))
+            e_cv_R = e_cv[np.maximum(n_use - 1, 0), ar]
         e = ymz - ypred
-        start = p["metric_start"]
-        err_on = nd0 * (1.0 - lam0) > start
-        any_err = bool(err_on.any())
-        if any_err:
-            sum_e2 = rec[:, C["sum_e2"]]
-            sec = rec[:, S["sum_e_cv2"]][:, :R]
-            if err_on.all():
-                rec[:, C["sum_e2"]] = sum_e2 * lam_last + w * e * e
-                upd = sec * lam_r + w[:, None] * e_cv * e_cv
-                sec[...] = upd if act_r is None else np.where(act_r, upd, sec)
+        oml0 = 1.0 - lam0
+        err_on = nd0 * oml0 > p["metric_start"]
+        n_on = int(np.count_nonzero(err_on))
+        if n_on:
+            sum_e2 = rec[o["sum_e2"]]
+            sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + R]
+            new_e2 = sum_e2 * lam_last + w * e * e
+            new_sec = sec * lam[:R] + w * e_cv * e_cv
+            if n_on == A:
+                sum_e2[...] = new_e2
+                sec[...] = new_sec if act_r is None else np.where(act_r, new_sec, sec)
+                rec[o["err_ready"]] = 1.0
             else:
-                rec[:, C["sum_e2"]] = np.where(err_on, sum_e2 * lam_last + w * e * e, sum_e2)
-                on = err_on[:, None] if act_r is None else err_on[:, None] & act_r
-                sec[...] = np.where(on, sec * lam_r + w[:, None] * e_cv * e_cv, sec)
-            rec[:, C["err_ready"]] = np.maximum(rec[:, C["err_ready"]], err_on)
-        trust = (rec[:, C["trust"]] > 0.0) | (nd0 > 2.0 * n_in)
-        rec[:, C["trust"]] = trust
+                sum_e2[...] = np.where(err_on, new_e2, sum_e2)
+                sec[...] = np.where(err_on if act_r is None else err_on & act_r, new_sec, sec)
+                rec[o["err_ready"]] = np.maximum(rec[o["err_ready"]], err_on)
+        trust = np.maximum(rec[o["trust"]], nd0 > 2.0 * n)
+        rec[o["trust"]] = trust
         yp_n = ypred + beta0
 
         # c. distance metric from the PRESS gradient
-        if p["update_D"] and any_err:
+        if n_on and p["update_D"]:
             self._update_metric(
-                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, lam0, err_on, last_ok, uniform
+                rec,
+                xn,
+                w,
+                dwdq,
+                ddwdqdq,
+                e_cv_R,
+                e,
+                s_new,
+                R,
+                n_reg,
+                oml0,
+                err_on,
+                n_on == A,
+                last_ok,
+                SSs2,
             )
 
         # d. add a PLS direction
         added = False
-        if n_in > 1 and int(n_reg.min()) < n_in:
-            added = self._maybe_add_projection(
-                rec, n_reg, nd_last, lam_last, R if uniform else 0
-            )
+        if n > 1 and (R < n or not uniform):
+            added = self._maybe_add_projection(rec, n_reg_f, nd_last, lam_last, R if uniform else 0)
 
         # e. forgetting schedule over the directions in use (after a possible addition)
         R2 = R
         if added:
-            n_reg = rec[:, C["n_reg"]].astype(np.int64)
-            R2 = int(n_reg.max())
-            uniform = R2 == 1 or bool(n_reg.min() == R2)
-        tau = p["tau_lambda"]
-        nd = n_data[:, :R2]
-        lm = lam[:, :R2]
+            R2 = int(n_reg_f.max())
+            uniform = R2 == 1 or n_reg_f.min() == R2
+            n_reg = n_reg_f.astype(np.int64)
+        nd = n_data[:R2]
+        lm = lam[:R2]
         if uniform:
-            nd[...] = nd * lm + 1.0
-            lm[...] = tau * lm + p["final_lambda"] * (1.0 - tau)
+            nd *= lm
+            nd += 1.0
+            lm *= self._tau
+            lm += self._lam_step
         else:
-            act = self._r_index[:R2] < n_reg[:, None]
+            act = self._r_col[:R2] < n_reg
             nd[...] = np.where(act, nd * lm + 1.0, nd)
-            lm[...] = np.where(act, tau * lm + p["final_lambda"] * (1.0 - tau), lm)
+            lm[...] = np.where(act, self._tau * lm + self._lam_step, lm)
         return yp_n, trust
 
     def _update_metric(
-        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, lam0, ok, last_ok, uniform=False
+        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, oml0, ok, all_ok, last_ok, SSs2
     ):
-        """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning)."""
-        p, S, C = self.cfg.p, self._s, self._col
-        n_in = self.cfg.n_in
-        A = rec.shape[0]
-        start = p["metric_start"]
-        dir_ok = rec[:, S["n_data"]][:, :R] * (1.0 - lam0)[:, None] > start  # (A, R)
-        SSs2 = rec[:, S["SSs2"]][:, :R]
+        """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning), on the
+        (F, A) block of :meth:`_update_rows`; ``n_reg`` is None when all RFs have R directions."""
+        p, o = self.cfg.p, self._o
+        n = self.cfg.n_in
+        dir_ok = rec[o["n_data"] : o["n_data"] + R] * oml0 > p["metric_start"]  # (R, A)
         all_dir = bool(dir_ok.all())
-        if all_dir:
-            Ps = s / SSs2
-            h = w * _sum_last(s * s / SSs2)
-        else:
-            Ps = np.where(dir_ok, s / SSs2, 0.0)
-            h = w * _sum_last(np.where(dir_ok, s * s / SSs2, 0.0))
-        Pse = e[:, None] * Ps
-        W = rec[:, C["sum_w0"]]
-        sec = rec[:, S["sum_e_cv2"]]
+        Ps = s / SSs2
+        ss = s * s / SSs2
+        if not all_dir:
+            Ps = np.where(dir_ok, Ps, 0.0)
+            ss = np.where(dir_ok, ss, 0.0)
+        h = w * _sum_rows(ss)
+        Pse = e * Ps
+        W = rec[o["sum_w"]]
+        sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + R]
         if R == 1:
-            E = sec[:, 0].copy()
-        elif uniform:  # every row has R directions: plain column picks, no fancy indexing
-            E = np.where(last_ok, sec[:, R - 1], sec[:, R - 2])
+            E = sec[0].copy()
+        elif n_reg is None:  # every RF has R directions: plain row picks
+            E = np.where(last_ok, sec[R - 1], sec[R - 2])
         else:
-            ar = np.arange(A)
+            ar = np.arange(rec.shape[1])
             E = np.where(
-                last_ok | (n_reg == 1), sec[ar, n_reg - 1], sec[ar, np.maximum(n_reg - 2, 0)]
+                last_ok | (n_reg == 1), sec[n_reg - 1, ar], sec[np.maximum(n_reg - 2, 0), ar]
             )
-        trans = rec[:, C["sum_e2"]] / (E + 1e-10)
+        trans = rec[o["sum_e2"]] / (E + 1e-10)
         trans = trans * trans
         trans = trans * trans  # to the 4th power, as the reference squares twice
         trans = np.minimum(trans, 1.0)
-        all_ok = bool(ok.all())
         if not all_ok:
             trans = trans * ok  # RFs not yet collecting errors take no step
-        H = rec[:, S["H"]][:, :R]
-        rr = rec[:, S["r"]][:, :R]
+        H = rec[o["H"] : o["H"] + R]
+        rr = rec[o["r"] : o["r"] + R]
         e_cv2 = e_cv * e_cv
-        dJ1dw = (e_cv2 - E / W - _sum_last(2.0 * Pse * H + 2.0 * Ps * Ps * rr)) / W
+        dJ1dw = (e_cv2 - E / W - _sum_rows(2.0 * Pse * H + 2.0 * Ps * Ps * rr)) / W
         wW = w / W
-        dx = xn - rec[:, S["c"]]
-        pen2 = 2.0 * p["penalty"] / n_in  # the penalty enters with a factor 2
+        dx = xn[:, None] - rec[o["c"] : o["c"] + n]
+        pen2 = 2.0 * p["penalty"] / n  # the penalty enters with a factor 2
         meta = p["meta"]
+        nn = n * n
         if p["diag_only"]:
-            # the diagonals of M, D, alpha, b, hM are strided column views of the packed row
-            Md = rec[:, S["M_diag"]]
-            Dd = rec[:, S["D_diag"]]
-            alpha = rec[:, S["alpha_diag"]]
+            # the diagonals of M, D, alpha, b, hM are strided row views of the block
+            d = n + 1
+            Md = rec[o["M"] : o["M"] + nn : d]
+            Dd = rec[o["D"] : o["D"] + nn : d]
+            alpha = rec[o["alpha"] : o["alpha"] + nn : d]
             aux = 2.0 * Md
             dqdM = dx * dx * aux
-            dwdM = dqdM * dwdq[:, None]
-            dJdM = wW[:, None] * (pen2 * Dd * aux) + dwdM * dJ1dw[:, None]
-            maxM = _max_abs_last(Md)
-            T = trans[:, None]
+            dwdM = dqdM * dwdq
+            dJdM = wW * (pen2 * Dd * aux) + dwdM * dJ1dw
+            maxM = np.abs(Md).max(axis=0)
             if meta:
-                ddwdMdM = ddwdqdq[:, None] * dqdM * dqdM + 2.0 * dwdq[:, None] * dx * dx
+                ddwdMdM = ddwdqdq * dqdM * dqdM + 2.0 * dwdq * dx * dx
                 ddJ2dMdM = pen2 * (2.0 * Dd + aux * aux)
                 ddJdMdM = self._ddJ1dwdw_terms(
-                    e,
-                    h,
-                    w,
-                    e_cv2,
-                    W,
-                    E,
-                    Pse,
-                    Ps,
-                    s,
-                    H,
-                    wW[:, None],
-                    ddJ2dMdM,
-                    ddwdMdM,
-                    dJ1dw[:, None],
-                    dwdM,
-                    1,
+                    e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
                 )
                 self._idbd(
-                    rec[:, S["b_diag"]], rec[:, S["hM_diag"]], alpha, T, dJdM, ddJdMdM, ok[:, None]
+                    rec[o["b"] : o["b"] + nn : d],
+                    rec[o["hM"] : o["hM"] + nn : d],
+                    alpha,
+                    trans,
+                    dJdM,
+                    ddJdMdM,
+                    ok,
                 )
-            dM = alpha * T * dJdM
-            big = dM > 0.1 * maxM[:, None]
+            dM = alpha * trans * dJdM
+            big = dM > 0.1 * maxM
             if big.any():
                 alpha[...] = np.where(big, 0.5 * alpha, alpha)
                 dM = np.where(big, 0.0, dM)
             Md -= dM
-            if all_ok:
-                Dd[...] = Md * Md
-            else:
-                Dd[...] = np.where(ok[:, None], Md * Md, Dd)
+            Dd[...] = Md * Md if all_ok else np.where(ok, Md * Md, Dd)
         else:
-            M = rec[:, S["M"]].reshape(A, n_in, n_in)
-            D = rec[:, S["D"]].reshape(A, n_in, n_in)
-            alpha = rec[:, S["alpha"]].reshape(A, n_in, n_in)
-            Mdx = np.einsum("anj,aj->an", M, dx)
-            dqdM = 2.0 * Mdx[:, :, None] * dx[:, None, :]
-            dwdM = dqdM * dwdq[:, None, None]
-            dJ2dM = 2.0 * pen2 * np.einsum("ani,aim->anm", M, D)
+            A = rec.shape[1]
+            M = rec[o["M"] : o["M"] + nn].reshape(n, n, A)
+            D = rec[o["D"] : o["D"] + nn].reshape(n, n, A)
+            alpha = rec[o["alpha"] : o["alpha"] + nn].reshape(n, n, A)
+            Mdx = np.einsum("nja,ja->na", M, dx)
+            dqdM = 2.0 * Mdx[:, None] * dx[None]
+            dwdM = dqdM * dwdq
+            dJ2dM = 2.0 * pen2 * np.einsum("nia,ima->nma", M, D)
             mask = self._learn_f
-            dJdM = (wW[:, None, None] * dJ2dM + dwdM * dJ1dw[:, None, None]) * mask
-            maxM = np.max(np.abs(M) * mask, axis=(1, 2))
-            T = trans[:, None, None]
+            dJdM = (wW * dJ2dM + dwdM * dJ1dw) * mask
+            maxM = np.max(np.abs(M) * mask, axis=(0, 1))
             if meta:
-                ddwdMdM = (
-                    ddwdqdq[:, None, None] * dqdM * dqdM
-                    + 2.0 * dwdq[:, None, None] * (dx * dx)[:, None, :]
-                )
-                row_sq = np.sum(M * M, axis=2)
-                Ddiag = np.diagonal(D, axis1=1, axis2=2)
-                ddJ2dMdM = 2.0 * pen2 * (Ddiag[:, None, :] + row_sq[:, :, None] + M * M)
+                ddwdMdM = ddwdqdq * dqdM * dqdM + 2.0 * dwdq * (dx * dx)[None]
+                row_sq = np.sum(M * M, axis=1)
+                Ddiag = D.reshape(nn, A)[:: n + 1]
+                ddJ2dMdM = 2.0 * pen2 * (Ddiag[None] + row_sq[:, None] + M * M)
                 ddJdMdM = self._ddJ1dwdw_terms(
-                    e,
-                    h,
-                    w,
-                    e_cv2,
-                    W,
-                    E,
-                    Pse,
-                    Ps,
-                    s,
-                    H,
-                    wW[:, None, None],
-                    ddJ2dMdM,
-                    ddwdMdM,
-                    dJ1dw[:, None, None],
-                    dwdM,
-                    2,
+                    e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
                 )
-                bM = rec[:, S["b"]].reshape(A, n_in, n_in)
-                hM = rec[:, S["hM"]].reshape(A, n_in, n_in)
-                self._idbd(bM, hM, alpha, T, dJdM, ddJdMdM, self._learn_mask & ok[:, None, None])
-            dM = alpha * T * dJdM
-            big = dM > 0.1 * maxM[:, None, None]
-            alpha[...] = np.where(big & (mask > 0), 0.5 * alpha, alpha)
+                bM = rec[o["b"] : o["b"] + nn].reshape(n, n, A)
+                hM = rec[o["hM"] : o["hM"] + nn].reshape(n, n, A)
+                self._idbd(bM, hM, alpha, trans, dJdM, ddJdMdM, self._learn_mask & ok)
+            dM = alpha * trans * dJdM
+            big = dM > 0.1 * maxM
+            alpha[...] = np.where(big & self._learn_mask, 0.5 * alpha, alpha)
             M[...] = M - np.where(big, 0.0, dM)
-            D[...] = np.where(ok[:, None, None], np.einsum("aki,akj->aij", M, M), D)
-        lam_r = rec[:, S["lam"]][:, :R]
-        T1 = trans[:, None]
-        gain_H = (w / (1.0 - h))[:, None] * s * e_cv[:, None] * T1
-        gain_r = (w * w * e_cv2 / (1.0 - h))[:, None] * s * s * T1
+            D[...] = np.where(ok, np.einsum("kia,kja->ija", M, M), D)
+        lam_r = rec[o["lam"] : o["lam"] + R]
+        gain_H = (w / (1.0 - h)) * s * e_cv * trans
+        gain_r = (w * w * e_cv2 / (1.0 - h)) * s * s * trans
         if all_dir:
             H[...] = lam_r * H + gain_H
             rr[...] = lam_r * rr + gain_r
@@ -748,14 +751,12 @@ class Bank:
             rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
 
     @staticmethod
-    def _ddJ1dwdw_terms(
-        e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM, nd
-    ):
-        """Second derivative of the cost w.r.t. the elements of M (meta learning only)."""
-        sPse = _sum_last(s * Pse)
+    def _ddJ1dwdw_terms(e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM):
+        """Second derivative of the cost w.r.t. the elements of M (meta learning only); per-RF
+        values (A,) broadcast over the trailing RF axis of the (..., A) element arrays."""
+        sPse = _sum_rows(s * Pse)
         dd = 2.0 * (e * e * h / w - e_cv2 / W) + E / (W * W)
-        dd = (dd + _sum_last(4.0 * (Pse / W[:, None] + Ps * sPse[:, None]) * H)) / W
-        dd = dd.reshape((-1,) + (1,) * nd)
+        dd = (dd + _sum_rows(4.0 * (Pse / W + Ps * sPse) * H)) / W
         return wW * ddJ2dMdM + ddwdMdM * dJ1dw + dwdM * dwdM * dd
 
     def _idbd(self, b, h, alpha, T, g, g2, on):
@@ -769,47 +770,44 @@ class Bank:
         alpha[...] = np.where(on, a_new, alpha)
         h[...] = np.where(on, h_new, h)
 
-    def _maybe_add_projection(self, rec, n_reg, nd_last, lam_last, uniform_R=0):
+    def _maybe_add_projection(self, rec, n_reg_f, nd_last, lam_last, uniform_R=0):
         """Step d: add a PLS direction where the MSE ratio test and the data counts say so
-        (``nd_last``, ``lam_last``: n_data and lambda of each row's last direction; ``uniform_R``:
-        the common projection count of all rows, 0 if they differ); returns whether any row got
-        one."""
-        p, S = self.cfg.p, self._s
-        ready = (n_reg < self.cfg.n_in) & (nd_last * (1.0 - lam_last) > 0.5)
+        (``nd_last``, ``lam_last``: n_data and lambda of each RF's last direction; ``uniform_R``:
+        the common projection count of all RFs, 0 if they differ); returns whether any got one."""
+        p, o = self.cfg.p, self._o
+        n = self.cfg.n_in
+        ready = (n_reg_f < n) & (nd_last * (1.0 - lam_last) > 0.5)
         if not ready.any():
             return False
-        n_data = rec[:, S["n_data"]]
-        sec = rec[:, S["sum_e_cv2"]]
-        sum_w = rec[:, S["sum_w"]]
-        if uniform_R:  # every row has uniform_R directions: plain column picks
+        sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + n]
+        sum_w = rec[o["sum_w"] : o["sum_w"] + n]
+        if uniform_R:  # every RF has uniform_R directions: plain row picks
             last = uniform_R - 1
             prev = max(uniform_R - 2, 0)
-            mse_r = sec[:, last] / sum_w[:, last] + 1e-10
-            mse_r1 = sec[:, prev] / sum_w[:, prev] + 1e-10
+            mse_r = sec[last] / sum_w[last] + 1e-10
+            mse_r1 = sec[prev] / sum_w[prev] + 1e-10
         else:
-            ar = np.arange(rec.shape[0])
-            last = n_reg - 1
-            prev = np.maximum(n_reg - 2, 0)
-            mse_r = sec[ar, last] / sum_w[ar, last] + 1e-10
-            mse_r1 = sec[ar, prev] / sum_w[ar, prev] + 1e-10
-        add = ready & (mse_r < p["add_threshold"] * mse_r1) & (nd_last > 0.99 * n_data[:, 0])
+            ar = np.arange(rec.shape[1])
+            last = n_reg_f.astype(np.int64) - 1
+            prev = np.maximum(last - 1, 0)
+            mse_r = sec[last, ar] / sum_w[last, ar] + 1e-10
+            mse_r1 = sec[prev, ar] / sum_w[prev, ar] + 1e-10
+        add = ready & (mse_r < p["add_threshold"] * mse_r1) & (nd_last > 0.99 * rec[o["n_data"]])
         if not add.any():
             return False
-        L = self.layout
         for a in np.flatnonzero(add):
-            r = int(n_reg[a])
-            row = rec[a]
+            r = int(n_reg_f[a])
             for name in ("U", "P", "SXresYres", "SSXres"):
-                L.view(row, name)[r] = 0.0
-            L.view(row, "U")[r, r] = 1.0
-            L.view(row, "P")[r, r] = 1.0
+                rec[o[name] + r * n : o[name] + r * n + n, a] = 0.0
+            rec[o["U"] + r * n + r, a] = 1.0
+            rec[o["P"] + r * n + r, a] = 1.0
             for name in ("SSYres", "beta", "n_data", "sum_e_cv2", "H", "r"):
-                L.view(row, name)[r] = 0.0
-            L.view(row, "SSs2")[r] = p["init_S2"]
-            L.view(row, "sum_w")[r] = 1e-10
-            L.view(row, "lam")[r] = p["init_lambda"]
-            row[self._col["n_reg"]] = r + 1
-            row[self._col["SSp"]] = 0.0
+                rec[o[name] + r, a] = 0.0
+            rec[o["SSs2"] + r, a] = p["init_S2"]
+            rec[o["sum_w"] + r, a] = 1e-10
+            rec[o["lam"] + r, a] = p["init_lambda"]
+            rec[o["n_reg"], a] = r + 1
+            rec[o["SSp"], a] = 0.0
         return True
 
     # ------------------------------------------------------------------ add / prune
