@@ -54,6 +54,15 @@ ENGINE_SPECS: dict[str, Spec] = {
     "centre_band": Spec(
         float, 0.0, 0.5, doc="|u| at or below this selects zero (besides half a grid step)"
     ),
+    "hold_ticks": Spec(
+        int, 0, 1000, doc="ticks of a still stick before its selection is held; 0 = never held"
+    ),
+    "hold_tolerance": Spec(
+        float, 0.0, 1.0, doc="largest spread of the stick over those ticks that is still [stick]"
+    ),
+    "hold_band": Spec(
+        float, 0.0, 2.0, doc="a previous selection farther than this from the stick is not held"
+    ),
     # hindsight bases (section 3)
     "window": Spec(int, 1, 200, doc="window m of past selected primitives"),
     "bases": Spec(
@@ -128,6 +137,9 @@ class EngineConfig:
     selector: str = "posterior"
     sigma_sel: float = 0.05
     centre_band: float = 0.0
+    hold_ticks: int = 0
+    hold_tolerance: float = 0.01
+    hold_band: float = 0.04
     window: int = 10
     bases: str = "signed"
     candidate_input: bool = False

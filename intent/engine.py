@@ -17,8 +17,10 @@ each adapted dimension's reward model (``intent.reward``), forms the belief
 the seed: same inputs give bit-identical records, and ``state_dict`` /
 ``load_state_dict`` continue identically (exact replay of a flight log).
 Cold start (no history, no trusted field) gives a uniform belief over the
-full dense set: the first selection is the raw input. No clock and no I/O:
-the caller measures compute time and passes it to ``as_flat_dict``.
+full dense set: the first selection is the raw input. With ``hold_ticks`` > 0
+the prepared set also carries, per adapted dimension, this tick's selection
+and the range of the last ``hold_ticks`` raw sticks, for the selector's hold rule.
+No clock and no I/O: the caller measures compute time and passes it to ``as_flat_dict``.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from intent.config import DIMENSIONS, EngineConfig
 from intent.reward import RewardModel
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
 
-STATE_VERSION = 1
+STATE_VERSION = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +70,7 @@ class TickRecord:
     n_available: np.ndarray
     n_labelled: int
     prepared: PreparedSet
+    held: bool = False
 
     def as_flat_dict(self, compute_us: float = 0.0) -> dict[str, float | int | bool]:
         """One flat row with stable keys whatever the config (``compute_us`` from the caller)."""
@@ -80,6 +83,7 @@ class TickRecord:
         row["sel_climb_norm"] = float(self.action[2])
         row["assisted"] = self.assisted
         row["authority"] = self.authority
+        row["held"] = self.held
         for i, name in enumerate(DIMENSIONS):
             row[f"belief_mean_{name}"] = float(self.belief_mean[i])
             row[f"belief_lo_{name}"] = float(self.belief_lower[i])
@@ -132,6 +136,8 @@ class IntentEngine:
         self._tick = 0
         self._history = np.zeros((cfg.window, 3))
         self._n_hist = 0
+        self._raw_recent = np.zeros((cfg.hold_ticks, 3))
+        self._n_raw = 0
         self._rewards = [
             RewardModel(cfg, g, d == 0) for d, g in zip(self._dims, self._dense, strict=True)
         ]
@@ -142,9 +148,28 @@ class IntentEngine:
         logb = tuple(np.full(g.size, -np.log(g.size)) for g in self._dense)
         return self._build(0, values, logb)
 
-    def _build(self, tick: int, values: tuple, log_belief: tuple) -> PreparedSet:
+    def _build(
+        self, tick: int, values: tuple, log_belief: tuple, hold: tuple | None = None
+    ) -> PreparedSet:
         cfg = self.config
-        return PreparedSet.build(tick, self._dims, values, log_belief, cfg.selector, cfg.sigma_sel)
+        return PreparedSet.build(
+            tick, self._dims, values, log_belief, cfg.selector, cfg.sigma_sel, hold
+        )
+
+    def _hold_info(self, u: np.ndarray, sel: np.ndarray) -> tuple | None:
+        """Remember this tick's stick; the hold rule's (selection, lowest, highest) per dimension
+        once ``hold_ticks`` sticks are known (None before, or with the hold off)."""
+        n = self.config.hold_ticks
+        if n == 0:
+            return None
+        recent = self._raw_recent
+        recent[:-1] = recent[1:]
+        recent[-1] = u
+        self._n_raw = min(self._n_raw + 1, n)
+        if self._n_raw < n:
+            return None
+        lo, hi = recent.min(axis=0), recent.max(axis=0)
+        return tuple((float(sel[d]), float(lo[d]), float(hi[d])) for d in self._dims)
 
     @property
     def tick(self) -> int:
@@ -218,7 +243,9 @@ class IntentEngine:
             conf3[d] = pred.coverage.conf_median
             n_avail3[d] = idx.size
         self._tick += 1
-        self._prepared = self._build(self._tick, tuple(values), tuple(logbs))
+        self._prepared = self._build(
+            self._tick, tuple(values), tuple(logbs), self._hold_info(u, sel)
+        )
         return TickRecord(
             tick=self._tick - 1,
             raw=u,
@@ -235,6 +262,7 @@ class IntentEngine:
             n_available=n_avail3,
             n_labelled=self._rewards[0].n_labelled,
             prepared=self._prepared,
+            held=bool(selection.held),
         )
 
     def state_dict(self) -> dict[str, Any]:
@@ -249,11 +277,14 @@ class IntentEngine:
                 "rng": self._rng.bit_generator.state,
                 "history": self._history,
                 "n_hist": self._n_hist,
+                "raw_recent": self._raw_recent,
+                "n_raw": self._n_raw,
                 "rewards": [r.state_dict() for r in self._rewards],
                 "prepared": {
                     "tick": p.tick,
                     "values": list(p.values),
                     "log_belief": list(p.log_belief),
+                    "hold": p.hold,
                 },
             }
         )
@@ -280,6 +311,10 @@ class IntentEngine:
         self._tick = int(state["tick"])
         self._history = np.array(state["history"], dtype=float)
         self._n_hist = int(state["n_hist"])
+        self._raw_recent = np.array(state["raw_recent"], dtype=float).reshape(-1, 3)
+        self._n_raw = int(state["n_raw"])
         self._rewards = rewards
         p = state["prepared"]
-        self._prepared = self._build(int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]))
+        self._prepared = self._build(
+            int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]), p["hold"]
+        )

@@ -11,6 +11,14 @@ deflection selects the extreme, a centred stick (within half a grid step or
   is exactly the nearest available value;
 - ``nearest`` (the paper's literal reading): the nearest available value.
 
+Then the hold rule (``hold_ticks`` > 0): a still stick keeps a still selection. When
+the stick has stayed within ``hold_tolerance`` over the last ``hold_ticks`` ticks and
+now, and the previous selection is within ``hold_band`` of it, the previous selection is
+kept, unless the rule's choice is the dense primitive nearest to the stick (raw input is
+never held off). So the moving belief cannot move the selection under a held stick,
+a moved stick is followed at once, and a uniform belief still gives exactly raw input.
+The worker puts what the rule needs into the prepared set (``PreparedSet.hold``).
+
 Both rules are piecewise constant in the stick, so the worker turns each
 available set into a decision table (``decision_table``: sorted breakpoints
 and the value chosen between them; for ``posterior`` the upper envelope of
@@ -85,6 +93,9 @@ class PreparedSet:
     log_belief: tuple[np.ndarray, ...]
     rule: tuple[str, float] | None = None
     tables: tuple[Table, ...] | None = None
+    #: per adapted dimension (previous selection, lowest and highest stick of the last
+    #: ``hold_ticks`` ticks), or None: no hold (cold start, hold off, or history too short)
+    hold: tuple[tuple[float, float, float], ...] | None = None
 
     @classmethod
     def build(
@@ -95,13 +106,14 @@ class PreparedSet:
         log_belief: tuple[np.ndarray, ...],
         selector: str,
         sigma_sel: float,
+        hold: tuple[tuple[float, float, float], ...] | None = None,
     ) -> PreparedSet:
         """A prepared set with the decision tables of ``selector`` already computed."""
         tables = tuple(
             decision_table(v, lb, selector, sigma_sel)
             for v, lb in zip(values, log_belief, strict=True)
         )
-        return cls(tick, dims, values, log_belief, (selector, float(sigma_sel)), tables)
+        return cls(tick, dims, values, log_belief, (selector, float(sigma_sel)), tables, hold)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PreparedSet):
@@ -113,6 +125,7 @@ class PreparedSet:
             and all(
                 np.array_equal(a, b) for a, b in zip(self.log_belief, other.log_belief, strict=True)
             )
+            and self.hold == other.hold
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -124,7 +137,8 @@ class Selection:
 
     ``assisted`` is False for the raw fallback; ``authority`` is True when the
     full-authority rule decided some adapted dimension; ``prepared_tick`` is
-    the tick of the available set used (-1 for the raw fallback).
+    the tick of the available set used (-1 for the raw fallback); ``held`` is
+    True when the hold rule kept the previous selection on some adapted dimension.
     """
 
     stick: np.ndarray
@@ -132,6 +146,7 @@ class Selection:
     assisted: bool
     authority: bool
     prepared_tick: int
+    held: bool = False
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Selection):
@@ -139,8 +154,8 @@ class Selection:
         return (
             np.array_equal(self.stick, other.stick)
             and np.array_equal(self.action, other.action)
-            and (self.assisted, self.authority, self.prepared_tick)
-            == (other.assisted, other.authority, other.prepared_tick)
+            and (self.assisted, self.authority, self.prepared_tick, self.held)
+            == (other.assisted, other.authority, other.prepared_tick, other.held)
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -190,6 +205,9 @@ class Selector:
         self._mid = tuple((len(g) - 1) // 2 for g in self._grid)
         self._scale = self.library.scale.tolist()
         self._band = config.centre_band
+        self._hold = config.hold_ticks > 0
+        self._hold_tol = config.hold_tolerance
+        self._hold_band = config.hold_band
         self._rule = (config.selector, float(config.sigma_sel))
         self._cached: PreparedSet | None = None
         self._cached_tables: tuple[Table, ...] = ()
@@ -228,9 +246,11 @@ class Selector:
                 f"prepared set adapts dimensions {prepared.dims}, this selector {self._adapted}"
             )
         u = _checked_floats(raw_action)
-        out = self._nearest_levels(u)
-        ruled = False
+        nearest = self._nearest_levels(u)
+        out = list(nearest)
+        ruled = held = False
         tables = self._tables(prepared)
+        hold = prepared.hold if self._hold else None
         for i, d in enumerate(self._adapted):
             ud = u[d]
             forced = self.authority_value(d, ud)
@@ -239,10 +259,29 @@ class Selector:
                 ruled = True
                 continue
             breaks, chosen = tables[i]
-            out[d] = chosen[bisect_left(breaks, ud)]
+            value = chosen[bisect_left(breaks, ud)]
+            if (
+                hold is not None
+                and value != hold[i][0]
+                and self._held(hold[i], ud, value, nearest[d])
+            ):
+                value = hold[i][0]
+                held = True
+            out[d] = value
         scale = self._scale
         phys = [out[0] * scale[0], out[1] * scale[1], out[2] * scale[2]]
-        return Selection(np.array(out), np.array(phys), True, ruled, prepared.tick)
+        return Selection(np.array(out), np.array(phys), True, ruled, prepared.tick, held)
+
+    def _held(
+        self, hold: tuple[float, float, float], u: float, value: float, nearest: float
+    ) -> bool:
+        """Whether the hold rule keeps ``hold``'s previous selection instead of ``value``."""
+        prev, lo, hi = hold
+        return (
+            max(hi, u) - min(lo, u) <= self._hold_tol
+            and abs(prev - u) <= self._hold_band
+            and abs(value - u) > abs(nearest - u) + 1e-12
+        )
 
     def raw(self, raw_action: np.ndarray) -> Selection:
         """The raw fallback: the nearest dense primitive on every dimension, ``assisted=False``."""
