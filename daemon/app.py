@@ -567,26 +567,32 @@ class Service:
 
 
 def install_signal_handlers(stop: asyncio.Event) -> Callable[[], None]:
-    """SIGTERM/SIGINT set ``stop``; a second SIGINT exits immediately with 130. Returns an
-    uninstaller."""
+    """SIGTERM/SIGINT set ``stop``; a second SIGINT exits immediately with 130, even while the
+    event loop is stuck. Returns an uninstaller.
+
+    SIGINT gets a plain Python handler, not the loop's: the loop only dispatches its handlers
+    when it runs, so a stuck loop (the case a forced exit is for) would never see the second
+    one; a Python handler runs in the main thread between bytecodes and interrupts a sleep.
+    """
     loop = asyncio.get_running_loop()
-    count = {"int": 0}
+    interrupts = 0
 
     def on_term() -> None:
         stop.set()
 
-    def on_int() -> None:
-        count["int"] += 1
-        if count["int"] > 1:
+    def on_int(_signum: int, _frame: Any) -> None:
+        nonlocal interrupts
+        interrupts += 1
+        if interrupts > 1:
             os._exit(130)
-        stop.set()
+        loop.call_soon_threadsafe(stop.set)
 
     loop.add_signal_handler(signal.SIGTERM, on_term)
-    loop.add_signal_handler(signal.SIGINT, on_int)
+    previous = signal.signal(signal.SIGINT, on_int)
 
     def remove() -> None:
         loop.remove_signal_handler(signal.SIGTERM)
-        loop.remove_signal_handler(signal.SIGINT)
+        signal.signal(signal.SIGINT, previous)
 
     return remove
 

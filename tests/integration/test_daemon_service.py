@@ -73,3 +73,47 @@ def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
     _, rows = read_flight_log(log)
     assert [int(r["tick"]) for r in rows] == list(range(ticks))  # every tick up to the signal
     assert rows[-1]["state"] in ("CONNECTED", "DISCONNECTED")
+
+
+def test_second_sigint_exits_130_even_while_the_event_loop_is_stuck(tmp_path):
+    """The forced exit is for a daemon that does not stop: it must not depend on the event loop,
+    which a blocking call (here the loop-stall fault hook, 30 s) keeps from running."""
+    sock_path = tmp_path / "notify.sock"
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    server.bind(str(sock_path))
+    server.settimeout(30.0)
+    with running_mock("px4") as mock:
+        cfg = yaml.safe_load(SIM_CONFIG_PATH.read_text())
+        cfg["link"]["url"] = mock.client_url
+        cfg["log"]["dir"] = str(tmp_path / "logs")
+        cfg["worker"]["mode"] = "thread"
+        cfg["faults"] = {"loop_stall_at_tick": 25, "loop_stall_ms": 30000.0}
+        path = tmp_path / "teleopd.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
+        with subprocess.Popen(
+            [sys.executable, "-m", "daemon.cli", "run", "--config", str(path)],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        ) as proc:
+            try:
+                watchdogs = 0
+                while watchdogs < 3:  # fed every 0.1 s from healthy ticks: the loop runs
+                    watchdogs += server.recv(4096).decode() == "WATCHDOG=1"
+                server.settimeout(1.0)
+                with pytest.raises(TimeoutError):  # then the stall starts and the feeding stops
+                    while True:
+                        server.recv(4096)
+                proc.send_signal(signal.SIGINT)
+                time.sleep(0.2)
+                assert proc.poll() is None  # one SIGINT asks the stuck loop to stop...
+                proc.send_signal(signal.SIGINT)
+                code = proc.wait(timeout=10)  # ...the second ends it, 20 s before the stall would
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+    server.close()
+    assert code == 130, proc.stderr.read()
