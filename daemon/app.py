@@ -47,6 +47,7 @@ from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
 from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
+from vehicle.link import VehicleError
 from vehicle.setpoints import hover_setpoint
 
 log = logging.getLogger("teleopd")
@@ -147,38 +148,15 @@ class Service:
 
     # ------------------------------------------------------------ edges
     def _on_stall(self, silent_s: float) -> None:
-        """Runs on the watchdog thread: hover, then stop offboard, without the (stalled) event loop.
-
-        Uses ``link.emergency_stop(hover)`` when the link offers it; otherwise MAVSDK's synchronous
-        offboard plugin behind the link (thread-safe C calls), so the autopilot's own failsafe
-        (Hold) takes over even while the loop is blocked.
-        """
+        """Runs on the watchdog thread: hover, then stop offboard, without the (stalled) event loop,
+        so the autopilot's own failsafe (Hold) takes over even while the loop is blocked."""
         with self._stall_lock:
-            self._stall_action()
-
-    def _stall_action(self) -> None:
-        stop = getattr(self.link, "emergency_stop", None)
-        if stop is not None:
-            stop(self.hover)
-            return
-        plugin = getattr(getattr(self.link, "_offboard", None), "_plugin", None)
-        if plugin is None:
-            log.error("stall: the link offers no thread-safe way to stop offboard")
-            return
-        from mavsdk.plugins.offboard import AttitudeRate
-
-        hover = self.hover
-        plugin.set_attitude_rate(
-            AttitudeRate(
-                math.degrees(hover.roll_rate_rad_s),
-                math.degrees(hover.pitch_rate_rad_s),
-                math.degrees(hover.yaw_rate_rad_s),
-                hover.thrust,
-            )
-        )
-        self.stall_hover_sent_s = self.clock()
-        plugin.stop()
-        self.stall_stopped_s = self.clock()
+            try:
+                self.stall_hover_sent_s = self.link.emergency_stop(self.hover)
+            except VehicleError as exc:
+                log.error("stall: %s", exc.reason)
+                return
+            self.stall_stopped_s = self.clock()
 
     def _spawn(self, coro: Any) -> None:
         task = asyncio.get_running_loop().create_task(coro)

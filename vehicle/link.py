@@ -24,6 +24,7 @@ Public API
   ``await wait_healthy(timeout_s)``;
   ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``,
   ``release_offboard()`` (end MAVSDK's setpoint resend without commanding a mode);
+  ``emergency_stop(hover)`` (hover then stop offboard, synchronously from any thread);
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
   link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],
   ``await wait_link_state(connected, timeout_s)``. Telemetry rates are requested explicitly
@@ -650,6 +651,34 @@ class VehicleLink:
                     self._offboard_calls -= 1
 
         await self._do(what, blocking)
+
+    def emergency_stop(self, hover: RateSetpoint) -> float:
+        """Send ``hover``, then stop offboard, synchronously from any thread; returns the link
+        clock's time the hover went out.
+
+        For the stall watchdog: it must act while the event loop is blocked, so this bypasses
+        asyncio and calls MAVSDK's thread-safe C functions directly (the stop waits for the
+        autopilot's answer, up to MAVSDK's own timeout). Counted as an offboard call, so
+        ``release_offboard`` never destroys the plugin under it. VehicleError if not connected
+        or MAVSDK fails.
+        """
+        rate = self._attitude_rate(hover)
+        offboard = self._offboard
+        if self._system is None or offboard is None:
+            raise VehicleError("emergency stop: not connected")
+        plugin = offboard._plugin
+        with self._offboard_calls_lock:
+            self._offboard_calls += 1
+        try:
+            plugin.set_attitude_rate(rate)
+            sent_s = self._clock()
+            plugin.stop()
+            return sent_s
+        except Exception as exc:
+            raise _wrap(exc, "emergency stop") from exc
+        finally:
+            with self._offboard_calls_lock:
+                self._offboard_calls -= 1
 
     def release_offboard(self) -> bool:
         """Stop MAVSDK's own 20 Hz re-sending of the last setpoint without commanding any mode.

@@ -81,3 +81,25 @@ async def test_offboard_refused_without_setpoints_and_by_fault() -> None:
             mock.set_refuse_offboard(False)
             await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust))
             assert mock.flight_mode == "OFFBOARD"
+
+
+async def test_emergency_stop_from_another_thread_hovers_then_hands_over_to_hold() -> None:
+    """The stall watchdog's action: from a thread, outside the event loop, the hover setpoint
+    reaches the autopilot and offboard ends in Hold."""
+    with running_mock("px4") as mock:
+        async with connected_link(mock) as link:
+            await fly_to_hover(link, mock, altitude_m=2.0)
+            turning = RateSetpoint(0.0, 0.0, YAW_RATE_RAD_S, mock.core.hover_thrust)
+            await link.start_offboard(turning)
+            await link.wait_for(lambda t: t.flight_mode == "OFFBOARD", 3.0, "offboard")
+            hover = RateSetpoint(0.0, 0.0, 0.0, mock.core.hover_thrust)
+            before = time.monotonic()
+            sent_s = await asyncio.to_thread(link.emergency_stop, hover)
+            assert sent_s >= before
+            await link.wait_for(lambda t: t.flight_mode == "HOLD", 3.0, "Hold after the stop")
+            received = mock.setpoints_received.since(before)
+            assert received and abs(received[0].yaw_rate_rad_s) < 1e-6  # the hover came first
+            assert link._offboard_calls == 0
+            link.release_offboard()  # nothing in flight: the resend can be ended now
+            with pytest.raises(VehicleError, match="non-finite"):
+                link.emergency_stop(RateSetpoint(0.0, math.nan, 0.0, 0.5))
