@@ -4,10 +4,11 @@ A bucket is a run of consecutive ticks. For each one the soak reports deadline m
 inference's wall and CPU percentiles, the front model's receptive-field count (the learner's
 workload), the state machine's share of ASSIST ticks, and three views of the machine: the
 1-minute load, the share of CPU time the hypervisor stole, and a fixed reference workload
-(``ReferenceProbe``: the same engine ticks on the same inputs every bucket) whose CPU time
-changes only when the box does. Inference CPU divided by the probe's is then the load-free
-cost of the soak's own work; a trend there is the soak's (a leak or a workload change), a trend
-only in the raw figures is the box's.
+(``ReferenceProbe``: the same engine tick from the same saved state, sampled every
+``PROBE_EVERY_TICKS`` ticks through the bucket) whose CPU time changes only when the box
+does. Inference CPU divided by the probe's is then the load-free cost of the soak's own work:
+a trend there is the soak's (a leak or a workload change), a trend only in the raw figures is
+the box's.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ import os
 import time
 from typing import Any
 
-PROBE_WARMUP_TICKS = 20
-PROBE_TIMED_TICKS = 30
+PROBE_WARMUP_TICKS = 40
+#: one probe sample every this many ticks (about 5 % extra work; a bucket's median is robust)
+PROBE_EVERY_TICKS = 20
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -41,34 +43,29 @@ def cpu_jiffies() -> tuple[int, int]:
 
 
 class ReferenceProbe:
-    """A fixed engine workload (fresh engine, same seed, same synthetic inputs) timed in CPU.
+    """One fixed engine tick (same saved state, same input, so the same work) timed in CPU.
 
-    Its cost depends only on the machine, so its drift over the soak measures the box's load.
+    Its cost depends only on the machine, so its drift over the soak measures the box.
     """
 
     def __init__(self, engine_config: Any, seed: int) -> None:
-        import numpy as np
-
         from daemon.bench.engine import pilot_signal
-
-        self.config = engine_config
-        self.seed = seed
-        n = PROBE_WARMUP_TICKS + PROBE_TIMED_TICKS
-        self.raws = [np.array(u) for u in pilot_signal(n, engine_config.rate_hz, seed, 1)]
-
-    def cpu_us(self) -> float:
-        """Median thread-CPU microseconds of one ``observe_and_prepare`` of the fixed workload."""
         from intent.engine import IntentEngine
 
-        engine = IntentEngine(self.config, seed=self.seed)
-        times = []
-        for i, u in enumerate(self.raws):
-            sel = engine.select(u)
-            c0 = time.thread_time()
-            engine.observe_and_prepare(u, sel)
-            if i >= PROBE_WARMUP_TICKS:
-                times.append((time.thread_time() - c0) * 1e6)
-        return percentile(times, 0.5)
+        raws = pilot_signal(PROBE_WARMUP_TICKS + 1, engine_config.rate_hz, seed, 1)
+        self.engine = IntentEngine(engine_config, seed=seed)
+        for u in raws[:-1]:
+            self.engine.observe_and_prepare(u, self.engine.select(u))
+        self.state = self.engine.state_dict()
+        self.raw = raws[-1]
+        self.selection = self.engine.select(self.raw)
+
+    def sample_us(self) -> float:
+        """Thread-CPU microseconds of the fixed tick (the saved state is restored first)."""
+        self.engine.load_state_dict(self.state)
+        c0 = time.thread_time()
+        self.engine.observe_and_prepare(self.raw, self.selection)
+        return (time.thread_time() - c0) * 1e6
 
 
 class BucketMeter:
@@ -85,6 +82,7 @@ class BucketMeter:
         self.infer_wall_us: list[float] = []
         self.infer_cpu_us: list[float] = []
         self.tick_us: list[float] = []
+        self.probe_us: list[float] = []
         self.front_rfs: list[int] = []
         self.trusted: list[float] = []
         self._wall0 = time.perf_counter()
@@ -98,6 +96,8 @@ class BucketMeter:
         self.assist += bool(assist)
         self.submitted += bool(submitted)
         self.tick_us.append(tick_us)
+        if self.probe is not None and self.ticks % PROBE_EVERY_TICKS == 0:
+            self.probe_us.append(self.probe.sample_us())
 
     def inference(self, cpu_us: float) -> None:
         """Count the CPU time of one submitted inference job."""
@@ -117,7 +117,7 @@ class BucketMeter:
         n = max(1, self.ticks)
         cpu = self.infer_cpu_us
         cpu_p50 = percentile(cpu, 0.5)
-        probe_us = self.probe.cpu_us() if self.probe is not None else 0.0
+        probe_us = percentile(self.probe_us, 0.5)
         rfs = self.front_rfs
         row = {
             "end_sim_s": round(sim_end_s, 1),
