@@ -266,6 +266,23 @@ def _sum_rows(x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _max_rows(x: np.ndarray) -> np.ndarray:
+    """Largest value over a short first axis (unrolled: numpy's axis reduction is slower)."""
+    out = x[0]
+    for i in range(1, x.shape[0]):
+        out = np.maximum(out, x[i])
+    return out
+
+
+class _Constants:
+    """Named float constants as 0-d arrays: numpy converts a Python float operand on every call,
+    which costs about as much as the operation itself on the hot path's small arrays."""
+
+    def __init__(self, **values: float):
+        for name, value in values.items():
+            setattr(self, name, np.array(float(value)))
+
+
 class Bank:
     """``B`` independent LWPR sub-models over the same inputs, their RFs packed in one array.
 
@@ -319,13 +336,32 @@ class Bank:
         self._r_col = np.arange(n)[:, None]
         self._learn_mask = self._learn_mask[:, :, None]
         self._learn_f = self._learn_f[:, :, None]
-        self._tau = cfg.p["tau_lambda"]
-        self._lam_step = cfg.p["final_lambda"] * (1.0 - cfg.p["tau_lambda"])
+        self._rows_flat = self.rows.reshape(-1, L.width)
+        # slot b, i holds an RF of model b (1.0) or not (0.0): masks the activations
+        self._valid = np.zeros((n_models, self.capacity))
+        self._all_models = np.ones(n_models, dtype=bool)
+        self._n_reg_new = min(2, n)
+        self._template_slices = (L.slices["D"], L.slices["M"], L.slices["alpha"], L.slices["beta0"])
+        self._upper_flat = self._upper.ravel()
+        p = cfg.p
+        self._gaussian = p["kernel"] == "gaussian"
+        self._meta = bool(p["meta"])
+        self._diag_only = bool(p["diag_only"])
+        self._update_D = bool(p["update_D"])
+        self._k = _Constants(
+            one=1.0, zero=0.0, two=2.0, four=4.0, half=0.5, tenth=0.1, quarter=0.25,
+            mhalf=-0.5, eps=1e-10, tiny_norm=1e-24, lam_slow0=0.9, lam_slow1=0.1,
+            near_all=0.99, two_n=2.0 * n, update_threshold=UPDATE_THRESHOLD,
+            metric_start=p["metric_start"], add_threshold=p["add_threshold"], w_gen=p["w_gen"],
+            pen2=2.0 * p["penalty"] / n, tau=p["tau_lambda"],
+            lam_step=p["final_lambda"] * (1.0 - p["tau_lambda"]),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ bookkeeping
     def reset_model(self, b: int) -> None:
         """Empty sub-model ``b`` (its rows are left as they are; they are masked by n_rfs)."""
         self.n_rfs[b] = 0
+        self._valid[b] = 0.0
         self.capacity_hits[b] = 0
         self.n_pruned[b] = 0
         self.n_data[b] = 0
@@ -336,8 +372,18 @@ class Bank:
         """A deep copy sharing only the immutable config."""
         other = object.__new__(Bank)
         other.__dict__.update(self.__dict__)
-        for name in ("rows", "n_rfs", "capacity_hits", "n_pruned", "n_data", "mean_x", "var_x"):
+        for name in (
+            "rows",
+            "n_rfs",
+            "capacity_hits",
+            "n_pruned",
+            "n_data",
+            "mean_x",
+            "var_x",
+            "_valid",
+        ):
             setattr(other, name, getattr(self, name).copy())
+        other._rows_flat = other.rows.reshape(-1, self.layout.width)
         return other
 
     def model_state(self, b: int) -> dict[str, Any]:
@@ -371,6 +417,8 @@ class Bank:
             raise ValueError(f"malformed LWPR state: {exc!r}") from exc
         self.rows[b, :n] = rows
         self.n_rfs[b] = n
+        self._valid[b] = 0.0
+        self._valid[b, :n] = 1.0
         self.n_data[b] = int(state["n_data"])
         self.mean_x[b] = mean_x
         self.var_x[b] = var_x
@@ -414,6 +462,7 @@ class Bank:
         """Learn one sample (raw x and normalised xn (N,), normalised yn (B,)) in every
         sub-model; returns the reference's update value per sub-model (weighted post-update fits
         of the trustworthy RFs, 0 without any), or None if not ``want_value``."""
+        K = self._k
         self.n_data += 1
         if self.track_input_stats:
             # model statistics of the raw input (not used for learning; the reference keeps them)
@@ -425,21 +474,25 @@ class Bank:
         q, m = self.activations(xn)
         yp_out = np.zeros(self.n_models) if want_value else None
         if m == 0:
-            self._add_or_prune(xn, yn, np.zeros((self.n_models, 0)), 0)
+            self._add_or_prune(xn, yn, None, 0)
             return yp_out
-        if self.cfg.p["kernel"] == "gaussian":
-            w_all = np.exp(-0.5 * q)
+        if self._gaussian:
+            w_all = np.exp(q * K.mhalf)
         else:
             w_all = self._kernel(q)[0]
-        if self.n_rfs.min() < m:
-            w_all *= self._slot_index[:m] < self.n_rfs[:, None]
-        bi, ri = np.nonzero(w_all > UPDATE_THRESHOLD)
+        if self.n_models > 1:
+            w_all *= self._valid[:, :m]  # slots past a model's n_rfs are not RFs
+        bi, ri = np.nonzero(w_all > K.update_threshold)
         if bi.size:
             flat = bi * self.capacity + ri
-            rows_flat = self.rows.reshape(-1, self.layout.width)
+            rows_flat = self._rows_flat
             rec = rows_flat[flat].T.copy()  # (F, A): each field a contiguous row block
             w = w_all[bi, ri]
-            dwdq, ddwdqdq = self._kernel_derivatives(q, bi, ri, w)
+            if self._gaussian:
+                dwdq = w * K.mhalf
+                ddwdqdq = w * K.quarter if self._meta else None
+            else:
+                dwdq, ddwdqdq = self._kernel(q[bi, ri])[1:]
             yp_n, trust = self._update_rows(rec, xn, yn[bi], w, dwdq, ddwdqdq)
             rows_flat[flat] = rec.T
             if want_value:
@@ -453,8 +506,10 @@ class Bank:
     def _update_rows(self, rec, xn, y, w, dwdq, ddwdqdq):
         """Update the active RFs in place (steps a-e of LWPR.md); ``rec`` (F, A) holds one RF
         per column, so every field is a contiguous (rows, A) block and per-RF scalars (A,)
-        broadcast over it. Returns each RF's post-update fit and whether it is trustworthy."""
-        p, o = self.cfg.p, self._o
+        broadcast over it. Returns each RF's post-update fit and whether it is trustworthy.
+
+        Constants are 0-d arrays (``self._k``): numpy converts a Python float on every call."""
+        K, o = self._k, self._o
         n = self.cfg.n_in
         A = rec.shape[1]
         n_reg_f = rec[o["n_reg"]]
@@ -475,21 +530,21 @@ class Bank:
             lam_last = lam[n_reg - 1, ar]
             nd_last = n_data[n_reg - 1, ar]
 
-        # a. weighted means with forgetting (mean_x and beta0 are adjacent: one block)
+        # a. weighted means with forgetting; mean_x, beta0, var_x are adjacent: one block
         swl = rec[o["sum_w"]] * lam0
-        inv = 1.0 / (swl + w)
+        inv = K.one / (swl + w)
         xy = np.empty((n + 1, A))
         xy[:n] = xn[:, None]
         xy[n] = y
-        mb = rec[o["mean_x"] : o["mean_x"] + n + 1]
-        mb *= swl
+        mv = rec[o["mean_x"] : o["mean_x"] + 2 * n + 1]
+        mv *= swl
+        mb = mv[: n + 1]
         mb += w * xy
         mb *= inv
         xy -= mb
         xmz = xy[:n]
         ymz = xy[n]
-        var_x = rec[o["var_x"] : o["var_x"] + n]
-        var_x *= swl
+        var_x = mv[n + 1 :]
         var_x += w * (xmz * xmz)
         var_x *= inv
         beta0 = mb[n]
@@ -521,7 +576,7 @@ class Bank:
             w_eff = w
         else:  # directions an RF does not have: forgetting 1, weight 0 (left unchanged)
             act_r = self._r_col[:R] < n_reg
-            lam_eff = np.where(act_r, lam[:R], 1.0)
+            lam_eff = np.where(act_r, lam[:R], K.one)
             w_eff = w * act_r
         # sum_w, SSs2, SSYres share the forgetting factor: one block update
         stats = rec[o["sum_w"] : o["sum_w"] + 3 * n].reshape(3, n, A)[:, :R]
@@ -533,22 +588,22 @@ class Bank:
         stats *= lam_eff
         stats += incr
         SXY = rec[o["SXresYres"] : o["SXresYres"] + R * n].reshape(R, n, A)
-        SXY *= (0.9 + 0.1 * lam_eff)[:, None]
+        SXY *= (K.lam_slow0 + K.lam_slow1 * lam_eff)[:, None]
         SXY += (w_eff * target)[:, None] * xres
         unorm2 = _sum_rows((SXY * SXY).swapaxes(0, 1))
         U3 = U.reshape(R, n, A)
-        if unorm2.min() > 1e-24:
+        if unorm2.min() > K.tiny_norm:
             U3[...] = SXY / np.sqrt(unorm2)[:, None]
         else:
-            u_ok = unorm2 > 1e-24
+            u_ok = unorm2 > K.tiny_norm
             U3[...] = np.where(
-                u_ok[:, None], SXY / np.sqrt(np.where(u_ok, unorm2, 1.0))[:, None], U3
+                u_ok[:, None], SXY / np.sqrt(np.where(u_ok, unorm2, K.one))[:, None], U3
             )
         SSX = rec[o["SSXres"] : o["SSXres"] + R * n].reshape(R, n, A)
         SSX *= lam_eff[:, None]
         SSX += ws[:, None] * xres
         SSs2 = stats[1]
-        inv_s2 = 1.0 / SSs2
+        inv_s2 = K.one / SSs2
         beta[...] = stats[2] * inv_s2
         P.reshape(R, n, A)[...] = SSX * inv_s2[:, None]
         SSp = rec[o["SSp"]]
@@ -562,20 +617,20 @@ class Bank:
             s_new[r] = _sum_rows(U[r * n : r * n + n] * xr)
             if r + 1 < R:
                 xr = xr - P[r * n : r * n + n] * s_new[r]
-        last_ok = nd_last > 2.0 * n
+        last_ok = nd_last > K.two_n
         bs = beta * s_new
         if uniform:  # the last direction counts once its n_data > 2N: adding 0 * it is exact
-            head = _sum_rows(bs[: R - 1]) if R > 1 else 0.0
+            head = _sum_rows(bs[: R - 1]) if R > 1 else K.zero
             ypred = head + bs[R - 1] * last_ok
             e_cv_R = np.where(last_ok, e_cv[R - 1], e_cv[max(R - 2, 0)])
         else:
             n_use = n_reg - (~last_ok)
-            ypred = _sum_rows(np.where(self._r_col[:R] < n_use, bs, 0.0))
+            ypred = _sum_rows(np.where(self._r_col[:R] < n_use, bs, K.zero))
             e_cv_R = e_cv[np.maximum(n_use - 1, 0), ar]
         e = ymz - ypred
-        oml0 = 1.0 - lam0
-        err_on = nd0 * oml0 > p["metric_start"]
-        n_on = int(np.count_nonzero(err_on))
+        oml0 = K.one - lam0
+        err_on = nd0 * oml0 > K.metric_start
+        n_on = np.count_nonzero(err_on)
         if n_on:
             sum_e2 = rec[o["sum_e2"]]
             sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + R]
@@ -589,34 +644,21 @@ class Bank:
                 sum_e2[...] = np.where(err_on, new_e2, sum_e2)
                 sec[...] = np.where(err_on if act_r is None else err_on & act_r, new_sec, sec)
                 rec[o["err_ready"]] = np.maximum(rec[o["err_ready"]], err_on)
-        trust = np.maximum(rec[o["trust"]], nd0 > 2.0 * n)
+        trust = np.maximum(rec[o["trust"]], nd0 > K.two_n)
         rec[o["trust"]] = trust
         yp_n = ypred + beta0
 
         # c. distance metric from the PRESS gradient
-        if n_on and p["update_D"]:
+        if n_on and self._update_D:
             self._update_metric(
-                rec,
-                xn,
-                w,
-                dwdq,
-                ddwdqdq,
-                e_cv_R,
-                e,
-                s_new,
-                R,
-                n_reg,
-                oml0,
-                err_on,
-                n_on == A,
-                last_ok,
-                SSs2,
-            )
+                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, oml0, err_on, n_on == A,
+                last_ok, SSs2,
+            )  # fmt: skip
 
         # d. add a PLS direction
         added = False
         if n > 1 and (R < n or not uniform):
-            added = self._maybe_add_projection(rec, n_reg_f, nd_last, lam_last, R if uniform else 0)
+            added = self._maybe_add_projection(rec, n_reg_f, nd_last, lam_last, uniform)
 
         # e. forgetting schedule over the directions in use (after a possible addition)
         R2 = R
@@ -628,13 +670,13 @@ class Bank:
         lm = lam[:R2]
         if uniform:
             nd *= lm
-            nd += 1.0
-            lm *= self._tau
-            lm += self._lam_step
+            nd += K.one
+            lm *= K.tau
+            lm += K.lam_step
         else:
             act = self._r_col[:R2] < n_reg
-            nd[...] = np.where(act, nd * lm + 1.0, nd)
-            lm[...] = np.where(act, self._tau * lm + self._lam_step, lm)
+            nd[...] = np.where(act, nd * lm + K.one, nd)
+            lm[...] = np.where(act, K.tau * lm + K.lam_step, lm)
         return yp_n, trust
 
     def _update_metric(
@@ -642,15 +684,16 @@ class Bank:
     ):
         """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning), on the
         (F, A) block of :meth:`_update_rows`; ``n_reg`` is None when all RFs have R directions."""
-        p, o = self.cfg.p, self._o
+        K, o = self._k, self._o
         n = self.cfg.n_in
-        dir_ok = rec[o["n_data"] : o["n_data"] + R] * oml0 > p["metric_start"]  # (R, A)
-        all_dir = bool(dir_ok.all())
+        dir_ok = rec[o["n_data"] : o["n_data"] + R] * oml0 > K.metric_start  # (R, A)
+        all_dir = np.count_nonzero(dir_ok) == dir_ok.size
         Ps = s / SSs2
         ss = s * s / SSs2
-        if not all_dir:
-            Ps = np.where(dir_ok, Ps, 0.0)
-            ss = np.where(dir_ok, ss, 0.0)
+        if not all_dir:  # multiplying by the 0/1 mask is exact here (finite values)
+            dir_f = dir_ok.astype(float)
+            Ps = Ps * dir_f
+            ss = ss * dir_f
         h = w * _sum_rows(ss)
         Pse = e * Ps
         W = rec[o["sum_w"]]
@@ -664,35 +707,35 @@ class Bank:
             E = np.where(
                 last_ok | (n_reg == 1), sec[n_reg - 1, ar], sec[np.maximum(n_reg - 2, 0), ar]
             )
-        trans = rec[o["sum_e2"]] / (E + 1e-10)
+        trans = rec[o["sum_e2"]] / (E + K.eps)
         trans = trans * trans
         trans = trans * trans  # to the 4th power, as the reference squares twice
-        trans = np.minimum(trans, 1.0)
+        trans = np.minimum(trans, K.one)
         if not all_ok:
             trans = trans * ok  # RFs not yet collecting errors take no step
         H = rec[o["H"] : o["H"] + R]
         rr = rec[o["r"] : o["r"] + R]
         e_cv2 = e_cv * e_cv
-        dJ1dw = (e_cv2 - E / W - _sum_rows(2.0 * Pse * H + 2.0 * Ps * Ps * rr)) / W
+        dJ1dw = (e_cv2 - E / W - _sum_rows(K.two * Pse * H + K.two * Ps * Ps * rr)) / W
         wW = w / W
         dx = xn[:, None] - rec[o["c"] : o["c"] + n]
-        pen2 = 2.0 * p["penalty"] / n  # the penalty enters with a factor 2
-        meta = p["meta"]
+        pen2 = K.pen2  # 2 penalty / N: the penalty enters with a factor 2
+        meta = self._meta
         nn = n * n
-        if p["diag_only"]:
+        if self._diag_only:
             # the diagonals of M, D, alpha, b, hM are strided row views of the block
             d = n + 1
             Md = rec[o["M"] : o["M"] + nn : d]
             Dd = rec[o["D"] : o["D"] + nn : d]
             alpha = rec[o["alpha"] : o["alpha"] + nn : d]
-            aux = 2.0 * Md
+            aux = K.two * Md
             dqdM = dx * dx * aux
             dwdM = dqdM * dwdq
             dJdM = wW * (pen2 * Dd * aux) + dwdM * dJ1dw
-            maxM = np.abs(Md).max(axis=0)
+            maxM = _max_rows(np.abs(Md))
             if meta:
-                ddwdMdM = ddwdqdq * dqdM * dqdM + 2.0 * dwdq * dx * dx
-                ddJ2dMdM = pen2 * (2.0 * Dd + aux * aux)
+                ddwdMdM = ddwdqdq * dqdM * dqdM + K.two * dwdq * dx * dx
+                ddJ2dMdM = pen2 * (K.two * Dd + aux * aux)
                 ddJdMdM = self._ddJ1dwdw_terms(
                     e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
                 )
@@ -706,10 +749,10 @@ class Bank:
                     ok,
                 )
             dM = alpha * trans * dJdM
-            big = dM > 0.1 * maxM
-            if big.any():
-                alpha[...] = np.where(big, 0.5 * alpha, alpha)
-                dM = np.where(big, 0.0, dM)
+            big = dM > K.tenth * maxM
+            if np.count_nonzero(big):
+                alpha[...] = np.where(big, K.half * alpha, alpha)
+                dM = np.where(big, K.zero, dM)
             Md -= dM
             Dd[...] = Md * Md if all_ok else np.where(ok, Md * Md, Dd)
         else:
@@ -718,17 +761,17 @@ class Bank:
             D = rec[o["D"] : o["D"] + nn].reshape(n, n, A)
             alpha = rec[o["alpha"] : o["alpha"] + nn].reshape(n, n, A)
             Mdx = np.einsum("nja,ja->na", M, dx)
-            dqdM = 2.0 * Mdx[:, None] * dx[None]
+            dqdM = K.two * Mdx[:, None] * dx[None]
             dwdM = dqdM * dwdq
-            dJ2dM = 2.0 * pen2 * np.einsum("nia,ima->nma", M, D)
+            dJ2dM = K.two * pen2 * np.einsum("nia,ima->nma", M, D)
             mask = self._learn_f
             dJdM = (wW * dJ2dM + dwdM * dJ1dw) * mask
             maxM = np.max(np.abs(M) * mask, axis=(0, 1))
             if meta:
-                ddwdMdM = ddwdqdq * dqdM * dqdM + 2.0 * dwdq * (dx * dx)[None]
+                ddwdMdM = ddwdqdq * dqdM * dqdM + K.two * dwdq * (dx * dx)[None]
                 row_sq = np.sum(M * M, axis=1)
                 Ddiag = D.reshape(nn, A)[:: n + 1]
-                ddJ2dMdM = 2.0 * pen2 * (Ddiag[None] + row_sq[:, None] + M * M)
+                ddJ2dMdM = K.two * pen2 * (Ddiag[None] + row_sq[:, None] + M * M)
                 ddJdMdM = self._ddJ1dwdw_terms(
                     e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
                 )
@@ -736,27 +779,32 @@ class Bank:
                 hM = rec[o["hM"] : o["hM"] + nn].reshape(n, n, A)
                 self._idbd(bM, hM, alpha, trans, dJdM, ddJdMdM, self._learn_mask & ok)
             dM = alpha * trans * dJdM
-            big = dM > 0.1 * maxM
-            alpha[...] = np.where(big & self._learn_mask, 0.5 * alpha, alpha)
-            M[...] = M - np.where(big, 0.0, dM)
+            big = dM > K.tenth * maxM
+            alpha[...] = np.where(big & self._learn_mask, K.half * alpha, alpha)
+            M[...] = M - np.where(big, K.zero, dM)
             D[...] = np.where(ok, np.einsum("kia,kja->ija", M, M), D)
         lam_r = rec[o["lam"] : o["lam"] + R]
-        gain_H = (w / (1.0 - h)) * s * e_cv * trans
-        gain_r = (w * w * e_cv2 / (1.0 - h)) * s * s * trans
+        one_mh = K.one - h
+        gain_H = (w / one_mh) * s * e_cv * trans
+        gain_r = (w * w * e_cv2 / one_mh) * s * s * trans
         if all_dir:
-            H[...] = lam_r * H + gain_H
-            rr[...] = lam_r * rr + gain_r
+            H *= lam_r
+            H += gain_H
+            rr *= lam_r
+            rr += gain_r
         else:
             H[...] = np.where(dir_ok, lam_r * H + gain_H, H)
             rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
 
-    @staticmethod
-    def _ddJ1dwdw_terms(e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM):
+    def _ddJ1dwdw_terms(
+        self, e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
+    ):
         """Second derivative of the cost w.r.t. the elements of M (meta learning only); per-RF
         values (A,) broadcast over the trailing RF axis of the (..., A) element arrays."""
+        K = self._k
         sPse = _sum_rows(s * Pse)
-        dd = 2.0 * (e * e * h / w - e_cv2 / W) + E / (W * W)
-        dd = (dd + _sum_rows(4.0 * (Pse / W + Ps * sPse) * H)) / W
+        dd = K.two * (e * e * h / w - e_cv2 / W) + E / (W * W)
+        dd = (dd + _sum_rows(K.four * (Pse / W + Ps * sPse) * H)) / W
         return wW * ddJ2dMdM + ddwdMdM * dJ1dw + dwdM * dwdM * dd
 
     def _idbd(self, b, h, alpha, T, g, g2, on):
@@ -770,31 +818,35 @@ class Bank:
         alpha[...] = np.where(on, a_new, alpha)
         h[...] = np.where(on, h_new, h)
 
-    def _maybe_add_projection(self, rec, n_reg_f, nd_last, lam_last, uniform_R=0):
+    def _maybe_add_projection(self, rec, n_reg_f, nd_last, lam_last, uniform):
         """Step d: add a PLS direction where the MSE ratio test and the data counts say so
-        (``nd_last``, ``lam_last``: n_data and lambda of each RF's last direction; ``uniform_R``:
-        the common projection count of all RFs, 0 if they differ); returns whether any got one."""
-        p, o = self.cfg.p, self._o
+        (``nd_last``, ``lam_last``: n_data and lambda of each RF's last direction; ``uniform``:
+        all RFs have the same projection count); returns whether any RF got one."""
+        K, o = self._k, self._o
         n = self.cfg.n_in
-        ready = (n_reg_f < n) & (nd_last * (1.0 - lam_last) > 0.5)
-        if not ready.any():
+        ready = nd_last * (K.one - lam_last) > K.half
+        if not uniform:  # (uniform: the caller checked that R < N)
+            ready &= n_reg_f < n
+        if not np.count_nonzero(ready):
             return False
         sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + n]
         sum_w = rec[o["sum_w"] : o["sum_w"] + n]
-        if uniform_R:  # every RF has uniform_R directions: plain row picks
-            last = uniform_R - 1
-            prev = max(uniform_R - 2, 0)
-            mse_r = sec[last] / sum_w[last] + 1e-10
-            mse_r1 = sec[prev] / sum_w[prev] + 1e-10
+        if uniform:  # every RF has R directions: plain row picks
+            R = int(n_reg_f[0])
+            last = R - 1
+            prev = max(R - 2, 0)
+            mse_r = sec[last] / sum_w[last] + K.eps
+            mse_r1 = sec[prev] / sum_w[prev] + K.eps
         else:
             ar = np.arange(rec.shape[1])
             last = n_reg_f.astype(np.int64) - 1
             prev = np.maximum(last - 1, 0)
-            mse_r = sec[last, ar] / sum_w[last, ar] + 1e-10
-            mse_r1 = sec[prev, ar] / sum_w[prev, ar] + 1e-10
-        add = ready & (mse_r < p["add_threshold"] * mse_r1) & (nd_last > 0.99 * rec[o["n_data"]])
-        if not add.any():
+            mse_r = sec[last, ar] / sum_w[last, ar] + K.eps
+            mse_r1 = sec[prev, ar] / sum_w[prev, ar] + K.eps
+        add = ready & (mse_r < K.add_threshold * mse_r1) & (nd_last > K.near_all * rec[o["n_data"]])
+        if not np.count_nonzero(add):
             return False
+        p = self.cfg.p
         for a in np.flatnonzero(add):
             r = int(n_reg_f[a])
             for name in ("U", "P", "SXresYres", "SSXres"):
@@ -811,43 +863,46 @@ class Bank:
         return True
 
     # ------------------------------------------------------------------ add / prune
-    def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all: np.ndarray, m: int) -> None:
-        """Step 4: a new RF where no RF is activated above w_gen; else prune an overlapping pair."""
+    def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all, m: int) -> None:
+        """Step 4: a new RF where no RF is activated above w_gen; else prune an overlapping pair.
+        ``w_all`` (B, m): activations of the first m slots (0 past each model's n_rfs)."""
         p = self.cfg.p
-        col = self._col
-        L = self.layout
+        w_gen = p["w_gen"]
         if m:
-            ind_max = np.argmax(w_all, axis=1)
-            w_max = w_all[self._model_index, ind_max]
+            w_max = w_all.max(axis=1)
+            need = w_max <= self._k.w_gen
         else:
-            ind_max = np.zeros(self.n_models, dtype=np.int64)
-            w_max = np.zeros(self.n_models)
-        need = w_max <= p["w_gen"]
-        if need.any():
-            full = need & (self.n_rfs >= self.capacity)
-            self.capacity_hits += full
-            idx = np.flatnonzero(need & ~full)
-            if idx.size:
-                new = np.repeat(self._fresh[min(2, self.cfg.n_in)][None], idx.size, axis=0)
-                new[:, col["beta0"]] = yn[idx]
-                if m:
-                    src = self.rows[idx, ind_max[idx]]
-                    cp = (w_max[idx] > 0.1 * p["w_gen"]) & (src[:, col["trust"]] > 0.0)
-                    if cp.any():
-                        # copy D, M, alpha, beta0 and the projection count of the trustworthy
-                        # most active RF (the template), the rest as a fresh RF
-                        src = src[cp]
-                        made = np.stack([self._fresh[int(r)] for r in src[:, col["n_reg"]]])
-                        for name in ("D", "M", "alpha"):
-                            made[:, L.slices[name]] = src[:, L.slices[name]]
-                        alpha = L.view(made, "alpha")
-                        L.view(made, "b")[...] = np.where(self._upper, np.log(alpha + 1e-10), 0.0)
-                        made[:, col["beta0"]] = src[:, col["beta0"]]
-                        new[cp] = made
-                new[:, L.slices["c"]] = xn
-                self.rows[idx, self.n_rfs[idx]] = new
-                self.n_rfs[idx] += 1
+            need = self._all_models
+        ind_max = None
+        if np.count_nonzero(need):
+            if m:
+                ind_max = w_all.argmax(axis=1)
+            col = self._col
+            for b in np.flatnonzero(need).tolist():
+                k = int(self.n_rfs[b])
+                if k >= self.capacity:
+                    self.capacity_hits[b] += 1
+                    continue
+                row = self.rows[b, k]
+                src = self.rows[b, int(ind_max[b])] if m else None
+                if m and float(w_max[b]) > 0.1 * w_gen and src[col["trust"]] > 0.0:
+                    # copy D, M, alpha, beta0 and the projection count of the trustworthy
+                    # most active RF (the template), the rest as a fresh RF
+                    row[...] = self._fresh[int(src[col["n_reg"]])]
+                    for sl in self._template_slices:
+                        row[sl] = src[sl]
+                    alpha = row[self._s["alpha"]]
+                    row[self._s["b"]] = np.where(self._upper_flat, np.log(alpha + 1e-10), 0.0)
+                else:
+                    row[...] = self._fresh[self._n_reg_new]
+                    row[col["beta0"]] = yn[b]
+                row[self._s["c"]] = xn
+                self.n_rfs[b] = k + 1
+                self._valid[b, k] = 1.0
         if p["w_prune"] < 1.0 and m >= 2:
+            if ind_max is None:
+                ind_max = w_all.argmax(axis=1)
+            L = self.layout
             prune = ~need & (self.n_rfs >= 2)
             for b in np.flatnonzero(prune):
                 w = w_all[b].copy()
@@ -863,6 +918,7 @@ class Bank:
                 if gone < last:
                     self.rows[b, gone] = self.rows[b, last]
                 self.n_rfs[b] = last
+                self._valid[b, last] = 0.0
                 self.n_pruned[b] += 1
 
     # ------------------------------------------------------------------ predict
