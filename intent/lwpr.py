@@ -337,6 +337,7 @@ class Bank:
         self._learn_mask = self._learn_mask[:, :, None]
         self._learn_f = self._learn_f[:, :, None]
         self._rows_flat = self.rows.reshape(-1, L.width)
+        self._ones = np.ones(self.capacity)
         # slot b, i holds an RF of model b (1.0) or not (0.0): masks the activations
         self._valid = np.zeros((n_models, self.capacity))
         self._all_models = np.ones(n_models, dtype=bool)
@@ -923,69 +924,69 @@ class Bank:
 
     # ------------------------------------------------------------------ predict
     def predict(self, b: int, Xn: np.ndarray, cutoff: float, with_conf: bool):
-        """Mean, confidence and 'trusted' flag (n,) of sub-model ``b`` at normalised rows Xn."""
-        L = self.layout
+        """Mean, confidence and 'trusted' flag (n,) of sub-model ``b`` at normalised rows Xn.
+
+        Everything per (row, RF) is an (n, m) array: the quadratic forms come from one matrix
+        product, x'Dx - 2 x'Dc + c'Dc, and the PLS projections from another, s_r = x.u_r -
+        mean_x.u_r - sum_{k<r} s_k (p_k.u_r), so nothing is formed per (row, RF, input)."""
+        S, col = self._s, self._col
         n_in = self.cfg.n_in
         n = Xn.shape[0]
         m = int(self.n_rfs[b])
         if m == 0:
             return np.zeros(n), np.full(n, NO_PREDICTION_CONF), np.zeros(n, dtype=bool)
         rows = self.rows[b, :m]
-        col = self._col
-        dx = Xn[:, None, :] - rows[:, self._s["c"]]  # (n, m, n_in)
-        if self._diag_D:
-            q = _dot_last(dx * dx, rows[:, self._s["D_diag"]])
-        else:
-            Ddx = np.einsum("mij,nmj->nmi", L.view(rows, "D"), dx)
-            q = np.einsum("nmi,nmi->nm", Ddx, dx)
+        c = rows[:, S["c"]]
+        D = rows[:, S["D"]]
+        Dc = np.matmul(D.reshape(m, n_in, n_in), c[:, :, None])[:, :, 0]
+        XX = (Xn[:, :, None] * Xn[:, None, :]).reshape(n, n_in * n_in)
+        q = XX @ D.T - 2.0 * (Xn @ Dc.T) + _sum_last(Dc * c)
         w = self._kernel(q)[0]
         trust = rows[:, col["trust"]] > 0.0
-        sel = (w > cutoff) & trust[None, :]
+        sel = (w > cutoff) & trust
+        ws = w * sel
         n_reg = rows[:, col["n_reg"]].astype(np.int64)
         ar = np.arange(m)
-        n_data = L.view(rows, "n_data")
+        n_data = rows[:, S["n_data"]]
         n_use = n_reg - (n_data[ar, n_reg - 1] <= 2.0 * n_in)
         n_use = np.maximum(n_use, 1)
         R = int(n_use.max())
-        U = L.view(rows, "U")
-        P = L.view(rows, "P")
-        beta = L.view(rows, "beta")
-        SSs2 = L.view(rows, "SSs2")
-        xr = Xn[:, None, :] - rows[:, self._s["mean_x"]]
+        # directions an RF does not use get beta 0 and 1/SSs2 0: they add exactly 0
+        use = self._r_index[:R] < n_use[:, None]  # (m, R)
+        U = rows[:, S["U"]].reshape(m, n_in, n_in)[:, :R]
+        P = rows[:, S["P"]].reshape(m, n_in, n_in)[:, :R]
+        beta = rows[:, S["beta"]][:, :R] * use
+        inv_s2 = use / rows[:, S["SSs2"]][:, :R]
+        lin = (Xn @ U.reshape(m * R, n_in).T).reshape(n, m, R)
+        off = np.matmul(U, rows[:, S["mean_x"]][:, :, None])[:, :, 0]  # (m, R): mean_x.u_r
+        PU = np.matmul(P, U.transpose(0, 2, 1)) if R > 1 else None  # (m, R, R): p_k.u_r
         yk = np.empty((n, m))
         yk[...] = rows[:, col["beta0"]]
         s2 = np.zeros((n, m))
-        all_use = int(n_use.min()) == R
+        s_prev = []
         for r in range(R):
-            # directions an RF does not use get beta 0 and SSs2 inf: they add exactly 0
-            if all_use:
-                beta_r, SSs2_r = beta[:, r], SSs2[:, r]
-            else:
-                use = r < n_use
-                beta_r = np.where(use, beta[:, r], 0.0)
-                SSs2_r = np.where(use, SSs2[:, r], np.inf)
-            s = _dot_last(xr, U[:, r])
-            yk += s * beta_r
+            s = lin[:, :, r] - off[:, r]
+            for k in range(r):
+                s -= s_prev[k] * PU[:, k, r]
+            s_prev.append(s)
+            yk += s * beta[:, r]
             if with_conf:
-                s2 += s * s / SSs2_r
-            if r + 1 < R:
-                xr = xr - P[:, r] * s[..., None]
-        ws = w * sel
-        sum_w = ws.sum(axis=1)
+                s2 += s * s * inv_s2[:, r]
+        sum_w = ws @ self._ones[:m]
         has = sum_w > 0.0
         safe = np.where(has, sum_w, 1.0)
-        sum_wy = (ws * yk).sum(1)
+        wy = ws * yk
+        sum_wy = wy @ self._ones[:m]
         mean = np.where(has, sum_wy / safe, 0.0)
         if not with_conf:
             return mean, None, None
-        err_ready = rows[:, col["err_ready"]] > 0.0
-        trusted = np.any(sel & err_ready[None, :], axis=1)
-        sec = L.view(rows, "sum_e_cv2")[ar, n_use - 1]
-        den = L.view(rows, "sum_w")[ar, n_use - 1] - rows[:, col["SSp"]]
+        trusted = sel @ (rows[:, col["err_ready"]] > 0.0)  # any active, ready RF per row
+        sec = rows[:, S["sum_e_cv2"]][ar, n_use - 1]
+        den = rows[:, S["sum_w"]][ar, n_use - 1] - rows[:, col["SSp"]]
         with np.errstate(divide="ignore", invalid="ignore"):
             gamma = np.where(den != 0.0, sec / np.where(den != 0.0, den, 1.0), 0.0)
         sigma2 = gamma[None, :] * (1.0 + w * s2)
-        total = (ws * sigma2).sum(1) + (ws * yk * yk).sum(1) - sum_wy * mean
+        total = (ws * sigma2 + wy * yk) @ self._ones[:m] - sum_wy * mean
         conf = np.where(has, np.sqrt(np.abs(total)) / safe, NO_PREDICTION_CONF)
         conf = np.where(np.isfinite(conf), conf, NO_PREDICTION_CONF)
         mean = np.where(np.isfinite(mean), mean, 0.0)
