@@ -6,7 +6,8 @@ normalisation, the engine's parameters) so that speed work on ``intent/lwpr.py``
 results unnoticed. The fixture ``data/lwpr_golden.json`` holds, at checkpoints of a seeded stream,
 probe predictions and confidences, RF counts and per-field sums of the RF state. It was written
 by this module (``python tests/intent/test_lwpr_golden.py --write``) from the code as it was
-before the speed work; rewrite it only for an intended change of behaviour.
+before the speed work (intent/lwpr.py of commit a8032ef); rewrite it only for an intended change
+of behaviour.
 """
 
 import json
@@ -22,6 +23,10 @@ from intent.model_queue import ModelQueue
 
 FIXTURE = Path(__file__).parent / "data" / "lwpr_golden.json"
 RTOL, ATOL = 1e-10, 1e-12
+# The confidence of a young RF is ill-conditioned: sigma^2 has s^2 / SSs2 with SSs2 starting at
+# init_S2 = 1e-10, so a last-bit difference in s (a different but equally exact summation order)
+# moves it by ~1e-9 relative. Predictions, counts and state keep the 1e-10 bound.
+CONF_RTOL = 1e-8
 
 ENGINE = dict(
     init_D=25.0,
@@ -133,14 +138,21 @@ def target(X: np.ndarray, n_out: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def fingerprint(state: dict[str, Any]) -> dict[str, Any]:
-    """RF count and, per RF field, the plain and the index-weighted sum over the RFs."""
+    """RF count and, per RF field, the plain and the index-weighted sum over the RFs, each with
+    the same sum of magnitudes (the scale a sum that cancels is compared on)."""
     rfs = state["rfs"]
     n = len(rfs["c"])
     idx = np.arange(1, n + 1, dtype=float)
     sums = {}
     for name, values in rfs.items():
         arr = np.array(values, dtype=float).reshape(n, -1)
-        sums[name] = [float(arr.sum()), float(idx @ arr.sum(axis=1))]
+        mag = np.abs(arr)
+        sums[name] = [
+            float(arr.sum()),
+            float(idx @ arr.sum(axis=1)),
+            float(mag.sum()),
+            float(idx @ mag.sum(axis=1)),
+        ]
     return {
         "n_rfs": n,
         "capacity_hits": state["capacity_hits"],
@@ -216,8 +228,15 @@ GOLDEN = json.loads(FIXTURE.read_text()) if FIXTURE.exists() else None
 
 
 def assert_same(got: Any, want: Any, where: str) -> None:
-    """Equal structure; counts exactly, floats to RTOL relative (ATOL near zero)."""
-    if isinstance(want, dict):
+    """Equal structure; counts exactly, floats to RTOL relative (ATOL near zero), field sums
+    relative to their sums of magnitudes, confidences to CONF_RTOL."""
+    if ".sums." in where:
+        value, weighted, mag, mag_weighted = want
+        bound = RTOL * np.array([mag, mag_weighted]) + ATOL
+        err = np.abs(np.array(got[:2]) - np.array([value, weighted]))
+        assert np.all(err <= bound), f"{where}: {got[:2]} != {want[:2]} (bound {bound})"
+        np.testing.assert_allclose(got[2:], want[2:], rtol=RTOL, atol=ATOL, err_msg=where)
+    elif isinstance(want, dict):
         assert sorted(got) == sorted(want), where
         for key in want:
             assert_same(got[key], want[key], f"{where}.{key}")
@@ -228,8 +247,9 @@ def assert_same(got: Any, want: Any, where: str) -> None:
     elif isinstance(want, int) or (isinstance(want, list) and all(type(v) is int for v in want)):
         assert got == want, where
     else:
+        rtol = CONF_RTOL if where.endswith(".conf") else RTOL
         np.testing.assert_allclose(
-            np.array(got), np.array(want), rtol=RTOL, atol=ATOL, err_msg=where
+            np.array(got), np.array(want), rtol=rtol, atol=ATOL, err_msg=where
         )
 
 
