@@ -118,9 +118,9 @@ engine:
   # |u| at or below this selects zero (besides half a grid step); a finite number in [0, 0.5]
   centre_band: 0.0
   # ticks of a still stick before its selection is held; 0 = never held; an integer in [0, 1000]
-  hold_ticks: 0
+  hold_ticks: 3
   # largest spread of the stick over those ticks that is still [stick]; a finite number in [0, 1]
-  hold_tolerance: 0.01
+  hold_tolerance: 0.02
   # a previous selection farther than this from the stick is not held; a finite number in [0, 2]
   hold_band: 0.04
   # window m of past selected primitives; an integer in [1, 200]

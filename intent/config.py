@@ -2,9 +2,12 @@
 
 Defaults are the ones the closed-loop prototype found to work (design note
 intent-model.md, section 8): posterior selector, signed bases, label delay 5,
-Gaussian motion prior of std 0.02 around the last selected action. The paper's
-literal reading stays selectable (``selector="nearest"``, ``label_delay=1``,
-``bases="squared"``), as does learning switched off (``beta=0``).
+Gaussian motion prior of std 0.02 around the last selected action; a still stick
+holds its selection (``hold_ticks=3``, ``hold_tolerance=0.02``, ``hold_band=0.04``;
+open loop on real pilots' sticks it removed the plateau wander, JSE 0.476 -> 0.391,
+lower on 6 of 6 logs; closed loop within the trials' noise). The paper's literal
+reading stays selectable (``selector="nearest"``, ``label_delay=1``, ``bases="squared"``,
+``hold_ticks=0``), as does learning switched off (``beta=0``).
 
 Build variants with ``dataclasses.replace(cfg, beta=0.0)``; build from a
 config file with ``EngineConfig.from_mapping(d)``, which validates every key
@@ -137,8 +140,8 @@ class EngineConfig:
     selector: str = "posterior"
     sigma_sel: float = 0.05
     centre_band: float = 0.0
-    hold_ticks: int = 0
-    hold_tolerance: float = 0.01
+    hold_ticks: int = 3
+    hold_tolerance: float = 0.02
     hold_band: float = 0.04
     window: int = 10
     bases: str = "signed"

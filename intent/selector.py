@@ -13,10 +13,11 @@ deflection selects the extreme, a centred stick (within half a grid step or
 
 Then the hold rule (``hold_ticks`` > 0): a still stick keeps a still selection. When
 the stick has stayed within ``hold_tolerance`` over the last ``hold_ticks`` ticks and
-now, and the previous selection is within ``hold_band`` of it, the previous selection is
-kept, unless the rule's choice is the dense primitive nearest to the stick (raw input is
-never held off). So the moving belief cannot move the selection under a held stick,
-a moved stick is followed at once, and a uniform belief still gives exactly raw input.
+now, and the previous selection is within ``hold_band`` of it, the selection may only
+move closer to the stick: a choice no closer than the previous selection is replaced by
+it. So the moving belief cannot move the selection around a held stick (it converges
+towards the stick and stays), a moved stick is followed at once, and a uniform belief
+still gives raw input (the nearest primitive, or at an exact tie its equally near twin).
 The worker puts what the rule needs into the prepared set (``PreparedSet.hold``).
 
 Both rules are piecewise constant in the stick, so the worker turns each
@@ -246,8 +247,7 @@ class Selector:
                 f"prepared set adapts dimensions {prepared.dims}, this selector {self._adapted}"
             )
         u = _checked_floats(raw_action)
-        nearest = self._nearest_levels(u)
-        out = list(nearest)
+        out = self._nearest_levels(u)
         ruled = held = False
         tables = self._tables(prepared)
         hold = prepared.hold if self._hold else None
@@ -260,11 +260,7 @@ class Selector:
                 continue
             breaks, chosen = tables[i]
             value = chosen[bisect_left(breaks, ud)]
-            if (
-                hold is not None
-                and value != hold[i][0]
-                and self._held(hold[i], ud, value, nearest[d])
-            ):
+            if hold is not None and value != hold[i][0] and self._held(hold[i], ud, value):
                 value = hold[i][0]
                 held = True
             out[d] = value
@@ -272,15 +268,14 @@ class Selector:
         phys = [out[0] * scale[0], out[1] * scale[1], out[2] * scale[2]]
         return Selection(np.array(out), np.array(phys), True, ruled, prepared.tick, held)
 
-    def _held(
-        self, hold: tuple[float, float, float], u: float, value: float, nearest: float
-    ) -> bool:
+    def _held(self, hold: tuple[float, float, float], u: float, value: float) -> bool:
         """Whether the hold rule keeps ``hold``'s previous selection instead of ``value``."""
         prev, lo, hi = hold
+        gap = abs(prev - u)
         return (
             max(hi, u) - min(lo, u) <= self._hold_tol
-            and abs(prev - u) <= self._hold_band
-            and abs(value - u) > abs(nearest - u) + 1e-12
+            and gap <= self._hold_band
+            and abs(value - u) >= gap
         )
 
     def raw(self, raw_action: np.ndarray) -> Selection:

@@ -47,6 +47,10 @@ def test_a_held_stick_gives_one_selection_where_without_the_hold_it_wanders(trem
     assert np.unique(held[-60:]).size == 1
     assert abs(held[-1] - HELD[1]) <= FAST.hold_band
     assert np.unique(free[-60:]).size > 1  # the belief moves the selection under a still stick
+    if tremor == 0.0:  # once within the band, the selection only ever gets closer to the stick
+        gap = np.abs(held - HELD[1])
+        inside = np.flatnonzero(gap <= FAST.hold_band)[0]
+        assert np.all(np.diff(gap[inside:]) <= 1e-12)
 
 
 def test_a_moved_stick_is_followed_at_once():
@@ -88,8 +92,7 @@ def test_uniform_prior_with_the_hold_is_still_exactly_raw_input(ys):
     for y in ys:
         u = np.array([0.5, y, 0.0])
         s = engine.select(u)
-        assert abs(s.stick[1] - y) <= np.min(np.abs(grid - y)) + 1e-12
-        assert not s.held
+        assert abs(s.stick[1] - y) <= np.min(np.abs(grid - y)) + 1e-12  # held only at a tie
         engine.observe_and_prepare(u, s)
 
 
@@ -105,8 +108,9 @@ def test_a_held_selection_is_the_previous_one_and_within_the_band(ys, seed):
         prepared = engine.prepared
         s = engine.select(u)
         unheld = free.select(prepared, u)
-        if s.held:
+        if s.held:  # the previous selection, near the stick, and no farther than the choice
             assert s.stick[1] == previous and abs(previous - y) <= FAST.hold_band
+            assert abs(previous - y) <= abs(unheld.stick[1] - y)
         else:
             assert s == dataclasses.replace(unheld, held=False)
         engine.observe_and_prepare(u, s)
