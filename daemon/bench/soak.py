@@ -40,6 +40,9 @@ TARGET_RSS_GROWTH_MB_PER_HOUR = 5.0
 #: plus 50 % (the box is shared, so some scheduling noise is expected).
 FLAT_SLACK_PER_10K = 20.0
 WARMUP_S = 60.0
+#: The soak's own cost (inference CPU over the reference probe's) counts as flat while its late
+#: half stays within 25 % of its early half.
+OWN_COST_SLACK = 1.25
 GCS_SYSTEM, GCS_COMPONENT = 245, 190
 IGNORE_ATTITUDE = 128
 
@@ -107,6 +110,17 @@ class Histogram:
             if seen >= target and c:
                 return (i + 1) * self.BIN_US
         return self.BINS * self.BIN_US
+
+
+def _halves(values: list[Any]) -> dict[str, float]:
+    """Mean of the early and the late half of ``values`` (None counts as missing), and late/early
+    (1 when either half is empty or zero)."""
+    xs = [float(v) for v in values if v is not None]
+    half = len(xs) // 2
+    early = sum(xs[:half]) / half if half else 0.0
+    late = sum(xs[half:]) / (len(xs) - half) if len(xs) > half else 0.0
+    ratio = late / early if early > 0 and half else 1.0
+    return {"early": round(early, 3), "late": round(late, 3), "late_over_early": round(ratio, 3)}
 
 
 def _trends(buckets: list[dict[str, Any]]) -> dict[str, float]:
@@ -537,6 +551,11 @@ def soak(
         c_early = sum(cpu_rates[:ch]) / ch if ch else 0.0
         c_late = sum(cpu_rates[ch:]) / (len(cpu_rates) - ch) if len(cpu_rates) > ch else 0.0
         cpu_flat = c_late <= 1.5 * c_early + FLAT_SLACK_PER_10K
+        # The load-free view: the inference's CPU over the fixed probe's, late half vs early half.
+        # Flat there while the raw figures rise means the box slowed, not the soak.
+        own = _halves([b["infer_cpu_p50_over_probe"] for b in buckets])
+        box = _halves([b["probe_cpu_us"] for b in buckets])
+        own_flat = own["late_over_early"] <= OWN_COST_SLACK
         growth = rss_mb[-1] - rss_mb[warm[0]] if warm else rss_mb[-1] - rss_mb[0]
         hours = sim_seconds / 3600.0
         result = {
@@ -574,6 +593,11 @@ def soak(
                 "p50_per_bucket": [b["infer_cpu_us"]["p50"] for b in buckets],
                 "over_deadline_per_10k_ticks": cpu_rates,
                 "flat": cpu_flat,
+            },
+            "load_free": {
+                "infer_cpu_over_probe": own,
+                "probe_cpu_us": box,
+                "own_cost_flat": own_flat,
             },
             "buckets": buckets,
             "trends_per_bucket": _trends(buckets),
@@ -614,6 +638,7 @@ def soak(
                 "rss_met": growth <= TARGET_RSS_GROWTH_MB_PER_HOUR * max(1.0, hours),
                 "deadline_miss_rate_flat": flat,
                 "cpu_over_deadline_rate_flat": cpu_flat,
+                "own_cost_flat": own_flat,
                 "no_lost_records": lost == 0 and flightlog.rows_dropped == 0,
                 "log_bounded": bytes_on_disk <= log_max_files * block_bound
                 and len(kept) <= log_max_files,

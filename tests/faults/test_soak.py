@@ -43,6 +43,16 @@ def test_two_simulated_minutes_lose_nothing_and_stay_bounded(tmp_path) -> None:
     )
     assert result["rss_mb"]["growth_after_warmup"] <= 5.0
     assert (tmp_path / "logs").stat().st_mode & 0o777 == 0o750
+    # per bucket: the pipeline's state and the learner's workload do not grow with flight time
+    buckets = result["buckets"]
+    assert len(buckets) == 6 and sum(b["ticks"] for b in buckets) == 6000
+    assert all(b["assist_share"] == 1.0 and b["submitted_share"] == 1.0 for b in buckets)
+    rfs = [b["front_rfs_mean"] for b in buckets]
+    assert min(rfs) > 0 and max(rfs) <= 1.2 * min(rfs)
+    objects = [b["gc_tracked_objects"] for b in buckets[1:]]
+    assert max(objects) <= 1.02 * min(objects)
+    assert all(b["probe_cpu_us"] > 0 and b["infer_cpu_p50_over_probe"] > 0 for b in buckets)
+    assert [b["log_part"] for b in buckets] == sorted(b["log_part"] for b in buckets)
 
 
 def test_bench_soak_rejects_a_bad_duration(capsys: pytest.CaptureFixture) -> None:
