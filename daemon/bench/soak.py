@@ -540,17 +540,14 @@ def soak(
         slope_mb_s = _slope([rss_t[i] for i in warm], [rss_mb[i] for i in warm])
         buckets = meter.buckets
         rates = [b["misses_per_10k"] for b in buckets]
-        half = len(rates) // 2
-        early = sum(rates[:half]) / half if half else 0.0
-        late = sum(rates[half:]) / (len(rates) - half) if len(rates) > half else 0.0
+        miss_halves = _halves(rates)
+        early, late = miss_halves["early"], miss_halves["late"]
         flat = late <= 1.5 * early + FLAT_SLACK_PER_10K
-        # The same judgement on the inference's CPU time (thread time), which the box's load
-        # does not inflate: does the learner itself get slower over the hour?
+        # The same judgement on the inference's CPU time (thread time), which preemption does
+        # not inflate (the box's speed does: the probe below measures that)
         cpu_rates = [b["cpu_over_deadline_per_10k"] for b in buckets]
-        ch = len(cpu_rates) // 2
-        c_early = sum(cpu_rates[:ch]) / ch if ch else 0.0
-        c_late = sum(cpu_rates[ch:]) / (len(cpu_rates) - ch) if len(cpu_rates) > ch else 0.0
-        cpu_flat = c_late <= 1.5 * c_early + FLAT_SLACK_PER_10K
+        cpu_halves = _halves(cpu_rates)
+        cpu_flat = cpu_halves["late"] <= 1.5 * cpu_halves["early"] + FLAT_SLACK_PER_10K
         # The load-free view: the inference's CPU over the fixed probe's, late half vs early half.
         # Flat there while the raw figures rise means the box slowed, not the soak.
         own = _halves([b["infer_cpu_p50_over_probe"] for b in buckets])
