@@ -717,7 +717,7 @@ class Bank:
         H = rec[o["H"] : o["H"] + R]
         rr = rec[o["r"] : o["r"] + R]
         e_cv2 = e_cv * e_cv
-        dJ1dw = (e_cv2 - E / W - _sum_rows(K.two * Pse * H + K.two * Ps * Ps * rr)) / W
+        dJ1dw = (e_cv2 - E / W - K.two * _sum_rows(Pse * H + Ps * Ps * rr)) / W
         wW = w / W
         dx = xn[:, None] - rec[o["c"] : o["c"] + n]
         pen2 = K.pen2  # 2 penalty / N: the penalty enters with a factor 2
@@ -730,11 +730,13 @@ class Bank:
             Dd = rec[o["D"] : o["D"] + nn : d]
             alpha = rec[o["alpha"] : o["alpha"] + nn : d]
             aux = K.two * Md
-            dqdM = dx * dx * aux
-            dwdM = dqdM * dwdq
-            dJdM = wW * (pen2 * Dd * aux) + dwdM * dJ1dw
+            dx2 = dx * dx
+            # dJ/dM = (w/W) 2 penalty/N D 2M + dJ1/dw dw/dq dx^2 2M, per-RF factors first
+            dJdM = aux * ((wW * pen2) * Dd + (dwdq * dJ1dw) * dx2)
             maxM = _max_rows(np.abs(Md))
             if meta:
+                dqdM = dx2 * aux
+                dwdM = dqdM * dwdq
                 ddwdMdM = ddwdqdq * dqdM * dqdM + K.two * dwdq * dx * dx
                 ddJ2dMdM = pen2 * (K.two * Dd + aux * aux)
                 ddJdMdM = self._ddJ1dwdw_terms(
@@ -786,8 +788,8 @@ class Bank:
             D[...] = np.where(ok, np.einsum("kia,kja->ija", M, M), D)
         lam_r = rec[o["lam"] : o["lam"] + R]
         one_mh = K.one - h
-        gain_H = (w / one_mh) * s * e_cv * trans
-        gain_r = (w * w * e_cv2 / one_mh) * s * s * trans
+        gain_H = s * ((w / one_mh) * e_cv * trans)
+        gain_r = (s * s) * ((w * w * e_cv2 / one_mh) * trans)
         if all_dir:
             H *= lam_r
             H += gain_H
