@@ -6,8 +6,8 @@ queue rotates. The stream imitates the engine's (a smooth, noisy pilot signal; s
 each candidate from the last action and from a quadratic extrapolation; Gaussian hindsight
 labels), with the engine's default LWPR parameters. ``--ticks`` timed ticks after ``--warmup``.
 One JSON object on stdout: per-tick wall time p50/p99/max in microseconds (and this thread's CPU
-time, which a shared machine inflates less), the front model's RF count and trusted fraction, RSS
-growth over the timed ticks.
+time, which a shared machine inflates less, and its update/predict split), the front model's RF
+count and trusted fraction, RSS growth over the timed ticks, the load average at the end.
 """
 
 from __future__ import annotations
@@ -97,6 +97,16 @@ def _rss_kb() -> float:
         return 0.0
 
 
+def _load_average() -> list[float]:
+    """1, 5 and 15 minute load averages (empty where the OS does not say)."""
+    try:
+        import os
+
+        return [round(v, 2) for v in os.getloadavg()]
+    except (OSError, AttributeError):
+        return []
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Workload size and seed."""
     parser.add_argument("--k", type=int, default=10, help="LWPR models in the queue")
@@ -132,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
     rss0 = _rss_kb()
     times = np.empty(args.ticks)
     cpu = np.empty(args.ticks)
+    cpu_update = np.empty(args.ticks)
     n_rfs = np.empty(args.ticks)
     trusted = np.empty(args.ticks)
     for i in range(args.ticks):
@@ -139,10 +150,12 @@ def run(args: argparse.Namespace) -> int:
         c0 = time.thread_time()
         t0 = time.perf_counter()
         queue.update(X, Y)
+        c1 = time.thread_time()
         pred = queue.predict_front(C)
         queue.rotate()
         times[i] = time.perf_counter() - t0
         cpu[i] = time.thread_time() - c0
+        cpu_update[i] = c1 - c0
         n_rfs[i] = pred.n_rfs
         trusted[i] = pred.trusted_fraction
         if (i + 1) % 1000 == 0:
@@ -164,11 +177,15 @@ def run(args: argparse.Namespace) -> int:
         "cpu_us_per_tick": {
             "p50": float(np.percentile(1e6 * cpu, 50)),
             "p99": float(np.percentile(1e6 * cpu, 99)),
+            # the tick's two parts: every model learns the samples; the front model predicts
+            "update_p50": float(np.percentile(1e6 * cpu_update, 50)),
+            "predict_p50": float(np.percentile(1e6 * (cpu - cpu_update), 50)),
         },
         "front_n_rfs_mean": float(n_rfs.mean()),
         "trusted_fraction_mean": float(trusted.mean()),
         "capacity_hits": queue.capacity_hits,
         "rss_growth_kb": _rss_kb() - rss0,
+        "load_average": _load_average(),
         "lwpr_params": {**params, "max_rfs": max_rfs},
         "target_p99_us": TARGET_P99_US,
         "reference_c_us": REFERENCE_C_US,
