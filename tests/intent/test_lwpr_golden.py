@@ -253,20 +253,16 @@ def assert_same(got: Any, want: Any, where: str) -> None:
         )
 
 
-@pytest.mark.parametrize("name", sorted(LWPR_CASES))
-def test_lwpr_reproduces_golden(name):
-    assert GOLDEN is not None, f"missing fixture {FIXTURE}"
-    want = GOLDEN["lwpr"][name]
-    got = json.loads(json.dumps(run_lwpr_case(name)))
-    assert_same(got, want, name)
+RUNNERS = {"lwpr": run_lwpr_case, "queue": run_queue_case}
 
 
-@pytest.mark.parametrize("name", sorted(QUEUE_CASES))
-def test_queue_reproduces_golden(name):
+@pytest.mark.parametrize(
+    "kind, name", [("lwpr", n) for n in sorted(LWPR_CASES)] + [("queue", n) for n in QUEUE_CASES]
+)
+def test_reproduces_golden(kind, name):
     assert GOLDEN is not None, f"missing fixture {FIXTURE}"
-    want = GOLDEN["queue"][name]
-    got = json.loads(json.dumps(run_queue_case(name)))
-    assert_same(got, want, name)
+    got = json.loads(json.dumps(RUNNERS[kind](name)))
+    assert_same(got, GOLDEN[kind][name], name)
 
 
 def test_golden_covers_the_rare_branches():
