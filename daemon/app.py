@@ -54,7 +54,9 @@ log = logging.getLogger("teleopd")
 
 SHUTDOWN_BUDGET_S = 1.5
 OFFBOARD_MODES = frozenset({"OFFBOARD", "GUIDED", "GUIDED_NOGPS"})
-OFFBOARD_CONFIRM_S = 2.0  # the autopilot must report offboard this soon after the start
+# The autopilot must report offboard this soon after the start. PX4 heartbeats come at 1 Hz, so
+# 3 s still confirms when two in a row are lost (a 20 % lossy link: 0.8 % of starts, 4 % at 2 s).
+OFFBOARD_CONFIRM_S = 3.0
 OFFBOARD_LEFT_S = 0.25  # ... and a different mode for this long means it left offboard
 
 
@@ -145,6 +147,11 @@ class Service:
         self._stall_lock = threading.Lock()  # held while the watchdog thread is inside MAVSDK
         self._release_pending = False
         self.releases = 0  # MAVSDK setpoint streams ended by a release
+
+    @property
+    def offboard_confirmed(self) -> bool:
+        """Whether the autopilot's telemetry has shown offboard since our last start."""
+        return self._offboard_started and self._offboard_confirmed
 
     # ------------------------------------------------------------ edges
     def _on_stall(self, silent_s: float) -> None:

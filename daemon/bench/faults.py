@@ -249,7 +249,9 @@ class Rig:
         return self
 
     async def engage(self, timeout_s: float = 10.0) -> None:
-        """Press engage and wait for offboard on both sides (and assistance once the worker is up).
+        """Press engage and wait for offboard on both sides, the daemon's confirmation of it from
+        telemetry (so a scenario's fault does not start inside the confirmation window) and
+        assistance once the worker is up.
 
         If the daemon drops out of offboard meanwhile (a stall watchdog trip on a loaded box),
         the pilot presses again, up to three times.
@@ -262,6 +264,14 @@ class Rig:
                 timeout_s,
                 "offboard",
             )
+            with contextlib.suppress(RuntimeError):  # the daemon saw the autopilot in offboard
+                await self.until(
+                    lambda: (
+                        self.service.offboard_confirmed or not self.state.startswith("OFFBOARD")
+                    ),
+                    5.0,
+                    "offboard confirmed by telemetry",
+                )
             with contextlib.suppress(RuntimeError):
                 await self.until(
                     lambda: (
@@ -682,6 +692,10 @@ async def lossy_link() -> dict[str, Any]:
         recv_gap = max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
         offboard_held = all(r["mock_mode"] == "OFFBOARD" for r in rows)
         passed = states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and offboard_held and stream["ok"]
+        # why the daemon left offboard, if it did: the events of the ticks around the first exit
+        out = next((i for i, r in enumerate(rows) if not r["state"].startswith("OFFBOARD")), None)
+        around = [] if out is None else rows[max(0, out - 3) : out + 2]
+        exit_events = [f"{r['tick']}:{r['state']}:{r['events']}" for r in around]
         return _result(
             passed,
             None,
@@ -693,6 +707,8 @@ async def lossy_link() -> dict[str, Any]:
             offboard_held=offboard_held,
             received_max_gap_ms=round(recv_gap, 1),
             received_fraction=round(len(rig.received(t0, t1)) / max(1, len(sent_times)), 3),
+            exit_events=exit_events,
+            link_events=[e for t, e in rig.link.link_events if t >= t0],
         )
 
 

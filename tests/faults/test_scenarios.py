@@ -136,7 +136,10 @@ async def test_5_link_loss_detected_failsafe_reconnects_without_reentering_offbo
 async def test_6_lossy_link_flight_continues_in_offboard_without_failsafe():
     r = await faults.lossy_link()
     d = r["details"]
-    assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and d["offboard_held"]
+    assert set(d["states"]) <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and d["offboard_held"], (
+        d["exit_events"],
+        d["link_events"],
+    )
     assert d["received_fraction"] < 0.95  # the loss was real
     assert r["bad_setpoints"] == 0
     assert d["stream"]["ticks_without_setpoint"] == 0  # no gap: every tick sent
