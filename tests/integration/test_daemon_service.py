@@ -3,12 +3,14 @@ exit 0, log complete."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -22,7 +24,12 @@ pytestmark = [pytest.mark.integration]
 REPO = Path(__file__).resolve().parents[2]
 
 
-def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
+@contextlib.contextmanager
+def running_daemon(
+    tmp_path: Path, **sections: dict
+) -> Iterator[tuple[subprocess.Popen, socket.socket]]:
+    """`teleopd run` on the sim config against a PX4 mock, with $NOTIFY_SOCKET bound to a socket
+    of ours (yielded beside the process); ``sections`` override config sections. Killed at exit."""
     sock_path = tmp_path / "notify.sock"
     server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     server.bind(str(sock_path))
@@ -32,6 +39,7 @@ def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
         cfg["link"]["url"] = mock.client_url
         cfg["log"]["dir"] = str(tmp_path / "logs")
         cfg["worker"]["mode"] = "thread"
+        cfg.update(sections)
         path = tmp_path / "teleopd.yaml"
         path.write_text(yaml.safe_dump(cfg))
         env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
@@ -39,31 +47,36 @@ def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
             [sys.executable, "-m", "daemon.cli", "run", "--config", str(path)],
             cwd=REPO,
             env=env,
-            stdout=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
         ) as proc:
             try:
-                messages = []
-                while not any("READY=1" in m for m in messages):
-                    messages.append(server.recv(4096).decode())
-                while sum(m == "WATCHDOG=1" for m in messages) < 3:
-                    messages.append(server.recv(4096).decode())
-                proc.send_signal(signal.SIGTERM)
-                t_signal = time.monotonic()
-                code = proc.wait(timeout=10)
-                elapsed = time.monotonic() - t_signal
-                server.settimeout(0.5)
-                try:
-                    while True:
-                        messages.append(server.recv(4096).decode())
-                except TimeoutError:
-                    pass
-                err = proc.stderr.read()
+                yield proc, server
             finally:
                 if proc.poll() is None:
                     proc.kill()
     server.close()
+
+
+def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
+    with running_daemon(tmp_path) as (proc, server):
+        messages = []
+        while not any("READY=1" in m for m in messages):
+            messages.append(server.recv(4096).decode())
+        while sum(m == "WATCHDOG=1" for m in messages) < 3:
+            messages.append(server.recv(4096).decode())
+        proc.send_signal(signal.SIGTERM)
+        t_signal = time.monotonic()
+        code = proc.wait(timeout=10)
+        elapsed = time.monotonic() - t_signal
+        server.settimeout(0.5)
+        try:
+            while True:
+                messages.append(server.recv(4096).decode())
+        except TimeoutError:
+            pass
+        err = proc.stderr.read()
     assert code == 0, err
     assert elapsed < 2.0
     assert any(m.startswith("STATUS=") or "\nSTATUS=" in m for m in messages)
@@ -78,42 +91,19 @@ def test_run_notifies_systemd_and_stops_cleanly_on_sigterm(tmp_path):
 def test_second_sigint_exits_130_even_while_the_event_loop_is_stuck(tmp_path):
     """The forced exit is for a daemon that does not stop: it must not depend on the event loop,
     which a blocking call (here the loop-stall fault hook, 30 s) keeps from running."""
-    sock_path = tmp_path / "notify.sock"
-    server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    server.bind(str(sock_path))
-    server.settimeout(30.0)
-    with running_mock("px4") as mock:
-        cfg = yaml.safe_load(SIM_CONFIG_PATH.read_text())
-        cfg["link"]["url"] = mock.client_url
-        cfg["log"]["dir"] = str(tmp_path / "logs")
-        cfg["worker"]["mode"] = "thread"
-        cfg["faults"] = {"loop_stall_at_tick": 25, "loop_stall_ms": 30000.0}
-        path = tmp_path / "teleopd.yaml"
-        path.write_text(yaml.safe_dump(cfg))
-        env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
-        with subprocess.Popen(
-            [sys.executable, "-m", "daemon.cli", "run", "--config", str(path)],
-            cwd=REPO,
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        ) as proc:
-            try:
-                watchdogs = 0
-                while watchdogs < 3:  # fed every 0.1 s from healthy ticks: the loop runs
-                    watchdogs += server.recv(4096).decode() == "WATCHDOG=1"
-                server.settimeout(1.0)
-                with pytest.raises(TimeoutError):  # then the stall starts and the feeding stops
-                    while True:
-                        server.recv(4096)
-                proc.send_signal(signal.SIGINT)
-                time.sleep(0.2)
-                assert proc.poll() is None  # one SIGINT asks the stuck loop to stop...
-                proc.send_signal(signal.SIGINT)
-                code = proc.wait(timeout=10)  # ...the second ends it, 20 s before the stall would
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-    server.close()
-    assert code == 130, proc.stderr.read()
+    stall = {"loop_stall_at_tick": 25, "loop_stall_ms": 30000.0}
+    with running_daemon(tmp_path, faults=stall) as (proc, server):
+        watchdogs = 0
+        while watchdogs < 3:  # fed every 0.1 s from healthy ticks: the loop runs
+            watchdogs += server.recv(4096).decode() == "WATCHDOG=1"
+        server.settimeout(1.0)
+        with pytest.raises(TimeoutError):  # then the stall starts and the feeding stops
+            while True:
+                server.recv(4096)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.2)
+        assert proc.poll() is None  # one SIGINT asks the stuck loop to stop...
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=10)  # ...the second ends it, 20 s before the stall would
+        err = proc.stderr.read()
+    assert code == 130, err
