@@ -450,7 +450,11 @@ def soak(
             tick_compute_us = (time.perf_counter() - start) * 1e6
             tick_hist.add(tick_compute_us)
             meter.tick(
-                miss, mode.state == State.OFFBOARD_ASSIST, submitted_previous, tick_compute_us
+                miss,
+                mode.state == State.OFFBOARD_ASSIST,
+                submitted_previous,
+                tick_compute_us,
+                out.selection is not None and out.selection.held,
             )
             sp = out.setpoint
             row = {

@@ -78,7 +78,7 @@ class BucketMeter:
         self._start()
 
     def _start(self) -> None:
-        self.ticks = self.misses = self.assist = self.submitted = 0
+        self.ticks = self.misses = self.assist = self.submitted = self.held = 0
         self.infer_wall_us: list[float] = []
         self.infer_cpu_us: list[float] = []
         self.tick_us: list[float] = []
@@ -89,9 +89,12 @@ class BucketMeter:
         self._jiffies0 = cpu_jiffies()
         self._gc0 = sum(s["collections"] for s in gc.get_stats())
 
-    def tick(self, miss: bool, assist: bool, submitted: bool, tick_us: float) -> None:
-        """Count one control tick."""
+    def tick(
+        self, miss: bool, assist: bool, submitted: bool, tick_us: float, held: bool = False
+    ) -> None:
+        """Count one control tick (``held``: the selector's hold rule kept the selection)."""
         self.ticks += 1
+        self.held += bool(held)
         self.misses += bool(miss)
         self.assist += bool(assist)
         self.submitted += bool(submitted)
@@ -126,6 +129,7 @@ class BucketMeter:
             "cpu_over_deadline_per_10k": round(1e4 * sum(c > self.deadline_us for c in cpu) / n, 1),
             "assist_share": round(self.assist / n, 4),
             "submitted_share": round(self.submitted / n, 4),
+            "held_share": round(self.held / n, 4),
             "infer_wall_us": {
                 "p50": round(percentile(self.infer_wall_us, 0.5), 1),
                 "p99": round(percentile(self.infer_wall_us, 0.99), 1),
