@@ -1,1 +1,4 @@
-"""daemon: the asyncio service (config, joystick, control loop, watchdogs, flight log, CLI). The only I/O layer."""
+"""daemon: the asyncio service (config, joystick, control loop, watchdogs, flight log, CLI).
+
+The only I/O layer.
+"""

@@ -24,22 +24,43 @@ EXIT_INTERRUPTED = 130
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("daemon.commands.run", "run the service against a vehicle (field or SITL)"),
-    "sim": ("daemon.commands.sim", "fly the mock vehicle with a simulated pilot (the embedded default)"),
-    "mock-vehicle": ("daemon.commands.mock_vehicle", "run the MAVLink mock autopilot (PX4 or ArduCopter flavour)"),
+    "sim": (
+        "daemon.commands.sim",
+        "fly the mock vehicle with a simulated pilot (the embedded default)",
+    ),
+    "mock-vehicle": (
+        "daemon.commands.mock_vehicle",
+        "run the MAVLink mock autopilot (PX4 or ArduCopter flavour)",
+    ),
     "replay": ("daemon.commands.replay", "replay recorded stick input through every condition"),
-    "experiment": ("daemon.commands.experiment", "closed-loop experiments reproducing the paper's figures"),
-    "check-config": ("daemon.commands.check_config", "validate a config file and print the resolved config"),
+    "experiment": (
+        "daemon.commands.experiment",
+        "closed-loop experiments reproducing the paper's figures",
+    ),
+    "check-config": (
+        "daemon.commands.check_config",
+        "validate a config file and print the resolved config",
+    ),
     "joysticks": ("daemon.commands.joysticks", "list joysticks, or calibrate one (--calibrate)"),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "lwpr": ("daemon.bench.lwpr", "LWPR accuracy and speed on the reference library's test cases"),
     "queue": ("daemon.bench.queue", "the batched LWPR model queue, per tick"),
-    "engine": ("daemon.bench.engine", "the intent engine's select and observe_and_prepare, per tick"),
+    "engine": (
+        "daemon.bench.engine",
+        "the intent engine's select and observe_and_prepare, per tick",
+    ),
     "link": ("daemon.bench.link", "setpoint transport latency from the MAVSDK link to the mock"),
-    "daemon": ("daemon.bench.daemon", "the daemon in sim mode: tick jitter, deadline misses, latency, CPU"),
+    "daemon": (
+        "daemon.bench.daemon",
+        "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
+    ),
     "faults": ("daemon.bench.faults", "run the fault scenarios and report detection and recovery"),
-    "soak": ("daemon.bench.soak", "long flight on a simulated clock: RSS, deadline misses, log size"),
+    "soak": (
+        "daemon.bench.soak",
+        "long flight on a simulated clock: RSS, deadline misses, log size",
+    ),
 }
 
 
@@ -67,7 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
         module.configure(p)
         p.set_defaults(_run=module.run)
-    bench = sub.add_parser("bench", help="benchmarks that print JSON", description="Benchmarks that print JSON.")
+    bench = sub.add_parser(
+        "bench", help="benchmarks that print JSON", description="Benchmarks that print JSON."
+    )
     bench_sub = bench.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
     for name, (module_name, help_text) in BENCHMARKS.items():
         module = _load(module_name)

@@ -1,1 +1,4 @@
-"""intent: the pure-numpy intent model (primitives, bases, LWPR, model queue, belief, selector, engine, metrics). No I/O, no clock."""
+"""intent: the pure-numpy intent model.
+
+Primitives, bases, LWPR, model queue, belief, selector, engine, metrics. No I/O, no clock.
+"""

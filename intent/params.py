@@ -74,7 +74,9 @@ class Spec:
         return value
 
 
-def validate(table: Mapping[str, Spec], values: Mapping[str, Any], where: str = "") -> dict[str, Any]:
+def validate(
+    table: Mapping[str, Spec], values: Mapping[str, Any], where: str = ""
+) -> dict[str, Any]:
     """Check every entry of ``values`` against ``table``; unknown names are errors too.
 
     ``where`` prefixes the names in messages (e.g. ``"engine."``) so that a nested

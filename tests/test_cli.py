@@ -14,5 +14,7 @@ def test_help_lists_commands():
 
 
 def test_unknown_command_exits_2():
-    proc = subprocess.run([sys.executable, "-m", "daemon.cli", "no-such-command"], capture_output=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "no-such-command"], capture_output=True
+    )
     assert proc.returncode == cli.EXIT_USAGE

@@ -1,1 +1,4 @@
-"""vehicle: arc -> setpoint conversion and dynamics (pure), the MAVSDK link and the mock autopilot (edges)."""
+"""vehicle: arc -> setpoint conversion and dynamics (pure).
+
+The MAVSDK link and the mock autopilot live at the edges.
+"""

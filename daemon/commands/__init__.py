@@ -1,1 +1,4 @@
-"""daemon.commands: one module per `teleopd` subcommand, each with configure(parser) and run(args) -> exit code."""
+"""daemon.commands: one module per `teleopd` subcommand.
+
+Each has configure(parser) and run(args) -> exit code.
+"""

@@ -22,8 +22,17 @@ def test_valid_values_are_normalised():
 
 @pytest.mark.parametrize(
     "name,value",
-    [("rate", 0.0), ("rate", 1.5), ("rate", math.nan), ("rate", "x"), ("count", 0), ("count", 2.5),
-     ("count", True), ("flag", 1), ("kernel", "box")],
+    [
+        ("rate", 0.0),
+        ("rate", 1.5),
+        ("rate", math.nan),
+        ("rate", "x"),
+        ("count", 0),
+        ("count", 2.5),
+        ("count", True),
+        ("flag", 1),
+        ("kernel", "box"),
+    ],
 )
 def test_bad_value_names_parameter_and_range(name, value):
     with pytest.raises(ValueError) as err:
@@ -33,5 +42,7 @@ def test_bad_value_names_parameter_and_range(name, value):
 
 
 def test_unknown_parameter_lists_allowed():
-    with pytest.raises(ValueError, match="unknown parameter x.*allowed are count, flag, kernel, rate"):
+    with pytest.raises(
+        ValueError, match="unknown parameter x.*allowed are count, flag, kernel, rate"
+    ):
         validate(TABLE, {"x": 1}, where="")

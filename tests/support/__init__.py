@@ -1,1 +1,4 @@
-"""Shared test helpers (virtual joystick, mock autopilot fixtures), each owned by the part it serves."""
+"""Shared test helpers (virtual joystick, mock autopilot fixtures).
+
+Each is owned by the part it serves.
+"""
