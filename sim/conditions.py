@@ -13,7 +13,7 @@ A condition is a config name. Three kinds:
 Built in (``BUILTIN_CONDITIONS``): ``raw``, ``lpf`` (paper, weight 0.9),
 ``one_euro`` (min cut-off 1 Hz, beta 0.5), ``px4_shaping`` (expo 0.6, 0.08 s
 filter), ``adaptive`` (engine defaults), ``adaptive_literal`` (the paper's
-literal reading: ``selector=nearest``, ``label_delay=1``, ``bases=squared``),
+literal reading: ``selector=nearest``, ``label_delay=1``, ``bases=squared``, no hold rule),
 ``prior_only`` (``beta=0``). Users add their own in YAML::
 
     conditions:
@@ -128,7 +128,7 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
     "adaptive_literal": Condition(
         "adaptive_literal",
         "engine",
-        params={"selector": "nearest", "label_delay": 1, "bases": "squared"},
+        params={"selector": "nearest", "label_delay": 1, "bases": "squared", "hold_ticks": 0},
     ),
     "prior_only": Condition("prior_only", "engine", params={"beta": 0.0}),
 }

@@ -9,7 +9,6 @@ still commands the extreme (full authority) whatever the belief.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -135,9 +134,21 @@ def assert_safe(sp: RateSetpoint, cfg: SetpointConfig) -> None:
     assert lo <= sp.thrust <= hi
 
 
+unit = st.floats(-1.0, 1.0)
+
+
+@st.composite
+def hold_states(draw: st.DrawFn) -> tuple[float, float, float]:
+    """The hold rule's memory: any previous selection and any range of recent sticks."""
+    lo, hi = sorted((draw(unit), draw(unit)))
+    return draw(unit), lo, hi
+
+
 @st.composite
 def beliefs(draw: st.DrawFn, template: PreparedSet) -> PreparedSet:
-    """Any available set: random subsets of the template's values, any finite log-belief."""
+    """Any available set: random subsets of the template's values, any finite log-belief, with
+    or without a hold state; built like the engine builds it, so the selector's decision tables
+    are those of the drawn belief (not the template's)."""
     values, logs = [], []
     for v in template.values:
         n = len(v)
@@ -146,7 +157,12 @@ def beliefs(draw: st.DrawFn, template: PreparedSet) -> PreparedSet:
         logs.append(
             np.array(draw(st.lists(st.floats(-1e6, 0.0), min_size=len(idx), max_size=len(idx))))
         )
-    return dataclasses.replace(template, values=tuple(values), log_belief=tuple(logs))
+    dims = template.dims
+    hold = draw(st.none() | st.tuples(*(hold_states() for _ in dims)))
+    cfg = ENGINE_CFG
+    return PreparedSet.build(
+        template.tick, dims, tuple(values), tuple(logs), cfg.selector, cfg.sigma_sel, hold
+    )
 
 
 @SETTINGS
