@@ -12,8 +12,12 @@ Public API (contract 2)::
 
 ``select`` runs only the selector over the prepared set. ``observe_and_prepare``
 takes the raw action and the selection that was flown at this tick t, updates
-each adapted dimension's reward model (``intent.reward``), forms the belief
-(``intent.belief``) and draws the available set for t+1. Deterministic given
+the reward model (``intent.reward``: one LWPR queue per adapted dimension, all
+of them groups of one grouped queue, so three adapted dimensions learn their
+samples in one batched pass instead of one after the other), forms each adapted
+dimension's belief (``intent.belief``) and draws the available set for t+1.
+The generator's draws come in a fixed order per tick: for each adapted
+dimension, its training draw, then its resampling offset. Deterministic given
 the seed: same inputs give bit-identical records, and ``state_dict`` /
 ``load_state_dict`` continue identically (exact replay of a flight log).
 Cold start (no history, no trusted field) gives a uniform belief over the
@@ -41,10 +45,11 @@ from intent.belief import (
     systematic_counts,
 )
 from intent.config import DIMENSIONS, EngineConfig
-from intent.reward import RewardModel
+from intent.reward import RewardModel, merge_dimension_states
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
 
-STATE_VERSION = 2
+#: 3: one grouped reward state ("reward"); 2 (still loaded): one per adapted dimension ("rewards")
+STATE_VERSION = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,10 +143,11 @@ class IntentEngine:
         self._n_hist = 0
         self._raw_recent = np.zeros((cfg.hold_ticks, 3))
         self._n_raw = 0
-        self._rewards = [
-            RewardModel(cfg, g, d == 0) for d, g in zip(self._dims, self._dense, strict=True)
-        ]
+        self._reward = self._new_reward_model()
         self._prepared = self._cold_set()
+
+    def _new_reward_model(self) -> RewardModel:
+        return RewardModel(self.config, self._dense, tuple(d == 0 for d in self._dims))
 
     def _cold_set(self) -> PreparedSet:
         values = tuple(g.copy() for g in self._dense)
@@ -177,9 +183,10 @@ class IntentEngine:
         return self._tick
 
     @property
-    def reward_models(self) -> tuple[RewardModel, ...]:
-        """The reward model of each adapted dimension (for inspection; the engine owns them)."""
-        return tuple(self._rewards)
+    def reward_model(self) -> RewardModel:
+        """The reward model of the adapted dimensions, group g for the g-th adapted dimension
+        (for inspection; the engine owns it)."""
+        return self._reward
 
     @property
     def prepared(self) -> PreparedSet:
@@ -223,10 +230,12 @@ class IntentEngine:
         n_avail3 = np.ones(3, dtype=np.int64)
         values: list[np.ndarray] = []
         logbs: list[np.ndarray] = []
+        summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
+        preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
         for i, d in enumerate(self._dims):
             dense = self._dense[i]
-            summary = summarize_window(window[:, d], speeds)
-            pred = self._rewards[i].step(float(u[d]), summary, self._rng)
+            pred = preds[i]
+            self._reward.draw_training(i, summaries[i], self._rng)
             log_w = log_likelihood(pred.mean, pred.conf, pred.trusted, cfg.beta, cfg.conf_cap)
             log_w += log_prior(dense, float(sel[d]), cfg.prior, cfg.prior_std)
             weights, log_weights = normalize_log(log_w)
@@ -260,7 +269,7 @@ class IntentEngine:
             trusted_fraction=trusted3,
             conf_median=conf3,
             n_available=n_avail3,
-            n_labelled=self._rewards[0].n_labelled,
+            n_labelled=self._reward.n_labelled,
             prepared=self._prepared,
             held=bool(selection.held),
         )
@@ -279,7 +288,7 @@ class IntentEngine:
                 "n_hist": self._n_hist,
                 "raw_recent": self._raw_recent,
                 "n_raw": self._n_raw,
-                "rewards": [r.state_dict() for r in self._rewards],
+                "reward": self._reward.state_dict(),
                 "prepared": {
                     "tick": p.tick,
                     "values": list(p.values),
@@ -290,22 +299,25 @@ class IntentEngine:
         )
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore a ``state_dict`` of an engine with the same config; ValueError otherwise."""
-        if state.get("version") != STATE_VERSION:
+        """Restore a ``state_dict`` of an engine with the same config (this version's, or
+        version 2's with one reward state per adapted dimension); ValueError otherwise."""
+        version = state.get("version")
+        if version not in (2, STATE_VERSION):
             raise ValueError(
-                f"state version {state.get('version')!r} is not supported: expected {STATE_VERSION}"
+                f"state version {version!r} is not supported: expected 2 or {STATE_VERSION}"
             )
         if state["config"] != self.config.to_mapping():
             raise ValueError("state was taken with a different EngineConfig")
         state = copy.deepcopy(state)
         rng = np.random.Generator(np.random.PCG64())
         rng.bit_generator.state = state["rng"]
-        rewards = [
-            RewardModel(self.config, g, d == 0)
-            for d, g in zip(self._dims, self._dense, strict=True)
-        ]
-        for r, s in zip(rewards, state["rewards"], strict=True):
-            r.load_state_dict(s)
+        reward = self._new_reward_model()
+        if version == 2:
+            if len(state["rewards"]) != len(self._dims):
+                raise ValueError(f"state does not hold {len(self._dims)} reward state(s)")
+            reward.load_state_dict(merge_dimension_states(state["rewards"]))
+        else:
+            reward.load_state_dict(state["reward"])
         self.seed = int(state["seed"])
         self._rng = rng
         self._tick = int(state["tick"])
@@ -313,7 +325,7 @@ class IntentEngine:
         self._n_hist = int(state["n_hist"])
         self._raw_recent = np.array(state["raw_recent"], dtype=float).reshape(-1, 3)
         self._n_raw = int(state["n_raw"])
-        self._rewards = rewards
+        self._reward = reward
         p = state["prepared"]
         self._prepared = self._build(
             int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]), p["hold"]

@@ -445,12 +445,13 @@ class Bank:
         return self._kernel(q[bi, ri])[1:]
 
     def activations(self, xn: np.ndarray) -> tuple[np.ndarray, int]:
-        """Quadratic forms q (B, m) of normalised input xn for the first m RF slots (invalid
-        slots hold whatever their stale rows give; callers mask them with ``n_rfs``)."""
+        """Quadratic forms q (B, m) of normalised input xn, shared (N,) or one row per sub-model
+        (B, N), for the first m RF slots (invalid slots hold whatever their stale rows give;
+        callers mask them with ``n_rfs``)."""
         m = int(self.n_rfs.max()) if self.n_models else 0
         rows = self.rows[:, :m]
         n = self.cfg.n_in
-        dx = xn - rows[..., self._s["c"]]
+        dx = (xn if xn.ndim == 1 else xn[:, None, :]) - rows[..., self._s["c"]]
         if self._diag_D:
             return _dot_last(rows[..., self._s["D_diag"]], dx * dx), m
         D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
@@ -460,9 +461,10 @@ class Bank:
     def update(
         self, x: np.ndarray, xn: np.ndarray, yn: np.ndarray, want_value: bool = True
     ) -> np.ndarray | None:
-        """Learn one sample (raw x and normalised xn (N,), normalised yn (B,)) in every
-        sub-model; returns the reference's update value per sub-model (weighted post-update fits
-        of the trustworthy RFs, 0 without any), or None if not ``want_value``."""
+        """Learn one sample (raw x and normalised xn, both (N,) shared by every sub-model or (B, N)
+        one row per sub-model; normalised yn (B,)) in every sub-model; returns the reference's
+        update value per sub-model (weighted post-update fits of the trustworthy RFs, 0 without
+        any), or None if not ``want_value``."""
         K = self._k
         self.n_data += 1
         if self.track_input_stats:
@@ -494,7 +496,9 @@ class Bank:
                 ddwdqdq = w * K.quarter if self._meta else None
             else:
                 dwdq, ddwdqdq = self._kernel(q[bi, ri])[1:]
-            yp_n, trust = self._update_rows(rec, xn, yn[bi], w, dwdq, ddwdqdq)
+            # the input of each active RF as an (N, 1) column that broadcasts, or (N, A)
+            x_cols = xn[:, None] if xn.ndim == 1 else xn[bi].T
+            yp_n, trust = self._update_rows(rec, x_cols, yn[bi], w, dwdq, ddwdqdq)
             rows_flat[flat] = rec.T
             if want_value:
                 wt = w * trust
@@ -504,10 +508,11 @@ class Bank:
         self._add_or_prune(xn, yn, w_all, m)
         return yp_out
 
-    def _update_rows(self, rec, xn, y, w, dwdq, ddwdqdq):
+    def _update_rows(self, rec, x_cols, y, w, dwdq, ddwdqdq):
         """Update the active RFs in place (steps a-e of LWPR.md); ``rec`` (F, A) holds one RF
         per column, so every field is a contiguous (rows, A) block and per-RF scalars (A,)
-        broadcast over it. Returns each RF's post-update fit and whether it is trustworthy.
+        broadcast over it; ``x_cols`` is the normalised input, (N, 1) shared or (N, A) per RF.
+        Returns each RF's post-update fit and whether it is trustworthy.
 
         Constants are 0-d arrays (``self._k``): numpy converts a Python float on every call."""
         K, o = self._k, self._o
@@ -535,7 +540,7 @@ class Bank:
         swl = rec[o["sum_w"]] * lam0
         inv = K.one / (swl + w)
         xy = np.empty((n + 1, A))
-        xy[:n] = xn[:, None]
+        xy[:n] = x_cols
         xy[n] = y
         mv = rec[o["mean_x"] : o["mean_x"] + 2 * n + 1]
         mv *= swl
@@ -652,7 +657,7 @@ class Bank:
         # c. distance metric from the PRESS gradient
         if n_on and self._update_D:
             self._update_metric(
-                rec, xn, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, oml0, err_on, n_on == A,
+                rec, x_cols, w, dwdq, ddwdqdq, e_cv_R, e, s_new, R, n_reg, oml0, err_on, n_on == A,
                 last_ok, SSs2,
             )  # fmt: skip
 
@@ -681,7 +686,7 @@ class Bank:
         return yp_n, trust
 
     def _update_metric(
-        self, rec, xn, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, oml0, ok, all_ok, last_ok, SSs2
+        self, rec, x_cols, w, dwdq, ddwdqdq, e_cv, e, s, R, n_reg, oml0, ok, all_ok, last_ok, SSs2
     ):
         """Step c: one PRESS-gradient step on M (optionally with IDBD meta learning), on the
         (F, A) block of :meth:`_update_rows`; ``n_reg`` is None when all RFs have R directions."""
@@ -719,7 +724,7 @@ class Bank:
         e_cv2 = e_cv * e_cv
         dJ1dw = (e_cv2 - E / W - K.two * _sum_rows(Pse * H + Ps * Ps * rr)) / W
         wW = w / W
-        dx = xn[:, None] - rec[o["c"] : o["c"] + n]
+        dx = x_cols - rec[o["c"] : o["c"] + n]
         pen2 = K.pen2  # 2 penalty / N: the penalty enters with a factor 2
         meta = self._meta
         nn = n * n
@@ -867,7 +872,8 @@ class Bank:
 
     # ------------------------------------------------------------------ add / prune
     def _add_or_prune(self, xn: np.ndarray, yn: np.ndarray, w_all, m: int) -> None:
-        """Step 4: a new RF where no RF is activated above w_gen; else prune an overlapping pair.
+        """Step 4: a new RF where no RF is activated above w_gen (centred at that sub-model's
+        input: xn is (N,) shared or (B, N)); else prune an overlapping pair.
         ``w_all`` (B, m): activations of the first m slots (0 past each model's n_rfs)."""
         p = self.cfg.p
         w_gen = p["w_gen"]
@@ -899,7 +905,7 @@ class Bank:
                 else:
                     row[...] = self._fresh[self._n_reg_new]
                     row[col["beta0"]] = yn[b]
-                row[self._s["c"]] = xn
+                row[self._s["c"]] = xn if xn.ndim == 1 else xn[b]
                 self.n_rfs[b] = k + 1
                 self._valid[b, k] = 1.0
         if p["w_prune"] < 1.0 and m >= 2:

@@ -190,8 +190,9 @@ def test_memory_is_bounded_by_the_queue_not_the_flight():
     fly(engine, raws[60:])
     size_260 = len(state_bytes(engine))
     assert size_260 <= 1.05 * size_60
-    state = engine.state_dict()["rewards"][0]
-    assert len(state["pending"]) == FAST.label_delay and len(state["raw"]) == FAST.label_delay
+    state = engine.state_dict()["reward"]
+    assert len(state["pending"][0]) == FAST.label_delay
+    assert len(state["raw"][0]) == FAST.label_delay
     assert len(state["queue"]["models"]) == FAST.queue_length
 
 

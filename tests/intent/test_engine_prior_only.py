@@ -57,8 +57,8 @@ def test_prior_only_selects_as_before_without_touching_the_model(monkeypatch):
     for a, b in zip(recs0, recs1, strict=True):
         np.testing.assert_array_equal(a.belief_mean, b.belief_mean)
         assert a.prepared == b.prepared
-    queue0 = prior_only.reward_models[0].queue
-    queue1 = learner.reward_models[0].queue
+    queue0 = prior_only.reward_model.queue
+    queue1 = learner.reward_model.queue
     assert not any(key[0] == id(queue0) for key in calls)
     assert calls[(id(queue1), "update")] == 90 - FAST.label_delay
     assert calls[(id(queue1), "predict_front")] == 90
@@ -76,9 +76,11 @@ def test_prior_only_state_is_empty_and_replays_identically():
     engine = IntentEngine(cfg, seed=2)
     fly(engine, raws[:30])
     snapshot = pickle.loads(pickle.dumps(engine.state_dict()))
-    for reward in snapshot["rewards"]:
-        assert reward["raw"] == [] and reward["pending"] == [] and reward["n_labelled"] == 0
-        assert all(model["rfs"]["c"] == [] for model in reward["queue"]["models"])
+    reward = snapshot["reward"]
+    assert reward["raw"] == [[]] * 3 and reward["pending"] == [[]] * 3
+    assert reward["n_labelled"] == 0
+    for group in reward["queue"]["models"]:
+        assert all(model["rfs"]["c"] == [] for model in group)
     expected = fly(engine, raws[30:])
     restored = IntentEngine(cfg, seed=99)
     restored.load_state_dict(snapshot)
