@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from intent.config import EngineConfig
 from intent.engine import IntentEngine, TickRecord
 from intent.selector import Selector
+from tests.support.engine_flight import fly
 
 CFG = EngineConfig()
 FAST = EngineConfig(
@@ -30,16 +31,6 @@ def pilot(n_ticks, seed=0, rate_hz=50.0):
     speed = 0.5 + 0.2 * np.sin(2 * np.pi * 0.1 * t)
     climb = 0.3 * np.sin(2 * np.pi * 0.15 * t)
     return np.clip(np.stack([speed, yaw, climb], axis=1), -1, 1)
-
-
-def fly(engine, raws):
-    """Run the engine's two halves on each raw action; return the selections and records."""
-    sels, recs = [], []
-    for u in raws:
-        s = engine.select(u)
-        sels.append(s)
-        recs.append(engine.observe_and_prepare(u, s))
-    return sels, recs
 
 
 def assert_is_raw(selection, u, raw):

@@ -15,6 +15,7 @@ import pytest
 from intent.config import EngineConfig
 from intent.engine import STATE_VERSION, IntentEngine
 from intent.reward import RewardModel
+from tests.support.engine_flight import fly
 
 FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3, adapt="all", n_primitives=41)
 
@@ -62,14 +63,6 @@ def pilot(n_ticks, seed):
     yaw = 0.6 * np.sin(2 * np.pi * 0.2 * t) + 0.05 * rng.standard_normal(n_ticks)
     climb = 0.4 * np.sin(2 * np.pi * 0.15 * t + 1.0) + 0.03 * rng.standard_normal(n_ticks)
     return np.clip(np.stack([speed, yaw, climb], axis=1), -1, 1)
-
-
-def fly(engine, raws):
-    sels, recs = [], []
-    for u in raws:
-        sels.append(engine.select(u))
-        recs.append(engine.observe_and_prepare(u, sels[-1]))
-    return sels, recs
 
 
 @pytest.mark.parametrize(

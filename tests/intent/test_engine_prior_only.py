@@ -8,6 +8,7 @@ import numpy as np
 from intent.config import EngineConfig
 from intent.engine import IntentEngine
 from intent.model_queue import ModelQueue
+from tests.support.engine_flight import fly
 
 FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3)
 #: learns and predicts, but beta * mu <= 1e-300 and (beta * s)^2 underflows to 0, so its belief
@@ -21,15 +22,6 @@ def pilot(n_ticks, seed):
     t = np.arange(n_ticks) / 50.0
     yaw = 0.6 * np.sin(2 * np.pi * 0.2 * t) + 0.05 * rng.standard_normal(n_ticks)
     return np.stack([np.full(n_ticks, 0.5), np.clip(yaw, -1, 1), np.zeros(n_ticks)], axis=1)
-
-
-def fly(engine, raws):
-    """Both halves per tick; the selections and records."""
-    sels, recs = [], []
-    for u in raws:
-        sels.append(engine.select(u))
-        recs.append(engine.observe_and_prepare(u, sels[-1]))
-    return sels, recs
 
 
 def counting(monkeypatch, calls):
