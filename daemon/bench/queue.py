@@ -2,12 +2,15 @@
 
 Per tick: every one of ``--k`` queued models learns ``--samples`` hindsight samples of
 ``--inputs`` inputs, the front model predicts ``--candidates`` candidates with confidence, and the
-queue rotates. The stream imitates the engine's (a smooth, noisy pilot signal; signed offsets of
-each candidate from the last action and from a quadratic extrapolation; Gaussian hindsight
-labels), with the engine's default LWPR parameters. ``--ticks`` timed ticks after ``--warmup``.
-One JSON object on stdout: per-tick wall time p50/p99/max in microseconds (and this thread's CPU
-time, which a shared machine inflates less, and its update/predict split), the front model's RF
-count and trusted fraction, RSS growth over the timed ticks, the load average at the end.
+queue rotates. With ``--groups G`` the queue holds G groups of ``--k`` models in one bank (the
+engine's queue with G adapted dimensions): each group learns its own stream (seed + g) in the same
+batched pass and each group's front model predicts. The stream imitates the engine's (a smooth,
+noisy pilot signal; signed offsets of each candidate from the last action and from a quadratic
+extrapolation; Gaussian hindsight labels), with the engine's default LWPR parameters. ``--ticks``
+timed ticks after ``--warmup``. One JSON object on stdout: per-tick wall time p50/p99/max in
+microseconds (and this thread's CPU time, which a shared machine inflates less, and its
+update/predict split), the front models' RF count and trusted fraction (means over the groups),
+RSS growth over the timed ticks, the load average at the end.
 """
 
 from __future__ import annotations
@@ -113,6 +116,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=int, default=12, help="training samples per tick")
     parser.add_argument("--candidates", type=int, default=101, help="candidates predicted per tick")
     parser.add_argument("--inputs", type=int, default=3, help="LWPR inputs")
+    parser.add_argument(
+        "--groups", type=int, default=1, help="queues in one bank (the engine's adapted dimensions)"
+    )
     parser.add_argument("--ticks", type=int, default=5000, help="timed ticks")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first")
     parser.add_argument("--seed", type=int, default=0, help="workload seed")
@@ -123,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     """Warm up, time the ticks, print the JSON summary."""
     from intent.model_queue import ModelQueue
 
-    for name in ("k", "samples", "candidates", "inputs"):
+    for name in ("k", "samples", "candidates", "inputs", "groups"):
         if getattr(args, name) < 1:
             print(f"--{name} must be >= 1", file=sys.stderr)
             return 2
@@ -132,12 +138,25 @@ def run(args: argparse.Namespace) -> int:
         return 2
     params = engine_lwpr_params(args.inputs)
     max_rfs = params.pop("max_rfs")
-    queue = ModelQueue(args.k, args.inputs, max_rfs=max_rfs, **params)
-    work = Workload(args.seed, args.inputs, args.samples, args.candidates)
+    G = args.groups
+    queue = ModelQueue(args.k, args.inputs, groups=G, max_rfs=max_rfs, **params)
+    works = [Workload(args.seed + g, args.inputs, args.samples, args.candidates) for g in range(G)]
+
+    def tick_data() -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        parts = [w.tick() for w in works]
+        if G == 1:  # the plain queue's (S, n_in), (S,)
+            return parts[0][0], parts[0][1], [parts[0][2]]
+        return (
+            np.stack([p[0] for p in parts]),
+            np.stack([p[1] for p in parts]),
+            [p[2] for p in parts],
+        )
+
     for _ in range(args.warmup):
-        X, Y, C = work.tick()
+        X, Y, Cs = tick_data()
         queue.update(X, Y)
-        queue.predict_front(C)
+        for g, C in enumerate(Cs):
+            queue.predict_front(C, group=g)
         queue.rotate()
     rss0 = _rss_kb()
     times = np.empty(args.ticks)
@@ -146,18 +165,18 @@ def run(args: argparse.Namespace) -> int:
     n_rfs = np.empty(args.ticks)
     trusted = np.empty(args.ticks)
     for i in range(args.ticks):
-        X, Y, C = work.tick()
+        X, Y, Cs = tick_data()
         c0 = time.thread_time()
         t0 = time.perf_counter()
         queue.update(X, Y)
         c1 = time.thread_time()
-        pred = queue.predict_front(C)
+        preds = [queue.predict_front(C, group=g) for g, C in enumerate(Cs)]
         queue.rotate()
         times[i] = time.perf_counter() - t0
         cpu[i] = time.thread_time() - c0
         cpu_update[i] = c1 - c0
-        n_rfs[i] = pred.n_rfs
-        trusted[i] = pred.trusted_fraction
+        n_rfs[i] = np.mean([p.n_rfs for p in preds])
+        trusted[i] = np.mean([p.trusted_fraction for p in preds])
         if (i + 1) % 1000 == 0:
             print(f"{i + 1} ticks, p50 {1e6 * np.median(times[: i + 1]):.0f} us", file=sys.stderr)
     us = 1e6 * times
@@ -166,6 +185,7 @@ def run(args: argparse.Namespace) -> int:
         "samples_per_tick": args.samples,
         "candidates": args.candidates,
         "inputs": args.inputs,
+        "groups": G,
         "ticks": args.ticks,
         "seed": args.seed,
         "us_per_tick": {
@@ -177,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
         "cpu_us_per_tick": {
             "p50": float(np.percentile(1e6 * cpu, 50)),
             "p99": float(np.percentile(1e6 * cpu, 99)),
-            # the tick's two parts: every model learns the samples; the front model predicts
+            # the tick's two parts: every model learns the samples; the front model(s) predict
             "update_p50": float(np.percentile(1e6 * cpu_update, 50)),
             "predict_p50": float(np.percentile(1e6 * (cpu - cpu_update), 50)),
         },

@@ -226,3 +226,17 @@ def test_one_group_keeps_the_plain_queue_layout():
     queue.update(X, Y)
     twin.update(X[None], Y[None])  # the (1, S, n_in) form learns the same
     assert json.dumps(twin.to_dict()) == json.dumps(queue.to_dict())
+
+
+@pytest.mark.parametrize("groups", [1, 3])
+def test_bench_queue_prints_one_json_object_per_workload(groups, capsys):
+    from daemon.cli import main
+
+    args = ["bench", "queue", "--json", "--ticks", "6", "--warmup", "2", "--k", "3"]
+    assert main([*args, "--groups", str(groups)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["groups"] == groups and result["k"] == 3 and result["ticks"] == 6
+    stats = result["us_per_tick"]
+    assert 0 < stats["p50"] <= stats["p99"] <= stats["max"]
+    assert result["front_n_rfs_mean"] > 0 and 0.0 <= result["trusted_fraction_mean"] <= 1.0
+    assert main([*args, "--groups", "0"]) == 2
