@@ -238,6 +238,11 @@ def fresh_row(cfg: LWPRConfig, layout: Layout, n_reg: int) -> np.ndarray:
     return row
 
 
+# the ufunc reductions themselves: ndarray.max/min and np.nonzero add Python layers per call
+_max = np.maximum.reduce
+_min = np.minimum.reduce
+
+
 def _sum_last(x: np.ndarray) -> np.ndarray:
     """Sum over a short last axis, left to right as the reference's loops do (cheaper than
     numpy's reduction over a tiny inner axis)."""
@@ -323,6 +328,10 @@ class Bank:
         # with a diagonal metric that stays diagonal, activations need only the diagonal of D
         self._diag_D = bool(cfg.p["diag_only"]) and bool(
             np.all(cfg.init_D == np.diag(np.diag(cfg.init_D)))
+        )
+        # D = M*M exactly for every RF (init_M**2 == init_D): D need not be masked after a step
+        self._dd_exact = self._diag_D and bool(
+            np.all(np.diag(cfg.init_M) ** 2 == np.diag(cfg.init_D))
         )
         col = {name: sl.start for name, sl in L.slices.items() if not L.shapes[name]}
         col.update(
@@ -448,7 +457,7 @@ class Bank:
         """Quadratic forms q (B, m) of normalised input xn, shared (N,) or one row per sub-model
         (B, N), for the first m RF slots (invalid slots hold whatever their stale rows give;
         callers mask them with ``n_rfs``)."""
-        m = int(self.n_rfs.max()) if self.n_models else 0
+        m = int(_max(self.n_rfs)) if self.n_models else 0
         rows = self.rows[:, :m]
         n = self.cfg.n_in
         dx = (xn if xn.ndim == 1 else xn[:, None, :]) - rows[..., self._s["c"]]
@@ -485,11 +494,12 @@ class Bank:
             w_all = self._kernel(q)[0]
         if self.n_models > 1:
             w_all *= self._valid[:, :m]  # slots past a model's n_rfs are not RFs
-        bi, ri = np.nonzero(w_all > K.update_threshold)
+        bi, ri = (w_all > K.update_threshold).nonzero()
         if bi.size:
             flat = bi * self.capacity + ri
             rows_flat = self._rows_flat
-            rec = rows_flat[flat].T.copy()  # (F, A): each field a contiguous row block
+            # (F, A): each field a contiguous row block (take + copy: fancy indexing costs more)
+            rec = rows_flat.take(flat, axis=0).T.copy()
             w = w_all[bi, ri]
             if self._gaussian:
                 dwdq = w * K.mhalf
@@ -519,8 +529,8 @@ class Bank:
         n = self.cfg.n_in
         A = rec.shape[1]
         n_reg_f = rec[o["n_reg"]]
-        R = int(n_reg_f.max())
-        uniform = R == 1 or n_reg_f.min() == R
+        R = int(_max(n_reg_f))
+        uniform = R == 1 or _min(n_reg_f) == R
         lam = rec[o["lam"] : o["lam"] + n]
         n_data = rec[o["n_data"] : o["n_data"] + n]
         lam0 = lam[0]
@@ -537,22 +547,28 @@ class Bank:
             nd_last = n_data[n_reg - 1, ar]
 
         # a. weighted means with forgetting; mean_x, beta0, var_x are adjacent: one block
+        # (per-RF factors are expanded once: same-shape operations skip numpy's broadcasting)
         swl = rec[o["sum_w"]] * lam0
         inv = K.one / (swl + w)
         xy = np.empty((n + 1, A))
         xy[:n] = x_cols
         xy[n] = y
+        fac = np.empty((2 * n + 1, A))
+        fac[...] = swl
         mv = rec[o["mean_x"] : o["mean_x"] + 2 * n + 1]
-        mv *= swl
+        mv *= fac
+        wf = np.empty((n + 1, A))
+        wf[...] = w
         mb = mv[: n + 1]
-        mb += w * xy
-        mb *= inv
+        mb += wf * xy
+        fac[...] = inv
+        mb *= fac[: n + 1]
         xy -= mb
         xmz = xy[:n]
         ymz = xy[n]
         var_x = mv[n + 1 :]
-        var_x += w * (xmz * xmz)
-        var_x *= inv
+        var_x += wf[:n] * (xmz * xmz)
+        var_x *= fac[n + 1 :]
         beta0 = mb[n]
 
         # b. PLS regression: project with the old U, P (direction r is rows r*n .. r*n+n-1)
@@ -598,7 +614,7 @@ class Bank:
         SXY += (w_eff * target)[:, None] * xres
         unorm2 = _sum_rows((SXY * SXY).swapaxes(0, 1))
         U3 = U.reshape(R, n, A)
-        if unorm2.min() > K.tiny_norm:
+        if _min(unorm2, axis=None) > K.tiny_norm:
             U3[...] = SXY / np.sqrt(unorm2)[:, None]
         else:
             u_ok = unorm2 > K.tiny_norm
@@ -694,12 +710,11 @@ class Bank:
         n = self.cfg.n_in
         dir_ok = rec[o["n_data"] : o["n_data"] + R] * oml0 > K.metric_start  # (R, A)
         all_dir = np.count_nonzero(dir_ok) == dir_ok.size
-        Ps = s / SSs2
-        ss = s * s / SSs2
-        if not all_dir:  # multiplying by the 0/1 mask is exact here (finite values)
-            dir_f = dir_ok.astype(float)
-            Ps = Ps * dir_f
-            ss = ss * dir_f
+        # directions not yet counted take s = 0 (exact with the 0/1 mask, finite values): their
+        # terms and their H, r gains vanish
+        s_m = s if all_dir else s * dir_ok.astype(float)
+        Ps = s_m / SSs2
+        ss = s_m * s_m / SSs2
         h = w * _sum_rows(ss)
         Pse = e * Ps
         W = rec[o["sum_w"]]
@@ -762,7 +777,8 @@ class Bank:
                 alpha[...] = np.where(big, K.half * alpha, alpha)
                 dM = np.where(big, K.zero, dM)
             Md -= dM
-            Dd[...] = Md * Md if all_ok else np.where(ok, Md * Md, Dd)
+            # an RF that took no step keeps M, and D = M*M already holds where init_D does
+            Dd[...] = Md * Md if all_ok or self._dd_exact else np.where(ok, Md * Md, Dd)
         else:
             A = rec.shape[1]
             M = rec[o["M"] : o["M"] + nn].reshape(n, n, A)
@@ -792,17 +808,15 @@ class Bank:
             M[...] = M - np.where(big, K.zero, dM)
             D[...] = np.where(ok, np.einsum("kia,kja->ija", M, M), D)
         lam_r = rec[o["lam"] : o["lam"] + R]
+        if not all_dir:  # uncounted directions: forgetting 1 and a zero gain leave H, r as they are
+            lam_r = np.where(dir_ok, lam_r, K.one)
         one_mh = K.one - h
-        gain_H = s * ((w / one_mh) * e_cv * trans)
-        gain_r = (s * s) * ((w * w * e_cv2 / one_mh) * trans)
-        if all_dir:
-            H *= lam_r
-            H += gain_H
-            rr *= lam_r
-            rr += gain_r
-        else:
-            H[...] = np.where(dir_ok, lam_r * H + gain_H, H)
-            rr[...] = np.where(dir_ok, lam_r * rr + gain_r, rr)
+        gain_H = s_m * ((w / one_mh) * e_cv * trans)
+        gain_r = (s_m * s_m) * ((w * w * e_cv2 / one_mh) * trans)
+        H *= lam_r
+        H += gain_H
+        rr *= lam_r
+        rr += gain_r
 
     def _ddJ1dwdw_terms(
         self, e, h, w, e_cv2, W, E, Pse, Ps, s, H, wW, ddJ2dMdM, ddwdMdM, dJ1dw, dwdM
@@ -878,7 +892,7 @@ class Bank:
         p = self.cfg.p
         w_gen = p["w_gen"]
         if m:
-            w_max = w_all.max(axis=1)
+            w_max = _max(w_all, axis=1)
             need = w_max <= self._k.w_gen
         else:
             need = self._all_models
