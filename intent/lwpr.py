@@ -260,15 +260,19 @@ def _dot_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _sum_last(a * b)
 
 
+_add_reduce = np.add.reduce
+
+
 def _sum_rows(x: np.ndarray) -> np.ndarray:
-    """Sum over a short first axis, first row to last as the reference's loops do (cheaper than
-    numpy's reduction at these sizes); a single row is returned as a view."""
-    if x.shape[0] == 1:
+    """Sum over a short first axis, first row to last as the reference's loops do; a single row
+    is returned as a view, two rows are added directly (cheaper than numpy's reduction, which
+    wins from three rows on and, over a leading axis, also adds row by row)."""
+    rows = x.shape[0]
+    if rows == 1:
         return x[0]
-    out = x[0] + x[1]
-    for i in range(2, x.shape[0]):
-        out += x[i]
-    return out
+    if rows == 2:
+        return x[0] + x[1]
+    return _add_reduce(x, 0)
 
 
 def _max_rows(x: np.ndarray) -> np.ndarray:
@@ -612,7 +616,7 @@ class Bank:
         SXY = rec[o["SXresYres"] : o["SXresYres"] + R * n].reshape(R, n, A)
         SXY *= (K.lam_slow0 + K.lam_slow1 * lam_eff)[:, None]
         SXY += (w_eff * target)[:, None] * xres
-        unorm2 = _sum_rows((SXY * SXY).swapaxes(0, 1))
+        unorm2 = _add_reduce(SXY * SXY, 1)  # over the inputs, row by row
         U3 = U.reshape(R, n, A)
         if _min(unorm2, axis=None) > K.tiny_norm:
             U3[...] = SXY / np.sqrt(unorm2)[:, None]
@@ -656,16 +660,22 @@ class Bank:
         if n_on:
             sum_e2 = rec[o["sum_e2"]]
             sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + R]
-            new_e2 = sum_e2 * lam_last + w * e * e
-            new_sec = sec * lam[:R] + w * e_cv * e_cv
-            if n_on == A:
-                sum_e2[...] = new_e2
-                sec[...] = new_sec if act_r is None else np.where(act_r, new_sec, sec)
-                rec[o["err_ready"]] = 1.0
+            ready = rec[o["err_ready"]]
+            # an RF that never collected errors holds sum_e2 = sum_e_cv2 = 0, so a zero weight
+            # keeps it at exactly 0: masks only for RFs that collected errors and stopped
+            w_on = w if n_on == A else w * err_on
+            if act_r is None and (n_on == A or not np.count_nonzero(ready > err_on)):
+                sum_e2 *= lam_last
+                sum_e2 += w_on * e * e
+                sec *= lam[:R]
+                sec += w_on * e_cv * e_cv
             else:
+                new_e2 = sum_e2 * lam_last + w * e * e
+                new_sec = sec * lam[:R] + w * e_cv * e_cv
+                on = err_on if act_r is None else err_on & act_r
                 sum_e2[...] = np.where(err_on, new_e2, sum_e2)
-                sec[...] = np.where(err_on if act_r is None else err_on & act_r, new_sec, sec)
-                rec[o["err_ready"]] = np.maximum(rec[o["err_ready"]], err_on)
+                sec[...] = np.where(on, new_sec, sec)
+            ready[...] = 1.0 if n_on == A else np.maximum(ready, err_on)
         trust = np.maximum(rec[o["trust"]], nd0 > K.two_n)
         rec[o["trust"]] = trust
         yp_n = ypred + beta0
