@@ -492,8 +492,9 @@ class Bank:
         if m == 0:
             self._add_or_prune(xn, yn, None, 0)
             return yp_out
-        if self._gaussian:
-            w_all = np.exp(q * K.mhalf)
+        if self._gaussian:  # in place: q is not needed again for this kernel
+            np.multiply(q, K.mhalf, out=q)
+            w_all = np.exp(q, out=q)
         else:
             w_all = self._kernel(q)[0]
         if self.n_models > 1:
@@ -512,21 +513,22 @@ class Bank:
                 dwdq, ddwdqdq = self._kernel(q[bi, ri])[1:]
             # the input of each active RF as an (N, 1) column that broadcasts, or (N, A)
             x_cols = xn[:, None] if xn.ndim == 1 else xn[bi].T
-            yp_n, trust = self._update_rows(rec, x_cols, yn[bi], w, dwdq, ddwdqdq)
-            rows_flat[flat] = rec.T
+            yp_n, trust = self._update_rows(rec, x_cols, yn[bi], w, dwdq, ddwdqdq, want_value)
             if want_value:
-                wt = w * trust
+                wt = w * trust  # (trust is a row of rec: used before the block is written back)
                 num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
                 den = np.bincount(bi, weights=wt, minlength=self.n_models)
                 np.divide(num, den, out=yp_out, where=den > 0.0)
+            rows_flat[flat] = rec.T
         self._add_or_prune(xn, yn, w_all, m)
         return yp_out
 
-    def _update_rows(self, rec, x_cols, y, w, dwdq, ddwdqdq):
+    def _update_rows(self, rec, x_cols, y, w, dwdq, ddwdqdq, want_fit=True):
         """Update the active RFs in place (steps a-e of LWPR.md); ``rec`` (F, A) holds one RF
         per column, so every field is a contiguous (rows, A) block and per-RF scalars (A,)
         broadcast over it; ``x_cols`` is the normalised input, (N, 1) shared or (N, A) per RF.
-        Returns each RF's post-update fit and whether it is trustworthy.
+        Returns each RF's post-update fit (None unless ``want_fit``) and whether it is
+        trustworthy.
 
         Constants are 0-d arrays (``self._k``): numpy converts a Python float on every call."""
         K, o = self._k, self._o
@@ -582,7 +584,10 @@ class Bank:
         xres[0] = xmz
         s_old = np.empty((R, A))
         for r in range(R):
-            s_old[r] = _sum_rows(U[r * n : r * n + n] * xres[r])
+            if n > 2:  # the sum over the inputs written straight into its row
+                _add_reduce(U[r * n : r * n + n] * xres[r], 0, None, s_old[r])
+            else:
+                s_old[r] = _sum_rows(U[r * n : r * n + n] * xres[r])
             if r + 1 < R:
                 xres[r + 1] = xres[r] - P[r * n : r * n + n] * s_old[r]
         beta = rec[o["beta"] : o["beta"] + R]
@@ -590,7 +595,7 @@ class Bank:
         # and ev[r + 1] = e_cv of direction r (target of direction r + 1)
         cum = np.empty((R + 1, A))
         cum[0] = 0.0
-        cum[1:] = beta * s_old
+        np.multiply(beta, s_old, out=cum[1:])
         for r in range(2, R + 1):
             cum[r] += cum[r - 1]
         ev = ymz - cum
@@ -640,7 +645,10 @@ class Bank:
         s_new = np.empty((R, A))
         xr = xmz
         for r in range(R):
-            s_new[r] = _sum_rows(U[r * n : r * n + n] * xr)
+            if n > 2:
+                _add_reduce(U[r * n : r * n + n] * xr, 0, None, s_new[r])
+            else:
+                s_new[r] = _sum_rows(U[r * n : r * n + n] * xr)
             if r + 1 < R:
                 xr = xr - P[r * n : r * n + n] * s_new[r]
         last_ok = nd_last > K.two_n
@@ -676,9 +684,9 @@ class Bank:
                 sum_e2[...] = np.where(err_on, new_e2, sum_e2)
                 sec[...] = np.where(on, new_sec, sec)
             ready[...] = 1.0 if n_on == A else np.maximum(ready, err_on)
-        trust = np.maximum(rec[o["trust"]], nd0 > K.two_n)
-        rec[o["trust"]] = trust
-        yp_n = ypred + beta0
+        trust = rec[o["trust"]]
+        np.maximum(trust, nd0 > K.two_n, out=trust)
+        yp_n = ypred + beta0 if want_fit else None
 
         # c. distance metric from the PRESS gradient
         if n_on and self._update_D:
@@ -863,12 +871,14 @@ class Bank:
             return False
         sec = rec[o["sum_e_cv2"] : o["sum_e_cv2"] + n]
         sum_w = rec[o["sum_w"] : o["sum_w"] + n]
-        if uniform:  # every RF has R directions: plain row picks
-            R = int(n_reg_f[0])
-            last = R - 1
-            prev = max(R - 2, 0)
-            mse_r = sec[last] / sum_w[last] + K.eps
-            mse_r1 = sec[prev] / sum_w[prev] + K.eps
+        R = int(n_reg_f[0])
+        if uniform and R > 1:  # the last two directions of every RF: one (2, A) block
+            mse = sec[R - 2 : R] / sum_w[R - 2 : R]
+            mse += K.eps
+            mse_r1 = mse[0]
+            mse_r = mse[1]
+        elif uniform:
+            mse_r = mse_r1 = sec[0] / sum_w[0] + K.eps
         else:
             ar = np.arange(rec.shape[1])
             last = n_reg_f.astype(np.int64) - 1
