@@ -255,11 +255,6 @@ def _sum_last(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _dot_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Sum of a * b over a short last axis, left to right (cheaper than einsum at these sizes)."""
-    return _sum_last(a * b)
-
-
 _add_reduce = np.add.reduce
 
 
@@ -355,7 +350,11 @@ class Bank:
         self._valid = np.zeros((n_models, self.capacity))
         self._all_models = np.ones(n_models, dtype=bool)
         self._n_reg_new = min(2, n)
-        self._template_slices = (L.slices["D"], L.slices["M"], L.slices["alpha"], L.slices["beta0"])
+        # D, M, alpha are adjacent fields (Layout.FIELDS): one copy, then beta0
+        self._template_slices = (
+            slice(L.slices["D"].start, L.slices["alpha"].stop),
+            L.slices["beta0"],
+        )
         self._upper_flat = self._upper.ravel()
         p = cfg.p
         self._gaussian = p["kernel"] == "gaussian"
@@ -466,7 +465,8 @@ class Bank:
         n = self.cfg.n_in
         dx = (xn if xn.ndim == 1 else xn[:, None, :]) - rows[..., self._s["c"]]
         if self._diag_D:
-            return _dot_last(rows[..., self._s["D_diag"]], dx * dx), m
+            # (einsum adds the few products in order, as the unrolled sum did, in fewer calls)
+            return np.einsum("bmi,bmi->bm", rows[..., self._s["D_diag"]], dx * dx), m
         D = rows[..., self._s["D"]].reshape(self.n_models, m, n, n)
         return np.einsum("bmi,bmi->bm", np.einsum("bmij,bmj->bmi", D, dx), dx), m
 
@@ -921,7 +921,7 @@ class Bank:
             if m:
                 ind_max = w_all.argmax(axis=1)
             col = self._col
-            for b in np.flatnonzero(need).tolist():
+            for b in need.nonzero()[0].tolist():
                 k = int(self.n_rfs[b])
                 if k >= self.capacity:
                     self.capacity_hits[b] += 1
