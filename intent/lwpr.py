@@ -519,7 +519,7 @@ class Bank:
                 num = np.bincount(bi, weights=wt * yp_n, minlength=self.n_models)
                 den = np.bincount(bi, weights=wt, minlength=self.n_models)
                 np.divide(num, den, out=yp_out, where=den > 0.0)
-            rows_flat[flat] = rec.T
+            rows_flat.T[:, flat] = rec  # cheaper than writing rec.T into the rows
         self._add_or_prune(xn, yn, w_all, m)
         return yp_out
 
@@ -589,7 +589,7 @@ class Bank:
             else:
                 s_old[r] = _sum_rows(U[r * n : r * n + n] * xres[r])
             if r + 1 < R:
-                xres[r + 1] = xres[r] - P[r * n : r * n + n] * s_old[r]
+                np.subtract(xres[r], P[r * n : r * n + n] * s_old[r], xres[r + 1])
         beta = rec[o["beta"] : o["beta"] + R]
         # cum[r + 1] = sum_{k <= r} beta_k s_k (old betas), so ev[0] = y~ (target of direction 1)
         # and ev[r + 1] = e_cv of direction r (target of direction r + 1)
@@ -614,8 +614,8 @@ class Bank:
         ws = w_eff * s_old
         incr = np.empty((3, R, A))
         incr[0] = w_eff
-        incr[1] = s_old * ws
-        incr[2] = target * ws
+        np.multiply(s_old, ws, incr[1])
+        np.multiply(target, ws, incr[2])
         stats *= lam_eff
         stats += incr
         SXY = rec[o["SXresYres"] : o["SXresYres"] + R * n].reshape(R, n, A)
@@ -624,7 +624,7 @@ class Bank:
         unorm2 = _add_reduce(SXY * SXY, 1)  # over the inputs, row by row
         U3 = U.reshape(R, n, A)
         if _min(unorm2, axis=None) > K.tiny_norm:
-            U3[...] = SXY / np.sqrt(unorm2)[:, None]
+            np.divide(SXY, np.sqrt(unorm2)[:, None], U3)
         else:
             u_ok = unorm2 > K.tiny_norm
             U3[...] = np.where(
@@ -635,8 +635,8 @@ class Bank:
         SSX += ws[:, None] * xres
         SSs2 = stats[1]
         inv_s2 = K.one / SSs2
-        beta[...] = stats[2] * inv_s2
-        P.reshape(R, n, A)[...] = SSX * inv_s2[:, None]
+        np.multiply(stats[2], inv_s2, beta)
+        np.multiply(SSX, inv_s2[:, None], P.reshape(R, n, A))
         SSp = rec[o["SSp"]]
         SSp *= lam_last
         SSp += _sum_rows(ws * ws * inv_s2)
@@ -796,7 +796,10 @@ class Bank:
                 dM = np.where(big, K.zero, dM)
             Md -= dM
             # an RF that took no step keeps M, and D = M*M already holds where init_D does
-            Dd[...] = Md * Md if all_ok or self._dd_exact else np.where(ok, Md * Md, Dd)
+            if all_ok or self._dd_exact:
+                np.multiply(Md, Md, Dd)
+            else:
+                Dd[...] = np.where(ok, Md * Md, Dd)
         else:
             A = rec.shape[1]
             M = rec[o["M"] : o["M"] + nn].reshape(n, n, A)
@@ -983,7 +986,7 @@ class Bank:
         Dc = np.matmul(D.reshape(m, n_in, n_in), c[:, :, None])[:, :, 0]
         XX = (Xn[:, :, None] * Xn[:, None, :]).reshape(n, n_in * n_in)
         q = XX @ D.T - 2.0 * (Xn @ Dc.T) + _sum_last(Dc * c)
-        w = self._kernel(q)[0]
+        w = np.exp(-0.5 * q) if self._gaussian else self._kernel(q)[0]  # no derivatives here
         trust = rows[:, col["trust"]] > 0.0
         sel = (w > cutoff) & trust
         ws = w * sel
