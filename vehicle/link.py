@@ -153,9 +153,10 @@ class VehicleLink:
         self._telemetry_changed = asyncio.Event()
         self._telemetry = self._action = self._offboard = self._direct = None
         self._system_id = -1
-        self._offboard_calls = 0  # start/stop offboard commands in flight (see release_offboard)
-        self._offboard_calls_lock = threading.Lock()
-        self._calls_in_flight = 0  # blocking MAVSDK calls still inside the C library
+        # blocking calls still inside MAVSDK's C library (close() must not destroy it under them),
+        # and those inside the offboard plugin (release_offboard must not destroy that one)
+        self._calls_in_flight = 0
+        self._offboard_calls = 0
         self._calls_idle = threading.Condition()
         self._reset_telemetry()
 
@@ -275,12 +276,21 @@ class VehicleLink:
         else:
             destroy()
 
+    def _count_call(self, delta: int, offboard: bool) -> None:
+        """Count a blocking call into (+1) or out of (-1) MAVSDK, and the offboard plugin."""
+        with self._calls_idle:
+            self._calls_in_flight += delta
+            if offboard:
+                self._offboard_calls += delta
+            if self._calls_in_flight == 0:
+                self._calls_idle.notify_all()
+
     def _destroy_when_idle(self, destroy: Callable[[], None]) -> None:
         with self._calls_idle:
             self._calls_idle.wait_for(lambda: self._calls_in_flight == 0, _DESTROY_GRACE_S)
         destroy()
 
-    async def _call_blocking(self, fn: Callable[[], Any]) -> Any:
+    async def _call_blocking(self, fn: Callable[[], Any], offboard: bool = False) -> Any:
         """Run a blocking MAVSDK call on its own daemon thread and await its answer.
 
         Cancelling the wait (a timeout) leaves the call running inside MAVSDK; it is counted until
@@ -305,14 +315,11 @@ class VehicleLink:
             except Exception as caught:
                 exc = caught
             finally:
-                with self._calls_idle:
-                    self._calls_in_flight -= 1
-                    self._calls_idle.notify_all()
+                self._count_call(-1, offboard)
             with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
                 loop.call_soon_threadsafe(deliver, result, exc)
 
-        with self._calls_idle:
-            self._calls_in_flight += 1
+        self._count_call(1, offboard)
         threading.Thread(target=run, name="mavsdk-call", daemon=True).start()
         return await answer
 
@@ -580,11 +587,14 @@ class VehicleLink:
         if self._system is None:
             raise VehicleError("not connected: call connect() first")
 
-    async def _do(self, what: str, call: Callable[[], Any]) -> Any:
-        """Run the blocking MAVSDK call ``call`` within command_timeout_s; VehicleError if not."""
+    async def _do(self, what: str, call: Callable[[], Any], offboard: bool = False) -> Any:
+        """Run the blocking MAVSDK call ``call`` within command_timeout_s; VehicleError if not.
+        ``offboard``: the call is inside the offboard plugin (see release_offboard)."""
         self._require()
         try:
-            return await asyncio.wait_for(self._call_blocking(call), self.config.command_timeout_s)
+            return await asyncio.wait_for(
+                self._call_blocking(call, offboard), self.config.command_timeout_s
+            )
         except TimeoutError as exc:
             raise VehicleError(
                 f"{what} failed: no answer in {self.config.command_timeout_s:g} s"
@@ -640,17 +650,7 @@ class VehicleLink:
         destroys the plugin under it."""
         self._require()
         plugin = self._offboard._plugin
-        with self._offboard_calls_lock:
-            self._offboard_calls += 1
-
-        def blocking() -> Any:
-            try:
-                return call(plugin)
-            finally:
-                with self._offboard_calls_lock:
-                    self._offboard_calls -= 1
-
-        await self._do(what, blocking)
+        await self._do(what, lambda: call(plugin), offboard=True)
 
     def emergency_stop(self, hover: RateSetpoint) -> float:
         """Send ``hover``, then stop offboard, synchronously from any thread; returns the link
@@ -658,17 +658,16 @@ class VehicleLink:
 
         For the stall watchdog: it must act while the event loop is blocked, so this bypasses
         asyncio and calls MAVSDK's thread-safe C functions directly (the stop waits for the
-        autopilot's answer, up to MAVSDK's own timeout). Counted as an offboard call, so
-        ``release_offboard`` never destroys the plugin under it. VehicleError if not connected
-        or MAVSDK fails.
+        autopilot's answer, up to MAVSDK's own timeout). Counted like every blocking call, so
+        neither ``close`` nor ``release_offboard`` destroys MAVSDK or the plugin under it.
+        VehicleError if not connected or MAVSDK fails.
         """
         rate = self._attitude_rate(hover)
         offboard = self._offboard
         if self._system is None or offboard is None:
             raise VehicleError("emergency stop: not connected")
         plugin = offboard._plugin
-        with self._offboard_calls_lock:
-            self._offboard_calls += 1
+        self._count_call(1, offboard=True)
         try:
             plugin.set_attitude_rate(rate)
             sent_s = self._clock()
@@ -677,8 +676,7 @@ class VehicleLink:
         except Exception as exc:
             raise _wrap(exc, "emergency stop") from exc
         finally:
-            with self._offboard_calls_lock:
-                self._offboard_calls -= 1
+            self._count_call(-1, offboard=True)
 
     def release_offboard(self) -> bool:
         """Stop MAVSDK's own 20 Hz re-sending of the last setpoint without commanding any mode.
