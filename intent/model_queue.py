@@ -139,12 +139,14 @@ class ModelQueue:
 
     # ------------------------------------------------------------------ learning
     def update(self, X: Any, Y: Any) -> None:
-        """Every queued model learns its group's rows in order: X (S, n_in) and Y (S,) with one
-        group, X (G, S, n_in) and Y (G, S) with G groups (the same S for every group).
+        """Every queued model learns its group's rows in order: X (G, S, n_in) and Y (G, S) with
+        G groups (the same S for every group); with one group also X (S, n_in) and Y (S,).
 
         Bad shapes or NaN/inf raise ValueError and leave the queue unchanged.
         """
-        if self.groups == 1 and np.ndim(X) != 3:
+        if self.groups == 1:
+            if np.ndim(X) == 3:  # the grouped form of one group: its models share one input
+                X, Y = (a[0] for a in self._check_groups(X, Y))
             Xa, _ = check_rows(X, self.n_in)
             Ya = np.asarray(Y, dtype=float)
             if Ya.ndim == 2 and Ya.shape[1] == 1:

@@ -162,10 +162,7 @@ class RewardModel:
                 future = np.fromiter(self._raw[g], float)
                 Y[g] = hindsight_labels(candidates, future, cfg.sigma_u)
                 X[g] = self._bases(g, old_summary, candidates)
-            if self.groups == 1:  # the plain queue's update (one input shared by its models)
-                self.queue.update(X[0], Y[0])
-            else:
-                self.queue.update(X, Y)
+            self.queue.update(X, Y)
             self.n_labelled += 1
         preds = tuple(self._predict(g, s) for g, s in enumerate(summaries))
         self.queue.rotate()
