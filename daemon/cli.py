@@ -1,7 +1,7 @@
 """The single `teleopd` entry point: dispatches to one module per subcommand.
 
 Each subcommand lives in its own module (``daemon.commands.<name>`` or, for
-benchmarks, ``daemon.bench.<name>``) exposing ``configure(parser)`` and
+benchmarks, ``bench.<name>``) exposing ``configure(parser)`` and
 ``run(args) -> int``. Modules keep heavy imports (mavsdk, pygame, matplotlib)
 inside ``run`` so that ``teleopd --help`` stays fast.
 
@@ -45,20 +45,20 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
-    "lwpr": ("daemon.bench.lwpr", "LWPR accuracy and speed on the reference library's test cases"),
-    "queue": ("daemon.bench.queue", "the batched LWPR model queue, per tick"),
+    "lwpr": ("bench.lwpr", "LWPR accuracy and speed on the reference library's test cases"),
+    "queue": ("bench.queue", "the batched LWPR model queue, per tick"),
     "engine": (
-        "daemon.bench.engine",
+        "bench.engine",
         "the intent engine's select and observe_and_prepare, per tick",
     ),
-    "link": ("daemon.bench.link", "setpoint transport latency from the MAVSDK link to the mock"),
+    "link": ("bench.link", "setpoint transport latency from the MAVSDK link to the mock"),
     "daemon": (
-        "daemon.bench.daemon",
+        "bench.daemon",
         "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
     ),
-    "faults": ("daemon.bench.faults", "run the fault scenarios and report detection and recovery"),
+    "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
     "soak": (
-        "daemon.bench.soak",
+        "bench.soak",
         "long flight on a simulated clock: RSS, deadline misses, log size",
     ),
 }

@@ -1,6 +1,6 @@
 """The fault scenarios 1-11 of issue 7 against the real daemon, real MAVSDK and the PX4 mock.
 
-Each test runs the scenario function of ``daemon.bench.faults`` (the same code
+Each test runs the scenario function of ``bench.faults`` (the same code
 ``teleopd bench faults`` times) and asserts what the vehicle received (the mock's setpoint
 record) and what the daemon decided (its per-tick rows, as the flight log gets them).
 Behaviour only: the time bounds (detection within 1.5 s, exit within 2 s, ...) are the
@@ -18,7 +18,7 @@ import math
 
 import pytest
 
-from daemon.bench import faults
+from bench import faults
 from daemon.config import build_section
 from daemon.joystick import JoystickReader
 from tests.support.virtual_joystick import VirtualJoystick

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from daemon.bench.soak import soak
+from bench.soak import soak
 from daemon.cli import main as teleopd
 
 pytestmark = [pytest.mark.faults, pytest.mark.slow]

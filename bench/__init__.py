@@ -1,4 +1,4 @@
-"""daemon.bench: user-facing benchmarks (`teleopd bench ...`), each printing JSON on stdout."""
+"""bench: user-facing benchmarks (`teleopd bench ...`), each printing JSON on stdout."""
 
 import json
 from typing import Any

@@ -49,7 +49,7 @@ class ReferenceProbe:
     """
 
     def __init__(self, engine_config: Any, seed: int) -> None:
-        from daemon.bench.engine import pilot_signal
+        from bench.engine import pilot_signal
         from intent.engine import IntentEngine
 
         raws = pilot_signal(PROBE_WARMUP_TICKS + 1, engine_config.rate_hz, seed, 1)

@@ -12,7 +12,7 @@ Measured: RSS over time (growth, and its slope per simulated hour after warm-up)
 misses per 10 000 ticks in consecutive buckets (the inference compute time is real, so a
 learner that slows down shows up) and their trend, the flight log's size on disk against
 its rotation bound, and whether every tick's record was written (none lost). Per bucket
-(``buckets``, see ``daemon.bench.soak_buckets``) also the learner's workload (front-model
+(``buckets``, see ``bench.soak_buckets``) also the learner's workload (front-model
 receptive fields), the ASSIST share, and the box's load measured by a fixed reference workload,
 so that a trend can be told apart as the soak's own or the machine's. Prints one JSON object
 on stdout; progress on stderr. ``soak(...)`` is the same run as a function.
@@ -32,8 +32,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from daemon.bench import print_result
-from daemon.bench.soak_buckets import BucketMeter, ReferenceProbe
+from bench import print_result
+from bench.soak_buckets import BucketMeter, ReferenceProbe
 
 TARGET_RSS_GROWTH_MB_PER_HOUR = 5.0
 #: A "flat" miss rate: the late half may exceed the early half by at most this (per 10 000 ticks)

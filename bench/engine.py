@@ -20,7 +20,7 @@ import sys
 import time
 from typing import Any
 
-from daemon.bench import print_result
+from bench import print_result
 
 TARGET_SELECT_P99_US = 50.0
 TARGET_OBSERVE_P99_US = {1: 3000.0, 3: 8000.0}

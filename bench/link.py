@@ -26,7 +26,7 @@ import sys
 import time
 from typing import Any
 
-from daemon.bench import print_result
+from bench import print_result
 
 TARGET_P99_MS = 5.0
 TARGET_DELIVERED = 0.999
