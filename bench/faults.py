@@ -38,7 +38,7 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 CORPUS = REPO / "tests" / "faults" / "configs"
 RATE_HZ = 50.0
 TICK_MS = 1000.0 / RATE_HZ
