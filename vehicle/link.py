@@ -6,7 +6,7 @@ failure surfaces as one `VehicleError(reason)`.
 
 Public API
 ----------
-- ``LinkConfig`` (frozen, validated once; ``from_mapping``): ``url`` (``udpin://0.0.0.0:14540``,
+- ``LinkConfig`` (frozen, validated once; ``from_mapping``): ``url`` (``udpin://127.0.0.1:14540``,
   ``tcpout://host:5760``, ``serial:///dev/ttyACM0:921600``...), ``connect_timeout_s``,
   ``heartbeat_timeout_s`` / ``message_timeout_s`` (link loss: MAVSDK says disconnected, or
   neither a HEARTBEAT within the first nor any telemetry within the second),
@@ -17,7 +17,10 @@ Public API
   ``telemetry -> LinkTelemetry`` (latest ``VehicleState`` plus ``flight_mode``, ``armed``,
   ``in_air``, ``landed_state``, ``connected``, ``heartbeat_age_s``,
   ``message_age_s`` (age of the streamed telemetry), battery, health,
-  ``status_text``). ``flight_mode`` uses MAVSDK's FlightMode names on both autopilots
+  ``status_text``, ``foreign_messages_dropped``): attitude, rates, position, velocity,
+  mode, armed, landed state and heartbeat are believed only from the autopilot's own system
+  and component id (``vehicle.source_guard``; ``link.source.dropped()`` says who else spoke).
+  ``flight_mode`` uses MAVSDK's FlightMode names on both autopilots
   (ArduCopter GUIDED -> "OFFBOARD", BRAKE -> "HOLD", LAND -> "LAND"), ``landed_state``
   MAVSDK's LandedState names ("ON_GROUND", "TAKING_OFF", "IN_AIR", "LANDING");
   ``autopilot`` ("px4" | "ardupilot": pick the thrust meaning from it);
@@ -36,6 +39,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import math
 import threading
 import time
@@ -45,6 +49,13 @@ from typing import Any
 
 import numpy as np
 
+from vehicle.flight_modes import (
+    IN_AIR_STATES,
+    heartbeat_armed,
+    heartbeat_mode,
+    landed_state_name,
+)
+from vehicle.source_guard import AutopilotSource
 from vehicle.state import Range, RateSetpoint, VehicleState, check_mapping_keys, validate_fields
 
 _LINK_RANGES: dict[str, Range] = {
@@ -75,7 +86,7 @@ class VehicleError(Exception):
 class LinkConfig:
     """Where the autopilot is and how the link watches it."""
 
-    url: str = "udpin://0.0.0.0:14540"
+    url: str = "udpin://127.0.0.1:14540"  # loopback (SITL, a local router); README: widening it
     connect_timeout_s: float = 10.0
     heartbeat_timeout_s: float = 1.2
     message_timeout_s: float = 0.5
@@ -119,10 +130,20 @@ class LinkTelemetry:
     armable: bool = False
     status_text: str = ""
     status_texts: tuple[str, ...] = field(default_factory=tuple)
+    foreign_messages_dropped: int = 0  # telemetry from senders other than the autopilot, dropped
 
 
 def _finite(values: tuple) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+def _message_fields(fields_json: str) -> dict | None:
+    """A MAVLink-direct message's fields, or None if they do not parse as a JSON object."""
+    try:
+        fields = json.loads(fields_json or "{}")
+    except (ValueError, TypeError):
+        return None
+    return fields if isinstance(fields, dict) else None
 
 
 def _wrap(exc: BaseException, what: str) -> VehicleError:
@@ -153,6 +174,7 @@ class VehicleLink:
         self._telemetry_changed = asyncio.Event()
         self._telemetry = self._action = self._offboard = self._direct = None
         self._system_id = -1
+        self.source = AutopilotSource(-1)  # replaced on connect (vehicle.source_guard)
         # blocking calls still inside MAVSDK's C library (close() must not destroy it under them),
         # and those inside the offboard plugin (release_offboard must not destroy that one)
         self._calls_in_flight = 0
@@ -355,22 +377,14 @@ class VehicleLink:
     def _start_subscriptions(self) -> None:
         t = self._telemetry
         subs: list[tuple[Any, Callable[[Any], None]]] = [
-            (t.subscribe_attitude_euler(), self._on_attitude),
-            (t.subscribe_attitude_angular_velocity_body(), self._on_rates),
-            (t.subscribe_position_velocity_ned(), self._on_position_velocity),
-            (t.subscribe_position(), self._on_position),
-            (t.subscribe_flight_mode(), self._on_flight_mode),
-            (t.subscribe_armed(), self._on_armed),
-            (t.subscribe_in_air(), self._on_in_air),
-            (t.subscribe_landed_state(), self._on_landed_state),
             (t.subscribe_battery(), self._on_battery),
             (t.subscribe_health(), self._on_health),
             (t.subscribe_status_text(), self._on_status_text),
-            (self._direct.subscribe_message("HEARTBEAT"), self._on_heartbeat),
             (self._system.is_connected_state(), self._on_connection_state),
         ]
         for gen, handler in subs:
             self._tasks.append(asyncio.create_task(self._consume(gen, handler)))
+        self._subscribe_autopilot_messages()
         self._tasks.append(asyncio.create_task(self._watch_link()))
 
     async def _consume(self, gen, handler: Callable[[Any], None]) -> None:
@@ -389,51 +403,6 @@ class VehicleLink:
         """Heartbeat-derived or event telemetry changed (mode, armed, landed, text)."""
         self._telemetry_changed.set()
 
-    def _on_attitude(self, a) -> None:
-        att = (math.radians(a.roll_deg), math.radians(a.pitch_deg), math.radians(a.yaw_deg))
-        if not _finite(att):
-            return  # keep the last good attitude: NaN must never reach the setpoint maths
-        self._att = att
-        self._att_time_s = a.timestamp_us * 1e-6 if a.timestamp_us else self._clock()
-        self._touch()
-
-    def _on_rates(self, w) -> None:
-        rates = (w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s)
-        if not _finite(rates):
-            return
-        self._rates = rates
-        self._touch()
-
-    def _on_position_velocity(self, pv) -> None:
-        p, v = pv.position, pv.velocity
-        pos, vel = (p.north_m, p.east_m, p.down_m), (v.north_m_s, v.east_m_s, v.down_m_s)
-        if not (_finite(pos) and _finite(vel)):
-            return
-        self._pos, self._vel = pos, vel
-        self._touch()
-
-    def _on_position(self, p) -> None:
-        if not _finite((p.relative_altitude_m,)):
-            return
-        self._rel_alt = p.relative_altitude_m
-        self._touch()
-
-    def _on_flight_mode(self, mode) -> None:
-        self._flight_mode = getattr(mode, "name", str(mode))
-        self._changed()
-
-    def _on_armed(self, armed: bool) -> None:
-        self._armed = bool(armed)
-        self._changed()
-
-    def _on_in_air(self, in_air: bool) -> None:
-        self._in_air = bool(in_air)
-        self._changed()
-
-    def _on_landed_state(self, state) -> None:
-        self._landed_state = getattr(state, "name", str(state))
-        self._changed()
-
     def _on_battery(self, b) -> None:
         self._battery_v = float(b.voltage_v)
         self._battery_frac = float(b.remaining_percent) / 100.0
@@ -451,12 +420,84 @@ class VehicleLink:
         del self._status_texts[:-50]
         self._changed()
 
-    def _on_heartbeat(self, msg) -> None:
-        if msg.component_id == 1 and msg.system_id == self._system_id:
-            self._last_heartbeat_s = self._clock()
-
     def _on_connection_state(self, connected: bool) -> None:
         self._mavsdk_connected = bool(connected)
+
+    # ------------------------------------------------------------------ autopilot-only telemetry
+    # What the daemon acts on (attitude, rates, local position and velocity, relative altitude,
+    # flight mode, armed, landed state, heartbeat) is read from MAVSDK's MAVLink-direct plugin,
+    # which names each message's sender, and believed only from the autopilot's own system and
+    # component id (vehicle.source_guard explains why MAVSDK's telemetry cannot be used here).
+    # The filter runs on MAVSDK's callback thread, so a flood from another sender never reaches
+    # the event loop; only the autopilot's messages are parsed and handed to the loop.
+    def _subscribe_autopilot_messages(self) -> None:
+        loop = asyncio.get_running_loop()
+        self.source = AutopilotSource(self._system_id)
+        handlers = {
+            "HEARTBEAT": self._on_autopilot_heartbeat,
+            "ATTITUDE": self._on_autopilot_attitude,
+            "LOCAL_POSITION_NED": self._on_autopilot_local_position,
+            "GLOBAL_POSITION_INT": self._on_autopilot_global_position,
+            "EXTENDED_SYS_STATE": self._on_autopilot_extended_state,
+        }
+        plugin = self._direct._plugin
+        for name, handler in handlers.items():
+            plugin.subscribe_message(name, self._autopilot_only(loop, name, handler))
+
+    def _autopilot_only(
+        self, loop: asyncio.AbstractEventLoop, name: str, handler: Callable[[dict], None]
+    ) -> Callable[[Any, Any], None]:
+        """A MAVSDK-thread callback: drop (and count) other senders, hand the rest to the loop."""
+        source = self.source
+
+        def on_message(msg: Any, _user_data: Any = None) -> None:
+            if not source.accept(msg.system_id, msg.component_id, name):
+                return
+            fields = _message_fields(msg.fields_json)
+            if fields is None:
+                return
+            with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                loop.call_soon_threadsafe(handler, fields)
+
+        return on_message
+
+    def _on_autopilot_heartbeat(self, f: dict) -> None:
+        self._last_heartbeat_s = self._clock()
+        base_mode = f.get("base_mode", 0)
+        mode = heartbeat_mode(f.get("autopilot", 0), base_mode, f.get("custom_mode", 0))
+        if mode is not None:
+            self._flight_mode = mode
+        self._armed = heartbeat_armed(base_mode)
+        self._changed()
+
+    def _on_autopilot_attitude(self, f: dict) -> None:
+        att = (f.get("roll"), f.get("pitch"), f.get("yaw"))
+        rates = (f.get("rollspeed"), f.get("pitchspeed"), f.get("yawspeed"))
+        if not (_finite(att) and _finite(rates)):
+            return  # keep the last good attitude: NaN must never reach the setpoint maths
+        self._att, self._rates = att, rates
+        boot_ms = f.get("time_boot_ms")
+        self._att_time_s = boot_ms * 1e-3 if boot_ms else self._clock()
+        self._touch()
+
+    def _on_autopilot_local_position(self, f: dict) -> None:
+        pos, vel = (f.get("x"), f.get("y"), f.get("z")), (f.get("vx"), f.get("vy"), f.get("vz"))
+        if not (_finite(pos) and _finite(vel)):
+            return
+        self._pos, self._vel = pos, vel
+        self._touch()
+
+    def _on_autopilot_global_position(self, f: dict) -> None:
+        rel_alt_mm = f.get("relative_alt")
+        if not _finite((rel_alt_mm,)):
+            return
+        self._rel_alt = rel_alt_mm * 1e-3
+        self._touch()
+
+    def _on_autopilot_extended_state(self, f: dict) -> None:
+        self._landed_state = landed_state_name(f.get("landed_state", 0))
+        self._in_air = self._landed_state in IN_AIR_STATES
+        self._changed()
 
     @property
     def telemetry(self) -> LinkTelemetry:
@@ -491,6 +532,7 @@ class VehicleLink:
             armable=self._armable,
             status_text=self._status_texts[-1] if self._status_texts else "",
             status_texts=tuple(self._status_texts),
+            foreign_messages_dropped=self.source.dropped_total,
         )
 
     # ------------------------------------------------------------------ link loss
@@ -724,8 +766,6 @@ class VehicleLink:
 
     async def _ardupilot_set_mode(self, custom_mode: int) -> None:
         """DO_SET_MODE with an ArduCopter custom mode, through MAVSDK's MAVLink-direct plugin."""
-        import json
-
         from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
 
         fields = {

@@ -14,7 +14,7 @@ from vehicle.link import LinkConfig, VehicleError, VehicleLink
 
 def test_defaults_are_the_field_setup() -> None:
     cfg = LinkConfig()
-    assert cfg.url == "udpin://0.0.0.0:14540"
+    assert cfg.url == "udpin://127.0.0.1:14540"  # loopback unless a config widens it
     assert cfg.heartbeat_timeout_s > 1.0  # PX4 and ArduCopter beat at 1 Hz
 
 
@@ -50,19 +50,19 @@ async def test_no_autopilot_is_a_vehicle_error() -> None:
 
 
 def test_non_finite_telemetry_keeps_the_last_good_values() -> None:
-    from types import SimpleNamespace as NS
-
     link = VehicleLink(LinkConfig())
-    link._on_attitude(NS(roll_deg=10.0, pitch_deg=0.0, yaw_deg=90.0, timestamp_us=1_000_000))
-    link._on_attitude(
-        NS(roll_deg=math.nan, pitch_deg=0.0, yaw_deg=math.inf, timestamp_us=2_000_000)
+    rates = {"rollspeed": 0.0, "pitchspeed": 0.0, "yawspeed": 0.0}
+    link._on_autopilot_attitude(
+        {"roll": math.radians(10.0), "pitch": 0.0, "yaw": 1.5, "time_boot_ms": 1000, **rates}
     )
-    pos = NS(north_m=1.0, east_m=2.0, down_m=-3.0)
-    link._on_position_velocity(
-        NS(position=pos, velocity=NS(north_m_s=0.5, east_m_s=0.0, down_m_s=0.0))
+    # MAVSDK's JSON renders a NaN or infinite float as null
+    link._on_autopilot_attitude({"roll": None, "pitch": 0.0, "yaw": None, **rates})
+    link._on_autopilot_local_position(
+        {"x": 1.0, "y": 2.0, "z": -3.0, "vx": 0.5, "vy": 0.0, "vz": 0.0}
     )
-    bad = NS(north_m_s=math.nan, east_m_s=0.0, down_m_s=0.0)
-    link._on_position_velocity(NS(position=pos, velocity=bad))
+    link._on_autopilot_local_position(
+        {"x": 1.0, "y": 2.0, "z": -3.0, "vx": None, "vy": 0.0, "vz": 0.0}
+    )
     state = link.telemetry.state
     assert state.is_finite()
     assert state.roll_rad == pytest.approx(math.radians(10.0)) and state.vel_ned_m_s[0] == 0.5
