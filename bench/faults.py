@@ -1,4 +1,4 @@
-"""`teleopd bench faults --json`: the twelve fault scenarios, timed, on the real daemon and mock.
+"""`teleopd bench faults --json`: the thirteen fault scenarios, timed, on the real daemon and mock.
 
 Each scenario starts the PX4 mock (``vehicle.mock``) on loopback, connects the real
 ``VehicleLink`` (MAVSDK), takes off, runs the real ``daemon.app.Service`` with a stick
@@ -38,7 +38,7 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]  # bench/ sits at the top of the repository
 CORPUS = REPO / "tests" / "faults" / "configs"
 RATE_HZ = 50.0
 TICK_MS = 1000.0 / RATE_HZ
@@ -198,8 +198,12 @@ class Rig:
         stick_control: Any = None,
         notifier: Any = None,
         engage: bool = True,
+        autopilot: str = "px4",
     ) -> None:
         self.overrides = overrides or {}
+        self.autopilot = autopilot
+        # the mock's own name for offboard: ArduCopter flies the setpoints in GUIDED
+        self.mock_offboard = "OFFBOARD" if autopilot == "px4" else "GUIDED"
         self.stick_control = stick_control or (stick if stick is not None else ScriptedStick())
         self.stick = stick if stick is not None else self.stick_control
         self.notifier = notifier
@@ -217,12 +221,16 @@ class Rig:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
+        # PX4 sends UDP to the link as SITL does; ArduCopter is a TCP server as its SITL is
+        url = f"udpout://127.0.0.1:{port}" if self.autopilot == "px4" else "tcpin://127.0.0.1:0"
         self.mock = MockAutopilot(
-            MockConfig(autopilot="px4", url=f"udpout://127.0.0.1:{port}", ekf_ready_s=0.5)
+            MockConfig(autopilot=self.autopilot, url=url, ekf_ready_s=0.5)
         ).start()
         self.modes = ModeWatcher(self.mock)
         m = base_mapping(str(self.log_dir))
         m["link"] = {"url": self.mock.client_url, "connect_timeout_s": 10.0}
+        if self.autopilot == "ardupilot":  # as `teleopd sim --autopilot ardupilot` flies it
+            m["setpoints"] = {"thrust_mode": "climb_rate", "hover_thrust": 0.5}
         for section, values in self.overrides.items():
             m.setdefault(section, {}).update(values)
         self.cfg = config_from_mapping(m, "<fault scenario>")
@@ -233,7 +241,9 @@ class Rig:
         await self.link.takeoff(2.0)
         await self.link.wait_for(
             lambda t: (
-                t.in_air and abs(t.relative_altitude_m - 2.0) < 0.3 and t.flight_mode == "HOLD"
+                t.in_air
+                and abs(t.relative_altitude_m - 2.0) < 0.3
+                and t.flight_mode == ("HOLD" if self.autopilot == "px4" else "OFFBOARD")
             ),
             timeout_s=20.0,
             what="hover at 2 m",
@@ -260,7 +270,10 @@ class Rig:
             await self.until(lambda: self.state == "READY", 10.0, "READY before engaging")
             self.stick_control.press("engage")
             await self.until(
-                lambda: self.state.startswith("OFFBOARD") and self.mock.flight_mode == "OFFBOARD",
+                lambda: (
+                    self.state.startswith("OFFBOARD")
+                    and self.mock.flight_mode == self.mock_offboard
+                ),
                 timeout_s,
                 "offboard",
             )
@@ -1163,6 +1176,107 @@ async def bad_configs(limit: int | None = None) -> dict[str, Any]:
     )
 
 
+# ---------------------------------------------------------------------------- scenario 13
+FOREIGN_WINDOW_S = 3.0  # the foreign component talks over a flying vehicle this long
+FOREIGN_ATTITUDE_TOL_RAD = 0.1  # telemetry vs. the mock's truth (the foreigner claims 0.5 rad)
+FOREIGN_POSITION_TOL_M = 1.0  # (the foreigner claims 36 m away)
+
+
+async def foreign_component_on(autopilot: str) -> dict[str, Any]:
+    """Scenario 13 on one autopilot flavour: fly assisted offboard while a foreign component
+    talks, then freeze the autopilot while the foreigner keeps talking."""
+    from vehicle.mock.foreign import ForeignComponent
+
+    async with Rig(autopilot=autopilot) as rig:
+        rig.stick_control.set(0.3, 0.2, 0.0)
+        await asyncio.sleep(0.5)
+        foreign = ForeignComponent(rig.mock).start()
+        try:
+            t_f = time.monotonic()
+            att_err = pos_err = 0.0
+            modes, armed = set(), set()
+            while time.monotonic() < t_f + FOREIGN_WINDOW_S:
+                tel, truth = rig.link.telemetry, rig.mock.state
+                att_err = max(
+                    att_err,
+                    abs(tel.state.roll_rad - truth.roll_rad),
+                    abs(tel.state.pitch_rad - truth.pitch_rad),
+                )
+                pos_err = max(pos_err, math.dist(tel.state.pos_ned_m, truth.pos_ned_m))
+                modes.add(tel.flight_mode)
+                armed.add(tel.armed)
+                await asyncio.sleep(0.02)
+            t_end = time.monotonic()
+            window = rig.rows_between(t_f, t_end)
+            states = sorted({r["state"] for r in window})
+            events = sorted({e for r in window for e in r["events"].split("|") if e})
+            stream = stream_ok(window, len(rig.received(t_f, t_end + 0.01)))
+            dropped = rig.link.source.dropped_total
+            # the autopilot dies; the foreigner keeps beating: the loss must still be seen
+            t_freeze = time.monotonic()
+            rig.mock.freeze(3.0)
+            t_det = await rig.until(lambda: rig.state == "FAILSAFE", 4.0, "FAILSAFE")
+            t_back = await rig.until(
+                lambda: rig.state in ("CONNECTED", "READY") and time.monotonic() > t_freeze + 3.0,
+                10.0,
+                "reconnected",
+            )
+        finally:
+            foreign.stop()
+        detect_s = t_det - t_freeze
+        link_loss_s = rig.cfg.control.link_loss_s
+        passed = (
+            states == ["OFFBOARD_ASSIST"]
+            and not [e for e in events if "offboard" in e or "link" in e]
+            and modes == {"OFFBOARD"}
+            and armed == {True}
+            and att_err <= FOREIGN_ATTITUDE_TOL_RAD
+            and pos_err <= FOREIGN_POSITION_TOL_M
+            and stream["ok"]
+            and dropped > 0
+            and detect_s <= link_loss_s + 0.5
+        )
+        return _result(
+            passed,
+            detect_s * 1e3,
+            (t_back - t_freeze) * 1e3,
+            max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_end)]),
+            rig.bad_setpoints(),
+            states=states,
+            events=events,
+            telemetry_modes=sorted(modes),
+            telemetry_armed=sorted(armed),
+            max_attitude_error_rad=round(att_err, 4),
+            max_position_error_m=round(pos_err, 3),
+            stream=stream,
+            foreign_frames_sent=foreign.sent,
+            foreign_messages_dropped=dropped,
+            dropped_by_sender=rig.link.source.dropped(),
+            link_loss_s=link_loss_s,
+        )
+
+
+async def foreign_component() -> dict[str, Any]:
+    """13: a second sender on the link (component 191 of the autopilot's system) sends banked
+    ATTITUDE, far-away LOCAL_POSITION_NED, on-ground EXTENDED_SYS_STATE and HEARTBEATs with
+    another mode, disarmed: nothing the daemon does changes (no bad setpoint, no state change,
+    telemetry still the autopilot's), and with the autopilot frozen the link loss is still seen
+    within link_loss_s + 0.5 s while the foreigner keeps beating. PX4 (UDP) and ArduCopter (TCP).
+    """
+    flavours = {ap: await foreign_component_on(ap) for ap in ("px4", "ardupilot")}
+    worst = lambda key: max(  # noqa: E731
+        (f[key] for f in flavours.values() if f[key] is not None), default=None
+    )
+    return _result(
+        all(f["passed"] for f in flavours.values()),
+        worst("detect_ms"),
+        worst("recover_ms"),
+        worst("max_gap_ms"),
+        sum(f["bad_setpoints"] for f in flavours.values()),
+        **flavours,
+    )
+
+
 SCENARIOS: dict[str, Callable[[], Awaitable[dict[str, Any]]]] = {
     "joystick_unplug": joystick_unplug,
     "worker_slow": worker_slow,
@@ -1176,6 +1290,7 @@ SCENARIOS: dict[str, Callable[[], Awaitable[dict[str, Any]]]] = {
     "signals": signals,
     "log_disk_full": log_disk_full,
     "bad_configs": bad_configs,
+    "foreign_component": foreign_component,
 }
 
 

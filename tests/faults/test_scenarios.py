@@ -1,10 +1,12 @@
-"""The fault scenarios 1-11 of issue 7 against the real daemon, real MAVSDK and the PX4 mock.
+"""The fault scenarios 1-11 of issue 7 and 13 of issue 16 against the real daemon, real MAVSDK
+and the PX4 mock.
 
 Each test runs the scenario function of ``bench.faults`` (the same code
 ``teleopd bench faults`` times) and asserts what the vehicle received (the mock's setpoint
 record) and what the daemon decided (its per-tick rows, as the flight log gets them).
 Behaviour only: the time bounds (detection within 1.5 s, exit within 2 s, ...) are the
 benchmark's ``passed`` verdict, reported there with the measured milliseconds.
+Scenario 13 (a foreign component on the link) runs on both mock flavours.
 Scenarios 1 and 9 use an SDL virtual joystick through the real pygame path; for 9 the
 non-finite values are injected right below pygame (the reader's ``raw_filter`` seam), since SDL
 itself only carries int16. Scenario 12 (bad configs) is ``test_bad_configs.py``; its
@@ -212,3 +214,22 @@ async def test_7_autopilot_reboot_detected_back_to_connected_nothing_reaches_the
     assert d["daemon_rows_sending_after"] == 0
     assert d["mock_mode_after"] != "OFFBOARD"
     assert r["passed"]
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+async def test_13_foreign_component_changes_nothing_and_cannot_mask_a_dead_autopilot(autopilot):
+    """A second sender on the autopilot's system id (component 191) sends banked ATTITUDE,
+    far-away positions, on-ground EXTENDED_SYS_STATE and HEARTBEATs with another mode, disarmed:
+    the daemon's telemetry stays the autopilot's, offboard holds, no bad setpoint; then with the
+    autopilot frozen and the foreigner still beating, FAILSAFE comes and the link recovers."""
+    r = await faults.foreign_component_on(autopilot)
+    d = r["details"]
+    assert d["foreign_messages_dropped"] > 0  # the foreigner was heard, and not believed
+    assert set(d["dropped_by_sender"]) >= {"1/191 ATTITUDE", "1/191 HEARTBEAT"}
+    assert d["states"] == ["OFFBOARD_ASSIST"] and d["events"] == []
+    assert d["telemetry_modes"] == ["OFFBOARD"] and d["telemetry_armed"] == [True]
+    assert d["max_attitude_error_rad"] <= faults.FOREIGN_ATTITUDE_TOL_RAD
+    assert d["max_position_error_m"] <= faults.FOREIGN_POSITION_TOL_M
+    assert r["bad_setpoints"] == 0
+    assert d["stream"]["ticks_without_setpoint"] == 0
+    assert r["detect_ms"] is not None and r["recover_ms"] is not None  # FAILSAFE, then back

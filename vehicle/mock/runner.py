@@ -9,7 +9,8 @@ Use it in-process (tests, benchmarks) or through ``teleopd mock-vehicle``::
 
 Runtime controls (thread-safe, effective when they return): ``set_drop``, ``set_latency``,
 ``freeze(seconds)``, ``reboot()``, ``set_refuse_offboard``, ``rc_switch(mode)``,
-``set_param(name, value)``. Read-outs: ``flight_mode``, ``armed``, ``in_air``,
+``set_param(name, value)``, ``inject(packet)`` (bytes from another sender on the same radio,
+see ``vehicle.mock.foreign``). Read-outs: ``flight_mode``, ``armed``, ``in_air``,
 ``landed_state``, ``state`` (a `VehicleState`), ``status_texts``, ``boot_count``,
 ``cpu_time_s`` (the mock thread's own CPU time).
 """
@@ -50,6 +51,8 @@ class MockAutopilot:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._calls: queue.SimpleQueue = queue.SimpleQueue()
+        self._injected: queue.SimpleQueue = queue.SimpleQueue()
+        self.packets_injected = 0
         self._error: BaseException | None = None
         self.cpu_time_s = 0.0
         self.overruns = 0
@@ -236,6 +239,14 @@ class MockAutopilot:
         """Set an autopilot parameter directly."""
         self._call(lambda core, now: core.set_param(name, value))
 
+    def inject(self, packet: bytes) -> None:
+        """Put ``packet`` on the radio towards the client as another device on the vehicle's
+        MAVLink network would: beside the autopilot's own traffic, not through its delay line,
+        and not silenced by ``freeze`` or a reboot (those model the autopilot, not the bus)."""
+        if not isinstance(packet, (bytes, bytearray)):
+            raise ValueError(f"inject takes bytes, got {type(packet).__name__}")
+        self._injected.put(bytes(packet))
+
     # ------------------------------------------------------------------ the loop
     def _run(self) -> None:
         try:
@@ -302,4 +313,7 @@ class MockAutopilot:
             for packet in outbound.pop_due(now):
                 endpoint.write(packet)
                 self.packets_out += 1
+            while not self._injected.empty():
+                endpoint.write(self._injected.get_nowait())
+                self.packets_injected += 1
             self.cpu_time_s = time.thread_time() - cpu_start
