@@ -208,7 +208,7 @@ setpoints:
 
 link:
   # MAVSDK connection URL
-  url: udpin://0.0.0.0:14540
+  url: udpin://127.0.0.1:14540
   # a finite number in [0.1, 600]
   connect_timeout_s: 10.0
   # a finite number in [0.2, 30]

@@ -47,8 +47,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--external",
         metavar="URL",
         default=None,
-        help="fly an autopilot that is already running (e.g. udpin://0.0.0.0:14540) instead of the "
-        "mock",
+        help="fly an autopilot that is already running (e.g. udpin://127.0.0.1:14540) instead "
+        "of the mock",
     )
     parser.add_argument(
         "--autopilot",
