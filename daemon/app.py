@@ -43,6 +43,7 @@ from daemon.control import KIND_NONE, PreparedTracker, control_step
 from daemon.flightlog import ENGINE_PREFIX, FlightLog
 from daemon.joystick import StickSample
 from daemon.ratekeeper import RateKeeper
+from daemon.realtime import RealtimeResult, request_realtime
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
 from daemon.watchdog import StallWatchdog
@@ -76,6 +77,7 @@ class Stats:
     tick_errors: int = 0
     reengagements: int = 0
     log_degraded: bool = False
+    realtime: str = "off"  # what the kernel granted for control.realtime_priority
     state: str = State.DISCONNECTED.value
     tick_start_s: list[float] = field(default_factory=list)
     lag_ms: list[float] = field(default_factory=list)
@@ -129,6 +131,7 @@ class Service:
         self.flightlog: FlightLog | None = None
         self.watchdog = StallWatchdog(cfg.control.stall_ms / 1000.0, self._on_stall)
         self.t0_s = clock()
+        self.realtime = RealtimeResult(requested=0, granted=False)
         self._submitted_tick = -10
         self._answer_us = 0.0
         self._input_lost_since: float | None = None
@@ -270,7 +273,7 @@ class Service:
         if after is not before:
             self._tick_events.append(f"{before.value}->{after.value}")
             log.info("state %s -> %s (%s)", before.value, after.value, event.value)
-            self.notifier.status(f"{after.value}")
+            self.notifier.status(self._status_line(f"{after.value}"))
 
     # ------------------------------------------------------------ per tick
     def _events(self, sample: StickSample, tel: Any, now_s: float) -> None:
@@ -497,7 +500,9 @@ class Service:
             if degraded != self.stats.log_degraded:
                 self.stats.log_degraded = degraded
                 self.notifier.status(
-                    f"{mode.state.value}{' (flight log degraded)' if degraded else ''}"
+                    self._status_line(
+                        f"{mode.state.value}{' (flight log degraded)' if degraded else ''}"
+                    )
                 )
                 self._tick_events.append("log_degraded" if degraded else "log_restored")
             row["log_degraded"] = degraded
@@ -505,16 +510,21 @@ class Service:
 
     # ------------------------------------------------------------ lifecycle
     def _set_realtime(self) -> None:
-        prio = self.cfg.control.realtime_priority
-        if prio > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-            except (OSError, AttributeError) as exc:
-                log.info("real-time scheduling not allowed (%s); running SCHED_OTHER", exc)
+        """Ask for control.realtime_priority; a refusal is warned about once and flown through."""
+        self.realtime = request_realtime(self.cfg.control.realtime_priority)
+        self.stats.realtime = self.realtime.summary
+        if self.realtime.refused:
+            log.warning("%s", self.realtime.warning)
+
+    def _status_line(self, text: str) -> str:
+        """A STATUS= line: the state text, and a refused real-time priority said every time."""
+        if self.realtime.refused:
+            return f"{text}; real-time priority refused ({self.realtime.reason})"
+        return text
 
     async def _control_loop(self, stop: asyncio.Event) -> None:
         rk = RateKeeper(self.cfg.control.rate_hz, self.cfg.control.lag_warn_ms / 1000.0, self.clock)
-        self.notifier.ready(f"{self.sm.mode.state.value}")
+        self.notifier.ready(self._status_line(f"{self.sm.mode.state.value}"))
         while not stop.is_set():
             lag_s = await rk.wait()
             await self._tick(rk.tick, rk.scheduled_s + lag_s, lag_s)
@@ -524,7 +534,11 @@ class Service:
         """Run until ``stop`` is set, then shut down cleanly; returns the counters."""
         self._set_realtime()
         if self.cfg.log.enabled:
-            self.flightlog = FlightLog(self.cfg.log, extra_columns=engine_columns(self.cfg.engine))
+            self.flightlog = FlightLog(
+                self.cfg.log,
+                extra_columns=engine_columns(self.cfg.engine),
+                notes={"realtime": self.realtime.summary},
+            )
         self.worker.start()
         self.watchdog.start()
         try:

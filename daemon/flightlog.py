@@ -9,6 +9,10 @@ header row); beyond ``max_files`` the oldest logs are deleted. ``close()`` flush
 fsyncs. If the directory becomes unwritable the flight goes on: ``degraded`` turns True,
 rows are counted in ``rows_dropped``, and writing resumes when a new part can be opened.
 
+Each part may open with ``# key: value`` note lines before the column row (``notes``: what
+the flight ran under, e.g. ``# realtime: refused (...)``); ``read_flight_log`` skips them and
+``read_flight_log_notes`` returns them.
+
 Schema (``CORE_COLUMNS``, then the intent engine's ``TickRecord.as_flat_dict()`` keys
 prefixed ``eng_``): see ``COLUMN_DOCS``. Booleans are 0/1, missing values are empty.
 The time columns (``EXACT_COLUMNS``: ``t_s``, ``wall_time_s``) are written repr-exact (the
@@ -105,7 +109,11 @@ class FlightLog:
     """Appends one row per tick; compression and writing happen on a writer thread."""
 
     def __init__(
-        self, cfg: LogConfig, extra_columns: Sequence[str] = (), stamp: str | None = None
+        self,
+        cfg: LogConfig,
+        extra_columns: Sequence[str] = (),
+        stamp: str | None = None,
+        notes: Mapping[str, str] | None = None,
     ) -> None:
         self.cfg = cfg
         self.columns: tuple[str, ...] = CORE_COLUMNS + tuple(extra_columns)
@@ -120,7 +128,10 @@ class FlightLog:
         self._rows: list[str] = []
         self._fd: int | None = None
         self._size = 0
-        self._header = (",".join(self.columns) + "\n").encode()
+        note_lines = "".join(
+            f"# {key}: {' '.join(str(value).split())}\n" for key, value in (notes or {}).items()
+        )
+        self._header = (note_lines + ",".join(self.columns) + "\n").encode()
         self._queue: queue.SimpleQueue[tuple[bytes, int] | None] = queue.SimpleQueue()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._writer, name="teleopd-flightlog", daemon=True)
@@ -238,7 +249,21 @@ def read_flight_log(path: str | Path) -> tuple[list[str], list[dict[str, str]]]:
     import csv
 
     text = b"".join(_members(Path(path).read_bytes())).decode()
+    while text.startswith("# "):  # the part's note lines
+        text = text.partition("\n")[2]
     reader = csv.reader(io.StringIO(text))
     header = next(reader, [])
     rows = [dict(zip(header, r, strict=False)) for r in reader if r and r != header]
     return header, rows
+
+
+def read_flight_log_notes(path: str | Path) -> dict[str, str]:
+    """The ``# key: value`` note lines a log part opens with."""
+    notes: dict[str, str] = {}
+    text = next(_members(Path(path).read_bytes()), b"").decode(errors="replace")
+    for line in text.splitlines():
+        if not line.startswith("# "):
+            break
+        key, _, value = line[2:].partition(": ")
+        notes[key] = value
+    return notes

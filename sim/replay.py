@@ -61,7 +61,10 @@ def read_stick_log(path: str | FsPath) -> dict[str, np.ndarray]:
     raw = path.read_bytes()
     if raw[:2] == b"\x1f\x8b":
         raw = _gunzip_members(raw)
-    reader = csv.reader(io.StringIO(raw.decode("utf-8", errors="replace")))
+    text = raw.decode("utf-8", errors="replace")
+    while text.startswith("# "):  # a flight log part's note lines (daemon/flightlog.py)
+        text = text.partition("\n")[2]
+    reader = csv.reader(io.StringIO(text))
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
