@@ -6,6 +6,12 @@ deadline-miss fraction of assisted ticks, end-to-end latency from the stick samp
 mock receiving the matching SET_ATTITUDE_TARGET (setpoints matched by value), and the
 daemon's CPU use as a fraction of one core (the control process plus the inference
 worker process; the mock runs in its own process and is not counted). One JSON object on stdout.
+
+The load rig (``bench/load.py``): ``--load N`` runs N CPU hogs at normal priority beside the
+flight and ``--io-load`` a disk writer with an fsync per MiB, both bounded in time and stopped
+with the bench; ``--realtime-priority P`` overrides ``control.realtime_priority``. The JSON
+says what the flight ran under: ``load`` (hogs, writer figures, load averages before, during
+and after, CPU count) and ``realtime`` (what the kernel granted), beside ``watchdog_trips``.
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ import argparse
 import json
 import sys
 import time
+
+LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -32,6 +40,26 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--json", action="store_true", help="print JSON (always printed; kept for symmetry)"
+    )
+    # ---- the load rig (issue 16)
+    parser.add_argument(
+        "--load",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run N CPU hogs at normal priority beside the flight (0..64, default 0)",
+    )
+    parser.add_argument(
+        "--io-load",
+        action="store_true",
+        help="run a disk writer (1 MiB writes, each fsynced, in a temp dir) beside the flight",
+    )
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=None,
+        metavar="P",
+        help="override control.realtime_priority (0 = off, 1..99 = SCHED_FIFO P)",
     )
 
 
@@ -167,6 +195,9 @@ async def _bench(cfg, duration_s: float) -> dict:
         "lag_p99_ms": round(
             float(np.percentile(stats.lag_ms[first:last], 99)) if last > first else 0.0, 3
         ),
+        "watchdog_trips": stats.watchdog_trips,
+        "realtime_priority": cfg.control.realtime_priority,
+        "realtime": stats.realtime,
     }
 
 
@@ -185,12 +216,32 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.worker:
         cfg = dataclasses.replace(cfg, worker=dataclasses.replace(cfg.worker, mode=args.worker))
+    if args.realtime_priority is not None:
+        if not 0 <= args.realtime_priority <= 99:
+            print(
+                f"teleopd: --realtime-priority: value {args.realtime_priority!r} is not allowed; "
+                "expected an integer in [0, 99]",
+                file=sys.stderr,
+            )
+            return 2
+        control = dataclasses.replace(cfg.control, realtime_priority=args.realtime_priority)
+        cfg = dataclasses.replace(cfg, control=control)
+    from bench.load import BackgroundLoad
+
+    try:
+        load = BackgroundLoad(args.load, args.io_load, max_s=args.duration + LOAD_SETUP_S)
+    except ValueError as exc:
+        print(f"teleopd: {exc}", file=sys.stderr)
+        return 2
     logging.basicConfig(level=logging.ERROR)
     print(
         f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
-        f"worker={cfg.worker.mode}",
+        f"worker={cfg.worker.mode}, realtime_priority={cfg.control.realtime_priority}, "
+        f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
         file=sys.stderr,
     )
-    result = asyncio.run(_bench(cfg, args.duration))
+    with load:
+        result = asyncio.run(_bench(cfg, args.duration))
+    result["load"] = load.report()
     print(json.dumps(result))
     return 0
