@@ -61,6 +61,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="P",
         help="override control.realtime_priority (0 = off, 1..99 = SCHED_FIFO P)",
     )
+    parser.add_argument(
+        "--wire-tap",
+        action="store_true",
+        help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
+        "stick-to-setpoint into stick_to_wire_ms and wire_to_mock_ms",
+    )
 
 
 def _key(values) -> tuple[int, ...]:
@@ -85,7 +91,7 @@ def stick_to_setpoint_ms(sent: list, received: list) -> list[float]:
     return out
 
 
-async def _bench(cfg, duration_s: float) -> dict:
+async def _bench(cfg, duration_s: float, wire_tap: bool = False) -> dict:
     import resource
 
     import numpy as np
@@ -107,6 +113,12 @@ async def _bench(cfg, duration_s: float) -> dict:
             link=dataclasses.replace(cfg.link, url=mock.client_url),
             sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
         )
+        tap = None
+        if wire_tap:
+            from bench.wiretap import WireTap
+
+            port = int(mock.client_url.rsplit(":", 1)[1])
+            tap = WireTap(port, max_s=duration_s + LOAD_SETUP_S).start()
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         marks: dict = {}
@@ -162,6 +174,8 @@ async def _bench(cfg, duration_s: float) -> dict:
         received = mock.setpoints()
     finally:
         mock.stop()
+        if wire_tap and tap is not None:
+            tap.stop()
     t0, t1 = cpu["t0"], cpu.get("t1") or cpu["t0"]
     wall = t1[0] - t0[0]
     main_cpu = (t1[1] - t0[1]) - (t1[2] - t0[2])
@@ -173,6 +187,18 @@ async def _bench(cfg, duration_s: float) -> dict:
     misses = t1[5] - t0[5]
     assisted_mode_ticks = last - first
     latency = stick_to_setpoint_ms(stats.sent[t0[7] : t1[7]], received)
+    split = {}
+    if tap is not None:
+        parts = tap.split_latency(stats.sent[t0[7] : t1[7]], received, _key)
+        split = {
+            name: {
+                "p50": round(percentile(v, 50), 3),
+                "p99": round(percentile(v, 99), 3),
+                "n": len(v),
+            }
+            for name, v in parts.items()
+        }
+        split["wire_tap_error"] = tap.error
     return {
         "tick_jitter_ms": {
             "p50": round(percentile(jitter, 50), 3),
@@ -198,6 +224,7 @@ async def _bench(cfg, duration_s: float) -> dict:
         "watchdog_trips": stats.watchdog_trips,
         "realtime_priority": cfg.control.realtime_priority,
         "realtime": stats.realtime,
+        **split,
     }
 
 
@@ -241,7 +268,7 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     with load:
-        result = asyncio.run(_bench(cfg, args.duration))
+        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap))
     result["load"] = load.report()
     print(json.dumps(result))
     return 0
