@@ -62,6 +62,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="override control.realtime_priority (0 = off, 1..99 = SCHED_FIFO P)",
     )
     parser.add_argument(
+        "--mock-priority",
+        type=int,
+        default=0,
+        metavar="P",
+        help="run the mock autopilot's process at SCHED_FIFO P (0 = normal priority, default): "
+        "a real autopilot is its own computer and does not wait for this machine's CPU",
+    )
+    parser.add_argument(
         "--wire-tap",
         action="store_true",
         help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
@@ -91,7 +99,20 @@ def stick_to_setpoint_ms(sent: list, received: list) -> list[float]:
     return out
 
 
-async def _bench(cfg, duration_s: float, wire_tap: bool = False) -> dict:
+def _raise_process(pid: int, priority: int) -> int:
+    """SCHED_FIFO ``priority`` for every thread of process ``pid``; how many were raised."""
+    import contextlib
+    import os
+
+    raised = 0
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+            raised += 1
+    return raised
+
+
+async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0) -> dict:
     import resource
 
     import numpy as np
@@ -105,6 +126,7 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False) -> dict:
 
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
+    mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
     try:
         import dataclasses
 
@@ -224,6 +246,8 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False) -> dict:
         "watchdog_trips": stats.watchdog_trips,
         "realtime_priority": cfg.control.realtime_priority,
         "realtime": stats.realtime,
+        "mock_priority": mock_priority,
+        "mock_threads_raised": mock_threads_raised,
         **split,
     }
 
@@ -253,6 +277,13 @@ def run(args: argparse.Namespace) -> int:
             return 2
         control = dataclasses.replace(cfg.control, realtime_priority=args.realtime_priority)
         cfg = dataclasses.replace(cfg, control=control)
+    if not 0 <= args.mock_priority <= 98:
+        print(
+            f"teleopd: --mock-priority: value {args.mock_priority!r} is not allowed; "
+            "expected an integer in [0, 98]",
+            file=sys.stderr,
+        )
+        return 2
     from bench.load import BackgroundLoad
 
     try:
@@ -268,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     with load:
-        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap))
+        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap, args.mock_priority))
     result["load"] = load.report()
     print(json.dumps(result))
     return 0

@@ -43,7 +43,7 @@ from daemon.control import KIND_NONE, PreparedTracker, control_step
 from daemon.flightlog import ENGINE_PREFIX, FlightLog
 from daemon.joystick import StickSample
 from daemon.ratekeeper import RateKeeper
-from daemon.realtime import RealtimeResult, request_realtime
+from daemon.realtime import RealtimeResult, raise_other_threads, request_realtime
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
 from daemon.watchdog import StallWatchdog
@@ -515,6 +515,9 @@ class Service:
         self.stats.realtime = self.realtime.summary
         if self.realtime.refused:
             log.warning("%s", self.realtime.warning)
+        elif self.realtime.granted:  # MAVSDK's threads carry the loop's setpoints to the wire
+            raised = raise_other_threads(self.realtime.requested)
+            log.info("SCHED_FIFO %d; one below for %d threads", self.realtime.requested, raised)
 
     def _status_line(self, text: str) -> str:
         """A STATUS= line: the state text, and a refused real-time priority said every time."""

@@ -63,6 +63,11 @@ class MockProcess:
             raise RuntimeError(f"mock autopilot did not start within {STARTUP_TIMEOUT_S:g} s")
         _, self.client_url = self._conn.recv()
 
+    @property
+    def pid(self) -> int | None:
+        """The mock process's id (the load rig may raise its priority)."""
+        return self._proc.pid
+
     def setpoints(self) -> list:
         """Every setpoint the mock received so far (``vehicle.mock.record.ReceivedSetpoint``)."""
         self._conn.send("snapshot")

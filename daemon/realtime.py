@@ -1,7 +1,11 @@
 """Real-time priority for the control loop: ask the kernel once, and say plainly when it refuses.
 
 ``control.realtime_priority`` > 0 asks for SCHED_FIFO at that priority for the calling
-thread (the control loop; threads and processes it starts afterwards inherit it). The
+thread (the control loop; threads and processes it starts afterwards inherit it) and, once
+granted, one step below it for the threads the process already runs (``raise_other_threads``):
+MAVSDK's own threads, started at connect, put the loop's setpoints on the wire, and left at
+SCHED_OTHER they made a real-time loop wait for normal-priority load (the 2026-12-12 timing
+row: ticks on time, setpoints up to 0.5 s late; README). The
 kernel refuses an unprivileged process unless RLIMIT_RTPRIO allows the priority (systemd:
 ``LimitRTPRIO=``) or it holds CAP_SYS_NICE; a container or cgroup without a real-time budget
 refuses even root. A refusal is not an error: the daemon flies on under SCHED_OTHER, but
@@ -13,6 +17,7 @@ from __future__ import annotations
 
 import os
 import resource
+import threading
 from dataclasses import dataclass
 
 CAP_SYS_NICE = 23
@@ -96,3 +101,26 @@ def request_realtime(priority: int) -> RealtimeResult:
         reason = refusal_reason(priority, limit, _has_cap_sys_nice(), error)
         return RealtimeResult(priority, False, reason, limit)
     return RealtimeResult(priority, True, "", limit)
+
+
+def raise_other_threads(priority: int) -> int:
+    """SCHED_FIFO ``priority`` - 1 (at least 1) for every other thread of this process that is
+    still SCHED_OTHER; returns how many were raised (Linux /proc; 0 elsewhere)."""
+    me = threading.get_native_id()
+    raised = 0
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return 0
+    param = os.sched_param(max(1, priority - 1))
+    for tid in tids:
+        if tid == me:
+            continue
+        try:
+            if os.sched_getscheduler(tid) != os.SCHED_OTHER:
+                continue
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            raised += 1
+        except OSError:  # the thread ended meanwhile, or the kernel refused
+            continue
+    return raised

@@ -47,3 +47,47 @@ def test_a_refused_priority_is_warned_once_reported_and_the_flight_goes_on() -> 
     assert r["stats_realtime"] == r["realtime"]
     assert r["states_last_40_ticks"] == ["OFFBOARD_ASSIST"]  # it keeps flying, assisted
     assert r["ticks_after_engage"] >= 25
+
+
+GRANTED_CHILD = """
+import json, os, threading, time
+from daemon.realtime import raise_other_threads, request_realtime
+ids = []
+started = threading.Event()
+def helper():
+    ids.append(threading.get_native_id()); started.set(); time.sleep(2)
+threading.Thread(target=helper, daemon=True).start()  # like MAVSDK's, started before
+started.wait()
+result = request_realtime(10)
+raised = raise_other_threads(10) if result.granted else 0
+late = []
+t = threading.Thread(target=lambda: late.append(os.sched_getscheduler(0)))  # started after
+t.start(); t.join()
+helper = [os.sched_getscheduler(ids[0]), os.sched_getparam(ids[0]).sched_priority]
+print(json.dumps({"granted": result.granted, "raised": raised, "helper": helper, "late": late[0]}))
+"""
+
+
+@pytest.mark.integration
+def test_a_granted_priority_lifts_the_threads_already_running_one_below() -> None:
+    """MAVSDK's threads exist before the loop asks: they must not stay SCHED_OTHER."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    proc = subprocess.run(
+        [sys.executable, "-c", GRANTED_CHILD],
+        cwd=repo,
+        env=dict(os.environ, PYTHONPATH=str(repo)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    if not r["granted"]:
+        pytest.skip("this machine refuses SCHED_FIFO (the refusal is tested above)")
+    assert r["raised"] >= 1
+    assert r["helper"] == [os.SCHED_FIFO, 9]  # one below the loop's 10
+    assert r["late"] == os.SCHED_FIFO  # threads started afterwards inherit it
