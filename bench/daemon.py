@@ -6,6 +6,12 @@ deadline-miss fraction of assisted ticks, end-to-end latency from the stick samp
 mock receiving the matching SET_ATTITUDE_TARGET (setpoints matched by value), and the
 daemon's CPU use as a fraction of one core (the control process plus the inference
 worker process; the mock runs in its own process and is not counted). One JSON object on stdout.
+
+The load rig (``bench/load.py``): ``--load N`` runs N CPU hogs at normal priority beside the
+flight and ``--io-load`` a disk writer with an fsync per MiB, both bounded in time and stopped
+with the bench; ``--realtime-priority P`` overrides ``control.realtime_priority``. The JSON
+says what the flight ran under: ``load`` (hogs, writer figures, load averages before, during
+and after, CPU count) and ``realtime`` (what the kernel granted), beside ``watchdog_trips``.
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ import argparse
 import json
 import sys
 import time
+
+LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -32,6 +40,40 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--json", action="store_true", help="print JSON (always printed; kept for symmetry)"
+    )
+    # ---- the load rig (issue 16)
+    parser.add_argument(
+        "--load",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run N CPU hogs at normal priority beside the flight (0..64, default 0)",
+    )
+    parser.add_argument(
+        "--io-load",
+        action="store_true",
+        help="run a disk writer (1 MiB writes, each fsynced, in a temp dir) beside the flight",
+    )
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=None,
+        metavar="P",
+        help="override control.realtime_priority (0 = off, 1..99 = SCHED_FIFO P)",
+    )
+    parser.add_argument(
+        "--mock-priority",
+        type=int,
+        default=0,
+        metavar="P",
+        help="run the mock autopilot's process at SCHED_FIFO P (0 = normal priority, default): "
+        "a real autopilot is its own computer and does not wait for this machine's CPU",
+    )
+    parser.add_argument(
+        "--wire-tap",
+        action="store_true",
+        help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
+        "stick-to-setpoint into stick_to_wire_ms and wire_to_mock_ms",
     )
 
 
@@ -57,7 +99,20 @@ def stick_to_setpoint_ms(sent: list, received: list) -> list[float]:
     return out
 
 
-async def _bench(cfg, duration_s: float) -> dict:
+def _raise_process(pid: int, priority: int) -> int:
+    """SCHED_FIFO ``priority`` for every thread of process ``pid``; how many were raised."""
+    import contextlib
+    import os
+
+    raised = 0
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+            raised += 1
+    return raised
+
+
+async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0) -> dict:
     import resource
 
     import numpy as np
@@ -71,6 +126,7 @@ async def _bench(cfg, duration_s: float) -> dict:
 
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
+    mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
     try:
         import dataclasses
 
@@ -79,6 +135,12 @@ async def _bench(cfg, duration_s: float) -> dict:
             link=dataclasses.replace(cfg.link, url=mock.client_url),
             sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
         )
+        tap = None
+        if wire_tap:
+            from bench.wiretap import WireTap
+
+            port = int(mock.client_url.rsplit(":", 1)[1])
+            tap = WireTap(port, max_s=duration_s + LOAD_SETUP_S).start()
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         marks: dict = {}
@@ -134,6 +196,8 @@ async def _bench(cfg, duration_s: float) -> dict:
         received = mock.setpoints()
     finally:
         mock.stop()
+        if wire_tap and tap is not None:
+            tap.stop()
     t0, t1 = cpu["t0"], cpu.get("t1") or cpu["t0"]
     wall = t1[0] - t0[0]
     main_cpu = (t1[1] - t0[1]) - (t1[2] - t0[2])
@@ -145,6 +209,18 @@ async def _bench(cfg, duration_s: float) -> dict:
     misses = t1[5] - t0[5]
     assisted_mode_ticks = last - first
     latency = stick_to_setpoint_ms(stats.sent[t0[7] : t1[7]], received)
+    split = {}
+    if tap is not None:
+        parts = tap.split_latency(stats.sent[t0[7] : t1[7]], received, _key)
+        split = {
+            name: {
+                "p50": round(percentile(v, 50), 3),
+                "p99": round(percentile(v, 99), 3),
+                "n": len(v),
+            }
+            for name, v in parts.items()
+        }
+        split["wire_tap_error"] = tap.error
     return {
         "tick_jitter_ms": {
             "p50": round(percentile(jitter, 50), 3),
@@ -167,6 +243,12 @@ async def _bench(cfg, duration_s: float) -> dict:
         "lag_p99_ms": round(
             float(np.percentile(stats.lag_ms[first:last], 99)) if last > first else 0.0, 3
         ),
+        "watchdog_trips": stats.watchdog_trips,
+        "realtime_priority": cfg.control.realtime_priority,
+        "realtime": stats.realtime,
+        "mock_priority": mock_priority,
+        "mock_threads_raised": mock_threads_raised,
+        **split,
     }
 
 
@@ -185,12 +267,39 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.worker:
         cfg = dataclasses.replace(cfg, worker=dataclasses.replace(cfg.worker, mode=args.worker))
+    if args.realtime_priority is not None:
+        if not 0 <= args.realtime_priority <= 99:
+            print(
+                f"teleopd: --realtime-priority: value {args.realtime_priority!r} is not allowed; "
+                "expected an integer in [0, 99]",
+                file=sys.stderr,
+            )
+            return 2
+        control = dataclasses.replace(cfg.control, realtime_priority=args.realtime_priority)
+        cfg = dataclasses.replace(cfg, control=control)
+    if not 0 <= args.mock_priority <= 98:
+        print(
+            f"teleopd: --mock-priority: value {args.mock_priority!r} is not allowed; "
+            "expected an integer in [0, 98]",
+            file=sys.stderr,
+        )
+        return 2
+    from bench.load import BackgroundLoad
+
+    try:
+        load = BackgroundLoad(args.load, args.io_load, max_s=args.duration + LOAD_SETUP_S)
+    except ValueError as exc:
+        print(f"teleopd: {exc}", file=sys.stderr)
+        return 2
     logging.basicConfig(level=logging.ERROR)
     print(
         f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
-        f"worker={cfg.worker.mode}",
+        f"worker={cfg.worker.mode}, realtime_priority={cfg.control.realtime_priority}, "
+        f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
         file=sys.stderr,
     )
-    result = asyncio.run(_bench(cfg, args.duration))
+    with load:
+        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap, args.mock_priority))
+    result["load"] = load.report()
     print(json.dumps(result))
     return 0
