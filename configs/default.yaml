@@ -2,7 +2,7 @@
 # Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py and
 # vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).
 # Sections control, worker, joystick, log, engine, setpoints and link are required in every
-# config file (keys inside a section default as below); sim and faults are optional.
+# config file (keys inside a section default as below); sim, faults and gcs are optional.
 
 control:
   # control tick rate; setpoints are sent once per tick; a finite number in [10, 200]
@@ -253,3 +253,13 @@ faults:
   loop_stall_at_tick: -1
   # fault hook: how long the injected loop stall blocks; a finite number in [0, 60000]
   loop_stall_ms: 0.0
+
+gcs:
+  # send the daemon's state changes to the ground station as STATUSTEXT; true or false
+  status_text: true
+  # least severe MAV_SEVERITY that is sent; one of 'debug', 'info', 'notice', 'warning', 'error', 'critical', 'alert', 'emergency'
+  min_severity: info
+  # at most one text per condition (engage, assist, stick, ...) per this many seconds; a finite number in [0.1, 600]
+  rate_limit_s: 1.0
+  # a run of deadline misses (ticks flown raw while assisted) this long is announced; a finite number in [0.02, 600]
+  raw_fallback_s: 0.5

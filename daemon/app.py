@@ -41,7 +41,9 @@ import numpy as np
 from daemon.config import DaemonConfig
 from daemon.control import KIND_NONE, PreparedTracker, control_step
 from daemon.flightlog import ENGINE_PREFIX, FlightLog
+from daemon.gcstext import GcsAnnouncer
 from daemon.joystick import StickSample
+from daemon.livestatus import LiveStatus
 from daemon.ratekeeper import RateKeeper
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
@@ -75,6 +77,7 @@ class Stats:
     watchdog_trips: int = 0
     tick_errors: int = 0
     reengagements: int = 0
+    gcs_texts: int = 0
     log_degraded: bool = False
     state: str = State.DISCONNECTED.value
     tick_start_s: list[float] = field(default_factory=list)
@@ -110,6 +113,7 @@ class Service:
         *,
         notifier: SdNotifier | None = None,
         clock: Callable[[], float] = time.monotonic,
+        status_dir: str | None = None,
     ) -> None:
         from intent.selector import Selector
 
@@ -147,6 +151,17 @@ class Service:
         self._stall_lock = threading.Lock()  # held while the watchdog thread is inside MAVSDK
         self._release_pending = False
         self.releases = 0  # MAVSDK setpoint streams ended by a release
+        self.gcs = GcsAnnouncer.from_config(cfg.gcs)
+        self._stall_text_sent = False
+        self.live_status: LiveStatus | None = None
+        if status_dir is not None:  # `teleopd status` reads it (daemon/livestatus.py)
+            self.live_status = LiveStatus(status_dir, cfg.control.rate_hz, self._log_file)
+            self.listeners.append(self.live_status.listener)
+
+    def _log_file(self) -> str | None:
+        """The flight-log part being written (for the live status)."""
+        paths = self.flightlog.paths if self.flightlog is not None else []
+        return str(paths[-1]) if paths else None
 
     @property
     def offboard_confirmed(self) -> bool:
@@ -158,12 +173,28 @@ class Service:
         """Runs on the watchdog thread: hover, then stop offboard, without the (stalled) event loop,
         so the autopilot's own failsafe (Hold) takes over even while the loop is blocked."""
         with self._stall_lock:
+            # the text first: ~30 us, while the stop below waits for the autopilot's answer
+            self._stall_text_sent = self._send_stall_text()
             try:
                 self.stall_hover_sent_s = self.link.emergency_stop(self.hover)
             except VehicleError as exc:
                 log.error("stall: %s", exc.reason)
                 return
             self.stall_stopped_s = self.clock()
+
+    def _send_stall_text(self) -> bool:
+        """From the watchdog thread: tell the ground station now (the loop, which sends the other
+        texts, is the one that is stuck). MAVSDK's C call is thread-safe and only queues."""
+        text = self.gcs.stall_text()
+        if text is None:
+            return False
+        try:
+            self.link.send_status_text(text.severity, text.text)
+        except Exception as exc:
+            log.warning("stall: ground-station text failed: %s", exc)
+            return False
+        self.stats.gcs_texts += 1  # the loop is stuck: nobody else counts now
+        return True
 
     def _spawn(self, coro: Any) -> None:
         task = asyncio.get_running_loop().create_task(coro)
@@ -228,7 +259,8 @@ class Service:
             log.warning("autopilot refused offboard: %s", exc)
             self._tick_events.append("offboard_refused")
             self._auto_engaged = False  # auto-engage may try again
-            self._fire(Event.OFFBOARD_LOST)
+            reason = getattr(exc, "reason", str(exc)).rsplit(": ", 1)[-1]
+            self._fire(Event.OFFBOARD_LOST, gcs_reason=f"engage refused: {reason}")
         finally:
             self._edge_busy -= 1
 
@@ -257,8 +289,11 @@ class Service:
         except Exception as exc:
             log.warning("arm/disarm failed: %s", exc)
 
-    def _fire(self, event: Event) -> None:
-        before = self.sm.mode.state
+    def _fire(self, event: Event, gcs_reason: str | None = None) -> None:
+        """Apply one event and carry out its edge actions; ``gcs_reason`` words the ground-station
+        text of the change when the event alone does not say why."""
+        before_mode = self.sm.mode
+        before = before_mode.state
         for action in self.sm.fire(event):
             if action == "start_offboard":
                 self._spawn(self._start_offboard(self.hover))
@@ -266,6 +301,8 @@ class Service:
                 self._spawn(self._stop_offboard())
             elif action == "release":
                 self._release()
+        if self.sm.mode != before_mode:
+            self.gcs.transition(self.clock(), before_mode, self.sm.mode, event, gcs_reason)
         after = self.sm.mode.state
         if after is not before:
             self._tick_events.append(f"{before.value}->{after.value}")
@@ -299,9 +336,12 @@ class Service:
                     gone = now_s - self._offboard_started_s > OFFBOARD_CONFIRM_S
                 if gone:
                     self._tick_events.append(f"autopilot_left_offboard:{tel.flight_mode}")
-                    self._fire(Event.OFFBOARD_LOST)
+                    self._fire(
+                        Event.OFFBOARD_LOST, gcs_reason=f"released: autopilot in {tel.flight_mode}"
+                    )
         for ev in sample.events:
             self._tick_events.append(ev)
+            self.gcs.stick_event(now_s, ev, self.sm.mode)
             if ev == "engage":
                 if self.sm.mode.flying_pilot:
                     self._fire(Event.DISENGAGE)
@@ -386,6 +426,9 @@ class Service:
         if self.watchdog.acknowledge():
             self.stats.watchdog_trips += 1
             self._tick_events.append("watchdog_tripped")
+            if self._stall_text_sent:  # sent by the watchdog thread while the loop was stuck
+                self._stall_text_sent = False
+                self._tick_events.append("gcs:watchdog")
             self._fire(Event.WATCHDOG_TRIPPED)
         now_s = self.clock()
         sample = self.stick.poll(now_s - self.t0_s)
@@ -425,6 +468,8 @@ class Service:
         st.hover_ticks += int(mode.hovering)
         st.state = self.sm.mode.state.value
         st.trace(start_s, lag_s)
+        self.gcs.tick(now_s, mode, miss, self.worker.restarts)
+        self._send_gcs_texts(now_s)
         healthy = lag_s < self.cfg.control.stall_ms / 1000.0
         if healthy and now_s - self._last_watchdog_feed >= 0.1:
             self.notifier.watchdog()
@@ -503,6 +548,17 @@ class Service:
             row["log_degraded"] = degraded
             self.flightlog.append(row)
 
+    def _send_gcs_texts(self, now_s: float, flush: bool = False) -> None:
+        """Hand the due ground-station texts to the link (a queued message each; never raises)."""
+        for item in self.gcs.due(now_s, flush):
+            try:
+                self.link.send_status_text(item.severity, item.text)
+            except Exception as exc:
+                self._tick_events.append(f"gcs_text_error:{type(exc).__name__}")
+                continue
+            self.stats.gcs_texts += 1
+            self._tick_events.append(f"gcs:{item.condition}")
+
     # ------------------------------------------------------------ lifecycle
     def _set_realtime(self) -> None:
         prio = self.cfg.control.realtime_priority
@@ -527,6 +583,8 @@ class Service:
             self.flightlog = FlightLog(self.cfg.log, extra_columns=engine_columns(self.cfg.engine))
         self.worker.start()
         self.watchdog.start()
+        if self.live_status is not None:
+            self.live_status.start()
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self._control_loop(stop), name="control-loop")
@@ -539,6 +597,7 @@ class Service:
         time)."""
         self.notifier.stopping()
         self._fire(Event.SHUTDOWN)
+        self._send_gcs_texts(self.clock(), flush=True)
         loop = asyncio.get_running_loop()
         end_s = loop.time() + SHUTDOWN_BUDGET_S
         # an action may spawn another (a late offboard start is undone by a stop): wait for all
@@ -547,6 +606,8 @@ class Service:
         self.watchdog.stop()
         self.worker.stop()
         self.stick.close()
+        if self.live_status is not None:
+            self.live_status.close()
         if self.flightlog is not None:
             self.flightlog.close()
 

@@ -42,6 +42,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "validate a config file and print the resolved config",
     ),
     "joysticks": ("daemon.commands.joysticks", "list joysticks, or calibrate one (--calibrate)"),
+    "status": ("daemon.commands.status", "what the running service is doing (--json, --watch)"),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
@@ -104,9 +105,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse arguments and run one subcommand; returns its exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["status"]:  # fast path: skip importing every command (numpy, ...)
+        return _run_one("status", argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     return int(args._run(args) or EXIT_OK)
+
+
+def _run_one(name: str, argv: list[str]) -> int:
+    """One subcommand with only its own module imported."""
+    module_name, help_text = COMMANDS[name]
+    module = importlib.import_module(module_name)
+    parser = argparse.ArgumentParser(prog=f"teleopd {name}", description=help_text)
+    module.configure(parser)
+    return int(module.run(parser.parse_args(argv)) or EXIT_OK)
 
 
 if __name__ == "__main__":

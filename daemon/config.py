@@ -316,12 +316,48 @@ TABLE: dict[str, dict[str, Any]] = {
             "float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0
         ),
     },
+    # ground-station texts (daemon/gcstext.py); they reach QGroundControl / Mission Planner only
+    # if the autopilot forwards the companion link (PX4: MAV_<n>_FORWARD=1 on that instance)
+    "gcs": {
+        "status_text": Key(
+            "bool", True, "send the daemon's state changes to the ground station as STATUSTEXT"
+        ),
+        "min_severity": Key(
+            "choice",
+            "info",
+            "least severe MAV_SEVERITY that is sent",
+            choices=(
+                "debug",
+                "info",
+                "notice",
+                "warning",
+                "error",
+                "critical",
+                "alert",
+                "emergency",
+            ),
+        ),
+        "rate_limit_s": Key(
+            "float",
+            1.0,
+            "at most one text per condition (engage, assist, stick, ...) per this many seconds",
+            0.1,
+            600.0,
+        ),
+        "raw_fallback_s": Key(
+            "float",
+            0.5,
+            "a run of deadline misses (ticks flown raw while assisted) this long is announced",
+            0.02,
+            600.0,
+        ),
+    },
 }
 
 # Sections owned by other parts; validated by their own config classes.
 FOREIGN_SECTIONS = ("engine", "setpoints", "link")
 REQUIRED_SECTIONS = ("control", "worker", "joystick", "log", "engine", "setpoints", "link")
-OPTIONAL_SECTIONS = ("sim", "faults")
+OPTIONAL_SECTIONS = ("sim", "faults", "gcs")
 
 
 @dataclass(frozen=True)
@@ -430,6 +466,16 @@ class FaultsConfig:
 
 
 @dataclass(frozen=True)
+class GcsConfig:
+    """Ground-station STATUSTEXT: on/off, least severity sent, per-condition rate limit."""
+
+    status_text: bool = True
+    min_severity: str = "info"
+    rate_limit_s: float = 1.0
+    raw_fallback_s: float = 0.5
+
+
+@dataclass(frozen=True)
 class DaemonConfig:
     """The whole resolved configuration; the engine, setpoint and link sections are their owners'
     types."""
@@ -444,6 +490,7 @@ class DaemonConfig:
     setpoints: Any
     link: Any
     source: str = "<defaults>"
+    gcs: GcsConfig = GcsConfig()
 
 
 _SECTION_TYPES = {
@@ -453,6 +500,7 @@ _SECTION_TYPES = {
     "log": LogConfig,
     "sim": SimConfig,
     "faults": FaultsConfig,
+    "gcs": GcsConfig,
 }
 
 
@@ -675,7 +723,7 @@ def render_default_yaml() -> str:
         "# vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).",
         "# Sections control, worker, joystick, log, engine, setpoints and link are required in "
         "every",
-        "# config file (keys inside a section default as below); sim and faults are optional.",
+        "# config file (keys inside a section default as below); sim, faults and gcs are optional.",
         "",
     ]
 
@@ -689,7 +737,18 @@ def render_default_yaml() -> str:
             lines.append(f"{indent}{name}: {_yaml_scalar(spec.default)}")
 
     foreign = _foreign_docs()
-    order = ("control", "worker", "joystick", "log", "engine", "setpoints", "link", "sim", "faults")
+    order = (
+        "control",
+        "worker",
+        "joystick",
+        "log",
+        "engine",
+        "setpoints",
+        "link",
+        "sim",
+        "faults",
+        "gcs",
+    )
     for section in order:
         lines.append(f"{section}:")
         if section in TABLE:

@@ -24,6 +24,8 @@ Public API
   ``await wait_healthy(timeout_s)``;
   ``await start_offboard(initial)``, ``await send(setpoint)``, ``await stop_offboard()``,
   ``release_offboard()`` (end MAVSDK's setpoint resend without commanding a mode);
+  ``send_status_text(severity, text)`` (a STATUSTEXT from this component, which MAVSDK
+  announces as an onboard computer: MAV_TYPE_ONBOARD_CONTROLLER, component 191);
   ``emergency_stop(hover)`` (hover then stop offboard, synchronously from any thread);
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
   link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],
@@ -121,6 +123,32 @@ class LinkTelemetry:
     status_texts: tuple[str, ...] = field(default_factory=tuple)
 
 
+# ---------------------------------------------------------------- identity and ground-station text
+# The daemon is the vehicle's onboard computer, not a ground station: MAVSDK's companion-computer
+# configuration (system id 1, the vehicle's own; heartbeats typed MAV_TYPE_ONBOARD_CONTROLLER),
+# with the component id MAV_COMP_ID_ONBOARD_COMPUTER instead of MAVSDK's default 195 (path planner).
+MAV_COMP_ID_ONBOARD_COMPUTER = 191
+STATUS_TEXT_SEVERITIES = (
+    "debug",
+    "info",
+    "notice",
+    "warning",
+    "error",
+    "critical",
+    "alert",
+    "emergency",
+)
+
+
+def _onboard_computer_configuration():
+    """MAVSDK's configuration for an onboard (companion) computer component."""
+    from mavsdk.asyncio import ComponentType, Configuration
+
+    cfg = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
+    cfg.component_id = MAV_COMP_ID_ONBOARD_COMPUTER
+    return cfg
+
+
 def _finite(values: tuple) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
@@ -152,6 +180,7 @@ class VehicleLink:
         self._link_changed = asyncio.Event()
         self._telemetry_changed = asyncio.Event()
         self._telemetry = self._action = self._offboard = self._direct = None
+        self._server_utility = None  # created at the first ground-station text
         self._system_id = -1
         # blocking calls still inside MAVSDK's C library (close() must not destroy it under them),
         # and those inside the offboard plugin (release_offboard must not destroy that one)
@@ -193,10 +222,9 @@ class VehicleLink:
         """Open the connection, wait for an autopilot (connect_timeout_s), ask for telemetry,
         subscribe.
         """
-        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
+        from mavsdk.asyncio import Mavsdk, MavsdkConnectionError
 
-        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-        self._mavsdk = Mavsdk(cfg)
+        self._mavsdk = Mavsdk(_onboard_computer_configuration())
         try:
             self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
         except MavsdkConnectionError as exc:
@@ -211,6 +239,7 @@ class VehicleLink:
         self._system = system
         self._system_id = await system.get_system_id()
         self._make_plugins(system)
+        self._make_server_utility(system)
         self.autopilot = await self._autopilot_name(system)
         now = self._clock()
         self._last_heartbeat_s = now  # discovery means a heartbeat just came in
@@ -250,7 +279,7 @@ class VehicleLink:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         plugins = []
-        for name in ("_telemetry", "_action", "_offboard", "_direct"):
+        for name in ("_telemetry", "_action", "_offboard", "_direct", "_server_utility"):
             plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
                 plugins.append(plugin)
@@ -632,6 +661,34 @@ class VehicleLink:
             sync_plugin.set_attitude_rate(rate)
         except Exception as exc:
             raise _wrap(exc, "send setpoint") from exc
+
+    def _make_server_utility(self, system) -> None:
+        """MAVSDK's server-utility plugin (STATUSTEXT out), made at connect: a few ms once."""
+        from mavsdk.asyncio.plugins.server_utility import ServerUtilityAsync
+
+        self._server_utility = ServerUtilityAsync(system)
+
+    def send_status_text(self, severity: str, text: str) -> None:
+        """Send one STATUSTEXT from this component (MAV_SEVERITY name, ``STATUS_TEXT_SEVERITIES``;
+        text up to 50 characters) through MAVSDK's server-utility plugin.
+
+        Like ``send`` the C call only queues one message, so it runs on the caller's thread.
+        The ground station sees it only if the autopilot forwards this link's traffic.
+        """
+        if severity not in STATUS_TEXT_SEVERITIES:
+            raise ValueError(
+                f"severity {severity!r} is not allowed; expected one of "
+                + ", ".join(STATUS_TEXT_SEVERITIES)
+            )
+        self._require()
+        from mavsdk.asyncio.plugins.server_utility import StatusTextType
+
+        if self._server_utility is None:
+            self._make_server_utility(self._system)
+        try:
+            self._server_utility._plugin.send_status_text(StatusTextType[severity.upper()], text)
+        except Exception as exc:
+            raise _wrap(exc, "send status text") from exc
 
     async def start_offboard(self, initial: RateSetpoint) -> None:
         """Send `initial` first (PX4 refuses offboard without a recent setpoint),

@@ -29,6 +29,7 @@ async def _serve(cfg, environ) -> int:
     import asyncio
 
     from daemon.app import Service, install_signal_handlers, route_mavsdk_logs
+    from daemon.commands.status import status_dir
     from daemon.joystick import JoystickReader
     from daemon.sdnotify import SdNotifier
     from vehicle.link import VehicleError, VehicleLink
@@ -46,7 +47,7 @@ async def _serve(cfg, environ) -> int:
         return 1
     try:
         stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
-        service = Service(cfg, link, stick, notifier=notifier)
+        service = Service(cfg, link, stick, notifier=notifier, status_dir=status_dir(environ))
         stats = await service.run(stop)
         print(
             f"teleopd: stopped after {stats.ticks} ticks, {stats.setpoints_sent} setpoints, "

@@ -20,6 +20,7 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -168,6 +169,7 @@ async def fly(
     status: bool = True,
     service_hook: Any = None,
     hovering: Any = None,
+    status_dir: str | None = None,
 ) -> Any:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -181,7 +183,7 @@ async def fly(
     from daemon.statemachine import OFFBOARD_STATES, State
 
     stop = stop or asyncio.Event()
-    service = Service(cfg, link, stick)
+    service = Service(cfg, link, stick, status_dir=status_dir)
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
@@ -295,6 +297,7 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     import asyncio
 
     from daemon.app import install_signal_handlers, route_mavsdk_logs
+    from daemon.commands.status import status_dir
     from daemon.simpilot import SimulatedPilotStick
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
@@ -330,7 +333,14 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                 )
                 simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             service = await fly(
-                cfg, link, stick, simulated=simulated, trace=trace, stop=stop, status=not args.quiet
+                cfg,
+                link,
+                stick,
+                simulated=simulated,
+                trace=trace,
+                stop=stop,
+                status=not args.quiet,
+                status_dir=status_dir(dict(os.environ)),
             )
         return summary(service.stats, trace, cfg.control.period_s)
     finally:

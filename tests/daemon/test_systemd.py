@@ -1,5 +1,5 @@
-"""The systemd unit: `systemd-analyze verify` accepts it and its security exposure is at most 2.0
-(OK)."""
+"""The systemd unit: `systemd-analyze verify` accepts it and its security exposure is at most 1.4
+(OK), with the runtime directory for the live status."""
 
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def test_unit_security_exposure_is_ok(tmp_path):
         r"Overall exposure level for teleopd.service: ([0-9.]+)", proc.stdout + proc.stderr
     )
     assert match, proc.stdout + proc.stderr
-    assert float(match.group(1)) <= 2.0
+    assert float(match.group(1)) <= 1.4
 
 
 def test_unit_keeps_what_the_daemon_needs():
@@ -64,5 +64,7 @@ def test_unit_keeps_what_the_daemon_needs():
         "ProtectSystem=strict",
         "NoNewPrivileges=yes",
         "PrivateTmp=yes",
+        "RuntimeDirectory=teleopd",
+        "RuntimeDirectoryMode=0750",
     ):
         assert needed in text

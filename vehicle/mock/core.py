@@ -21,7 +21,7 @@ from vehicle.dynamics import Quadrotor, QuadrotorParams
 from vehicle.mock import controller as nav
 from vehicle.mock.config import MockConfig
 from vehicle.mock.faults import FaultState
-from vehicle.mock.record import ReceivedSetpoint, SetpointRecord
+from vehicle.mock.record import ReceivedSetpoint, ReceivedText, SetpointRecord
 from vehicle.state import RateSetpoint
 
 EARTH_RADIUS_M = 6_378_137.0
@@ -98,6 +98,9 @@ class AutopilotCore:
         self.outbox: list[bytes] = []
         self.sent_counts: dict[str, int] = {}
         self.status_texts: list[tuple[float, int, str]] = []
+        # what the companion side sent us: its STATUSTEXTs and how its heartbeats introduce it
+        self.received_texts: list[ReceivedText] = []
+        self.peer_heartbeats: dict[tuple[int, int], int] = {}  # (system, component) -> MAV_TYPE
         self.gains = nav.HoldGains()
         self.params: dict[str, Param] = {}
         self._init_params()
@@ -263,6 +266,10 @@ class AutopilotCore:
         if kind == "HEARTBEAT":
             self.last_gcs_heartbeat_s = now_s
             self.gcs_address = (msg.get_srcSystem(), msg.get_srcComponent())
+            self.peer_heartbeats[self.gcs_address] = int(msg.type)
+            return
+        if kind == "STATUSTEXT":
+            self._record_text(msg, now_s)
             return
         target = getattr(msg, "target_system", 0)
         if target not in (0, self.config.system_id):
@@ -299,6 +306,22 @@ class AutopilotCore:
             self._handle_param_request_list(msg)
         elif kind == "PARAM_SET":
             self._handle_param_set(msg)
+
+    def _record_text(self, msg, now_s: float) -> None:
+        """Remember a STATUSTEXT from the companion (a real autopilot would forward it to the
+        ground station, given forwarding on that link); bounded for long soaks."""
+        text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+        self.received_texts.append(
+            ReceivedText(
+                now_s,
+                msg.get_srcSystem(),
+                msg.get_srcComponent(),
+                int(msg.severity),
+                text.rstrip("\x00"),
+            )
+        )
+        if len(self.received_texts) > 10_000:
+            del self.received_texts[:-5_000]
 
     def _handle_attitude_target(self, msg, now_s: float) -> None:
         mask = int(msg.type_mask)

@@ -40,6 +40,8 @@ _READOUTS = frozenset(
         "landed_state",
         "state",
         "status_texts",
+        "received_texts",
+        "peer_heartbeats",
         "boot_count",
         "cpu_time_s",
         "overruns",

@@ -1,5 +1,6 @@
 """SetpointRecord:
-every SET_ATTITUDE_TARGET the mock received, with its receive time, for tests and latency.
+every SET_ATTITUDE_TARGET the mock received, with its receive time, for tests and latency;
+ReceivedText: one STATUSTEXT the mock received from the companion.
 
 Timestamps are `time.monotonic()` seconds (CLOCK_MONOTONIC, shared by every
 process on the machine), taken when the mock's receive loop read the packet.
@@ -27,6 +28,17 @@ class ReceivedSetpoint:
     thrust: float
     flight_mode: str
     honoured: bool
+
+
+@dataclass(frozen=True)
+class ReceivedText:
+    """One STATUSTEXT the mock received: when, from whom, MAV_SEVERITY (0 emergency .. 7 debug)."""
+
+    recv_time_s: float
+    system_id: int
+    component_id: int
+    severity: int
+    text: str
 
 
 class SetpointRecord:

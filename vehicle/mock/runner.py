@@ -10,7 +10,8 @@ Use it in-process (tests, benchmarks) or through ``teleopd mock-vehicle``::
 Runtime controls (thread-safe, effective when they return): ``set_drop``, ``set_latency``,
 ``freeze(seconds)``, ``reboot()``, ``set_refuse_offboard``, ``rc_switch(mode)``,
 ``set_param(name, value)``. Read-outs: ``flight_mode``, ``armed``, ``in_air``,
-``landed_state``, ``state`` (a `VehicleState`), ``status_texts``, ``boot_count``,
+``landed_state``, ``state`` (a `VehicleState`), ``status_texts`` (sent), ``received_texts``
+and ``peer_heartbeats`` (what the companion sent and how it introduced itself), ``boot_count``,
 ``cpu_time_s`` (the mock thread's own CPU time).
 """
 
@@ -155,6 +156,16 @@ class MockAutopilot:
     def status_texts(self) -> list[tuple[float, int, str]]:
         """Every STATUSTEXT sent: (monotonic time, severity, text)."""
         return list(self.core.status_texts)
+
+    @property
+    def received_texts(self) -> list:
+        """Every STATUSTEXT received from the companion (``ReceivedText``), oldest first."""
+        return list(self.core.received_texts)
+
+    @property
+    def peer_heartbeats(self) -> dict[tuple[int, int], int]:
+        """(system id, component id) -> MAV_TYPE of every peer whose HEARTBEAT arrived."""
+        return dict(self.core.peer_heartbeats)
 
     @property
     def boot_count(self) -> int:
