@@ -43,6 +43,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "joysticks": ("daemon.commands.joysticks", "list joysticks, or calibrate one (--calibrate)"),
     "status": ("daemon.commands.status", "what the running service is doing (--json, --watch)"),
+    "report": ("daemon.commands.report", "a flight log as one self-contained HTML page"),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {

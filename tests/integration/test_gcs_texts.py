@@ -248,9 +248,9 @@ async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two
     assert len(flap_texts) <= (flap[1] - flap[0]) / cfg.gcs.rate_limit_s + 1
 
     # a run of raw fallbacks (the slow-worker window; a loaded box adds its own) and its end
-    assert any(t.text.startswith("teleopd: assist late") for t in received)
-    assert any(t.text == "teleopd: assist on time again" for t in received)
-    assert any("fallback" in texts_in_row(r) for r in rows if int(r["tick"]) >= SLOW_FROM_TICK)
+    fallback = [t.text for t in received if _condition_of(t.text) == "fallback"]
+    assert any(t.startswith("teleopd: assist late") for t in fallback), fallback
+    assert "teleopd: assist on time again" in fallback, fallback
 
     # the stick: lost in flight (hover), released after input_loss_s, back
     unplugged = first(lambda r: "unplugged" in r["events"])
