@@ -283,7 +283,9 @@ class Service:
         try:
             tel = self.link.telemetry
             if not tel.armed:
-                await self.link.arm()
+                from daemon.firstrun import arm_or_explain
+
+                await arm_or_explain(self.link)  # the failure names the autopilot's reason
             elif not tel.in_air:
                 await self.link.disarm()
         except Exception as exc:

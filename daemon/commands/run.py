@@ -43,10 +43,19 @@ async def _serve(cfg, environ) -> int:
     try:
         await link.connect()
     except VehicleError as exc:
-        print(f"teleopd: cannot connect to {cfg.link.url}: {exc.reason}", file=sys.stderr)
+        from daemon.firstrun import link_failure_message
+
+        message = link_failure_message(cfg.link.url, exc.reason, cfg.link.connect_timeout_s)
+        print(f"teleopd: {message}", file=sys.stderr)
         return 1
     try:
         stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+        if not stick.connected:  # the service waits for it (hot-plug), but says what it sees
+            from daemon.firstrun import no_joystick_message
+            from daemon.joystick import describe_joysticks
+
+            message = no_joystick_message(cfg.joystick.device, describe_joysticks())
+            print(f"teleopd: {message}; waiting for it", file=sys.stderr)
         service = Service(cfg, link, stick, notifier=notifier, status_dir=status_dir(environ))
         stats = await service.run(stop)
         print(

@@ -158,6 +158,25 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
     }
 
 
+def not_ready_reason(cfg: Any, row: dict[str, Any], link: Any) -> str | None:
+    """Why the daemon did not become READY (link up, armed, stick usable), in words."""
+    from daemon.firstrun import never_centred_message, no_joystick_message
+
+    if not row:
+        return None
+    if not row.get("stick_connected"):
+        from daemon.joystick import describe_joysticks
+
+        return no_joystick_message(cfg.joystick.device, describe_joysticks())
+    if not row.get("stick_usable"):
+        stick = (row["stick_speed"], row["stick_yaw"], row["stick_climb"])
+        return never_centred_message(stick, cfg.control.centre_tolerance)
+    if not row.get("armed"):
+        said = link.telemetry.status_text
+        return "the vehicle disarmed" + (f": the autopilot says {said!r}" if said else "")
+    return None
+
+
 async def fly(
     cfg: Any,
     link: Any,
@@ -180,10 +199,13 @@ async def fly(
     import asyncio
 
     from daemon.app import Service
+    from daemon.firstrun import arm_or_explain
     from daemon.statemachine import OFFBOARD_STATES, State
 
     stop = stop or asyncio.Event()
     service = Service(cfg, link, stick, status_dir=status_dir)
+    last_row: dict[str, Any] = {}
+    service.listeners.append(last_row.update)  # for saying why READY does not come
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
@@ -214,7 +236,7 @@ async def fly(
     try:
         await link.wait_healthy(timeout_s=60.0)
         line("autopilot healthy: arming and taking off")
-        await link.arm()
+        await arm_or_explain(link)
         await link.takeoff(cfg.sim.takeoff_alt_m)
         alt = cfg.sim.takeoff_alt_m
         await link.wait_for(
@@ -224,11 +246,14 @@ async def fly(
             timeout_s=60.0,
             what=f"hover at {alt} m",
         )
-        await until(
-            lambda: service.sm.mode.state is State.READY or service.sm.mode.flying_pilot,
-            10.0,
-            "READY",
-        )
+        try:
+            await until(
+                lambda: service.sm.mode.state is State.READY or service.sm.mode.flying_pilot,
+                10.0,
+                "READY",
+            )
+        except RuntimeError as exc:
+            raise RuntimeError(not_ready_reason(cfg, last_row, link) or str(exc)) from exc
         origin = link.telemetry.state.pos_ned_m.copy()
         if hovering is not None:
             hovering.set()
@@ -321,6 +346,13 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                 from daemon.joystick import JoystickReader
 
                 stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+                if not stick.connected:  # say so now, not after the take-off's timeouts
+                    from daemon.firstrun import no_joystick_message
+                    from daemon.joystick import describe_joysticks
+
+                    raise RuntimeError(
+                        no_joystick_message(cfg.joystick.device, describe_joysticks())
+                    )
                 simulated = None
             else:
                 pilot = PilotModel(
