@@ -29,3 +29,10 @@ setpoints:
 link:
   url: serial:///dev/ttyAMA0:921600
   connect_timeout_s: 60.0        # the EKF takes tens of seconds after boot
+# Ground-station texts: the daemon's STATUSTEXTs (engaged, released, stick lost, ...) reach
+# Mission Planner / QGroundControl through ArduPilot, which routes MAVLink between its links by
+# default (keep SERIALn_PROTOCOL=2 on the companion's port; no MAVLink option blocks forwarding).
+gcs:
+  status_text: true
+  min_severity: info
+  rate_limit_s: 1.0

@@ -36,3 +36,11 @@ link:
   url: serial:///dev/ttyAMA0:921600
   connect_timeout_s: 30.0
   heartbeat_timeout_s: 1.2
+# Ground-station texts: the daemon's STATUSTEXTs (engaged, released, stick lost, ...) reach
+# QGroundControl only if PX4 forwards this companion link: set MAV_<n>_FORWARD=1 on the MAVLink
+# instance of the companion's port (TELEM2) and on the ground link's instance (the radio, TELEM1):
+# PX4 forwards only between instances that both have it, and it is off by default.
+gcs:
+  status_text: true
+  min_severity: info
+  rate_limit_s: 1.0
