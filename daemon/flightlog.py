@@ -235,10 +235,16 @@ def _members(data: bytes) -> Iterable[bytes]:
 
 def read_flight_log(path: str | Path) -> tuple[list[str], list[dict[str, str]]]:
     """Read one log part: (columns, rows as dicts of strings); a torn last block is skipped."""
+    header, rows = read_flight_rows(path)
+    return header, [dict(zip(header, r, strict=False)) for r in rows]
+
+
+def read_flight_rows(path: str | Path) -> tuple[list[str], list[list[str]]]:
+    """Read one log part: (columns, rows as lists of strings in column order); a torn last
+    block is skipped. Cheaper than dicts for a whole-flight pass (the report)."""
     import csv
 
     text = b"".join(_members(Path(path).read_bytes())).decode()
     reader = csv.reader(io.StringIO(text))
     header = next(reader, [])
-    rows = [dict(zip(header, r, strict=False)) for r in reader if r and r != header]
-    return header, rows
+    return header, [r for r in reader if r and r != header]

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.flightlog import read_flight_log
+from daemon.flightlog import read_flight_rows
 
 STATE_COLOURS = {
     "DISCONNECTED": "#bdbdbd",
@@ -135,26 +135,36 @@ def flight_parts(path: str | Path) -> list[Path]:
     return parts or [path]
 
 
-def _float(text: str) -> float:
+def _numbers(values: Sequence[str]) -> np.ndarray:
+    """A column of CSV fields as floats (empty fields: NaN)."""
+    texts = [v or "nan" for v in values]
     try:
-        return float(text)
-    except ValueError:
-        return np.nan
+        return np.array(texts, dtype=float)
+    except ValueError:  # a field that is no number (a hand-edited log): NaN for that one
+        out = np.full(len(texts), np.nan)
+        for i, v in enumerate(texts):
+            try:
+                out[i] = float(v)
+            except ValueError:
+                pass
+        return out
 
 
 def load_flight(path: str | Path) -> Flight:
     """Read all parts of a flight into columns (torn final blocks are skipped)."""
     paths = flight_parts(path)
-    rows: list[dict[str, str]] = []
+    header: list[str] = []
+    rows: list[list[str]] = []
     for part in paths:
-        rows.extend(read_flight_log(part)[1])
-    columns = {
-        name: np.array([_float(r.get(name) or "nan") for r in rows], dtype=float)
-        for name in _NUMERIC
-        if rows and name in rows[0]
-    }
-    state = [r.get("state", "") for r in rows]
-    events = [r.get("events", "") for r in rows]
+        part_header, part_rows = read_flight_rows(part)
+        header = header or part_header
+        rows.extend(part_rows)
+    width = len(header)
+    rows = [r if len(r) == width else (r + [""] * width)[:width] for r in rows]
+    by_name = dict(zip(header, zip(*rows, strict=True), strict=True)) if rows else {}
+    columns = {name: _numbers(by_name[name]) for name in _NUMERIC if name in by_name}
+    state = list(by_name.get("state", ()))
+    events = list(by_name.get("events", [""] * len(rows)))
     return Flight(paths, columns, state, events, len(rows))
 
 
@@ -267,15 +277,28 @@ def _png(fig: Any) -> str:
 
 
 def _state_spans(ax: Any, t: np.ndarray, states: Sequence[str]) -> None:
-    """Shade the background by state (one span per run of equal states)."""
-    start = 0
-    for i in range(1, len(states) + 1):
-        if i == len(states) or states[i] != states[start]:
-            end_t = t[i] if i < len(states) else t[-1]
-            ax.axvspan(
-                t[start], end_t, color=STATE_COLOURS.get(states[start], "#eeeeee"), alpha=0.25, lw=0
-            )
-            start = i
+    """Shade the background by state: one image strip of ``2 * PLOT_BINS`` columns (a flight
+    whose state flaps would otherwise need thousands of patches)."""
+    from matplotlib.colors import to_rgba
+
+    if t.size < 2:
+        return
+    columns = np.linspace(t[0], t[-1], 2 * PLOT_BINS)
+    rows = np.clip(np.searchsorted(t, columns, side="right") - 1, 0, t.size - 1)
+    names = sorted(set(states))
+    palette = np.array([to_rgba(STATE_COLOURS.get(n, "#eeeeee"), 0.25) for n in names])
+    index = {n: i for i, n in enumerate(names)}
+    codes = np.array([index[s] for s in states])
+    strip = palette[codes[rows]][np.newaxis, :, :]
+    ax.imshow(
+        strip,
+        extent=(t[0], t[-1], 0, 1),
+        transform=ax.get_xaxis_transform(),
+        aspect="auto",
+        interpolation="nearest",
+        zorder=0,
+    )
+    ax.set_xlim(t[0], t[-1])
 
 
 def _figures(flight: Flight) -> list[tuple[str, str]]:
@@ -347,11 +370,13 @@ def _figures(flight: Flight) -> list[tuple[str, str]]:
 
 
 # ------------------------------------------------------------------ page
-def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    cells = "".join(f"<th>{html.escape(str(h))}</th>" for h in head)
+def _table(head: Sequence[str] | None, rows: Sequence[Sequence[Any]]) -> str:
     body = "".join(
         "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows
     )
+    if head is None:
+        return f"<table><tbody>{body}</tbody></table>"
+    cells = "".join(f"<th>{html.escape(str(h))}</th>" for h in head)
     return f"<table><thead><tr>{cells}</tr></thead><tbody>{body}</tbody></table>"
 
 
@@ -415,7 +440,7 @@ figure {{ margin: 1em 0; }} img {{ max-width: 100%; }}
 .chip {{ padding: 1px 6px; margin-right: 4px; border-radius: 3px; font-size: 85%; }}
 </style></head><body>
 <h1>teleopd flight report</h1>
-{_table(("", ""), facts)}
+{_table(None, facts)}
 <h2>Time in each state</h2>
 {_table(("state", "seconds", "share"), states)}
 <p>States: {legend}</p>
