@@ -12,7 +12,7 @@ import pytest
 
 from daemon.cli import main
 from daemon.commands.status import STALE_S, find_status, read_status, render, status_dir
-from daemon.livestatus import STATUS_FILE, WINDOW_S, LiveStatus
+from daemon.livestatus import SNAPSHOT_KEYS, STATUS_FILE, WINDOW_S, LiveStatus
 
 RATE_HZ = 50.0
 
@@ -45,6 +45,7 @@ def test_snapshot_covers_the_last_minute_of_rows(tmp_path):
     snap = status.snapshot()
     last = rows[-1]["t_s"]
     window = [r for r in rows if r["t_s"] > last - WINDOW_S]
+    assert tuple(snap) == SNAPSHOT_KEYS
     assert snap["tick"] == 4999 and snap["t_s"] == last
     assert snap["deadline_misses_1min"] == sum(r["deadline_miss"] for r in window) == 30
     assert snap["deadline_misses_total"] == 50

@@ -109,5 +109,4 @@ def write_synthetic_flight(
         previous = state
     log.close()
     expected["paths"] = list(log.paths)
-    expected["stick_yaw_engaged"] = None
     return expected
