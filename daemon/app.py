@@ -661,6 +661,11 @@ def finite(x: float) -> float:
     return x if math.isfinite(x) else 0.0
 
 
+# MAVSDK errors that say nothing the link does not report better: as an onboard computer MAVSDK
+# heartbeats from the start, and on a TCP link that is still connecting the first send fails
+_MAVSDK_NOISE = frozenset({"Sending message failed"})
+
+
 def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
     """Send MAVSDK's own log lines to Python logging ("teleopd.mavsdk") instead of stdout; drop
     chatter."""
@@ -676,6 +681,8 @@ def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
 
     def handler(level: Any, message: str, file: str | None, line: int) -> bool:
         py_level = levels.get(level, logging.INFO)
+        if message in _MAVSDK_NOISE:
+            py_level = logging.DEBUG
         if py_level >= min_level:
             mavlog.log(py_level, "%s", message)
         return True
