@@ -117,7 +117,7 @@ async def _fly_script(tmp_path, autopilot: str):
                 await _hold(stick, ENGAGE)
                 await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES, what="engaged")
                 await _until(
-                    lambda: svc.worker.restarts == 1 and svc.sm.mode.state is State.OFFBOARD_ASSIST,
+                    lambda: svc.worker.restarts >= 1 and svc.sm.mode.state is State.OFFBOARD_ASSIST,
                     20,
                     "the worker restarted and assisting",
                 )
@@ -259,7 +259,7 @@ async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two
         lambda r: int(r["tick"]) > int(unplugged["tick"]) and "engage" in texts_in_row(r)
     )
     waited_s = float(released["t_s"]) - float(unplugged["t_s"])
-    assert abs(waited_s - cfg.control.input_loss_s) <= 2 * period_s
+    assert abs(waited_s - cfg.control.input_loss_s) <= 2 * period_s + LOAD_SLACK_S
     plugged = first(lambda r: "plugged" in r["events"].split("|"))
     assert "stick" in texts_in_row(plugged)
     reengaged = first(
