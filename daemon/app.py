@@ -152,7 +152,8 @@ class Service:
         self._release_pending = False
         self.releases = 0  # MAVSDK setpoint streams ended by a release
         self.gcs = GcsAnnouncer.from_config(cfg.gcs)
-        self._stall_text_sent = False
+        self._stall_texts_sent = 0  # by the watchdog thread (the loop was stuck)...
+        self._stall_texts_logged = 0  # ...and named in the flight log
         self.live_status: LiveStatus | None = None
         if status_dir is not None:  # `teleopd status` reads it (daemon/livestatus.py)
             self.live_status = LiveStatus(status_dir, cfg.control.rate_hz, self._log_file)
@@ -174,7 +175,7 @@ class Service:
         so the autopilot's own failsafe (Hold) takes over even while the loop is blocked."""
         with self._stall_lock:
             # the text first: ~30 us, while the stop below waits for the autopilot's answer
-            self._stall_text_sent = self._send_stall_text()
+            self._send_stall_text()
             try:
                 self.stall_hover_sent_s = self.link.emergency_stop(self.hover)
             except VehicleError as exc:
@@ -182,19 +183,19 @@ class Service:
                 return
             self.stall_stopped_s = self.clock()
 
-    def _send_stall_text(self) -> bool:
+    def _send_stall_text(self) -> None:
         """From the watchdog thread: tell the ground station now (the loop, which sends the other
         texts, is the one that is stuck). MAVSDK's C call is thread-safe and only queues."""
         text = self.gcs.stall_text()
         if text is None:
-            return False
+            return
         try:
             self.link.send_status_text(text.severity, text.text)
         except Exception as exc:
             log.warning("stall: ground-station text failed: %s", exc)
-            return False
+            return
         self.stats.gcs_texts += 1  # the loop is stuck: nobody else counts now
-        return True
+        self._stall_texts_sent += 1  # only this thread writes it; the tick logs the difference
 
     def _spawn(self, coro: Any) -> None:
         task = asyncio.get_running_loop().create_task(coro)
@@ -428,9 +429,6 @@ class Service:
         if self.watchdog.acknowledge():
             self.stats.watchdog_trips += 1
             self._tick_events.append("watchdog_tripped")
-            if self._stall_text_sent:  # sent by the watchdog thread while the loop was stuck
-                self._stall_text_sent = False
-                self._tick_events.append("gcs:watchdog")
             self._fire(Event.WATCHDOG_TRIPPED)
         now_s = self.clock()
         sample = self.stick.poll(now_s - self.t0_s)
@@ -552,6 +550,9 @@ class Service:
 
     def _send_gcs_texts(self, now_s: float, flush: bool = False) -> None:
         """Hand the due ground-station texts to the link (a queued message each; never raises)."""
+        while self._stall_texts_logged < self._stall_texts_sent:
+            self._stall_texts_logged += 1
+            self._tick_events.append("gcs:watchdog")
         for item in self.gcs.due(now_s, flush):
             try:
                 self.link.send_status_text(item.severity, item.text)

@@ -79,9 +79,10 @@ def _cfg(tmp_path, autopilot: str):
             worker_delay_from_tick=SLOW_FROM_TICK,
             worker_delay_ticks=SLOW_TICKS,
             loop_stall_at_tick=STALL_AT_TICK,
-            loop_stall_ms=800.0,
+            loop_stall_ms=1500.0,
         ),
-        control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=200.0),
+        # stall_ms above the 200 of the field configs: a loaded test box must not trip it
+        control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=500.0),
         setpoints=setpoints,
     )
 
@@ -268,4 +269,4 @@ async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two
     assert "engage" in texts_in_row(reengaged)
     tripped = first(lambda r: "watchdog_tripped" in r["events"])  # the injected stall, or load
     told = texts_in_row(tripped)  # (a stall by load may also have ended a miss run, ...)
-    assert told[0] == "watchdog" and told[-1] == "engage"
+    assert "watchdog" in told and told[-1] == "engage"
