@@ -205,6 +205,22 @@ setpoints:
   climb_p_gain_1_s: 2.0
   # a finite number in [0, 10]
   drag_ff_1_s: 0.2
+  # a finite number in [0, 20]
+  speed_i_gain_1_s2: 1.0
+  # a finite number in [0, 20]
+  lateral_speed_i_gain_1_s2: 1.0
+  # a finite number in [0, 10]
+  speed_integral_max_m_s2: 3.0
+  # a finite number in [0, 10]
+  height_p_gain_1_s: 1.0
+  # a finite number in [0, 20]
+  climb_i_gain_1_s2: 1.0
+  # a finite number in [0, 10]
+  climb_integral_max_m_s2: 2.0
+  # a finite number in [0, 20]
+  height_error_max_m: 1.0
+  # a finite number in [0, 60]
+  hover_estimate_tau_s: 2.0
 
 link:
   # MAVSDK connection URL

@@ -122,6 +122,7 @@ class Service:
         self.stats = Stats()
         self.selector = Selector(cfg.engine)
         self.hover = hover_setpoint(cfg.setpoints)
+        self.loop_memory: Any = None  # the setpoint loops' memory (integrals, hover estimate)
         period = cfg.control.period_s
         self.deadline_s = cfg.control.deadline_ms / 1000.0
         self.worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, period)
@@ -399,7 +400,17 @@ class Service:
                 tick, self._submitted_tick == tick - 1, self.worker.busy
             )
         state = tel.state
-        out = control_step(mode, sample.stick, prepared, state, self.selector, self.cfg.setpoints)
+        out = control_step(
+            mode,
+            sample.stick,
+            prepared,
+            state,
+            self.selector,
+            self.cfg.setpoints,
+            self.loop_memory,
+            self.cfg.control.period_s,
+        )
+        self.loop_memory = out.memory
         sent = False
         # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
         # send would block on its offboard lock until the autopilot answers: the tick does not send
@@ -489,6 +500,8 @@ class Service:
                 sp_thrust=sp.thrust,
                 sp_events="|".join(out.events),
             )
+        if out.memory is not None and math.isfinite(out.memory.hover_thrust):
+            row["hover_thrust_est"] = out.memory.hover_thrust
         self._tick_events = []
         for listener in self.listeners:
             listener(row)

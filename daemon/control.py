@@ -20,6 +20,7 @@ import numpy as np
 
 from daemon.statemachine import Mode
 from vehicle.setpoints import (
+    LoopMemory,
     RateSetpoint,
     SetpointConfig,
     arc_to_setpoint,
@@ -44,6 +45,9 @@ class TickOutput:
     assisted: bool
     fallback: bool
     events: tuple[str, ...] = ()
+    #: the setpoint loops' memory for the next tick (integrals reset outside pilot flight,
+    #: the hover-thrust estimate kept)
+    memory: LoopMemory | None = None
 
 
 def sanitize_stick(stick: Any) -> tuple[np.ndarray, bool]:
@@ -70,13 +74,20 @@ def control_step(
     vehicle: VehicleState,
     selector: Any,
     setpoint_cfg: SetpointConfig,
+    memory: LoopMemory | None = None,
+    dt_s: float = 0.0,
 ) -> TickOutput:
-    """One tick. ``prepared`` None means raw fallback when assisted; the setpoint is always safe."""
+    """One tick. ``prepared`` None means raw fallback when assisted; the setpoint is always safe.
+
+    ``memory``/``dt_s``: the previous tick's ``TickOutput.memory`` and the tick period, for the
+    setpoint loops' integrals and the online hover-thrust estimate.
+    """
     raw, non_finite = sanitize_stick(stick)
     events: tuple[str, ...] = ("nonfinite_stick",) if non_finite else ()
+    kept = _estimate_only(memory)
     if mode.hovering:
-        sp, ev = _safe(hover_setpoint(setpoint_cfg), setpoint_cfg)
-        return TickOutput(KIND_HOVER, sp, None, raw, False, False, events + ev)
+        sp, ev = _safe(hover_setpoint(setpoint_cfg, kept), setpoint_cfg)
+        return TickOutput(KIND_HOVER, sp, None, raw, False, False, events + ev, kept)
     want_assist = mode.assisted
     fallback = want_assist and prepared is None
     selection = (
@@ -85,9 +96,9 @@ def control_step(
         else selector.raw(raw)
     )
     if not mode.flying_pilot:
-        return TickOutput(KIND_NONE, None, selection, raw, False, False, events)
+        return TickOutput(KIND_NONE, None, selection, raw, False, False, events, kept)
     action = np.asarray(selection.action, dtype=float)
-    result = arc_to_setpoint(action, vehicle, setpoint_cfg)
+    result = arc_to_setpoint(action, vehicle, setpoint_cfg, memory, dt_s)
     sp, ev = _safe(result.setpoint, setpoint_cfg)
     return TickOutput(
         KIND_PILOT,
@@ -97,7 +108,15 @@ def control_step(
         bool(selection.assisted),
         fallback,
         events + tuple(result.events) + ev,
+        result.memory,
     )
+
+
+def _estimate_only(memory: LoopMemory | None) -> LoopMemory:
+    """A fresh loop memory that keeps only the hover-thrust estimate of ``memory``."""
+    if memory is None:
+        return LoopMemory()
+    return LoopMemory(hover_thrust=memory.hover_thrust, hover_samples=memory.hover_samples)
 
 
 class PreparedTracker:

@@ -64,6 +64,7 @@ COLUMN_DOCS: dict[str, str] = {
     "sp_yaw_rate_rad_s": "setpoint yaw rate (FRD)",
     "sp_thrust": "setpoint thrust (autopilot meaning)",
     "sp_events": "setpoint conversion events (clamps), separated by '|'",
+    "hover_thrust_est": "online hover-thrust estimate of the setpoint loops (collective thrust)",
     "veh_roll_rad": "vehicle roll",
     "veh_pitch_rad": "vehicle pitch",
     "veh_yaw_rad": "vehicle yaw",

@@ -160,11 +160,13 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
     events: dict[str, int] = {}
     s_true = 0.0
     state = quad.state
+    memory = None  # the setpoint loops' integrals and hover-thrust estimate, tick to tick
     ticks = n
     for k in range(n):
         u = pilot.stick(state, k * dt_s)
         selection, record = stepper.step(u)
-        result = arc_to_setpoint(selection.action, state, setup.setpoint)
+        result = arc_to_setpoint(selection.action, state, setup.setpoint, memory, dt_s)
+        memory = result.memory
         for event in result.events:
             events[event] = events.get(event, 0) + 1
         quad.advance(result.setpoint, dt_s)

@@ -2,12 +2,20 @@
 
 Model (NED world, FRD body, SI):
 
-- The autopilot's rate controller is a first-order lag per axis after a transport delay:
-  ``d omega/dt = (omega_cmd(t - delay) - omega) / tau_axis``; commands are clamped to the
-  rate envelope. The collective thrust follows its command with the motor lag
-  ``thrust_time_constant_s``; the force is ``thrust * max_thrust_n`` along body -z.
-- Translation: gravity, the thrust force, linear drag ``-drag_n_per_m_s * v`` on every axis
-  (as PX4's SIH applies ``SIH_KDV``).
+- Roll and pitch rates: a first-order lag per axis after the transport delay
+  ``rate_delay_s``: ``d omega/dt = (omega_cmd(t - delay) - omega) / tau_axis``. Yaw rate: its
+  own delay ``yaw_rate_delay_s``, an optional acceleration limit on the command
+  (``yaw_accel_max_rad_s2``, ArduCopter's ``ATC_ACCEL_Y_MAX``; 0 = none), then a second-order
+  response ``tau^2 r'' + 2 zeta tau r' + r = yaw_rate_gain * r_cmd`` (``yaw_rate_tau_s``,
+  ``yaw_rate_damping``): damping below 1 overshoots (ArduCopter), above 1 approaches a
+  first-order lag (PX4). Commands are clamped to the rate envelope. The collective thrust
+  follows its command with the motor lag ``thrust_time_constant_s``; the force is
+  ``thrust * max_thrust_n`` along body -z, so a tilted vehicle loses ``1 - cos(tilt)`` of
+  its lift and gains ``g tan(tilt)`` of horizontal acceleration at hover thrust.
+- Translation: gravity, the thrust force and drag ``-(k + k2 |v|) v`` with ``k`` =
+  ``drag_n_per_m_s`` horizontally and ``vertical_drag_n_per_m_s`` vertically (PX4's SIH
+  applies a linear ``SIH_KDV``) and ``k2`` = ``drag_quadratic_n_per_m2_s2`` (ArduCopter
+  SITL's drag grows with speed).
 - Attitude is a unit quaternion (body -> NED), advanced by the exact rotation of the body
   rate over each step and renormalised.
 - Ground contact: the vehicle cannot sink below z = 0 (NED). Resting on the ground it is
@@ -17,39 +25,24 @@ Model (NED world, FRD body, SI):
   larger ``dt_s`` evenly. The setpoint is held over ``dt_s``. A non-finite setpoint is
   ignored (the last valid command stays, as PX4 drops it) and counted.
 
-Calibration (PX4 v1.16 SIH quad, ``shared/data/px4-sitl/px4-1.16-sih-offboard-rates-
-telemetry.json``, 20 Hz MAVSDK samples): least squares of the delayed first-order lag with
-unit gain, one shared delay, on the roll steps (+20/-20 deg/s, t = 3.0-4.0 s) and the yaw
-step (30 deg/s for 2 s, t = 5.0-7.0 s), residuals weighted by the pre-step noise
-(roll 4.7 deg/s, yaw 1.0 deg/s). Delay 0.08 s (range 0.06-0.09 s fits about as well; the
-20 Hz sampling limits it), yaw tau 0.37 s, roll tau 0.023 s (below the sampling
-resolution: only "fast" is identified; pitch takes the roll value by symmetry). A free gain
-fits 0.98-1.07, so unit gain is kept. The model then reaches 19 deg/s of a 20 deg/s roll
-step 0.15 s after the command and 90 % of a 30 deg/s yaw step (27 deg/s) after 0.93 s
-(the capture: 25 deg/s at 0.6 s, 27 deg/s first at 0.92 s). Hover thrust: the capture's
-offboard thrust averages 0.488; a regression of the vertical acceleration on
-``thrust * cos(roll) cos(pitch)`` gives max thrust / mass = 20.0 m/s^2, i.e. hover thrust
-0.489; SIH's own figures (1 kg, 4 x 5 N) give 0.490. Not fitted but SIH's defaults:
-drag 0.2 N/(m/s) (``SIH_KDV``), motor lag 0.05 s (``SIH_T_TAU``); rate envelope PX4's
-``MC_ROLLRATE_MAX``/``MC_PITCHRATE_MAX`` 220 deg/s and ``MC_YAWRATE_MAX`` 200 deg/s.
-
-ArduCopter preset (``QuadrotorParams.arducopter_sitl()``; ArduCopter 4.7-dev SITL capture,
-``shared/data/ardupilot-sitl/``, ATTITUDE at 19 Hz against the SET_ATTITUDE_TARGET stream,
-GLOBAL_POSITION_INT at 10 Hz): per-axis free fits give delays of 0.02-0.04 s (roll, pitch)
-and 0.16 s (yaw, which ArduCopter shapes); with the one shared delay fixed at 0.03 s the
-lags are roll 0.010 s, pitch 0.003 s (both below the sampling resolution; 0.01 s is used)
-and yaw 0.19 s (the 20 and 30 deg/s yaw steps), free gains 0.98-1.04 (unit gain kept).
-The raw-throttle segment (GUID_OPTIONS 8: 0.372, 0.452, 0.322) fits hover thrust 0.358
-(the vehicle climbed slowly at its MOT_THST_HOVER 0.372) and linear drag 0.49 (m/s^2)/(m/s);
-the SITL mass is not in the capture, so the preset is per 1 kg.
+Calibration: each preset is fitted to the open-loop step captures of ``shared/data/px4-sitl/``
+and ``shared/data/ardupilot-sitl/`` (offboard attitude-rate steps at 50 Hz: pitch to -5 and
+-10 deg and hold, roll pulses, yaw-rate steps, thrust steps) by replaying the captured
+commands through this model (``sim.step_replay``) and minimising the RMS of model minus
+capture per segment (Nelder-Mead). ``QuadrotorParams.px4_sih()`` (the defaults): PX4 v1.16
+SIH; ``QuadrotorParams.arducopter_sitl()``: ArduCopter 4.7-dev SITL ``--model quad``, its
+climb-rate thrust flown through the mock's climb loop. The values, the fit and what the
+replay reproduces are in docs/vehicle-math.md; ``tests/vehicle/test_step_replay.py`` holds
+the replay to its bounds.
 
 Public API
 ----------
 - ``QuadrotorParams`` (frozen, validated; ``from_mapping``; presets ``px4_sih()`` = the
   defaults and ``arducopter_sitl()``) and its ``hover_thrust``.
 - ``Quadrotor(params)``: ``step(setpoint, dt_s)``, ``state -> VehicleState``,
-  ``reset(pos_ned_m=(0, 0, 0), yaw_rad=0, vel_ned_m_s=(0, 0, 0), armed=None)`` (armed and
-  hovering when started in the air, disarmed when on the ground unless told), ``arm()``,
+  ``reset(pos_ned_m=(0, 0, 0), yaw_rad=0, vel_ned_m_s=(0, 0, 0), armed=None, roll_rad=0,
+  pitch_rad=0)`` (armed and hovering when started in the air, disarmed when on the ground
+  unless told), ``arm()``,
   ``disarm()``, ``armed`` (settable), ``landed``, ``time_s``, ``quaternion_wxyz``,
   ``specific_force_body_m_s2`` (what an accelerometer reads), ``thrust_actual``,
   ``rejected_setpoints``.
@@ -78,10 +71,16 @@ _PARAM_RANGES: dict[str, Range] = {
     "mass_kg": Range(0.05, 100.0),
     "max_thrust_n": Range(0.1, 5000.0),
     "drag_n_per_m_s": Range(0.0, 100.0),
+    "vertical_drag_n_per_m_s": Range(0.0, 100.0),
     "roll_rate_tau_s": Range(0.001, 5.0),
     "pitch_rate_tau_s": Range(0.001, 5.0),
     "yaw_rate_tau_s": Range(0.001, 5.0),
+    "yaw_rate_damping": Range(0.1, 5.0),
+    "yaw_rate_gain": Range(0.5, 1.5),
+    "yaw_accel_max_rad_s2": Range(0.0, 1000.0),
     "rate_delay_s": Range(0.0, 1.0),
+    "yaw_rate_delay_s": Range(0.0, 1.0),
+    "drag_quadratic_n_per_m2_s2": Range(0.0, 100.0),
     "thrust_time_constant_s": Range(0.0, 2.0),
     "max_roll_rate_rad_s": Range(0.1, 50.0),
     "max_pitch_rate_rad_s": Range(0.1, 50.0),
@@ -95,13 +94,19 @@ class QuadrotorParams:
     """Physical and rate-loop parameters; defaults calibrated to the PX4 SIH capture."""
 
     mass_kg: float = 1.0
-    max_thrust_n: float = 20.0
-    drag_n_per_m_s: float = 0.2
-    roll_rate_tau_s: float = 0.023
-    pitch_rate_tau_s: float = 0.023
-    yaw_rate_tau_s: float = 0.37
-    rate_delay_s: float = 0.08
-    thrust_time_constant_s: float = 0.05
+    max_thrust_n: float = 19.7
+    drag_n_per_m_s: float = 1.05
+    vertical_drag_n_per_m_s: float = 0.81
+    drag_quadratic_n_per_m2_s2: float = 0.0
+    roll_rate_tau_s: float = 0.021
+    pitch_rate_tau_s: float = 0.021
+    yaw_rate_tau_s: float = 0.127
+    yaw_rate_damping: float = 1.32
+    yaw_rate_gain: float = 0.954
+    yaw_accel_max_rad_s2: float = 0.0
+    rate_delay_s: float = 0.078
+    yaw_rate_delay_s: float = 0.074
+    thrust_time_constant_s: float = 0.056
     max_roll_rate_rad_s: float = math.radians(220.0)
     max_pitch_rate_rad_s: float = math.radians(220.0)
     max_yaw_rate_rad_s: float = math.radians(200.0)
@@ -127,11 +132,18 @@ class QuadrotorParams:
         return cls(
             mass_kg=1.0,
             max_thrust_n=1.0 * GRAVITY_M_S2 / hover_thrust,
-            drag_n_per_m_s=0.49,
+            drag_n_per_m_s=0.175,
+            vertical_drag_n_per_m_s=0.175,
+            drag_quadratic_n_per_m2_s2=0.051,
             roll_rate_tau_s=0.01,
             pitch_rate_tau_s=0.01,
-            yaw_rate_tau_s=0.19,
+            yaw_rate_tau_s=0.164,
+            yaw_rate_damping=0.448,
+            yaw_rate_gain=1.019,
+            yaw_accel_max_rad_s2=math.radians(270.0),
             rate_delay_s=0.03,
+            yaw_rate_delay_s=0.004,
+            thrust_time_constant_s=0.05,
         )
 
     @classmethod
@@ -155,13 +167,39 @@ def _lag_factor(dt_s: float, tau_s: float) -> float:
     return 1.0 if tau_s <= 0.0 else 1.0 - math.exp(-dt_s / tau_s)
 
 
+def _second_order_step(dt_s: float, tau_s: float, damping: float) -> tuple[float, ...]:
+    """Exact zero-order-hold step of ``tau^2 x'' + 2 zeta tau x' + x = u`` over ``dt_s``.
+
+    Returns ``(a11, a12, a21, a22, b1, b2)``: ``x+ = a11 x + a12 x' + b1 u`` and
+    ``x'+ = a21 x + a22 x' + b2 u`` (the augmented matrix exponential, by scaling and
+    squaring of its Taylor series; computed once per step length).
+    """
+    wn = 1.0 / tau_s
+    m = np.zeros((3, 3))
+    m[0, 1] = 1.0
+    m[1, 0] = -wn * wn
+    m[1, 1] = -2.0 * damping * wn
+    m[1, 2] = wn * wn
+    m *= dt_s
+    squarings = max(0, math.ceil(math.log2(max(np.abs(m).sum(axis=1).max(), 1e-12))) + 4)
+    m /= 2.0**squarings
+    term = np.eye(3)
+    out = np.eye(3)
+    for k in range(1, 16):
+        term = term @ m / k
+        out = out + term
+    for _ in range(squarings):
+        out = out @ out
+    return (out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[0, 2], out[1, 2])
+
+
 class Quadrotor:
     """A multicopter under a body-rate autopilot, integrated with a fixed step (pure Python)."""
 
     def __init__(self, params: QuadrotorParams | None = None) -> None:
         self.params = params if params is not None else QuadrotorParams()
         self._max_step_s = 1.0 / self.params.physics_hz
-        self._lag_cache: dict[float, tuple[float, float, float, float]] = {}
+        self._lag_cache: dict[float, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         self.rejected_setpoints = 0
         self.reset()
 
@@ -172,11 +210,15 @@ class Quadrotor:
         yaw_rad: float = 0.0,
         vel_ned_m_s: object = (0.0, 0.0, 0.0),
         armed: bool | None = None,
+        roll_rad: float = 0.0,
+        pitch_rad: float = 0.0,
     ) -> None:
-        """Place the vehicle level at ``pos_ned_m``; in the air it starts armed and hovering.
+        """Place the vehicle at ``pos_ned_m``; in the air it starts armed and hovering.
 
-        On the ground (z >= 0) it starts landed, disarmed unless ``armed=True``. Time restarts
-        at 0. ``pos_ned_m`` z above 0 (below ground) is clamped to the ground.
+        Level unless ``roll_rad``/``pitch_rad`` say otherwise (ZYX Euler angles, as a replay of
+        a capture starts from its first attitude sample). On the ground (z >= 0) it starts
+        landed, level, disarmed unless ``armed=True``. Time restarts at 0. ``pos_ned_m`` z
+        above 0 (below ground) is clamped to the ground.
         """
         pos = np.array(pos_ned_m, dtype=float).reshape(-1)
         vel = np.array(vel_ned_m_s, dtype=float).reshape(-1)
@@ -184,14 +226,22 @@ class Quadrotor:
             raise ValueError(f"pos_ned_m must be 3 finite numbers, got {pos_ned_m!r}")
         if vel.shape != (3,) or not np.all(np.isfinite(vel)):
             raise ValueError(f"vel_ned_m_s must be 3 finite numbers, got {vel_ned_m_s!r}")
-        if not math.isfinite(yaw_rad):
-            raise ValueError(f"yaw_rad must be finite, got {yaw_rad!r}")
+        for name, angle in (("yaw_rad", yaw_rad), ("roll_rad", roll_rad), ("pitch_rad", pitch_rad)):
+            if not math.isfinite(angle):
+                raise ValueError(f"{name} must be finite, got {angle!r}")
         self._px, self._py, self._pz = float(pos[0]), float(pos[1]), min(float(pos[2]), 0.0)
         self._vx, self._vy, self._vz = float(vel[0]), float(vel[1]), float(vel[2])
-        half = 0.5 * yaw_rad
-        self._qw, self._qx, self._qy, self._qz = math.cos(half), 0.0, 0.0, math.sin(half)
-        self._p = self._q = self._r = 0.0
         airborne = self._pz < 0.0
+        if not airborne:
+            roll_rad = pitch_rad = 0.0
+        cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
+        cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
+        cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
+        self._qw = cr * cp * cy + sr * sp * sy
+        self._qx = sr * cp * cy - cr * sp * sy
+        self._qy = cr * sp * cy + sr * cp * sy
+        self._qz = cr * cp * sy - sr * sp * cy
+        self._p = self._q = self._r = self._r_dot = 0.0
         self._armed = airborne if armed is None else bool(armed)
         self._landed = not airborne
         if self._landed:
@@ -200,6 +250,8 @@ class Quadrotor:
         self._thrust = hover
         self._cmd = (0.0, 0.0, 0.0, hover)
         self._pending: deque[tuple[float, tuple[float, float, float, float]]] = deque()
+        self._yaw_cmd = self._yaw_shaped = 0.0
+        self._pending_yaw: deque[tuple[float, float]] = deque()
         self._t = 0.0
         self._acc_ned = (0.0, 0.0, 0.0)
 
@@ -213,6 +265,8 @@ class Quadrotor:
         self._thrust = 0.0
         self._cmd = (0.0, 0.0, 0.0, 0.0)
         self._pending.clear()
+        self._yaw_cmd = self._yaw_shaped = 0.0
+        self._pending_yaw.clear()
 
     # ------------------------------------------------------------------ stepping
     def step(self, setpoint: RateSetpoint, dt_s: float) -> VehicleState:
@@ -237,10 +291,12 @@ class Quadrotor:
         if lags is None:
             prm = self.params
             lags = (
-                _lag_factor(h, prm.roll_rate_tau_s),
-                _lag_factor(h, prm.pitch_rate_tau_s),
-                _lag_factor(h, prm.yaw_rate_tau_s),
-                _lag_factor(h, prm.thrust_time_constant_s),
+                (
+                    _lag_factor(h, prm.roll_rate_tau_s),
+                    _lag_factor(h, prm.pitch_rate_tau_s),
+                    _lag_factor(h, prm.thrust_time_constant_s),
+                ),
+                _second_order_step(h, prm.yaw_rate_tau_s, prm.yaw_rate_damping),
             )
             if len(self._lag_cache) > 64:
                 self._lag_cache.clear()
@@ -269,24 +325,37 @@ class Quadrotor:
             min(max(values[3], 0.0), 1.0),
         )
         if prm.rate_delay_s <= 0.0:
-            self._cmd = cmd
+            self._cmd = (cmd[0], cmd[1], self._cmd[2], cmd[3])
         else:
             self._pending.append((self._t + prm.rate_delay_s, cmd))
+        if prm.yaw_rate_delay_s <= 0.0:
+            self._yaw_cmd = cmd[2]
+        else:
+            self._pending_yaw.append((self._t + prm.yaw_rate_delay_s, cmd[2]))
 
-    def _substep(self, h: float, lags: tuple[float, float, float, float]) -> None:
+    def _substep(self, h: float, lags: tuple[tuple[float, ...], tuple[float, ...]]) -> None:
         """One fixed integration step of length ``h`` seconds."""
         pending = self._pending
         while pending and pending[0][0] <= self._t + 1e-12:
             self._cmd = pending.popleft()[1]
+        pending_yaw = self._pending_yaw
+        while pending_yaw and pending_yaw[0][0] <= self._t + 1e-12:
+            self._yaw_cmd = pending_yaw.popleft()[1]
         prm = self.params
         if self._armed:
-            pc, qc, rc, tc = self._cmd
+            pc, qc, _, tc = self._cmd
+            rc = prm.yaw_rate_gain * self._yaw_cmd
+            if prm.yaw_accel_max_rad_s2 > 0.0:
+                step = prm.yaw_accel_max_rad_s2 * h
+                rc = min(max(rc, self._yaw_shaped - step), self._yaw_shaped + step)
+            self._yaw_shaped = rc
         else:
-            pc = qc = rc = tc = 0.0
-        a_p, a_q, a_r, a_t = lags
+            pc = qc = rc = tc = self._yaw_shaped = 0.0
+        (a_p, a_q, a_t), (y11, y12, y21, y22, yb1, yb2) = lags
         p = self._p + a_p * (pc - self._p)
         q = self._q + a_q * (qc - self._q)
-        r = self._r + a_r * (rc - self._r)
+        r = y11 * self._r + y12 * self._r_dot + yb1 * rc
+        self._r_dot = y21 * self._r + y22 * self._r_dot + yb2 * rc
         thrust = self._thrust + a_t * (tc - self._thrust)
 
         # attitude: q <- q * exp(omega h / 2)
@@ -312,9 +381,14 @@ class Quadrotor:
         inv_m = 1.0 / prm.mass_kg
         f_thrust = thrust * prm.max_thrust_n * inv_m
         k_drag = prm.drag_n_per_m_s * inv_m
+        k_drag_z = prm.vertical_drag_n_per_m_s * inv_m
+        if prm.drag_quadratic_n_per_m2_s2 > 0.0:
+            v_abs = math.sqrt(self._vx * self._vx + self._vy * self._vy + self._vz * self._vz)
+            k_drag += prm.drag_quadratic_n_per_m2_s2 * inv_m * v_abs
+            k_drag_z += prm.drag_quadratic_n_per_m2_s2 * inv_m * v_abs
         ax = -f_thrust * zx - k_drag * self._vx
         ay = -f_thrust * zy - k_drag * self._vy
-        az = -f_thrust * zz - k_drag * self._vz + GRAVITY_M_S2
+        az = -f_thrust * zz - k_drag_z * self._vz + GRAVITY_M_S2
         vx = self._vx + ax * h
         vy = self._vy + ay * h
         vz = self._vz + az * h
@@ -328,6 +402,7 @@ class Quadrotor:
             vx = vy = vz = 0.0
             ax = ay = az = 0.0
             p = q = r = 0.0
+            self._r_dot = 0.0
             yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
             qw, qx, qy, qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
             self._landed = True

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from vehicle.state import (
@@ -68,6 +68,7 @@ __all__ = [
     "EVENT_THRUST_LIMIT",
     "EVENT_TILT_LIMIT",
     "HoverThrustEstimator",
+    "LoopMemory",
     "RateSetpoint",
     "SetpointConfig",
     "SetpointResult",
@@ -102,6 +103,14 @@ _CONFIG_RANGES: dict[str, Range] = {
     "lateral_speed_p_gain_1_s": Range(0.0, 20.0),
     "climb_p_gain_1_s": Range(0.0, 20.0),
     "drag_ff_1_s": Range(0.0, 10.0),
+    "speed_i_gain_1_s2": Range(0.0, 20.0),
+    "lateral_speed_i_gain_1_s2": Range(0.0, 20.0),
+    "speed_integral_max_m_s2": Range(0.0, 10.0),
+    "height_p_gain_1_s": Range(0.0, 10.0),
+    "climb_i_gain_1_s2": Range(0.0, 20.0),
+    "climb_integral_max_m_s2": Range(0.0, 10.0),
+    "height_error_max_m": Range(0.0, 20.0),
+    "hover_estimate_tau_s": Range(0.0, 60.0),
 }
 
 
@@ -126,6 +135,14 @@ class SetpointConfig:
     lateral_speed_p_gain_1_s: float = 1.0
     climb_p_gain_1_s: float = 2.0
     drag_ff_1_s: float = 0.2
+    speed_i_gain_1_s2: float = 1.0
+    lateral_speed_i_gain_1_s2: float = 1.0
+    speed_integral_max_m_s2: float = 3.0
+    height_p_gain_1_s: float = 1.0
+    climb_i_gain_1_s2: float = 1.0
+    climb_integral_max_m_s2: float = 2.0
+    height_error_max_m: float = 1.0
+    hover_estimate_tau_s: float = 2.0
 
     def __post_init__(self) -> None:
         validate_fields(self, _CONFIG_RANGES, "setpoints.")
@@ -160,16 +177,21 @@ class SetpointResult:
 
     setpoint: RateSetpoint
     events: tuple[str, ...] = ()
+    #: what the next call needs (``arc_to_setpoint``); a fresh one elsewhere
+    memory: LoopMemory = field(default_factory=lambda: LoopMemory())
 
 
 def _clip(value: float, lo: float, hi: float) -> float:
     return lo if value < lo else hi if value > hi else value
 
 
-def hover_setpoint(cfg: SetpointConfig) -> RateSetpoint:
-    """Zero body rates and the thrust that holds altitude (hover thrust, or 0.5 climb demand)."""
-    thrust = cfg.hover_thrust if cfg.thrust_mode == "collective" else 0.5
-    return RateSetpoint(0.0, 0.0, 0.0, thrust)
+def hover_setpoint(cfg: SetpointConfig, memory: LoopMemory | None = None) -> RateSetpoint:
+    """Zero body rates and the thrust that holds altitude: the hover thrust (the online estimate
+    in ``memory`` when it has one, inside the thrust envelope) or the 0.5 climb demand."""
+    if cfg.thrust_mode != "collective":
+        return RateSetpoint(0.0, 0.0, 0.0, 0.5)
+    thrust = memory.hover_thrust_or(cfg) if memory is not None else cfg.hover_thrust
+    return RateSetpoint(0.0, 0.0, 0.0, _clip(thrust, cfg.thrust_min, cfg.thrust_max))
 
 
 def clamp_setpoint(setpoint: RateSetpoint, cfg: SetpointConfig) -> SetpointResult:
@@ -198,14 +220,99 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+@dataclass(frozen=True)
+class LoopMemory:
+    """What the outer loops carry from one tick to the next: in with the call, out with the result.
+
+    The conversion stays a pure function: the caller keeps the ``memory`` of the last result and
+    hands it to the next call (a fresh ``LoopMemory()`` when offboard starts). NaN fields mean
+    "not yet known" and are taken from the state or the config on first use.
+    """
+
+    #: forward and lateral speed-loop integrals (m/s^2 of demanded acceleration)
+    speed_integral_m_s2: float = 0.0
+    lateral_integral_m_s2: float = 0.0
+    #: vertical-speed-loop integral (m/s^2; collective mode)
+    climb_integral_m_s2: float = 0.0
+    #: held height as NED down (m); follows the climb command, NaN until the first position
+    height_ref_down_m: float = math.nan
+    #: online hover-thrust estimate (NaN: ``cfg.hover_thrust``)
+    hover_thrust: float = math.nan
+    #: the collective thrust sent and the NED down velocity seen at the last tick (estimator)
+    last_thrust: float = math.nan
+    last_vel_down_m_s: float = math.nan
+    #: samples folded into the hover estimate
+    hover_samples: int = 0
+
+    def hover_thrust_or(self, cfg: SetpointConfig) -> float:
+        """The estimate, or the configured hover thrust before the first sample."""
+        return self.hover_thrust if math.isfinite(self.hover_thrust) else cfg.hover_thrust
+
+
+def _hover_sample(
+    cfg: SetpointConfig,
+    estimate: float,
+    thrust: float,
+    accel_down_m_s2: float,
+    roll_rad: float,
+    pitch_rad: float,
+    dt_s: float,
+    tau_s: float,
+    max_accel_m_s2: float,
+) -> float | None:
+    """One step of the hover-thrust low-pass, or None when the sample is not usable.
+
+    The implied hover thrust is ``thrust cos(phi) cos(theta) / (1 - a_down / g)`` (the thrust's
+    vertical share against gravity and the measured vertical acceleration, as PX4's hover-thrust
+    estimator models it); samples at large tilt or acceleration are skipped.
+    """
+    if not _finite(thrust, accel_down_m_s2, roll_rad, pitch_rad, dt_s) or dt_s <= 0.0:
+        return None
+    tilt = math.cos(roll_rad) * math.cos(pitch_rad)
+    if abs(accel_down_m_s2) > max_accel_m_s2 or tilt < math.cos(cfg.max_tilt_rad):
+        return None
+    implied = thrust * tilt / (1.0 - accel_down_m_s2 / GRAVITY_M_S2)
+    alpha = 1.0 - math.exp(-dt_s / tau_s)
+    value = estimate + alpha * (implied - estimate)
+    margin = min(0.01, 0.25 * (cfg.thrust_max - cfg.thrust_min))
+    return _clip(value, cfg.thrust_min + margin, cfg.thrust_max - margin)
+
+
+#: vertical acceleration (m/s^2) and vertical speed (m/s) above which a sample is not used
+_HOVER_MAX_ACCEL_M_S2 = 2.0
+_HOVER_MAX_VEL_DOWN_M_S = 0.5
+
+
+def _integrate(
+    integral: float, gain: float, error: float, dt_s: float, limit: float, blocked: int
+) -> float:
+    """Integral step with clamping and conditional integration (anti-windup).
+
+    ``blocked`` is +1 (or -1) when the output already saturates upwards (downwards): the
+    integral then only moves back from that side.
+    """
+    step = gain * error * dt_s
+    if (blocked > 0 and step > 0.0) or (blocked < 0 and step < 0.0):
+        step = 0.0
+    return _clip(integral + step, -limit, limit)
+
+
 def arc_to_setpoint(
-    action: Sequence[float], state: VehicleState, cfg: SetpointConfig
+    action: Sequence[float],
+    state: VehicleState,
+    cfg: SetpointConfig,
+    memory: LoopMemory | None = None,
+    dt_s: float = 0.0,
 ) -> SetpointResult:
     """Convert a forward arc ``(v m/s, w rad/s, climb in [-1, 1])`` into a rate setpoint.
 
-    The result is always finite and inside ``cfg``'s envelope; see the module docstring for
-    the control law and the events.
+    ``memory`` is the previous result's ``memory`` (None: a fresh one) and ``dt_s`` the time
+    since that call; with ``dt_s`` 0 nothing integrates (a one-off conversion). The result is
+    always finite and inside ``cfg``'s envelope; see the module docstring for the control law
+    and the events.
     """
+    mem = memory if memory is not None else LoopMemory()
+    dt_s = dt_s if (math.isfinite(dt_s) and dt_s > 0.0) else 0.0
     events: list[str] = []
     try:
         v, w, climb = (float(action[0]), float(action[1]), float(action[2]))
@@ -218,7 +325,8 @@ def arc_to_setpoint(
     vn, ve, vd = (float(x) for x in state.vel_ned_m_s)
     if not _finite(roll, pitch, yaw, vn, ve, vd):
         events.append(EVENT_NONFINITE_STATE)
-        return SetpointResult(hover_setpoint(cfg), tuple(events))
+        hold = replace(mem, last_thrust=math.nan, last_vel_down_m_s=math.nan)
+        return SetpointResult(hover_setpoint(cfg, mem), tuple(events), hold)
 
     v = _clip(v, -cfg.max_speed_m_s, cfg.max_speed_m_s)
     w = _clip(w, -cfg.max_yaw_rate_rad_s, cfg.max_yaw_rate_rad_s)
@@ -229,13 +337,16 @@ def arc_to_setpoint(
     v_fwd = cy * vn + sy * ve
     v_lat = -sy * vn + cy * ve
 
-    a_fwd = cfg.speed_p_gain_1_s * (v - v_fwd) + cfg.drag_ff_1_s * v
-    a_lat = v * w - cfg.lateral_speed_p_gain_1_s * v_lat
+    a_fwd = cfg.speed_p_gain_1_s * (v - v_fwd) + cfg.drag_ff_1_s * v + mem.speed_integral_m_s2
+    a_lat = v * w - cfg.lateral_speed_p_gain_1_s * v_lat + mem.lateral_integral_m_s2
     pitch_ref = -math.atan2(a_fwd, GRAVITY_M_S2)
     roll_ref = math.atan2(a_lat, GRAVITY_M_S2)
     tilt = cfg.max_tilt_rad
+    fwd_blocked = lat_blocked = 0
     if abs(pitch_ref) > tilt or abs(roll_ref) > tilt:
         events.append(EVENT_TILT_LIMIT)
+        fwd_blocked = (1 if a_fwd > 0 else -1) if abs(pitch_ref) > tilt else 0
+        lat_blocked = (1 if a_lat > 0 else -1) if abs(roll_ref) > tilt else 0
         pitch_ref = _clip(pitch_ref, -tilt, tilt)
         roll_ref = _clip(roll_ref, -tilt, tilt)
 
@@ -248,16 +359,76 @@ def arc_to_setpoint(
     r = -sr * pitch_dot + cr * cp * w
 
     climb_rate = climb * cfg.max_climb_rate_m_s
+    hover = mem.hover_thrust_or(cfg)
+    hover_samples = mem.hover_samples
+    height_ref = mem.height_ref_down_m
+    climb_integral = mem.climb_integral_m_s2
     if cfg.thrust_mode == "collective":
-        a_up = cfg.climb_p_gain_1_s * (climb_rate + vd) + cfg.drag_ff_1_s * climb_rate
+        if cfg.hover_estimate_tau_s > 0.0 and dt_s > 0.0 and abs(vd) < _HOVER_MAX_VEL_DOWN_M_S:
+            sample = _hover_sample(
+                cfg,
+                hover,
+                mem.last_thrust,
+                (vd - mem.last_vel_down_m_s) / dt_s,
+                roll,
+                pitch,
+                dt_s,
+                cfg.hover_estimate_tau_s,
+                _HOVER_MAX_ACCEL_M_S2,
+            )
+            if sample is not None:
+                hover, hover_samples = sample, hover_samples + 1
+        down = float(state.pos_ned_m[2])
+        up_speed_target = climb_rate
+        if math.isfinite(down):
+            if not math.isfinite(height_ref):
+                height_ref = down
+            height_ref -= climb_rate * dt_s
+            height_ref = _clip(
+                height_ref, down - cfg.height_error_max_m, down + cfg.height_error_max_m
+            )
+            up_speed_target += cfg.height_p_gain_1_s * (down - height_ref)
+        else:
+            height_ref = math.nan
+        speed_error_up = up_speed_target + vd
+        a_up = cfg.climb_p_gain_1_s * speed_error_up + cfg.drag_ff_1_s * climb_rate + climb_integral
         tilt_factor = max(cr * cp, math.cos(tilt) ** 2)
-        thrust = cfg.hover_thrust * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
+        thrust = hover * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
+        blocked = 1 if thrust > cfg.thrust_max else -1 if thrust < cfg.thrust_min else 0
+        climb_integral = _integrate(
+            climb_integral,
+            cfg.climb_i_gain_1_s2,
+            speed_error_up,
+            dt_s,
+            cfg.climb_integral_max_m_s2,
+            blocked,
+        )
     else:
         scale = cfg.climb_rate_up_max_m_s if climb_rate >= 0.0 else cfg.climb_rate_down_max_m_s
         thrust = 0.5 + climb_rate / (2.0 * scale)
 
     clamped = clamp_setpoint(RateSetpoint(p, q, r, thrust), cfg)
-    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events)
+    limit = cfg.speed_integral_max_m_s2
+    new_memory = LoopMemory(
+        speed_integral_m_s2=_integrate(
+            mem.speed_integral_m_s2, cfg.speed_i_gain_1_s2, v - v_fwd, dt_s, limit, fwd_blocked
+        ),
+        lateral_integral_m_s2=_integrate(
+            mem.lateral_integral_m_s2,
+            cfg.lateral_speed_i_gain_1_s2,
+            -v_lat,
+            dt_s,
+            limit,
+            lat_blocked,
+        ),
+        climb_integral_m_s2=climb_integral,
+        height_ref_down_m=height_ref,
+        hover_thrust=hover if cfg.thrust_mode == "collective" else math.nan,
+        last_thrust=clamped.setpoint.thrust,
+        last_vel_down_m_s=vd,
+        hover_samples=hover_samples,
+    )
+    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events, new_memory)
 
 
 class HoverThrustEstimator:
@@ -290,19 +461,20 @@ class HoverThrustEstimator:
         self, thrust: float, accel_down_m_s2: float, roll_rad: float, pitch_rad: float, dt_s: float
     ) -> float:
         """Fold in one telemetry sample; returns the current estimate (unchanged if skipped)."""
-        if not _finite(thrust, accel_down_m_s2, roll_rad, pitch_rad, dt_s) or dt_s <= 0.0:
-            return self.hover_thrust
-        tilt = math.cos(roll_rad) * math.cos(pitch_rad)
-        if abs(accel_down_m_s2) > self._max_accel or tilt < math.cos(self._cfg.max_tilt_rad):
-            return self.hover_thrust
-        implied = thrust * tilt / (1.0 - accel_down_m_s2 / GRAVITY_M_S2)
-        alpha = 1.0 - math.exp(-dt_s / self._tau)
-        estimate = self.hover_thrust + alpha * (implied - self.hover_thrust)
-        margin = min(0.01, 0.25 * (self._cfg.thrust_max - self._cfg.thrust_min))
-        self.hover_thrust = _clip(
-            estimate, self._cfg.thrust_min + margin, self._cfg.thrust_max - margin
+        value = _hover_sample(
+            self._cfg,
+            self.hover_thrust,
+            thrust,
+            accel_down_m_s2,
+            roll_rad,
+            pitch_rad,
+            dt_s,
+            self._tau,
+            self._max_accel,
         )
-        self.samples_used += 1
+        if value is not None:
+            self.hover_thrust = value
+            self.samples_used += 1
         return self.hover_thrust
 
     def config(self) -> SetpointConfig:

@@ -27,7 +27,8 @@ def airborne(params: QuadrotorParams | None = None, yaw_rad: float = 0.0) -> Qua
 
 
 def test_default_hover_thrust_matches_the_sih_capture():
-    assert QuadrotorParams().hover_thrust == pytest.approx(0.49, abs=0.005)
+    # the thrust-step fit (0.498); PX4's own MPC_THR_HOVER read back 0.5, SIH's 4 x 5 N 0.490
+    assert QuadrotorParams().hover_thrust == pytest.approx(0.495, abs=0.005)
 
 
 def test_hover_is_steady_at_hover_thrust():
@@ -54,7 +55,7 @@ def test_thrust_above_hover_climbs_and_below_descends(offset, climbs):
     quad.reset(pos_ned_m=(0.0, 0.0, -1000.0))
     end = fly(quad, RateSetpoint(thrust=quad.params.hover_thrust + offset), 40.0)[-1]
     prm = quad.params
-    terminal = -offset * prm.max_thrust_n / prm.drag_n_per_m_s
+    terminal = -offset * prm.max_thrust_n / prm.vertical_drag_n_per_m_s
     assert end.vel_ned_m_s[2] == pytest.approx(terminal, rel=1e-3)
 
 
@@ -70,17 +71,30 @@ def test_yaw_step_settles_as_calibrated():
     prm = quad.params
     command = math.radians(30.0)
     states = fly(quad, RateSetpoint(yaw_rate_rad_s=command, thrust=prm.hover_thrust), 3.0)
-    t90 = first_time_reaching(states, "yaw_rate_rad_s", 0.9 * command)
-    # delayed first-order lag: 90 % at delay + tau ln 10 (to within one tick)
-    assert t90 == pytest.approx(prm.rate_delay_s + prm.yaw_rate_tau_s * math.log(10), abs=DT_S)
-    # the capture: 27 deg/s first reached 0.92 s after the 30 deg/s command
-    assert 0.8 <= t90 <= 1.05
-    # nothing before the transport delay, settled at the command afterwards
-    assert all(s.yaw_rate_rad_s == 0.0 for s in states if s.timestamp_s < prm.rate_delay_s)
-    assert states[-1].yaw_rate_rad_s == pytest.approx(command, rel=1e-3)
-    # rate limited by its own dynamics only: yaw angle integrates the rate
+    rates = np.array([s.yaw_rate_rad_s for s in states])
+    t63 = first_time_reaching(states, "yaw_rate_rad_s", 0.632 * prm.yaw_rate_gain * command)
+    # the capture (Table 2 of shared/data/px4-sitl/README.md): t63 0.45 s, no overshoot
+    assert 0.40 <= t63 <= 0.50
+    assert rates.max() <= prm.yaw_rate_gain * command * (1 + 1e-6)
+    # nothing before the transport delay, settled at the fitted steady gain afterwards
+    assert all(s.yaw_rate_rad_s == 0.0 for s in states if s.timestamp_s < prm.yaw_rate_delay_s)
+    assert rates[-1] == pytest.approx(prm.yaw_rate_gain * command, rel=1e-3)
+    # yaw angle integrates the rate
     yaw_gain = states[-1].yaw_rad - states[-251].yaw_rad
-    assert yaw_gain == pytest.approx(command * 250 * DT_S, rel=1e-2)
+    assert yaw_gain == pytest.approx(prm.yaw_rate_gain * command * 250 * DT_S, rel=1e-2)
+
+
+def test_arducopter_yaw_step_overshoots_by_about_a_fifth():
+    quad = airborne(QuadrotorParams.arducopter_sitl())
+    prm = quad.params
+    command = math.radians(30.0)
+    states = fly(quad, RateSetpoint(yaw_rate_rad_s=command, thrust=prm.hover_thrust), 3.0)
+    rates = np.array([s.yaw_rate_rad_s for s in states])
+    steady = rates[-1]
+    assert steady == pytest.approx(prm.yaw_rate_gain * command, rel=1e-3)
+    # the capture: overshoot 18-23 %, t63 0.30 s (30 deg/s step)
+    assert 0.15 <= rates.max() / steady - 1.0 <= 0.25
+    assert 0.25 <= first_time_reaching(states, "yaw_rate_rad_s", 0.632 * steady) <= 0.36
 
 
 def test_roll_step_reaches_19_of_20_deg_s_quickly():
@@ -104,6 +118,12 @@ def test_no_drift_at_zero_rates_and_drag_only_removes_energy():
     assert states[-1].pos_ned_m[2] == pytest.approx(-10.0, abs=1e-9)
     assert states[-1].yaw_rad == pytest.approx(-2.0, abs=1e-12)
     assert abs(states[-1].roll_rad) < 1e-12 and abs(states[-1].pitch_rad) < 1e-12
+    # a quadratic drag only removes energy too, and stops sooner
+    quad = Quadrotor(QuadrotorParams.arducopter_sitl())
+    quad.reset(pos_ned_m=(0.0, 0.0, -10.0), vel_ned_m_s=(2.0, -1.0, 0.0))
+    states = fly(quad, RateSetpoint(thrust=quad.params.hover_thrust), 5.0)
+    speeds = np.array([np.linalg.norm(s.vel_ned_m_s[:2]) for s in states])
+    assert np.all(np.diff(speeds) <= 1e-12)
 
 
 def test_large_dt_is_substepped_identically():

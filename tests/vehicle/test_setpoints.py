@@ -201,10 +201,12 @@ def fly_arc(action, seconds, cfg=CFG, tick_s=0.02, estimator=None, altitude_m=3.
     quad.reset(pos_ned_m=(0.0, 0.0, -altitude_m))
     state = quad.state
     positions = []
+    memory = None
     for _ in range(round(seconds / tick_s)):
         if estimator is not None:
             cfg = estimator.config()
-        setpoint = arc_to_setpoint(action, state, cfg).setpoint
+        result = arc_to_setpoint(action, state, cfg, memory, tick_s)
+        setpoint, memory = result.setpoint, result.memory
         quad.step(setpoint, tick_s)
         new = quad.state
         if estimator is not None:
@@ -213,6 +215,19 @@ def fly_arc(action, seconds, cfg=CFG, tick_s=0.02, estimator=None, altitude_m=3.
         state = new
         positions.append(state.pos_ned_m)
     return quad, np.array(positions)
+
+
+def fly_arc_memory(action, seconds, cfg=CFG, tick_s=0.02, altitude_m=3.0, params=None):
+    """``fly_arc`` that returns the conversion's last memory instead of the vehicle."""
+    quad = Quadrotor(params)
+    quad.reset(pos_ned_m=(0.0, 0.0, -altitude_m))
+    state, memory, positions = quad.state, None, []
+    for _ in range(round(seconds / tick_s)):
+        result = arc_to_setpoint(action, state, cfg, memory, tick_s)
+        memory = result.memory
+        state = quad.step(result.setpoint, tick_s)
+        positions.append(state.pos_ned_m)
+    return memory, np.array(positions)
 
 
 def circle_radius(xy: np.ndarray) -> float:
@@ -240,11 +255,27 @@ def test_closed_loop_climb_command_gives_the_climb_rate():
 
 
 def test_hover_thrust_estimator_corrects_a_wrong_config_online():
-    wrong = SetpointConfig(hover_thrust=0.40)
-    _, drifting = fly_arc((0.0, 0.0, 0.0), 20.0, cfg=wrong, altitude_m=100.0)
-    estimator = HoverThrustEstimator(wrong)
-    _, refined = fly_arc((0.0, 0.0, 0.0), 20.0, cfg=wrong, estimator=estimator, altitude_m=100.0)
-    assert estimator.hover_thrust == pytest.approx(Quadrotor().params.hover_thrust, abs=0.01)
-    # the last 5 s: without refinement the P loop leaves a steady sink (~1 m/s), with it none
+    # no estimate, no integral, no height hold: the P loop alone leaves a steady sink
+    bare = dataclasses.replace(
+        SetpointConfig(hover_thrust=0.40),
+        hover_estimate_tau_s=0.0,
+        climb_i_gain_1_s2=0.0,
+        height_p_gain_1_s=0.0,
+    )
+    _, drifting = fly_arc((0.0, 0.0, 0.0), 20.0, cfg=bare, altitude_m=100.0)
     assert drifting[-1, 2] - drifting[-250, 2] > 2.0
+    # the stand-alone estimator fed from telemetry (the height loop holding the vertical speed
+    # near 0, where the estimator's drag-free model is right) finds the true hover thrust
+    no_estimate = dataclasses.replace(SetpointConfig(hover_thrust=0.40), hover_estimate_tau_s=0.0)
+    estimator = HoverThrustEstimator(no_estimate)
+    _, refined = fly_arc(
+        (0.0, 0.0, 0.0), 20.0, cfg=no_estimate, estimator=estimator, altitude_m=100.0
+    )
+    assert estimator.hover_thrust == pytest.approx(Quadrotor().params.hover_thrust, abs=0.01)
     assert abs(refined[-1, 2] - refined[-250, 2]) < 0.1
+    # the conversion's own estimate (in its memory, the default) converges and holds the height
+    wrong = SetpointConfig(hover_thrust=0.40)
+    memory, held = fly_arc_memory((0.0, 0.0, 0.0), 20.0, cfg=wrong, altitude_m=100.0)
+    assert memory.hover_thrust == pytest.approx(Quadrotor().params.hover_thrust, abs=0.01)
+    assert memory.hover_samples > 500
+    assert np.max(np.abs(held[-250:, 2] + 100.0)) < 0.05

@@ -12,6 +12,7 @@ before the position estimate is ready; LAND disarms on touchdown.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -37,7 +38,7 @@ from vehicle.mock.core import (
     Param,
 )
 from vehicle.mock.record import ReceivedSetpoint
-from vehicle.state import GRAVITY_M_S2, RateSetpoint
+from vehicle.state import RateSetpoint
 
 AP_MODES: dict[str, int] = {
     "STABILIZE": 0,
@@ -78,17 +79,10 @@ class ArduCopterAutopilot(AutopilotCore):
             self.params[p.name] = p
 
     def dynamics_params(self) -> QuadrotorParams:
-        """SITL's quad as the capture shows it: hover throttle near MOT_THST_HOVER 0.39, roll and
-        pitch rates at 90 % within about 0.1 s, yaw within about 0.4 s."""
-        mass_kg = 1.0
-        return QuadrotorParams(
-            mass_kg=mass_kg,
-            max_thrust_n=mass_kg * GRAVITY_M_S2 / 0.39,
-            roll_rate_tau_s=0.025,
-            pitch_rate_tau_s=0.025,
-            yaw_rate_tau_s=0.17,
-            rate_delay_s=0.03,
-            physics_hz=max(self.config.physics_hz, 200.0),
+        """SITL's quad as its step capture shows it: ``QuadrotorParams.arducopter_sitl()`` (drag,
+        roll/pitch/yaw response with the yaw overshoot; see docs/vehicle-math.md)."""
+        return dataclasses.replace(
+            QuadrotorParams.arducopter_sitl(), physics_hz=max(self.config.physics_hz, 200.0)
         )
 
     def _build_generators(self):
