@@ -22,10 +22,32 @@ log:
 engine:
   speed_max_m_s: 2.0
 setpoints:
+  # GUID_OPTIONS 0 (ArduCopter's default): climb_rate, ArduCopter holds the height itself.
+  # With GUID_OPTIONS bit 3 set: collective, and the height hold and hover estimate below apply.
   thrust_mode: climb_rate
+  # Used in collective mode only (the starting value of the online estimate, logged as
+  # hover_thrust_est): the autopilot's MOT_THST_HOVER after a few flights.
   hover_thrust: 0.36
-  climb_rate_up_max_m_s: 2.5     # WPNAV_SPEED_UP / 100
-  climb_rate_down_max_m_s: 1.5   # WPNAV_SPEED_DN / 100
+  # The climb-rate decoding ArduCopter uses: its WPNAV_SPEED_UP / 100 and WPNAV_SPEED_DN / 100.
+  climb_rate_up_max_m_s: 2.5
+  climb_rate_down_max_m_s: 1.5
+  # Climb rate at full climb stick (m/s): at most the two above.
+  max_climb_rate_m_s: 1.0
+  # Tilt and speed envelope: below ANGLE_MAX (centidegrees -> rad) and the airframe's safe
+  # speed; the speed is also capped by engine.speed_max_m_s.
+  max_tilt_rad: 0.5
+  max_speed_m_s: 3.0
+  # Speed loop: P (1/s), I (1/s^2), drag feed-forward (1/s; ArduCopter SITL's linear drag is
+  # 0.18-0.35 per kg, a real airframe similar); the integral makes up what the feed-forward
+  # misses, clamped to speed_integral_max_m_s2 and frozen while the tilt limit bites.
+  speed_p_gain_1_s: 1.0
+  speed_i_gain_1_s2: 1.0
+  lateral_speed_p_gain_1_s: 1.0
+  lateral_speed_i_gain_1_s2: 1.0
+  drag_ff_1_s: 0.2
+  speed_integral_max_m_s2: 3.0
+  # Attitude loop (1/s): ArduCopter's rate loop answers in about 0.03 s, so 5 has margin.
+  attitude_p_gain_1_s: 5.0
 link:
   url: serial:///dev/ttyAMA0:921600
   connect_timeout_s: 60.0        # the EKF takes tens of seconds after boot

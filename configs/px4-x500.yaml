@@ -28,10 +28,44 @@ engine:
   speed_max_m_s: 2.0
   yaw_rate_max_rad_s: 1.5
 setpoints:
+  # PX4 reads the thrust field as normalised collective thrust: always collective on PX4.
   thrust_mode: collective
-  hover_thrust: 0.38    # PX4 MPC_THR_HOVER of the airframe
+  # Starting value of the online hover-thrust estimate (refined in flight, logged as
+  # hover_thrust_est): the airframe's MPC_THR_HOVER, or its hover throttle from a log.
+  hover_thrust: 0.38
+  # Collective envelope: thrust_min keeps the motors spinning (above PX4's idle),
+  # thrust_max leaves headroom for attitude control; widen only with a known-strong airframe.
+  thrust_min: 0.1
+  thrust_max: 0.9
+  # Tilt and speed envelope: at most the airframe's MPC_TILTMAX_AIR (rad) and below
+  # MPC_XY_VEL_MAX; the speed is also capped by engine.speed_max_m_s.
   max_tilt_rad: 0.5
   max_speed_m_s: 3.0
+  # Climb rate at full climb stick (m/s): below MPC_Z_VEL_MAX_UP / _DN.
+  max_climb_rate_m_s: 1.0
+  # Attitude loop (1/s): 5 suits a 0.08 s rate-loop delay; lower it (3-4) on an airframe with
+  # a slower rate response (larger props), raise it only with a faster one.
+  attitude_p_gain_1_s: 5.0
+  # Speed loop: P (1/s), I (1/s^2) and the drag feed-forward (1/s, the airframe's linear drag
+  # per kg; 0.2 is conservative, the integral makes up the rest). The integral is clamped to
+  # speed_integral_max_m_s2 (about g tan(max tilt) / 2) and frozen while the tilt limit bites.
+  speed_p_gain_1_s: 1.0
+  speed_i_gain_1_s2: 1.0
+  lateral_speed_p_gain_1_s: 1.0
+  lateral_speed_i_gain_1_s2: 1.0
+  drag_ff_1_s: 0.2
+  speed_integral_max_m_s2: 3.0
+  # Height hold (collective only): P on the height error (1/s) into the vertical-speed loop
+  # (P 1/s, I 1/s^2, integral clamp m/s^2); height_error_max_m bounds how far the held height
+  # may lead the vehicle. Keep climb_p above height_p (inner loop faster than the outer).
+  height_p_gain_1_s: 1.0
+  climb_p_gain_1_s: 2.0
+  climb_i_gain_1_s2: 1.0
+  climb_integral_max_m_s2: 2.0
+  height_error_max_m: 1.0
+  # Time constant (s) of the online hover-thrust estimate; 0 turns it off (then hover_thrust
+  # must be right). 2 s follows a battery sagging; longer for a noisy accelerometer.
+  hover_estimate_tau_s: 2.0
 link:
   url: serial:///dev/ttyAMA0:921600
   connect_timeout_s: 30.0

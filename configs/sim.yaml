@@ -16,7 +16,10 @@ log:
   dir: out/flightlogs
   max_file_mb: 64.0
   max_files: 50
-engine: {}
+engine:
+  # 9 speed levels over +-speed_max_m_s (1.0): steps of 0.25 m/s, so the simulated pilot's
+  # 0.5 m/s is a level (the default 11 gives 0.4 and 0.6, and the pilot flew 0.4)
+  speed_levels: 9
 setpoints:
   thrust_mode: collective
 link:

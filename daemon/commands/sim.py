@@ -8,8 +8,15 @@ estimate, arms, takes off, has the pilot press engage (offboard starts), flies t
 pilot's path for ``--duration`` seconds, disengages and lands. The pilot is the
 simulated one (``sim.pilot``) or, with ``--joystick``, a real stick (engage with its
 button, or ``--auto-engage``). A live status line goes to stderr; the closing summary
-(ticks, setpoints sent, deadline misses, path error, JSE) too, and ``--json`` prints it
-as the last stdout line: ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse"}``.
+(ticks, setpoints sent, deadline misses, path error, JSE, and how well the vehicle held the
+selected speed, height and yaw rate) too, and ``--json`` prints it as the last stdout line:
+``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse", "speed_ratio",
+"height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms"}`` (the last four from the offboard pilot
+ticks, ``sim.flight_metrics``; null when a flight gives no value, e.g. no turn).
+
+``--autopilot`` (or ``sim.autopilot``) sets what depends on the flavour: the thrust meaning
+of the setpoints is ``collective`` for PX4 and ``climb_rate`` for ArduCopter (GUID_OPTIONS 0,
+the default of the mock and of a fresh SITL), with the mock or ``--external`` alike.
 
 Exit codes: 0 flown, 1 runtime failure (no autopilot, refused arming, ...), 2 bad config.
 """
@@ -54,7 +61,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--autopilot",
         choices=("px4", "ardupilot"),
         default=None,
-        help="autopilot flavour (default: sim.autopilot)",
+        help="autopilot flavour (default: sim.autopilot); also sets the thrust meaning: "
+        "collective for px4, climb_rate (GUID_OPTIONS 0) for ardupilot",
     )
     parser.add_argument(
         "--auto-engage",
@@ -92,14 +100,19 @@ def resolve_config(args: argparse.Namespace) -> Any:
     control = cfg.control
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)
-    setpoints = cfg.setpoints
-    if (
-        sim.autopilot == "ardupilot"
-        and setpoints.thrust_mode == "collective"
-        and args.external is None
-    ):
-        setpoints = dataclasses.replace(setpoints, thrust_mode="climb_rate", hover_thrust=0.5)
+    setpoints = thrust_meaning_for(sim.autopilot, cfg.setpoints)
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
+
+
+def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
+    """``setpoints`` with the thrust meaning of ``autopilot``: PX4 reads the thrust field as
+    normalised collective thrust, ArduCopter (GUID_OPTIONS 0) as a climb-rate demand, 0.5
+    holding the height. The mock and an external autopilot alike."""
+    if autopilot == "ardupilot" and setpoints.thrust_mode != "climb_rate":
+        return dataclasses.replace(setpoints, thrust_mode="climb_rate", hover_thrust=0.5)
+    if autopilot == "px4" and setpoints.thrust_mode != "collective":
+        return dataclasses.replace(setpoints, thrust_mode="collective")
+    return setpoints
 
 
 def start_mock(autopilot: str) -> Any:
@@ -117,6 +130,10 @@ class FlightTrace:
     origin: Any = None
     positions_ne_m: list[tuple[float, float]] = dataclasses.field(default_factory=list)
     yaw_stick: list[float] = dataclasses.field(default_factory=list)
+    #: per offboard pilot tick: vn, ve, down, yaw, selected speed, selected yaw rate
+    tracking: list[tuple[float, float, float, float, float, float]] = dataclasses.field(
+        default_factory=list
+    )
 
     def listener(self, row: dict[str, Any]) -> None:
         """Service listener (runs inside the tick, so it only appends): position and yaw stick in
@@ -127,6 +144,36 @@ class FlightTrace:
             (row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1])
         )
         self.yaw_stick.append(float(row["stick_yaw"]))
+        if row.get("sp_kind") == "pilot" and "act_speed_m_s" in row:
+            self.tracking.append(
+                (
+                    row["veh_vn_m_s"],
+                    row["veh_ve_m_s"],
+                    row["veh_d_m"],
+                    row["veh_yaw_rad"],
+                    row["act_speed_m_s"],
+                    row["act_yaw_rate_rad_s"],
+                )
+            )
+
+    def tracking_figures(self, period_s: float) -> dict[str, float | None]:
+        """Speed ratio, height std, yaw-rate gain and delay of the offboard pilot ticks."""
+        import math
+
+        import numpy as np
+
+        from sim.flight_metrics import tracking_figures
+
+        keys = ("speed_ratio", "height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms")
+        if len(self.tracking) < 20:
+            return dict.fromkeys(keys)
+        a = np.array(self.tracking, dtype=float)
+        figures = tracking_figures(a[:, 0:2], a[:, 2], a[:, 3], a[:, 4], a[:, 5], period_s)
+        digits = {"yaw_rate_delay_ms": 0}
+        return {
+            k: (round(v, digits.get(k, 4)) if math.isfinite(v) else None)
+            for k, v in figures.items()
+        }
 
     def distances_m(self) -> Any:
         """Distance to the path of every recorded position."""
@@ -154,6 +201,7 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
         "deadline_misses": stats.deadline_misses,
         "path_rms_m": round(path_rms_m(trace.distances_m()), 4),
         "jse": round(float(jse), 4),
+        **trace.tracking_figures(period_s),
     }
 
 

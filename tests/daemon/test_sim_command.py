@@ -1,0 +1,91 @@
+"""`teleopd sim`'s config resolution and its tracking figures (speed, height, yaw rate)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+
+from daemon.commands.sim import FlightTrace, configure, resolve_config
+from intent.primitives import symmetric_grid
+from sim.flight_metrics import heading_rate_rad_s, tracking_figures
+from sim.paths import make_path
+from sim.pilot import profile
+
+
+def sim_args(*argv: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    configure(parser)
+    return parser.parse_args(list(argv))
+
+
+@pytest.mark.parametrize("external", [(), ("--external", "tcpout://127.0.0.1:5760")])
+def test_autopilot_flag_sets_the_thrust_meaning_with_the_mock_and_external(external):
+    ardupilot = resolve_config(sim_args("--autopilot", "ardupilot", *external))
+    assert ardupilot.sim.autopilot == "ardupilot"
+    assert ardupilot.setpoints.thrust_mode == "climb_rate"
+    assert ardupilot.setpoints.hover_thrust == 0.5
+    px4 = resolve_config(sim_args("--autopilot", "px4", *external))
+    assert px4.setpoints.thrust_mode == "collective"
+
+
+def test_sim_speed_levels_contain_the_simulated_pilots_speed():
+    cfg = resolve_config(sim_args())
+    pilot_speed = profile(cfg.sim.pilot_profile).speed_m_s
+    levels_m_s = symmetric_grid(cfg.engine.speed_levels) * cfg.engine.speed_max_m_s
+    assert np.min(np.abs(levels_m_s - pilot_speed)) < 1e-9
+
+
+def test_tracking_figures_recover_a_known_response():
+    period_s = 0.02
+    t = np.arange(0.0, 60.0, period_s)
+    cmd_yaw = 0.5 * np.sin(2 * np.pi * t / 7.0) + 0.2 * np.sign(np.sin(2 * np.pi * t / 3.1))
+    lag = 12  # 240 ms
+    measured_rate = np.r_[np.zeros(lag), 0.9 * cmd_yaw[:-lag]]
+    yaw = np.cumsum(measured_rate) * period_s
+    yaw = (yaw + np.pi) % (2 * np.pi) - np.pi  # wrapped, as telemetry gives it
+    speed = np.full(t.shape, 0.38)
+    vel = np.c_[speed * np.cos(yaw), speed * np.sin(yaw)]
+    down = -3.0 + 0.05 * np.sin(t)
+    figures = tracking_figures(vel, down, yaw, np.full(t.shape, 0.4), cmd_yaw, period_s)
+    assert figures["speed_ratio"] == pytest.approx(0.95)
+    assert figures["height_std_m"] == pytest.approx(0.05 / math.sqrt(2), rel=0.01)
+    assert figures["yaw_rate_delay_ms"] == pytest.approx(240.0)
+    assert figures["yaw_rate_gain"] == pytest.approx(0.9, rel=0.01)
+
+
+def test_tracking_figures_without_turns_give_no_yaw_figures():
+    n = 100
+    figures = tracking_figures(
+        np.ones((n, 2)), np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n), 0.02
+    )
+    assert math.isnan(figures["yaw_rate_gain"]) and math.isnan(figures["yaw_rate_delay_ms"])
+    assert figures["height_std_m"] == 0.0
+    assert np.isnan(heading_rate_rad_s(np.zeros(3), 0.02)).all()
+
+
+def test_flight_trace_keeps_only_offboard_pilot_ticks_and_summarises_them():
+    trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
+    row = {
+        "state": "OFFBOARD_ASSIST",
+        "veh_n_m": 0.0,
+        "veh_e_m": 0.0,
+        "veh_d_m": -3.0,
+        "veh_vn_m_s": 0.5,
+        "veh_ve_m_s": 0.0,
+        "veh_yaw_rad": 0.0,
+        "stick_yaw": 0.0,
+        "sp_kind": "pilot",
+        "act_speed_m_s": 0.5,
+        "act_yaw_rate_rad_s": 0.0,
+    }
+    for _ in range(30):
+        trace.listener(row)
+    trace.listener({**row, "sp_kind": "hover"})
+    trace.listener({**row, "state": "READY"})
+    assert len(trace.tracking) == 30
+    figures = trace.tracking_figures(0.02)
+    assert figures["speed_ratio"] == 1.0 and figures["height_std_m"] == 0.0
+    assert figures["yaw_rate_gain"] is None  # no turn: no figure, JSON null
