@@ -190,7 +190,8 @@ def _second_order_step(dt_s: float, tau_s: float, damping: float) -> tuple[float
         out = out + term
     for _ in range(squarings):
         out = out @ out
-    return (out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[0, 2], out[1, 2])
+    # plain floats: numpy scalars would slow every sub-step's arithmetic several times
+    return tuple(float(out[i, j]) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1), (0, 2), (1, 2)))
 
 
 class Quadrotor:
