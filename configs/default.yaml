@@ -204,7 +204,7 @@ setpoints:
   # a finite number in [0, 20]
   climb_p_gain_1_s: 2.0
   # a finite number in [0, 10]
-  drag_ff_1_s: 0.2
+  drag_ff_1_s: 1.0
   # a finite number in [0, 20]
   speed_i_gain_1_s2: 1.0
   # a finite number in [0, 20]

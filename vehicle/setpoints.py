@@ -1,17 +1,22 @@
 """Forward arc (v, w, climb) plus the latest vehicle state -> a clamped body-rate + thrust setpoint.
 
-The conversion is a pure function of its inputs (no state, no clock), called once per control
-tick. Steps, in SI units and radians (NED world, FRD body):
+The conversion is a pure function of its inputs (no clock, no hidden state), called once per
+control tick; what its loops carry from one tick to the next (integrals, the held height, the
+hover-thrust estimate) is a frozen ``LoopMemory`` that goes in with the call and comes back in
+the result. Steps, in SI units and radians (NED world, FRD body):
 
 1. Clamp the action to the envelope: ``|v| <= max_speed_m_s``, ``|w| <= max_yaw_rate_rad_s``,
    ``|climb| <= 1``.
 2. Attitude references. Horizontal velocity is measured in the heading frame (the body frame
-   levelled by the measured yaw). Forward: a speed loop with drag feed-forward,
-   ``a_fwd = speed_p_gain_1_s (v - v_fwd) + drag_ff_1_s v``, held by the pitch
+   levelled by the measured yaw). Forward: a speed loop with drag feed-forward and integral,
+   ``a_fwd = speed_p_gain_1_s (v - v_fwd) + drag_ff_1_s v + I_fwd`` with
+   ``I_fwd += speed_i_gain_1_s2 (v - v_fwd) dt``, held by the pitch
    ``theta_ref = -atan(a_fwd / g)`` (nose down to speed up). Sideways: the coordinated-turn
-   centripetal demand plus side-slip damping, ``a_lat = v w - lateral_speed_p_gain_1_s v_lat``,
-   held by the bank ``phi_ref = atan(a_lat / g)`` (so ``atan(v w / g)`` in a clean turn).
-   Both references are limited to ``max_tilt_rad``.
+   centripetal demand plus side-slip damping and integral,
+   ``a_lat = v w - lateral_speed_p_gain_1_s v_lat + I_lat``, held by the bank
+   ``phi_ref = atan(a_lat / g)`` (so ``atan(v w / g)`` in a clean turn). Both references are
+   limited to ``max_tilt_rad``; the integrals are clamped to ``speed_integral_max_m_s2`` and
+   do not grow into a tilt limit that bites (anti-windup).
 3. Body rates: an attitude P loop gives the Euler-rate demands
    ``phi_dot = attitude_p_gain_1_s (phi_ref - phi)``, ``theta_dot`` likewise, and the
    heading rate is ``w``; they are mapped to FRD body rates through the measured attitude
@@ -19,28 +24,33 @@ tick. Steps, in SI units and radians (NED world, FRD body):
    ``p = phi_dot - sin(theta) w``, ``q = cos(phi) theta_dot + sin(phi) cos(theta) w``,
    ``r = -sin(phi) theta_dot + cos(phi) cos(theta) w``).
 4. Thrust. The climb command is a climb rate ``climb * max_climb_rate_m_s``.
-   ``thrust_mode = "collective"`` (PX4; ArduCopter with GUID_OPTIONS bit 3): a vertical-speed
-   loop with drag feed-forward gives the upward acceleration
-   ``a_up = climb_p_gain_1_s (climb_rate - (-v_down)) + drag_ff_1_s climb_rate`` and
-   ``thrust = hover_thrust (1 + a_up / g) / (cos(phi) cos(theta))`` (tilt compensation on the
-   measured attitude, its divisor floored at ``cos(max_tilt_rad)^2``).
-   ``thrust_mode = "climb_rate"`` (ArduCopter's default reading of the field): the demand is
-   sent as ``0.5 + climb_rate / (2 * climb_rate_up_max_m_s)`` going up (``..._down_...``
-   going down), as ArduCopter decodes ``(t - 0.5) * 2 * WPNAV_SPEED_UP/DN``; 0.5 holds.
+   ``thrust_mode = "collective"`` (PX4; ArduCopter with GUID_OPTIONS bit 3): a height hold on
+   the held height (which follows the climb command, at most ``height_error_max_m`` from the
+   vehicle) gives ``v_up_target = climb_rate + height_p_gain_1_s (height error)``; a
+   vertical-speed loop with drag feed-forward and integral gives the upward acceleration
+   ``a_up = climb_p_gain_1_s (v_up_target - v_up) + drag_ff_1_s climb_rate + I_z`` and
+   ``thrust = hover (1 + a_up / g) / (cos(phi) cos(theta))`` (tilt compensation on the
+   measured attitude, its divisor floored at ``cos(max_tilt_rad)^2``), with ``hover`` the
+   online hover-thrust estimate (``hover_thrust`` until its first sample; see
+   ``LoopMemory``). ``thrust_mode = "climb_rate"`` (ArduCopter's default reading of the
+   field): the demand is sent as ``0.5 + climb_rate / (2 * climb_rate_up_max_m_s)`` going up
+   (``..._down_...`` going down), as ArduCopter decodes ``(t - 0.5) * 2 * WPNAV_SPEED_UP/DN``;
+   0.5 holds.
 5. Clamp every output to the envelope (``clamp_setpoint``): rates to ``max_*_rate_rad_s``,
    thrust to ``[thrust_min, thrust_max]`` in collective mode and ``[0, 1]`` in climb-rate
    mode. Each limit that bites adds an event.
 
 Non-finite input never reaches the output: a non-finite action is replaced by the zero action
 (level and stop; event ``nonfinite_action``); a non-finite state value that the conversion
-uses (roll, pitch, yaw, NED velocity) gives ``hover_setpoint(cfg)`` (zero rates, hover
-thrust; event ``nonfinite_state``). Unused fields (position, rates) may be non-finite.
+uses (roll, pitch, yaw, NED velocity) gives the hover setpoint (zero rates, hover thrust;
+event ``nonfinite_state``). A non-finite position only drops the height hold.
 
 Public API
 ----------
 - ``SetpointConfig`` (frozen, validated at construction; ``from_mapping`` rejects unknown keys).
-- ``arc_to_setpoint(action, state, cfg) -> SetpointResult(setpoint, events)``.
-- ``hover_setpoint(cfg)``, ``clamp_setpoint(setpoint, cfg) -> SetpointResult``.
+- ``arc_to_setpoint(action, state, cfg, memory=None, dt_s=0.0) -> SetpointResult(setpoint,
+  events, memory)``; ``LoopMemory`` (frozen; a fresh one when offboard starts).
+- ``hover_setpoint(cfg, memory=None)``, ``clamp_setpoint(setpoint, cfg) -> SetpointResult``.
 - ``HoverThrustEstimator(cfg)``: optional online refinement of the hover thrust from telemetry.
 - ``RateSetpoint`` is re-exported from ``vehicle.state``. Event names: the ``EVENT_*`` constants.
 """
@@ -134,7 +144,8 @@ class SetpointConfig:
     speed_p_gain_1_s: float = 1.0
     lateral_speed_p_gain_1_s: float = 1.0
     climb_p_gain_1_s: float = 2.0
-    drag_ff_1_s: float = 0.2
+    #: the default physics' (PX4 SIH) linear drag per kg; the integral makes up a mismatch
+    drag_ff_1_s: float = 1.0
     speed_i_gain_1_s2: float = 1.0
     lateral_speed_i_gain_1_s2: float = 1.0
     speed_integral_max_m_s2: float = 3.0

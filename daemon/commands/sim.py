@@ -16,7 +16,8 @@ ticks, ``sim.flight_metrics``; null when a flight gives no value, e.g. no turn).
 
 ``--autopilot`` (or ``sim.autopilot``) sets what depends on the flavour: the thrust meaning
 of the setpoints is ``collective`` for PX4 and ``climb_rate`` for ArduCopter (GUID_OPTIONS 0,
-the default of the mock and of a fresh SITL), with the mock or ``--external`` alike.
+the default of the mock and of a fresh SITL), with the mock or ``--external`` alike, and a
+drag feed-forward left at its default (PX4 SIH's) becomes ArduCopter SITL's.
 
 Exit codes: 0 flown, 1 runtime failure (no autopilot, refused arming, ...), 2 bad config.
 """
@@ -61,8 +62,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--autopilot",
         choices=("px4", "ardupilot"),
         default=None,
-        help="autopilot flavour (default: sim.autopilot); also sets the thrust meaning: "
-        "collective for px4, climb_rate (GUID_OPTIONS 0) for ardupilot",
+        help="autopilot flavour (default: sim.autopilot); also sets the thrust meaning "
+        "(collective for px4, climb_rate for ardupilot's GUID_OPTIONS 0) and, left at its "
+        "default, the drag feed-forward",
     )
     parser.add_argument(
         "--auto-engage",
@@ -104,12 +106,27 @@ def resolve_config(args: argparse.Namespace) -> Any:
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
 
 
+#: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
+#: 0.175 + 0.051 |v| at about 0.5-1 m/s)
+ARDUCOPTER_SITL_DRAG_FF_1_S = 0.22
+
+
 def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
-    """``setpoints`` with the thrust meaning of ``autopilot``: PX4 reads the thrust field as
-    normalised collective thrust, ArduCopter (GUID_OPTIONS 0) as a climb-rate demand, 0.5
-    holding the height. The mock and an external autopilot alike."""
-    if autopilot == "ardupilot" and setpoints.thrust_mode != "climb_rate":
-        return dataclasses.replace(setpoints, thrust_mode="climb_rate", hover_thrust=0.5)
+    """``setpoints`` with what depends on ``autopilot``, the mock and an external one alike.
+
+    The thrust meaning: PX4 reads the thrust field as normalised collective thrust, ArduCopter
+    (GUID_OPTIONS 0) as a climb-rate demand, 0.5 holding the height. The drag feed-forward:
+    left at its default (the PX4 SIH airframe's), it becomes ArduCopter SITL's for ardupilot.
+    """
+    from vehicle.setpoints import SetpointConfig
+
+    if autopilot == "ardupilot":
+        changes: dict[str, Any] = {}
+        if setpoints.thrust_mode != "climb_rate":
+            changes.update(thrust_mode="climb_rate", hover_thrust=0.5)
+        if setpoints.drag_ff_1_s == SetpointConfig().drag_ff_1_s:
+            changes["drag_ff_1_s"] = ARDUCOPTER_SITL_DRAG_FF_1_S
+        return dataclasses.replace(setpoints, **changes) if changes else setpoints
     if autopilot == "px4" and setpoints.thrust_mode != "collective":
         return dataclasses.replace(setpoints, thrust_mode="collective")
     return setpoints

@@ -8,11 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from daemon.commands.sim import FlightTrace, configure, resolve_config
+from daemon.commands.sim import (
+    ARDUCOPTER_SITL_DRAG_FF_1_S,
+    FlightTrace,
+    configure,
+    resolve_config,
+)
 from intent.primitives import symmetric_grid
 from sim.flight_metrics import heading_rate_rad_s, tracking_figures
 from sim.paths import make_path
 from sim.pilot import profile
+from vehicle.setpoints import SetpointConfig
 
 
 def sim_args(*argv: str) -> argparse.Namespace:
@@ -27,8 +33,10 @@ def test_autopilot_flag_sets_the_thrust_meaning_with_the_mock_and_external(exter
     assert ardupilot.sim.autopilot == "ardupilot"
     assert ardupilot.setpoints.thrust_mode == "climb_rate"
     assert ardupilot.setpoints.hover_thrust == 0.5
+    assert ardupilot.setpoints.drag_ff_1_s == ARDUCOPTER_SITL_DRAG_FF_1_S
     px4 = resolve_config(sim_args("--autopilot", "px4", *external))
     assert px4.setpoints.thrust_mode == "collective"
+    assert px4.setpoints.drag_ff_1_s == SetpointConfig().drag_ff_1_s
 
 
 def test_sim_speed_levels_contain_the_simulated_pilots_speed():

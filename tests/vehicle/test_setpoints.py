@@ -79,9 +79,9 @@ def test_climb_command_through_the_vertical_speed_loop():
     climbing = VehicleState(vel_ned_m_s=(0.0, 0.0, -CFG.max_climb_rate_m_s))
     sp = arc_to_setpoint((0.0, 0.0, 1.0), climbing, CFG).setpoint
     assert sp.thrust == pytest.approx(0.49 * (1 + CFG.drag_ff_1_s * 1.0 / G))
-    # from rest, the P term: a_up = 2 * 0.5 + 0.2 * 0.5
+    # from rest, the P term and the feed-forward: a_up = 2 * 0.5 + drag_ff * 0.5
     sp = arc_to_setpoint((0.0, 0.0, 0.5), VehicleState(), CFG).setpoint
-    assert sp.thrust == pytest.approx(0.49 * (1 + (2.0 * 0.5 + 0.2 * 0.5) / G))
+    assert sp.thrust == pytest.approx(0.49 * (1 + (2.0 * 0.5 + CFG.drag_ff_1_s * 0.5) / G))
 
 
 def test_climb_rate_mode_speaks_arducopters_thrust_field():
@@ -240,8 +240,10 @@ def circle_radius(xy: np.ndarray) -> float:
 def test_closed_loop_arc_flies_the_expected_circle_and_holds_altitude():
     quad, pos = fly_arc((0.5, 1.0, 0.0), 10.0)
     steady = pos[len(pos) // 2 :]  # after the speed-up transient
-    # radius v / w = 0.5 m within 5 %; altitude within 5 cm of the start
-    assert circle_radius(steady[:, :2]) == pytest.approx(0.5, rel=0.05)
+    # radius v / (K w) within 5 %, K the airframe's yaw-rate gain (PX4 SIH turns at 95 % of the
+    # commanded rate; the conversion leaves that to the pilot); altitude within 5 cm
+    gain = quad.params.yaw_rate_gain
+    assert circle_radius(steady[:, :2]) == pytest.approx(0.5 / gain, rel=0.05)
     assert np.max(np.abs(pos[:, 2] + 3.0)) < 0.05
     state = quad.state
     assert np.linalg.norm(state.vel_ned_m_s[:2]) == pytest.approx(0.5, rel=0.05)
