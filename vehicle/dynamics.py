@@ -200,6 +200,13 @@ class Quadrotor:
     def __init__(self, params: QuadrotorParams | None = None) -> None:
         self.params = params if params is not None else QuadrotorParams()
         self._max_step_s = 1.0 / self.params.physics_hz
+        prm = self.params
+        inv_m = 1.0 / prm.mass_kg
+        # per-kg forces and yaw shaping, looked up once (the sub-step is the hot loop)
+        self._thrust_per_kg = prm.max_thrust_n * inv_m
+        self._drag_per_kg = prm.drag_n_per_m_s * inv_m
+        self._drag_z_per_kg = prm.vertical_drag_n_per_m_s * inv_m
+        self._drag_quadratic_per_kg = prm.drag_quadratic_n_per_m2_s2 * inv_m
         self._lag_cache: dict[float, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         self.rejected_setpoints = 0
         self.reset()
@@ -379,14 +386,13 @@ class Quadrotor:
         zx = 2.0 * (qx * qz + qw * qy)
         zy = 2.0 * (qy * qz - qw * qx)
         zz = 1.0 - 2.0 * (qx * qx + qy * qy)
-        inv_m = 1.0 / prm.mass_kg
-        f_thrust = thrust * prm.max_thrust_n * inv_m
-        k_drag = prm.drag_n_per_m_s * inv_m
-        k_drag_z = prm.vertical_drag_n_per_m_s * inv_m
-        if prm.drag_quadratic_n_per_m2_s2 > 0.0:
+        f_thrust = thrust * self._thrust_per_kg
+        k_drag = self._drag_per_kg
+        k_drag_z = self._drag_z_per_kg
+        if self._drag_quadratic_per_kg > 0.0:
             v_abs = math.sqrt(self._vx * self._vx + self._vy * self._vy + self._vz * self._vz)
-            k_drag += prm.drag_quadratic_n_per_m2_s2 * inv_m * v_abs
-            k_drag_z += prm.drag_quadratic_n_per_m2_s2 * inv_m * v_abs
+            k_drag += self._drag_quadratic_per_kg * v_abs
+            k_drag_z += self._drag_quadratic_per_kg * v_abs
         ax = -f_thrust * zx - k_drag * self._vx
         ay = -f_thrust * zy - k_drag * self._vy
         az = -f_thrust * zz - k_drag_z * self._vz + GRAVITY_M_S2

@@ -60,7 +60,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 from vehicle.state import (
     GRAVITY_M_S2,
@@ -231,9 +231,10 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-@dataclass(frozen=True)
-class LoopMemory:
+class LoopMemory(NamedTuple):
     """What the outer loops carry from one tick to the next: in with the call, out with the result.
+
+    Immutable (a named tuple: built once per tick, so cheaper than a frozen dataclass).
 
     The conversion stays a pure function: the caller keeps the ``memory`` of the last result and
     hands it to the next call (a fresh ``LoopMemory()`` when offboard starts). NaN fields mean
@@ -336,7 +337,7 @@ def arc_to_setpoint(
     vn, ve, vd = (float(x) for x in state.vel_ned_m_s)
     if not _finite(roll, pitch, yaw, vn, ve, vd):
         events.append(EVENT_NONFINITE_STATE)
-        hold = replace(mem, last_thrust=math.nan, last_vel_down_m_s=math.nan)
+        hold = mem._replace(last_thrust=math.nan, last_vel_down_m_s=math.nan)
         return SetpointResult(hover_setpoint(cfg, mem), tuple(events), hold)
 
     v = _clip(v, -cfg.max_speed_m_s, cfg.max_speed_m_s)
