@@ -363,12 +363,13 @@ def _first(
     return next((r for r in rows if pred(r)), None)
 
 
-def _is_hover(sp: Any, cfg: Any) -> bool:
+def _is_hover(sp: Any, service: Any) -> bool:
+    """Zero rates at the daemon's hover thrust (its online estimate, ``Service.hover``)."""
     return (
         abs(sp.roll_rate_rad_s) < 1e-6
         and abs(sp.pitch_rate_rad_s) < 1e-6
         and abs(sp.yaw_rate_rad_s) < 1e-6
-        and abs(sp.thrust - cfg.hover_thrust) < 1e-4
+        and abs(sp.thrust - service.hover.thrust) < 1e-4
     )
 
 
@@ -382,7 +383,7 @@ async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[
         t_u = time.monotonic()
         ctl.unplug()
         t_hover = await rig.until(
-            lambda: any(_is_hover(r, rig.cfg.setpoints) for r in rig.received(t_u)),
+            lambda: any(_is_hover(r, rig.service) for r in rig.received(t_u)),
             2.0,
             "hover setpoint",
         )
@@ -593,9 +594,7 @@ async def loop_stall() -> dict[str, Any]:
             t_stall = stall_row["mono_s"]  # the tick that blocked started here
             t_resume = _first(rig.rows, lambda r: r["tick"] == stall_tick + 1)["mono_s"]
             during = rig.received(t_stall, t_stall + stall_ms / 1e3)
-            hover_at = next(
-                (r.recv_time_s for r in during if _is_hover(r, rig.cfg.setpoints)), None
-            )
+            hover_at = next((r.recv_time_s for r in during if _is_hover(r, rig.service)), None)
             left = rig.modes.first_change_after(t_stall)
             mode_after = rig.mock.flight_mode
             budget_ms = rig.cfg.control.stall_ms + MAVSDK_RESEND_MS

@@ -411,6 +411,8 @@ class Service:
             self.cfg.control.period_s,
         )
         self.loop_memory = out.memory
+        # every hover the daemon sends (failsafe, stop, stall) uses the online hover estimate
+        self.hover = hover_setpoint(self.cfg.setpoints, out.memory)
         sent = False
         # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
         # send would block on its offboard lock until the autopilot answers: the tick does not send

@@ -185,6 +185,8 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
                 stick.detach()
                 await _until(lambda: svc.sm.mode.hovering, 1)
                 marks["hover_tick"] = svc.stats.ticks
+                # the hover thrust sent is the setpoint loops' online estimate, kept while hovering
+                marks["hover_thrust"] = svc.loop_memory.hover_thrust_or(cfg.setpoints)
                 await _until(lambda: not svc.sm.mode.offboard, 3)
                 marks["released"] = time.monotonic()
                 await asyncio.sleep(0.5)
@@ -211,6 +213,9 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
     assert marks["hover_tick"] - marks["tick_before"] <= 2
     after = mock.setpoints_received.since(marks["unplug"])
     hovering = [s for s in after if s.recv_time_s <= marks["released"]]
+    hover = dataclasses.replace(hover, thrust=marks["hover_thrust"])
+    # refined in flight from the configured 0.49 towards the mock airframe's 0.498
+    assert abs(hover.thrust - hover_setpoint(cfg.setpoints).thrust) < 0.02
     assert hovering and math.isclose(hovering[-1].thrust, hover.thrust, abs_tol=1e-4)
     assert abs(hovering[-1].yaw_rate_rad_s) < 1e-6 and abs(hovering[-1].pitch_rate_rad_s) < 1e-6
     first_hover = next(
@@ -341,6 +346,10 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
             listener.stop.set()
             listener.join()
     assert holder["engaged_tick"] < stall_tick - 30
+    # the stall hover is the setpoint loops' online hover estimate (not updated outside pilot
+    # ticks, so the service's last hover is the one of the stall), near the configured 0.49
+    assert abs(service.hover.thrust - hover.thrust) < 0.02
+    hover = service.hover
     rows = {int(r["tick"]): r for r in _rows(tmp_path)}
     stall_start = service.t0_s + float(rows[stall_tick]["t_s"])
     # the watchdog thread acted within stall_ms: hover reached the mock, then offboard was left
