@@ -1,17 +1,22 @@
 """Forward arc (v, w, climb) plus the latest vehicle state -> a clamped body-rate + thrust setpoint.
 
-The conversion is a pure function of its inputs (no state, no clock), called once per control
-tick. Steps, in SI units and radians (NED world, FRD body):
+The conversion is a pure function of its inputs (no clock, no hidden state), called once per
+control tick; what its loops carry from one tick to the next (integrals, the held height, the
+hover-thrust estimate) is a frozen ``LoopMemory`` that goes in with the call and comes back in
+the result. Steps, in SI units and radians (NED world, FRD body):
 
 1. Clamp the action to the envelope: ``|v| <= max_speed_m_s``, ``|w| <= max_yaw_rate_rad_s``,
    ``|climb| <= 1``.
 2. Attitude references. Horizontal velocity is measured in the heading frame (the body frame
-   levelled by the measured yaw). Forward: a speed loop with drag feed-forward,
-   ``a_fwd = speed_p_gain_1_s (v - v_fwd) + drag_ff_1_s v``, held by the pitch
+   levelled by the measured yaw). Forward: a speed loop with drag feed-forward and integral,
+   ``a_fwd = speed_p_gain_1_s (v - v_fwd) + drag_ff_1_s v + I_fwd`` with
+   ``I_fwd += speed_i_gain_1_s2 (v - v_fwd) dt``, held by the pitch
    ``theta_ref = -atan(a_fwd / g)`` (nose down to speed up). Sideways: the coordinated-turn
-   centripetal demand plus side-slip damping, ``a_lat = v w - lateral_speed_p_gain_1_s v_lat``,
-   held by the bank ``phi_ref = atan(a_lat / g)`` (so ``atan(v w / g)`` in a clean turn).
-   Both references are limited to ``max_tilt_rad``.
+   centripetal demand plus side-slip damping and integral,
+   ``a_lat = v w - lateral_speed_p_gain_1_s v_lat + I_lat``, held by the bank
+   ``phi_ref = atan(a_lat / g)`` (so ``atan(v w / g)`` in a clean turn). Both references are
+   limited to ``max_tilt_rad``; the integrals are clamped to ``speed_integral_max_m_s2`` and
+   do not grow into a tilt limit that bites (anti-windup).
 3. Body rates: an attitude P loop gives the Euler-rate demands
    ``phi_dot = attitude_p_gain_1_s (phi_ref - phi)``, ``theta_dot`` likewise, and the
    heading rate is ``w``; they are mapped to FRD body rates through the measured attitude
@@ -19,28 +24,33 @@ tick. Steps, in SI units and radians (NED world, FRD body):
    ``p = phi_dot - sin(theta) w``, ``q = cos(phi) theta_dot + sin(phi) cos(theta) w``,
    ``r = -sin(phi) theta_dot + cos(phi) cos(theta) w``).
 4. Thrust. The climb command is a climb rate ``climb * max_climb_rate_m_s``.
-   ``thrust_mode = "collective"`` (PX4; ArduCopter with GUID_OPTIONS bit 3): a vertical-speed
-   loop with drag feed-forward gives the upward acceleration
-   ``a_up = climb_p_gain_1_s (climb_rate - (-v_down)) + drag_ff_1_s climb_rate`` and
-   ``thrust = hover_thrust (1 + a_up / g) / (cos(phi) cos(theta))`` (tilt compensation on the
-   measured attitude, its divisor floored at ``cos(max_tilt_rad)^2``).
-   ``thrust_mode = "climb_rate"`` (ArduCopter's default reading of the field): the demand is
-   sent as ``0.5 + climb_rate / (2 * climb_rate_up_max_m_s)`` going up (``..._down_...``
-   going down), as ArduCopter decodes ``(t - 0.5) * 2 * WPNAV_SPEED_UP/DN``; 0.5 holds.
+   ``thrust_mode = "collective"`` (PX4; ArduCopter with GUID_OPTIONS bit 3): a height hold on
+   the held height (which follows the climb command, at most ``height_error_max_m`` from the
+   vehicle) gives ``v_up_target = climb_rate + height_p_gain_1_s (height error)``; a
+   vertical-speed loop with drag feed-forward and integral gives the upward acceleration
+   ``a_up = climb_p_gain_1_s (v_up_target - v_up) + drag_ff_1_s climb_rate + I_z`` and
+   ``thrust = hover (1 + a_up / g) / (cos(phi) cos(theta))`` (tilt compensation on the
+   measured attitude, its divisor floored at ``cos(max_tilt_rad)^2``), with ``hover`` the
+   online hover-thrust estimate (``hover_thrust`` until its first sample; see
+   ``LoopMemory``). ``thrust_mode = "climb_rate"`` (ArduCopter's default reading of the
+   field): the demand is sent as ``0.5 + climb_rate / (2 * climb_rate_up_max_m_s)`` going up
+   (``..._down_...`` going down), as ArduCopter decodes ``(t - 0.5) * 2 * WPNAV_SPEED_UP/DN``;
+   0.5 holds.
 5. Clamp every output to the envelope (``clamp_setpoint``): rates to ``max_*_rate_rad_s``,
    thrust to ``[thrust_min, thrust_max]`` in collective mode and ``[0, 1]`` in climb-rate
    mode. Each limit that bites adds an event.
 
 Non-finite input never reaches the output: a non-finite action is replaced by the zero action
 (level and stop; event ``nonfinite_action``); a non-finite state value that the conversion
-uses (roll, pitch, yaw, NED velocity) gives ``hover_setpoint(cfg)`` (zero rates, hover
-thrust; event ``nonfinite_state``). Unused fields (position, rates) may be non-finite.
+uses (roll, pitch, yaw, NED velocity) gives the hover setpoint (zero rates, hover thrust;
+event ``nonfinite_state``). A non-finite position only drops the height hold.
 
 Public API
 ----------
 - ``SetpointConfig`` (frozen, validated at construction; ``from_mapping`` rejects unknown keys).
-- ``arc_to_setpoint(action, state, cfg) -> SetpointResult(setpoint, events)``.
-- ``hover_setpoint(cfg)``, ``clamp_setpoint(setpoint, cfg) -> SetpointResult``.
+- ``arc_to_setpoint(action, state, cfg, memory=None, dt_s=0.0) -> SetpointResult(setpoint,
+  events, memory)``; ``LoopMemory`` (frozen; a fresh one when offboard starts).
+- ``hover_setpoint(cfg, memory=None)``, ``clamp_setpoint(setpoint, cfg) -> SetpointResult``.
 - ``HoverThrustEstimator(cfg)``: optional online refinement of the hover thrust from telemetry.
 - ``RateSetpoint`` is re-exported from ``vehicle.state``. Event names: the ``EVENT_*`` constants.
 """
@@ -49,8 +59,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
-from typing import Any
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, NamedTuple
 
 from vehicle.state import (
     GRAVITY_M_S2,
@@ -68,6 +78,7 @@ __all__ = [
     "EVENT_THRUST_LIMIT",
     "EVENT_TILT_LIMIT",
     "HoverThrustEstimator",
+    "LoopMemory",
     "RateSetpoint",
     "SetpointConfig",
     "SetpointResult",
@@ -102,6 +113,14 @@ _CONFIG_RANGES: dict[str, Range] = {
     "lateral_speed_p_gain_1_s": Range(0.0, 20.0),
     "climb_p_gain_1_s": Range(0.0, 20.0),
     "drag_ff_1_s": Range(0.0, 10.0),
+    "speed_i_gain_1_s2": Range(0.0, 20.0),
+    "lateral_speed_i_gain_1_s2": Range(0.0, 20.0),
+    "speed_integral_max_m_s2": Range(0.0, 10.0),
+    "height_p_gain_1_s": Range(0.0, 10.0),
+    "climb_i_gain_1_s2": Range(0.0, 20.0),
+    "climb_integral_max_m_s2": Range(0.0, 10.0),
+    "height_error_max_m": Range(0.0, 20.0),
+    "hover_estimate_tau_s": Range(0.0, 60.0),
 }
 
 
@@ -125,7 +144,16 @@ class SetpointConfig:
     speed_p_gain_1_s: float = 1.0
     lateral_speed_p_gain_1_s: float = 1.0
     climb_p_gain_1_s: float = 2.0
-    drag_ff_1_s: float = 0.2
+    #: the default physics' (PX4 SIH) linear drag per kg; the integral makes up a mismatch
+    drag_ff_1_s: float = 1.0
+    speed_i_gain_1_s2: float = 1.0
+    lateral_speed_i_gain_1_s2: float = 1.0
+    speed_integral_max_m_s2: float = 3.0
+    height_p_gain_1_s: float = 1.0
+    climb_i_gain_1_s2: float = 1.0
+    climb_integral_max_m_s2: float = 2.0
+    height_error_max_m: float = 1.0
+    hover_estimate_tau_s: float = 2.0
 
     def __post_init__(self) -> None:
         validate_fields(self, _CONFIG_RANGES, "setpoints.")
@@ -160,16 +188,21 @@ class SetpointResult:
 
     setpoint: RateSetpoint
     events: tuple[str, ...] = ()
+    #: what the next call needs (``arc_to_setpoint``); a fresh one elsewhere
+    memory: LoopMemory = field(default_factory=lambda: LoopMemory())
 
 
 def _clip(value: float, lo: float, hi: float) -> float:
     return lo if value < lo else hi if value > hi else value
 
 
-def hover_setpoint(cfg: SetpointConfig) -> RateSetpoint:
-    """Zero body rates and the thrust that holds altitude (hover thrust, or 0.5 climb demand)."""
-    thrust = cfg.hover_thrust if cfg.thrust_mode == "collective" else 0.5
-    return RateSetpoint(0.0, 0.0, 0.0, thrust)
+def hover_setpoint(cfg: SetpointConfig, memory: LoopMemory | None = None) -> RateSetpoint:
+    """Zero body rates and the thrust that holds altitude: the hover thrust (the online estimate
+    in ``memory`` when it has one, inside the thrust envelope) or the 0.5 climb demand."""
+    if cfg.thrust_mode != "collective":
+        return RateSetpoint(0.0, 0.0, 0.0, 0.5)
+    thrust = memory.hover_thrust_or(cfg) if memory is not None else cfg.hover_thrust
+    return RateSetpoint(0.0, 0.0, 0.0, _clip(thrust, cfg.thrust_min, cfg.thrust_max))
 
 
 def clamp_setpoint(setpoint: RateSetpoint, cfg: SetpointConfig) -> SetpointResult:
@@ -198,14 +231,100 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+class LoopMemory(NamedTuple):
+    """What the outer loops carry from one tick to the next: in with the call, out with the result.
+
+    Immutable (a named tuple: built once per tick, so cheaper than a frozen dataclass).
+
+    The conversion stays a pure function: the caller keeps the ``memory`` of the last result and
+    hands it to the next call (a fresh ``LoopMemory()`` when offboard starts). NaN fields mean
+    "not yet known" and are taken from the state or the config on first use.
+    """
+
+    #: forward and lateral speed-loop integrals (m/s^2 of demanded acceleration)
+    speed_integral_m_s2: float = 0.0
+    lateral_integral_m_s2: float = 0.0
+    #: vertical-speed-loop integral (m/s^2; collective mode)
+    climb_integral_m_s2: float = 0.0
+    #: held height as NED down (m); follows the climb command, NaN until the first position
+    height_ref_down_m: float = math.nan
+    #: online hover-thrust estimate (NaN: ``cfg.hover_thrust``)
+    hover_thrust: float = math.nan
+    #: the collective thrust sent and the NED down velocity seen at the last tick (estimator)
+    last_thrust: float = math.nan
+    last_vel_down_m_s: float = math.nan
+    #: samples folded into the hover estimate
+    hover_samples: int = 0
+
+    def hover_thrust_or(self, cfg: SetpointConfig) -> float:
+        """The estimate, or the configured hover thrust before the first sample."""
+        return self.hover_thrust if math.isfinite(self.hover_thrust) else cfg.hover_thrust
+
+
+def _hover_sample(
+    cfg: SetpointConfig,
+    estimate: float,
+    thrust: float,
+    accel_down_m_s2: float,
+    roll_rad: float,
+    pitch_rad: float,
+    dt_s: float,
+    tau_s: float,
+    max_accel_m_s2: float,
+) -> float | None:
+    """One step of the hover-thrust low-pass, or None when the sample is not usable.
+
+    The implied hover thrust is ``thrust cos(phi) cos(theta) / (1 - a_down / g)`` (the thrust's
+    vertical share against gravity and the measured vertical acceleration, as PX4's hover-thrust
+    estimator models it); samples at large tilt or acceleration are skipped.
+    """
+    if not _finite(thrust, accel_down_m_s2, roll_rad, pitch_rad, dt_s) or dt_s <= 0.0:
+        return None
+    tilt = math.cos(roll_rad) * math.cos(pitch_rad)
+    if abs(accel_down_m_s2) > max_accel_m_s2 or tilt < math.cos(cfg.max_tilt_rad):
+        return None
+    implied = thrust * tilt / (1.0 - accel_down_m_s2 / GRAVITY_M_S2)
+    alpha = 1.0 - math.exp(-dt_s / tau_s)
+    value = estimate + alpha * (implied - estimate)
+    margin = min(0.01, 0.25 * (cfg.thrust_max - cfg.thrust_min))
+    return _clip(value, cfg.thrust_min + margin, cfg.thrust_max - margin)
+
+
+#: vertical acceleration (m/s^2) and vertical speed (m/s) above which a sample is not used
+_HOVER_MAX_ACCEL_M_S2 = 2.0
+_HOVER_MAX_VEL_DOWN_M_S = 0.5
+
+
+def _integrate(
+    integral: float, gain: float, error: float, dt_s: float, limit: float, blocked: int
+) -> float:
+    """Integral step with clamping and conditional integration (anti-windup).
+
+    ``blocked`` is +1 (or -1) when the output already saturates upwards (downwards): the
+    integral then only moves back from that side.
+    """
+    step = gain * error * dt_s
+    if (blocked > 0 and step > 0.0) or (blocked < 0 and step < 0.0):
+        step = 0.0
+    return _clip(integral + step, -limit, limit)
+
+
 def arc_to_setpoint(
-    action: Sequence[float], state: VehicleState, cfg: SetpointConfig
+    action: Sequence[float],
+    state: VehicleState,
+    cfg: SetpointConfig,
+    memory: LoopMemory | None = None,
+    dt_s: float = 0.0,
 ) -> SetpointResult:
     """Convert a forward arc ``(v m/s, w rad/s, climb in [-1, 1])`` into a rate setpoint.
 
-    The result is always finite and inside ``cfg``'s envelope; see the module docstring for
-    the control law and the events.
+    ``memory`` is the previous result's ``memory`` (None: a fresh one) and ``dt_s`` the time
+    since that call; with ``dt_s`` 0 nothing integrates (a one-off conversion). The result is
+    always finite and inside ``cfg``'s envelope; see the module docstring for the control law
+    and the events.
     """
+    mem = memory if memory is not None else LoopMemory()
+    dt_s = dt_s if (math.isfinite(dt_s) and dt_s > 0.0) else 0.0
     events: list[str] = []
     try:
         v, w, climb = (float(action[0]), float(action[1]), float(action[2]))
@@ -218,7 +337,8 @@ def arc_to_setpoint(
     vn, ve, vd = (float(x) for x in state.vel_ned_m_s)
     if not _finite(roll, pitch, yaw, vn, ve, vd):
         events.append(EVENT_NONFINITE_STATE)
-        return SetpointResult(hover_setpoint(cfg), tuple(events))
+        hold = mem._replace(last_thrust=math.nan, last_vel_down_m_s=math.nan)
+        return SetpointResult(hover_setpoint(cfg, mem), tuple(events), hold)
 
     v = _clip(v, -cfg.max_speed_m_s, cfg.max_speed_m_s)
     w = _clip(w, -cfg.max_yaw_rate_rad_s, cfg.max_yaw_rate_rad_s)
@@ -229,13 +349,16 @@ def arc_to_setpoint(
     v_fwd = cy * vn + sy * ve
     v_lat = -sy * vn + cy * ve
 
-    a_fwd = cfg.speed_p_gain_1_s * (v - v_fwd) + cfg.drag_ff_1_s * v
-    a_lat = v * w - cfg.lateral_speed_p_gain_1_s * v_lat
+    a_fwd = cfg.speed_p_gain_1_s * (v - v_fwd) + cfg.drag_ff_1_s * v + mem.speed_integral_m_s2
+    a_lat = v * w - cfg.lateral_speed_p_gain_1_s * v_lat + mem.lateral_integral_m_s2
     pitch_ref = -math.atan2(a_fwd, GRAVITY_M_S2)
     roll_ref = math.atan2(a_lat, GRAVITY_M_S2)
     tilt = cfg.max_tilt_rad
+    fwd_blocked = lat_blocked = 0
     if abs(pitch_ref) > tilt or abs(roll_ref) > tilt:
         events.append(EVENT_TILT_LIMIT)
+        fwd_blocked = (1 if a_fwd > 0 else -1) if abs(pitch_ref) > tilt else 0
+        lat_blocked = (1 if a_lat > 0 else -1) if abs(roll_ref) > tilt else 0
         pitch_ref = _clip(pitch_ref, -tilt, tilt)
         roll_ref = _clip(roll_ref, -tilt, tilt)
 
@@ -248,16 +371,76 @@ def arc_to_setpoint(
     r = -sr * pitch_dot + cr * cp * w
 
     climb_rate = climb * cfg.max_climb_rate_m_s
+    hover = mem.hover_thrust_or(cfg)
+    hover_samples = mem.hover_samples
+    height_ref = mem.height_ref_down_m
+    climb_integral = mem.climb_integral_m_s2
     if cfg.thrust_mode == "collective":
-        a_up = cfg.climb_p_gain_1_s * (climb_rate + vd) + cfg.drag_ff_1_s * climb_rate
+        if cfg.hover_estimate_tau_s > 0.0 and dt_s > 0.0 and abs(vd) < _HOVER_MAX_VEL_DOWN_M_S:
+            sample = _hover_sample(
+                cfg,
+                hover,
+                mem.last_thrust,
+                (vd - mem.last_vel_down_m_s) / dt_s,
+                roll,
+                pitch,
+                dt_s,
+                cfg.hover_estimate_tau_s,
+                _HOVER_MAX_ACCEL_M_S2,
+            )
+            if sample is not None:
+                hover, hover_samples = sample, hover_samples + 1
+        down = float(state.pos_ned_m[2])
+        up_speed_target = climb_rate
+        if math.isfinite(down):
+            if not math.isfinite(height_ref):
+                height_ref = down
+            height_ref -= climb_rate * dt_s
+            height_ref = _clip(
+                height_ref, down - cfg.height_error_max_m, down + cfg.height_error_max_m
+            )
+            up_speed_target += cfg.height_p_gain_1_s * (down - height_ref)
+        else:
+            height_ref = math.nan
+        speed_error_up = up_speed_target + vd
+        a_up = cfg.climb_p_gain_1_s * speed_error_up + cfg.drag_ff_1_s * climb_rate + climb_integral
         tilt_factor = max(cr * cp, math.cos(tilt) ** 2)
-        thrust = cfg.hover_thrust * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
+        thrust = hover * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
+        blocked = 1 if thrust > cfg.thrust_max else -1 if thrust < cfg.thrust_min else 0
+        climb_integral = _integrate(
+            climb_integral,
+            cfg.climb_i_gain_1_s2,
+            speed_error_up,
+            dt_s,
+            cfg.climb_integral_max_m_s2,
+            blocked,
+        )
     else:
         scale = cfg.climb_rate_up_max_m_s if climb_rate >= 0.0 else cfg.climb_rate_down_max_m_s
         thrust = 0.5 + climb_rate / (2.0 * scale)
 
     clamped = clamp_setpoint(RateSetpoint(p, q, r, thrust), cfg)
-    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events)
+    limit = cfg.speed_integral_max_m_s2
+    new_memory = LoopMemory(
+        speed_integral_m_s2=_integrate(
+            mem.speed_integral_m_s2, cfg.speed_i_gain_1_s2, v - v_fwd, dt_s, limit, fwd_blocked
+        ),
+        lateral_integral_m_s2=_integrate(
+            mem.lateral_integral_m_s2,
+            cfg.lateral_speed_i_gain_1_s2,
+            -v_lat,
+            dt_s,
+            limit,
+            lat_blocked,
+        ),
+        climb_integral_m_s2=climb_integral,
+        height_ref_down_m=height_ref,
+        hover_thrust=hover if cfg.thrust_mode == "collective" else math.nan,
+        last_thrust=clamped.setpoint.thrust,
+        last_vel_down_m_s=vd,
+        hover_samples=hover_samples,
+    )
+    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events, new_memory)
 
 
 class HoverThrustEstimator:
@@ -290,19 +473,20 @@ class HoverThrustEstimator:
         self, thrust: float, accel_down_m_s2: float, roll_rad: float, pitch_rad: float, dt_s: float
     ) -> float:
         """Fold in one telemetry sample; returns the current estimate (unchanged if skipped)."""
-        if not _finite(thrust, accel_down_m_s2, roll_rad, pitch_rad, dt_s) or dt_s <= 0.0:
-            return self.hover_thrust
-        tilt = math.cos(roll_rad) * math.cos(pitch_rad)
-        if abs(accel_down_m_s2) > self._max_accel or tilt < math.cos(self._cfg.max_tilt_rad):
-            return self.hover_thrust
-        implied = thrust * tilt / (1.0 - accel_down_m_s2 / GRAVITY_M_S2)
-        alpha = 1.0 - math.exp(-dt_s / self._tau)
-        estimate = self.hover_thrust + alpha * (implied - self.hover_thrust)
-        margin = min(0.01, 0.25 * (self._cfg.thrust_max - self._cfg.thrust_min))
-        self.hover_thrust = _clip(
-            estimate, self._cfg.thrust_min + margin, self._cfg.thrust_max - margin
+        value = _hover_sample(
+            self._cfg,
+            self.hover_thrust,
+            thrust,
+            accel_down_m_s2,
+            roll_rad,
+            pitch_rad,
+            dt_s,
+            self._tau,
+            self._max_accel,
         )
-        self.samples_used += 1
+        if value is not None:
+            self.hover_thrust = value
+            self.samples_used += 1
         return self.hover_thrust
 
     def config(self) -> SetpointConfig:
