@@ -407,6 +407,7 @@ def soak(
         last_infer_us = 0.0
         wall0 = time.perf_counter()
         engaged = False
+        loop_memory = None  # the setpoint loops keep their state from tick to tick (as the daemon)
         for tick in range(n_ticks):
             t = t0 + (tick + 1) * period_s
             vehicle.advance(t)
@@ -430,7 +431,10 @@ def soak(
                 else (None, False)
             )
             misses += miss
-            out = control_step(mode, stick, prepared, state, selector, cfg.setpoints)
+            out = control_step(
+                mode, stick, prepared, state, selector, cfg.setpoints, loop_memory, period_s
+            )
+            loop_memory = out.memory  # the speed/height integrals and the hover estimate
             if out.setpoint is not None:
                 bad_setpoints += not _in_envelope(out.setpoint, cfg.setpoints)
                 vehicle.send_setpoint(out.setpoint)
