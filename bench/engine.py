@@ -23,7 +23,7 @@ from typing import Any
 from bench import print_result
 
 TARGET_SELECT_P99_US = 50.0
-TARGET_OBSERVE_P99_US = {1: 3000.0, 3: 8000.0}
+TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # issue 11 (compiled LWPR kernel)
 TARGET_RSS_GROWTH_MB = 2.0
 
 
@@ -37,6 +37,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ticks", type=int, default=5000, help="timed ticks")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first")
     parser.add_argument("--seed", type=int, default=0, help="engine and signal seed")
+    parser.add_argument(
+        "--backend",
+        choices=("numba", "numpy"),
+        default=None,
+        help="LWPR backend (engine.lwpr_backend; default: the config's, numba)",
+    )
     parser.add_argument(
         "--set",
         action="append",
@@ -112,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
             "queue_length": args.k,
             "window": args.window,
             "adapt": "all" if args.dims == 3 else "yaw",
+            **({"lwpr_backend": args.backend} if args.backend else {}),
             **overrides,
         }
         cfg = EngineConfig.from_mapping(mapping)
@@ -122,6 +129,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     engine = IntentEngine(cfg, seed=args.seed)
+    backend = engine._reward.queue.backend
+    if backend != cfg.lwpr_backend:
+        print(f"teleopd bench engine: backend {cfg.lwpr_backend} is unavailable", file=sys.stderr)
+        return 1
     raws = pilot_signal(args.warmup + args.ticks, cfg.rate_hz, args.seed, args.dims)
     print(
         f"bench engine: N={cfg.n_primitives} k={cfg.queue_length} m={cfg.window} "
@@ -193,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
             "warmup": args.warmup,
             "seed": args.seed,
             "train_samples": cfg.train_samples,
+            "backend": backend,
             "overrides": overrides,
         },
         "select_us": select_us,

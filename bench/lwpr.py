@@ -15,7 +15,10 @@ library v1.2.6 (``reference-figures.json`` of the team's reference folder):
 
 nMSE = mean squared error on the noiseless test set over the (population) variance of its
 targets; predictions with cutoff 0.001 as in the library's tests. One JSON object on stdout;
-``--seeds N`` runs seeds seed..seed+N-1 and reports their mean and spread too.
+``--seeds N`` runs seeds seed..seed+N-1 and reports their mean and spread too. ``--backend``
+picks the LWPR backend (numba kernel by default); ``both`` runs every seed on both, alternating
+which goes first, and adds a ``backends`` block with each one's nMSE, RF count and
+``us_per_update`` / ``us_per_predict`` beside the reference's (``REFERENCE_US``).
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ REFERENCE = {  # C library v1.2.6, measured on this machine (reference-figures.j
     "sin1d": {"nmse": 0.019968421640090536, "n_rfs": 20.9, "target_nmse": 0.022},
     "cross6d": {"nmse": 0.9108589058818435, "n_rfs": 485.5, "target_nmse": 0.1},
 }
+
+#: the C library v1.2.6 from C alone on this kind of machine (issue 11): about 1.5 us per update
+REFERENCE_US = {"us_per_update": 1.5}
 
 CROSS_META = {
     "init_alpha": 250.0,
@@ -107,12 +113,14 @@ def make_case(name: str, seed: int, variant: str) -> dict[str, Any]:
     return {"n_in": n_in, "settings": settings, "X": X0[order], "Y": Y0[order], "Xt": Xt, "Yt": Yt}
 
 
-def run_case(name: str, seed: int, variant: str) -> dict[str, Any]:
+def run_case(name: str, seed: int, variant: str, backend: str = "numba") -> dict[str, Any]:
     """Train on the case's stream, test on its noiseless set; timings from perf_counter."""
     from intent.lwpr import LWPR
 
     case = make_case(name, seed, variant)
-    model = LWPR(case["n_in"], **case["settings"])
+    model = LWPR(case["n_in"], backend=backend, **case["settings"])
+    if model.backend != backend:
+        raise RuntimeError(f"backend {backend} is unavailable")
     X, Y = case["X"], case["Y"]
     t0 = time.perf_counter()
     model.update_batch(X, Y)
@@ -131,6 +139,7 @@ def run_case(name: str, seed: int, variant: str) -> dict[str, Any]:
         "us_per_update": 1e6 * t_update / len(Y),
         "us_per_predict": 1e6 * t_predict / len(Yt),
         "capacity_hits": model.capacity_hits,
+        "backend": model.backend,
     }
 
 
@@ -145,6 +154,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="ours",
         help="cross6d only: our documented departure (default) or the reference settings",
     )
+    parser.add_argument(
+        "--backend",
+        choices=("numba", "numpy", "both"),
+        default="numba",
+        help="LWPR backend; both = each seed on numba and numpy, alternating",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (always done)")
 
 
@@ -153,15 +168,22 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         print("--seeds must be >= 1", file=sys.stderr)
         return 2
-    runs = []
-    for seed in range(args.seed, args.seed + args.seeds):
-        res = run_case(args.case, seed, args.variant)
-        print(
-            f"{args.case} seed {seed}: nMSE {res['nmse']:.4f}, {res['n_rfs']} RFs, "
-            f"{res['us_per_update']:.1f} us/update",
-            file=sys.stderr,
-        )
-        runs.append(res)
+    names = ("numba", "numpy") if args.backend == "both" else (args.backend,)
+    per_backend: dict[str, list[dict[str, Any]]] = {name: [] for name in names}
+    for i, seed in enumerate(range(args.seed, args.seed + args.seeds)):
+        for name in names[i % len(names) :] + names[: i % len(names)]:  # alternate the order
+            try:
+                res = run_case(args.case, seed, args.variant, name)
+            except RuntimeError as exc:
+                print(str(exc), file=sys.stderr)
+                return 1
+            print(
+                f"{args.case} seed {seed} [{name}]: nMSE {res['nmse']:.4f}, {res['n_rfs']} RFs, "
+                f"{res['us_per_update']:.1f} us/update",
+                file=sys.stderr,
+            )
+            per_backend[name].append(res)
+    runs = per_backend[names[0]]
     out = (
         dict(runs[0])
         if len(runs) == 1
@@ -182,8 +204,19 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.case == "cross6d":
         out["variant"] = args.variant
+    if len(names) > 1:
+        out["backends"] = {
+            name: {
+                "nmse": float(np.mean([r["nmse"] for r in rs])),
+                "n_rfs": float(np.mean([r["n_rfs"] for r in rs])),
+                "us_per_update": float(np.median([r["us_per_update"] for r in rs])),
+                "us_per_predict": float(np.median([r["us_per_predict"] for r in rs])),
+            }
+            for name, rs in per_backend.items()
+        }
+    out["backend"] = args.backend
     ref = REFERENCE[args.case]
-    out["reference"] = {"nmse": ref["nmse"], "n_rfs": ref["n_rfs"]}
+    out["reference"] = {"nmse": ref["nmse"], "n_rfs": ref["n_rfs"], **REFERENCE_US}
     out["target_nmse"] = ref["target_nmse"]
     out["machine"] = (
         f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}"

@@ -7,10 +7,14 @@ engine's queue with G adapted dimensions): each group learns its own stream (see
 batched pass and each group's front model predicts. The stream imitates the engine's (a smooth,
 noisy pilot signal; signed offsets of each candidate from the last action and from a quadratic
 extrapolation; Gaussian hindsight labels), with the engine's default LWPR parameters. ``--ticks``
-timed ticks after ``--warmup``. One JSON object on stdout: per-tick wall time p50/p99/max in
-microseconds (and this thread's CPU time, which a shared machine inflates less, and its
-update/predict split), the front models' RF count and trusted fraction (means over the groups),
-RSS growth over the timed ticks, the load average at the end.
+timed ticks after ``--warmup``. A tick is ``ModelQueue.tick`` (learn, predict, rotate: one
+kernel call on the compiled backend). ``--backend`` picks the LWPR backend; ``both`` runs a
+numba and a numpy queue on the same stream in one process, alternating which goes first tick by
+tick, so that the comparison sees the same machine load. One JSON object on stdout: per-tick
+wall time p50/p99/max in microseconds (and this thread's CPU time, which a shared machine
+inflates less), the front models' RF count and trusted fraction (means over the groups), RSS
+growth over the timed ticks, the load average at the end; with ``both``, one such block per
+backend under ``backends`` and the CPU p50/p99 speed-up.
 """
 
 from __future__ import annotations
@@ -24,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-TARGET_P99_US = 2000.0
-REFERENCE_C_US = {"p50": 470.0, "p99": 890.0}  # C library called per sample from Python, here
+TARGET_P99_US = 250.0  # issue 11: at or below the reference C library's median through ctypes
+REFERENCE_C_US = {"p50": 261.0, "p99": 480.0}  # C library called per sample via ctypes, here
 TARGET_RSS_GROWTH_KB = 1024.0
 
 
@@ -122,7 +126,32 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ticks", type=int, default=5000, help="timed ticks")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first")
     parser.add_argument("--seed", type=int, default=0, help="workload seed")
+    parser.add_argument(
+        "--backend",
+        choices=("numba", "numpy", "both"),
+        default="numba",
+        help="LWPR backend; both = numba and numpy alternating in this process",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (always done)")
+
+
+def _summary(times: np.ndarray, cpu: np.ndarray, n_rfs: np.ndarray, trusted: np.ndarray, queue):
+    us = 1e6 * times
+    return {
+        "us_per_tick": {
+            "p50": float(np.percentile(us, 50)),
+            "p99": float(np.percentile(us, 99)),
+            "max": float(us.max()),
+        },
+        # CPU time of this thread per tick: the same work without the waits of a shared machine
+        "cpu_us_per_tick": {
+            "p50": float(np.percentile(1e6 * cpu, 50)),
+            "p99": float(np.percentile(1e6 * cpu, 99)),
+        },
+        "front_n_rfs_mean": float(n_rfs.mean()),
+        "trusted_fraction_mean": float(trusted.mean()),
+        "capacity_hits": queue.capacity_hits,
+    }
 
 
 def run(args: argparse.Namespace) -> int:
@@ -139,7 +168,15 @@ def run(args: argparse.Namespace) -> int:
     params = engine_lwpr_params(args.inputs)
     max_rfs = params.pop("max_rfs")
     G = args.groups
-    queue = ModelQueue(args.k, args.inputs, groups=G, max_rfs=max_rfs, **params)
+    names = ("numba", "numpy") if args.backend == "both" else (args.backend,)
+    queues = [
+        ModelQueue(args.k, args.inputs, groups=G, max_rfs=max_rfs, backend=b, **params)
+        for b in names
+    ]
+    for name, queue in zip(names, queues, strict=True):
+        if queue.backend != name:
+            print(f"backend {name} is unavailable (see the warning above)", file=sys.stderr)
+            return 1
     works = [Workload(args.seed + g, args.inputs, args.samples, args.candidates) for g in range(G)]
 
     def tick_data() -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -154,32 +191,35 @@ def run(args: argparse.Namespace) -> int:
 
     for _ in range(args.warmup):
         X, Y, Cs = tick_data()
-        queue.update(X, Y)
-        for g, C in enumerate(Cs):
-            queue.predict_front(C, group=g)
-        queue.rotate()
+        for queue in queues:
+            queue.tick(X, Y, Cs)
     rss0 = _rss_kb()
-    times = np.empty(args.ticks)
-    cpu = np.empty(args.ticks)
-    cpu_update = np.empty(args.ticks)
-    n_rfs = np.empty(args.ticks)
-    trusted = np.empty(args.ticks)
+    nb = len(queues)
+    times = np.empty((nb, args.ticks))
+    cpu = np.empty((nb, args.ticks))
+    n_rfs = np.empty((nb, args.ticks))
+    trusted = np.empty((nb, args.ticks))
     for i in range(args.ticks):
         X, Y, Cs = tick_data()
-        c0 = time.thread_time()
-        t0 = time.perf_counter()
-        queue.update(X, Y)
-        c1 = time.thread_time()
-        preds = [queue.predict_front(C, group=g) for g, C in enumerate(Cs)]
-        queue.rotate()
-        times[i] = time.perf_counter() - t0
-        cpu[i] = time.thread_time() - c0
-        cpu_update[i] = c1 - c0
-        n_rfs[i] = np.mean([p.n_rfs for p in preds])
-        trusted[i] = np.mean([p.trusted_fraction for p in preds])
+        for j in range(nb):
+            q = (j + i) % nb  # alternate which backend goes first
+            queue = queues[q]
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            preds = queue.tick(X, Y, Cs)
+            times[q, i] = time.perf_counter() - t0
+            cpu[q, i] = time.thread_time() - c0
+            n_rfs[q, i] = np.mean([p.n_rfs for p in preds])
+            trusted[q, i] = np.mean([p.trusted_fraction for p in preds])
         if (i + 1) % 1000 == 0:
-            print(f"{i + 1} ticks, p50 {1e6 * np.median(times[: i + 1]):.0f} us", file=sys.stderr)
-    us = 1e6 * times
+            p50 = ", ".join(
+                f"{n} {1e6 * np.median(times[j, : i + 1]):.0f}" for j, n in enumerate(names)
+            )
+            print(f"{i + 1} ticks, p50 us: {p50}", file=sys.stderr)
+    blocks = {
+        name: _summary(times[j], cpu[j], n_rfs[j], trusted[j], queues[j])
+        for j, name in enumerate(names)
+    }
     out = {
         "k": args.k,
         "samples_per_tick": args.samples,
@@ -188,29 +228,26 @@ def run(args: argparse.Namespace) -> int:
         "groups": G,
         "ticks": args.ticks,
         "seed": args.seed,
-        "us_per_tick": {
-            "p50": float(np.percentile(us, 50)),
-            "p99": float(np.percentile(us, 99)),
-            "max": float(us.max()),
-        },
-        # CPU time of this thread per tick: the same work without the waits of a shared machine
-        "cpu_us_per_tick": {
-            "p50": float(np.percentile(1e6 * cpu, 50)),
-            "p99": float(np.percentile(1e6 * cpu, 99)),
-            # the tick's two parts: every model learns the samples; the front model(s) predict
-            "update_p50": float(np.percentile(1e6 * cpu_update, 50)),
-            "predict_p50": float(np.percentile(1e6 * (cpu - cpu_update), 50)),
-        },
-        "front_n_rfs_mean": float(n_rfs.mean()),
-        "trusted_fraction_mean": float(trusted.mean()),
-        "capacity_hits": queue.capacity_hits,
-        "rss_growth_kb": _rss_kb() - rss0,
-        "load_average": _load_average(),
-        "lwpr_params": {**params, "max_rfs": max_rfs},
-        "target_p99_us": TARGET_P99_US,
-        "reference_c_us": REFERENCE_C_US,
-        "machine": f"{platform.machine()} {platform.python_implementation()} "
-        f"{platform.python_version()}",
+        "backend": args.backend,
     }
+    if nb == 1:
+        out.update(blocks[names[0]])
+    else:
+        out["backends"] = blocks
+        out["speedup_cpu"] = {
+            p: blocks["numpy"]["cpu_us_per_tick"][p] / blocks["numba"]["cpu_us_per_tick"][p]
+            for p in ("p50", "p99")
+        }
+    out.update(
+        {
+            "rss_growth_kb": _rss_kb() - rss0,
+            "load_average": _load_average(),
+            "lwpr_params": {**params, "max_rfs": max_rfs},
+            "target_p99_us": TARGET_P99_US,
+            "reference_c_us": REFERENCE_C_US,
+            "machine": f"{platform.machine()} {platform.python_implementation()} "
+            f"{platform.python_version()}",
+        }
+    )
     print(json.dumps(out))
     return 0

@@ -169,6 +169,8 @@ engine:
   eps: 0.05
   # primitives drawn into the available set; 0 = N; an integer in [0, 100000]
   n_available: 0
+  # LWPR backend: compiled (numba; numpy if it is unavailable) or the numpy reference; one of 'numba', 'numpy'
+  lwpr_backend: numba
 
 setpoints:
   # one of 'collective', 'climb_rate'

@@ -120,6 +120,12 @@ ENGINE_SPECS: dict[str, Spec] = {
     ),
     "eps": Spec(float, 0.0, 1.0, doc="floor of the importance weights"),
     "n_available": Spec(int, 0, 100000, doc="primitives drawn into the available set; 0 = N"),
+    # LWPR kernel backend (intent/lwpr_kernel.py; same models to rounding)
+    "lwpr_backend": Spec(
+        "choice",
+        choices=("numba", "numpy"),
+        doc="LWPR backend: compiled (numba; numpy if it is unavailable) or the numpy reference",
+    ),
 }
 
 
@@ -166,6 +172,7 @@ class EngineConfig:
     prior_std: float = 0.02
     eps: float = 0.05
     n_available: int = 0
+    lwpr_backend: str = "numba"
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")

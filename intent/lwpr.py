@@ -5,7 +5,7 @@ v1.2.6; the algorithm as implemented, with its departures, is written down in ``
 
 Public API::
 
-    model = LWPR(n_in, n_out=1, **params)       # params by the reference's names, see PARAMS
+    model = LWPR(n_in, n_out=1, backend="numba", **params)  # params: the reference's names, PARAMS
     model.update(x, y) -> ndarray (n_out,)       # one sample; returns the reference's update value
     model.update_batch(X, Y)                     # sequential semantics, one call
     model.predict(X, cutoff=0.001)               # (n,) for n_out == 1, else (n, n_out)
@@ -16,6 +16,10 @@ Every model's receptive fields (RFs) live in a preallocated bank ``(B, max_rfs, 
 row of ``F`` floats per RF. ``B`` independent sub-models (one per output here, one per queued model
 in :mod:`intent.model_queue`) share one vectorised update over all active RFs, so a sample costs a
 fixed number of numpy calls however many RFs or models there are.
+
+This numpy bank is the readable reference. ``backend="numba"`` (the default) runs the same
+algorithm, on the same arrays, in the compiled kernel :mod:`intent.lwpr_kernel`
+(:mod:`intent.lwpr_compiled`), falling back to this one when numba is unavailable.
 """
 
 from __future__ import annotations
@@ -294,6 +298,9 @@ class Bank:
     into the gap, as the reference does). ``update`` applies one sample to every sub-model.
     """
 
+    #: whether learning and prediction run in the compiled kernel (intent.lwpr_compiled)
+    compiled = False
+
     def __init__(self, cfg: LWPRConfig, n_models: int, track_input_stats: bool = True):
         self.cfg = cfg
         self.track_input_stats = track_input_stats
@@ -383,7 +390,7 @@ class Bank:
 
     def copy(self) -> Bank:
         """A deep copy sharing only the immutable config."""
-        other = object.__new__(Bank)
+        other = object.__new__(type(self))
         other.__dict__.update(self.__dict__)
         for name in (
             "rows",
@@ -1062,7 +1069,7 @@ class LWPR:
     True
     """
 
-    def __init__(self, n_in: int, n_out: int = 1, **params: Any):
+    def __init__(self, n_in: int, n_out: int = 1, *, backend: str = "numba", **params: Any):
         if (
             isinstance(n_out, bool)
             or not isinstance(n_out, int | np.integer)
@@ -1072,7 +1079,11 @@ class LWPR:
         self.cfg = make_config(n_in, params)
         self.n_in = self.cfg.n_in
         self.n_out = int(n_out)
-        self._bank = Bank(self.cfg, self.n_out)
+        from intent.lwpr_compiled import make_bank, resolve_backend
+
+        #: the backend that runs ("numpy" also when "numba" was asked for but is unavailable)
+        self.backend = resolve_backend(backend)
+        self._bank = make_bank(self.cfg, self.n_out, True, self.backend)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -1118,6 +1129,8 @@ class LWPR:
         A sample of the wrong shape or holding NaN/inf raises ValueError and changes nothing.
         """
         xa, ya = self._check_xy(x, y)
+        if self._bank.compiled:
+            return self._bank.learn_raw(xa[None, :], ya[None, :])[0]
         xn = xa / self.cfg.norm_in
         yn = ya / self.cfg.p["norm_out"]
         return self._bank.update(xa, xn, yn) * self.cfg.p["norm_out"]
@@ -1136,6 +1149,8 @@ class LWPR:
             raise ValueError(f"Y must have shape ({Xa.shape[0]},) or ({Xa.shape[0]}, {self.n_out})")
         if not np.all(np.isfinite(Ya)):
             raise ValueError("Y holds NaN or inf")
+        if self._bank.compiled:
+            return self._bank.learn_raw(Xa, Ya)
         Xn = Xa / self.cfg.norm_in
         Yn = Ya / self.cfg.p["norm_out"]
         out = np.empty_like(Yn)
@@ -1148,13 +1163,19 @@ class LWPR:
         Xa, single = check_rows(X, self.n_in)
         if not (isinstance(cutoff, int | float) and math.isfinite(cutoff) and cutoff >= 0.0):
             raise ValueError(f"cutoff={cutoff!r} is not allowed: expected a finite number >= 0")
-        Xn = Xa / self.cfg.norm_in
-        scale = self.cfg.p["norm_out"]
         means, confs = [], []
-        for b in range(self.n_out):
-            mean, conf, _ = self._bank.predict(b, Xn, float(cutoff), with_conf)
-            means.append(mean * scale)
-            confs.append(conf * scale if with_conf else None)
+        if self._bank.compiled:
+            for b in range(self.n_out):
+                mean, conf, _ = self._bank.predict_raw(b, Xa, float(cutoff), with_conf)
+                means.append(mean)
+                confs.append(conf)
+        else:
+            Xn = Xa / self.cfg.norm_in
+            scale = self.cfg.p["norm_out"]
+            for b in range(self.n_out):
+                mean, conf, _ = self._bank.predict(b, Xn, float(cutoff), with_conf)
+                means.append(mean * scale)
+                confs.append(conf * scale if with_conf else None)
 
         def shape(parts):  # noqa: E306
             arr = np.stack(parts, axis=1)
@@ -1189,11 +1210,11 @@ class LWPR:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> LWPR:
+    def from_dict(cls, d: Mapping[str, Any], *, backend: str = "numba") -> LWPR:
         """Rebuild a model from :meth:`to_dict` output (ValueError if it is malformed)."""
         if d.get("kind") != "LWPR":
             raise ValueError("not an LWPR state (kind != 'LWPR')")
-        model = cls(int(d["n_in"]), int(d["n_out"]), **d["params"])
+        model = cls(int(d["n_in"]), int(d["n_out"]), backend=backend, **d["params"])
         subs = d["sub_models"]
         if len(subs) != model.n_out:
             raise ValueError("sub_models does not match n_out")
@@ -1207,6 +1228,7 @@ class LWPR:
         other.cfg = self.cfg
         other.n_in = self.n_in
         other.n_out = self.n_out
+        other.backend = self.backend
         other._bank = self._bank.copy()
         return other
 

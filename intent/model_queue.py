@@ -13,10 +13,11 @@ Group g equals a ``groups=1`` queue fed group g's samples (to 1e-9; tested).
 
 Public API::
 
-    queue = ModelQueue(k, n_in, *, groups=1, max_rfs=200, **lwpr_params)
+    queue = ModelQueue(k, n_in, *, groups=1, max_rfs=200, backend="numba", **lwpr_params)
     queue.update(X, Y)                    # X (S, n_in), Y (S,); with groups G: (G, S, n_in), (G, S)
     pred = queue.predict_front(X, group=0)  # QueuePrediction: mean, conf, trusted (n,); n_rfs
     queue.rotate()                        # pop every group's front model, push a fresh one
+    preds = queue.tick(X, Y, candidates)  # the three above in one call (one kernel call)
     queue.front_n_rfs, queue.capacity_hits, queue.n_rfs (per model, front first; over all groups)
     queue.front_n_rfs_of(g), queue.capacity_hits_of(g), queue.n_rfs_of(g)   # one group's
     queue.front_model(group=0) -> LWPR    # an independent copy of a front model
@@ -30,7 +31,9 @@ not kept by the queue, so copies from ``model()`` carry zeros there.
 
 ``trusted[i]`` says that an active (activation above the cutoff), trustworthy RF that already
 carries error statistics covers row ``i``: only there is ``conf`` a meaningful one-sigma bound.
-Deterministic, pure numpy; nothing allocates per candidate.
+Deterministic; nothing allocates per candidate. ``backend="numba"`` (default) runs every
+tick in the compiled kernel (:mod:`intent.lwpr_kernel`, one call per ``tick``), ``"numpy"`` in
+the numpy reference bank; both give the same models to rounding.
 """
 
 from __future__ import annotations
@@ -42,7 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from intent.lwpr import DEFAULT_CUTOFF, LWPR, Bank, check_rows, config_to_params, make_config
+from intent.lwpr import DEFAULT_CUTOFF, LWPR, check_rows, config_to_params, make_config
+from intent.lwpr_compiled import make_bank, resolve_backend
 
 
 @dataclass(frozen=True)
@@ -71,14 +75,23 @@ class ModelQueue:
     updated together in one bank."""
 
     def __init__(
-        self, k: int, n_in: int, *, groups: int = 1, max_rfs: int = 200, **lwpr_params: Any
+        self,
+        k: int,
+        n_in: int,
+        *,
+        groups: int = 1,
+        max_rfs: int = 200,
+        backend: str = "numba",
+        **lwpr_params: Any,
     ):
         self.k = _check_count("k", k, 1000)
         self.groups = _check_count("groups", groups, 64)
         self.cfg = make_config(n_in, {**lwpr_params, "max_rfs": max_rfs})
         self.n_in = self.cfg.n_in
+        #: the backend that runs ("numpy" also when "numba" was asked for but is unavailable)
+        self.backend = resolve_backend(backend)
         # the model-level input statistics of the reference are not kept here (nothing uses them)
-        self._bank = Bank(self.cfg, self.groups * self.k, track_input_stats=False)
+        self._bank = make_bank(self.cfg, self.groups * self.k, False, self.backend)
         # model slot of the oldest model of every group: bank row g * k + (front + i) % k holds
         # group g's i-th oldest
         self._front = 0
@@ -144,6 +157,13 @@ class ModelQueue:
 
         Bad shapes or NaN/inf raise ValueError and leave the queue unchanged.
         """
+        if self._bank.compiled:
+            Xa, Ya = self._check_any(X, Y)
+            self._bank.queue_tick(
+                self._retired_capacity_hits, self.k, self._front, Xa, Ya, None, 0.0, False
+            )
+            self._ticks += 1
+            return
         if self.groups == 1:
             if np.ndim(X) == 3:  # the grouped form of one group: its models share one input
                 X, Y = (a[0] for a in self._check_groups(X, Y))
@@ -172,6 +192,20 @@ class ModelQueue:
             self._bank.update(X_models[i], Xn_models[i], Yn_models[i], want_value=False)
         self._ticks += 1
 
+    def _check_any(self, X: Any, Y: Any) -> tuple[np.ndarray, np.ndarray]:
+        """X, Y in the grouped form (G, S, n_in), (G, S), from either form (ValueError if bad)."""
+        if self.groups == 1 and np.ndim(X) != 3:
+            Xa, _ = check_rows(X, self.n_in)
+            Ya = np.asarray(Y, dtype=float)
+            if Ya.ndim == 2 and Ya.shape[1] == 1:
+                Ya = Ya[:, 0]
+            if Ya.shape != (Xa.shape[0],):
+                raise ValueError(f"Y must have shape ({Xa.shape[0]},), got {np.shape(Y)}")
+            if not np.all(np.isfinite(Ya)):
+                raise ValueError("Y holds NaN or inf")
+            return Xa[None], Ya[None]
+        return self._check_groups(X, Y)
+
     def _check_groups(self, X: Any, Y: Any) -> tuple[np.ndarray, np.ndarray]:
         """X as a finite (G, S, n_in) array and Y as a finite (G, S) one (ValueError if not)."""
         G, n = self.groups, self.n_in
@@ -196,10 +230,42 @@ class ModelQueue:
         if not (isinstance(cutoff, int | float) and math.isfinite(cutoff) and cutoff >= 0.0):
             raise ValueError(f"cutoff={cutoff!r} is not allowed: expected a finite number >= 0")
         slot = self._slot(0, g)
+        n_rfs = int(self._bank.n_rfs[slot])
+        if self._bank.compiled:
+            return QueuePrediction(*self._bank.predict_raw(slot, Xa, float(cutoff), True), n_rfs)
         mean, conf, trusted = self._bank.predict(slot, Xa / self.cfg.norm_in, float(cutoff), True)
         scale = self.cfg.p["norm_out"]
-        n_rfs = int(self._bank.n_rfs[slot])
         return QueuePrediction(mean * scale, conf * scale, trusted, n_rfs)
+
+    def tick(
+        self, X: Any, Y: Any, candidates: Any, cutoff: float = DEFAULT_CUTOFF
+    ) -> tuple[QueuePrediction, ...]:
+        """One whole tick: ``update(X, Y)`` (skipped when X is None), every group's front model
+        predicts its rows ``candidates[g]`` (n, n_in), then ``rotate()``; one prediction per
+        group. With the compiled backend and the same n for every group, one kernel call."""
+        if len(candidates) != self.groups:
+            raise ValueError(f"candidates must hold {self.groups} arrays, got {len(candidates)}")
+        rows = [check_rows(c, self.n_in, "candidates")[0] for c in candidates]
+        if not (isinstance(cutoff, int | float) and math.isfinite(cutoff) and cutoff >= 0.0):
+            raise ValueError(f"cutoff={cutoff!r} is not allowed: expected a finite number >= 0")
+        same_n = len({r.shape[0] for r in rows}) == 1
+        if not (self._bank.compiled and same_n):
+            if X is not None:
+                self.update(X, Y)
+            preds = tuple(self.predict_front(r, cutoff, group=g) for g, r in enumerate(rows))
+            self.rotate()
+            return preds
+        Xa, Ya = (None, None) if X is None else self._check_any(X, Y)
+        C = rows[0][None] if self.groups == 1 else np.stack(rows)
+        mean, conf, trusted, n_rfs = self._bank.queue_tick(
+            self._retired_capacity_hits, self.k, self._front, Xa, Ya, C, float(cutoff), True
+        )
+        self._front = (self._front + 1) % self.k
+        if Xa is not None:
+            self._ticks += 1
+        return tuple(
+            QueuePrediction(mean[g], conf[g], trusted[g], int(n_rfs[g])) for g in range(self.groups)
+        )
 
     # ------------------------------------------------------------------ queue
     def rotate(self) -> None:
@@ -234,7 +300,7 @@ class ModelQueue:
             "params": self.params,
             "sub_models": [self._bank.model_state(self._slot(age_index, g))],
         }
-        return LWPR.from_dict(state)
+        return LWPR.from_dict(state, backend=self.backend)
 
     # ------------------------------------------------------------------ state
     def to_dict(self) -> dict[str, Any]:
@@ -260,14 +326,16 @@ class ModelQueue:
         return [self._bank.model_state(self._slot(i, group)) for i in range(self.k)]
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> ModelQueue:
+    def from_dict(cls, d: Mapping[str, Any], *, backend: str = "numba") -> ModelQueue:
         """Rebuild a queue from :meth:`to_dict` output (ValueError if it is malformed)."""
         if d.get("kind") != "ModelQueue":
             raise ValueError("not a ModelQueue state (kind != 'ModelQueue')")
         params = dict(d["params"])
         max_rfs = params.pop("max_rfs")
         groups = d.get("groups", 1)
-        queue = cls(int(d["k"]), int(d["n_in"]), groups=groups, max_rfs=max_rfs, **params)
+        queue = cls(
+            int(d["k"]), int(d["n_in"]), groups=groups, max_rfs=max_rfs, backend=backend, **params
+        )
         if groups == 1:
             per_group = [d["models"]]
             retired = [d["retired_capacity_hits"]]

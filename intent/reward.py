@@ -105,6 +105,7 @@ class RewardModel:
             self.n_in,
             groups=self.groups,
             max_rfs=cfg.lwpr_max_rfs,
+            backend=cfg.lwpr_backend,
             **lwpr_params(cfg, self.n_in),
         )
         self._raw: list[deque[float]] = [deque(maxlen=cfg.label_delay) for _ in self.dense]
@@ -152,6 +153,7 @@ class RewardModel:
         cfg = self.cfg
         for raw, value in zip(self._raw, raw_values, strict=True):
             raw.append(float(value))
+        X = Y = None
         if all(len(p) == cfg.label_delay for p in self._pending):
             X = np.empty((self.groups, cfg.train_samples, self.n_in))
             Y = np.empty((self.groups, cfg.train_samples))
@@ -162,15 +164,13 @@ class RewardModel:
                 future = np.fromiter(self._raw[g], float)
                 Y[g] = hindsight_labels(candidates, future, cfg.sigma_u)
                 X[g] = self._bases(g, old_summary, candidates)
-            self.queue.update(X, Y)
             self.n_labelled += 1
-        preds = tuple(self._predict(g, s) for g, s in enumerate(summaries))
-        self.queue.rotate()
-        return preds
+        rows = [self._bases(g, s, self.dense[g]) for g, s in enumerate(summaries)]
+        # learn, predict every front model and rotate: one call (one kernel call when compiled)
+        return tuple(self._prediction(p) for p in self.queue.tick(X, Y, rows))
 
-    def _predict(self, group: int, summary: WindowSummary) -> RewardPrediction:
-        dense = self.dense[group]
-        pred = self.queue.predict_front(self._bases(group, summary, dense), group=group)
+    @staticmethod
+    def _prediction(pred: Any) -> RewardPrediction:
         trusted = np.asarray(pred.trusted, dtype=bool)
         conf = np.asarray(pred.conf, dtype=float)
         n_trusted = int(trusted.sum())
@@ -203,7 +203,7 @@ class RewardModel:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from ``state_dict`` output (deep-copied, so the source stays untouched);
         ValueError if it holds another number of dimensions."""
-        queue = ModelQueue.from_dict(state["queue"])
+        queue = ModelQueue.from_dict(state["queue"], backend=self.cfg.lwpr_backend)
         if queue.groups != self.groups or len(state["raw"]) != self.groups:
             raise ValueError(f"reward state does not hold {self.groups} dimension(s)")
         self.queue = queue

@@ -25,8 +25,8 @@ def pilot(n_ticks, seed):
 
 
 def counting(monkeypatch, calls):
-    """Count ModelQueue.update/predict_front/rotate calls per queue instance."""
-    for name in ("update", "predict_front", "rotate"):
+    """Count ModelQueue.update/predict_front/rotate/tick calls per queue instance."""
+    for name in ("update", "predict_front", "rotate", "tick"):
         original = getattr(ModelQueue, name)
 
         def wrapper(self, *args, _original=original, _name=name, **kwargs):
@@ -52,8 +52,8 @@ def test_prior_only_selects_as_before_without_touching_the_model(monkeypatch):
     queue0 = prior_only.reward_model.queue
     queue1 = learner.reward_model.queue
     assert not any(key[0] == id(queue0) for key in calls)
-    assert calls[(id(queue1), "update")] == 90 - FAST.label_delay
-    assert calls[(id(queue1), "predict_front")] == 90
+    assert calls[(id(queue1), "tick")] == 90  # learn (once labels are due), predict, rotate
+    assert queue1.ticks == 90 - FAST.label_delay
     assert queue0.ticks == 0 and queue0.n_rfs == [0] * FAST.queue_length
     assert max(r.front_n_rfs[1] for r in recs1) > 0  # the learner did grow fields
     for r in recs0:

@@ -7,7 +7,7 @@ results unnoticed. The fixture ``data/lwpr_golden.json`` holds, at checkpoints o
 probe predictions and confidences, RF counts and per-field sums of the RF state. It was written
 by this module (``python tests/intent/test_lwpr_golden.py --write``) from the code as it was
 before the speed work (intent/lwpr.py of commit a8032ef); rewrite it only for an intended change
-of behaviour.
+of behaviour. Every case runs on both backends (the numpy reference and the compiled kernel).
 """
 
 import json
@@ -161,14 +161,18 @@ def fingerprint(state: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def run_lwpr_case(name: str) -> dict[str, Any]:
+BACKENDS = ("numpy", "numba")
+
+
+def run_lwpr_case(name: str, backend: str = "numpy") -> dict[str, Any]:
     """Checkpoints of one LWPR case: probe predictions/confidences and state fingerprints."""
     n_in, n_out, params = LWPR_CASES[name]
     rng = np.random.default_rng(sum(map(ord, name)))
     X = rng.uniform(-1.0, 1.0, (300, n_in))
     Y = target(X, n_out, rng)
     probes = rng.uniform(-1.2, 1.2, (9, n_in))
-    model = LWPR(n_in, n_out, **params)
+    model = LWPR(n_in, n_out, backend=backend, **params)
+    assert model.backend == backend
     checkpoints = []
     values = []
     for i in range(len(X)):
@@ -187,12 +191,13 @@ def run_lwpr_case(name: str) -> dict[str, Any]:
     return {"checkpoints": checkpoints, "update_values": values}
 
 
-def run_queue_case(name: str) -> dict[str, Any]:
+def run_queue_case(name: str, backend: str = "numpy") -> dict[str, Any]:
     """Per tick: the front model's predictions, confidences, trusted flags and RF counts."""
     k, n_in, S, ticks, params = QUEUE_CASES[name]
     rng = np.random.default_rng(sum(map(ord, name)))
     params = dict(params)
-    queue = ModelQueue(k, n_in, max_rfs=params.pop("max_rfs", 200), **params)
+    queue = ModelQueue(k, n_in, max_rfs=params.pop("max_rfs", 200), backend=backend, **params)
+    assert queue.backend == backend
     cand = rng.uniform(-1.0, 1.0, (15, n_in))
     out = []
     for t in range(ticks):
@@ -256,12 +261,13 @@ def assert_same(got: Any, want: Any, where: str) -> None:
 RUNNERS = {"lwpr": run_lwpr_case, "queue": run_queue_case}
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize(
     "kind, name", [("lwpr", n) for n in sorted(LWPR_CASES)] + [("queue", n) for n in QUEUE_CASES]
 )
-def test_reproduces_golden(kind, name):
+def test_reproduces_golden(kind, name, backend):
     assert GOLDEN is not None, f"missing fixture {FIXTURE}"
-    got = json.loads(json.dumps(RUNNERS[kind](name)))
+    got = json.loads(json.dumps(RUNNERS[kind](name, backend)))
     assert_same(got, GOLDEN[kind][name], name)
 
 

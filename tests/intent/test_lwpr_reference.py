@@ -19,16 +19,19 @@ PRED_TOL = 1e-9  # absolute, on outputs of order 1..10
 CONF2_RTOL, CONF2_ATOL = 1e-6, 1e-12
 
 
-def _model(case: dict) -> LWPR:
+def _model(case: dict, backend: str) -> LWPR:
     settings = dict(case["settings"])
     settings["kernel"] = settings.get("kernel", "Gaussian").lower()
-    return LWPR(case["n_in"], **settings)
+    model = LWPR(case["n_in"], backend=backend, **settings)
+    assert model.backend == backend
+    return model
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("name", sorted(TRACES["cases"]))
-def test_replays_reference_trace(name):
+def test_replays_reference_trace(name, backend):
     case = TRACES["cases"][name]
-    model = _model(case)
+    model = _model(case, backend)
     n_probes = 0
     for step, (x, y, n_rfs) in enumerate(zip(case["x"], case["y"], case["n_rfs"], strict=True), 1):
         model.update(np.array(x), y)
