@@ -10,6 +10,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[test,plot]'
+	$(VENV)/bin/teleopd warmup
 	touch $(STAMP)
 
 venv: $(STAMP)

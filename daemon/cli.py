@@ -42,6 +42,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "validate a config file and print the resolved config",
     ),
     "joysticks": ("daemon.commands.joysticks", "list joysticks, or calibrate one (--calibrate)"),
+    "warmup": (
+        "daemon.commands.warmup",
+        "compile the LWPR kernels into numba's cache (install step; prints the time)",
+    ),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {

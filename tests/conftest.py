@@ -25,3 +25,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         where = Path(item.path).resolve().relative_to(TESTS).as_posix()
         if where.startswith(REALTIME) or item.get_closest_marker("integration"):
             item.add_marker(pytest.mark.xdist_group("realtime"))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the LWPR kernels (or load them from numba's cache) once per run, in the session's
+    main process before the xdist workers start: the workers, and the daemons the tests spawn,
+    then load them from the same cache instead of compiling them each."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
+        return
+    from intent.lwpr_compiled import load_kernel
+
+    load_kernel()
