@@ -342,6 +342,11 @@ class Service:
         for answer in self.worker.poll(now_s, self.deadline_s):
             self.tracker.offer(answer)
             self._answer_us = answer.compute_us
+        for notice in self.worker.take_notices():  # the LWPR kernels: compiling, then ready
+            self._tick_events.append(notice)
+            compiling = notice == "kernel_compiling"
+            suffix = " (LWPR kernels compiling: flying raw)" if compiling else ""
+            self.notifier.status(f"{self.sm.mode.state.value}{suffix}")
         for ev in self.worker.take_events():
             self._tick_events.append(ev)
             self._fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)

@@ -18,6 +18,14 @@ is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then rep
 Fault hooks (``FaultsConfig``): injected delay per tick window, an injected exception,
 and a hard process exit, all executed inside the worker itself (the crash/exit hooks at
 the first job at or after their tick, once).
+
+The compiled LWPR kernels (``engine.lwpr_backend: numba``) are loaded by the new worker
+before its engine, off the control loop (in the worker process, or the worker thread): from
+numba's cache in about a second, or, on a cold cache, compiled for about a minute. Until the
+worker reports ready the loop flies raw input (``submit`` refuses), and the startup timeout
+is ``KERNEL_COMPILE_TIMEOUT_S`` while the kernels load. ``kernel_state`` ("loading",
+"compiling", "numba", "numpy") and ``take_notices()`` ("kernel_compiling", "kernel_ready")
+tell the loop, which logs them and puts them in STATUS.
 """
 
 from __future__ import annotations
@@ -41,6 +49,9 @@ log = logging.getLogger("teleopd.worker")
 
 #: A new worker that has not reported ready by then is replaced.
 STARTUP_TIMEOUT_S = 30.0
+#: The same while it loads the LWPR kernels (a cold numba cache compiles them: about a minute
+#: on this class of machine, a few on a slow companion computer).
+KERNEL_COMPILE_TIMEOUT_S = 900.0
 
 
 @dataclass(frozen=True)
@@ -92,8 +103,20 @@ def _make_engine(engine_cfg: Any, seed: int) -> Any:
     return IntentEngine(engine_cfg, seed=seed)
 
 
+def _load_kernels(engine_cfg: Any, send: Any) -> None:
+    """With the numba backend: say whether the cache is warm, load (or compile) the kernels,
+    report how it went (``daemon.kernelcache.load_report``)."""
+    if getattr(engine_cfg, "lwpr_backend", "numpy") != "numba":
+        return
+    from daemon.kernelcache import cache_is_warm, load_report
+
+    send(("kernel_loading", cache_is_warm()))
+    send(("kernel", load_report()))
+
+
 def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes."""
+    _load_kernels(engine_cfg, conn.send)
     engine = _make_engine(engine_cfg, seed)
     conn.send(("ready",))
     while True:
@@ -166,9 +189,10 @@ class _ThreadBackend:
     def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
         self.jobs: queue.SimpleQueue = queue.SimpleQueue()
         self.answers: queue.SimpleQueue = queue.SimpleQueue()
-        engine = _make_engine(engine_cfg, seed)
 
-        def serve() -> None:
+        def serve() -> None:  # the kernels load, and the engine is built, in this thread
+            _load_kernels(engine_cfg, self.answers.put)
+            engine = _make_engine(engine_cfg, seed)
             self.answers.put(("ready",))
             while (job := self.jobs.get()) is not None:
                 self.answers.put(_compute(engine, faults, job, in_process=False))
@@ -196,9 +220,11 @@ class _ThreadBackend:
 
 class _InlineBackend:
     def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+        self.pending: list[tuple] = []
+        _load_kernels(engine_cfg, self.pending.append)
         self.engine = _make_engine(engine_cfg, seed)
         self.faults = faults
-        self.pending: list[tuple] = [("ready",)]
+        self.pending.append(("ready",))
 
     def send(self, job: tuple) -> None:
         self.pending.append(_compute(self.engine, self.faults, job, in_process=False))
@@ -234,6 +260,12 @@ class InferenceWorker:
         self.events: list[str] = []
         self.healthy = True
         self.ready = False
+        #: the LWPR kernels of the current worker: "loading", "compiling" (a cold cache),
+        #: "numba" (loaded), "numpy" (the fallback), or "" (the numpy backend was configured)
+        self.kernel_state = ""
+        #: the last ``daemon.kernelcache.load_report`` a worker sent
+        self.kernel_report: dict[str, Any] = {}
+        self.notices: list[str] = []
         self._backend: Any = None
         self._in_flight: tuple[int, float] | None = None  # (tick, submit_s)
         self._restart_at_s: float | None = None
@@ -313,6 +345,9 @@ class InferenceWorker:
             if item[0] == "ready":
                 self.ready = True
                 continue
+            if item[0] in ("kernel_loading", "kernel"):
+                self._kernel_message(item, now_s)
+                continue
             kind, tick, payload, compute_us, submit_s, done_s = item
             if self._in_flight is not None and self._in_flight[0] == tick:
                 self._in_flight = None
@@ -327,14 +362,56 @@ class InferenceWorker:
                 self.events.append("worker_healthy")
         if not self._backend.alive():
             self._fault("worker died", now_s)
-        elif not self.ready and now_s - self._spawned_s > STARTUP_TIMEOUT_S:
-            self._fault(f"not ready after {STARTUP_TIMEOUT_S:.0f} s", now_s)
+        elif not self.ready and now_s - self._spawned_s > self._startup_timeout_s():
+            self._fault(f"not ready after {self._startup_timeout_s():.0f} s", now_s)
         elif (
             self._in_flight is not None
             and now_s - self._in_flight[1] > self.cfg.restart_after_misses * self.period_s
         ):
             self._fault(f"no answer for {now_s - self._in_flight[1]:.2f} s", now_s)
         return answers
+
+    def _startup_timeout_s(self) -> float:
+        loading = self.kernel_state in ("loading", "compiling")
+        return KERNEL_COMPILE_TIMEOUT_S if loading else STARTUP_TIMEOUT_S
+
+    def _kernel_message(self, item: tuple, now_s: float) -> None:
+        """A worker's ("kernel_loading", warm) or ("kernel", report): state, log, notices."""
+        if item[0] == "kernel_loading":
+            warm = bool(item[1])
+            self.kernel_state = "loading" if warm else "compiling"
+            if not warm:
+                log.warning(
+                    "LWPR kernels are not in numba's cache: the inference worker compiles them "
+                    "(about a minute); flying raw input until it is ready "
+                    "(run `teleopd warmup` at install to avoid this)"
+                )
+                self.notices.append("kernel_compiling")
+            return
+        report = dict(item[1])
+        self.kernel_report = report
+        self._spawned_s = now_s  # the engine itself gets the ordinary startup timeout
+        if not report.get("available"):
+            self.kernel_state = "numpy"
+            log.warning(
+                "LWPR kernels unavailable (%s): the engine runs the numpy backend",
+                report.get("error"),
+            )
+        else:
+            self.kernel_state = "numba"
+            how = "loaded from the cache" if report.get("from_cache") else "compiled"
+            log.info(
+                "LWPR kernels %s in %.1f s (%s)",
+                how,
+                report.get("seconds", 0.0),
+                report.get("cache_dir"),
+            )
+        self.notices.append("kernel_ready")
+
+    def take_notices(self) -> list[str]:
+        """Return and clear the kernel notices since the last call."""
+        out, self.notices = self.notices, []
+        return out
 
     def take_events(self) -> list[str]:
         """Return and clear the health events since the last call."""

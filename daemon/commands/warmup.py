@@ -16,12 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from typing import Any
-
-ENTRY_POINTS = ("bank_learn", "bank_predict", "queue_tick")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -29,46 +26,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object (always done)")
 
 
-def cache_dir() -> str:
-    """Where numba writes the kernels: NUMBA_CACHE_DIR, else the package's __pycache__."""
-    configured = os.environ.get("NUMBA_CACHE_DIR")
-    if configured:
-        return configured
-    import intent
-
-    return os.path.join(os.path.dirname(intent.__file__), "__pycache__")
-
-
 def warm() -> dict[str, Any]:
     """Compile or load the kernels and exercise every entry point once; the timings."""
-    import warnings
-
     import numpy as np
 
-    t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        from intent.lwpr_compiled import kernel_status
+    from daemon.kernelcache import load_report
 
-        status = kernel_status()
-    out: dict[str, Any] = {
-        "available": bool(status.get("available")),
-        "error": status.get("error"),
-        "cache_dir": cache_dir(),
-        "warnings": [str(w.message) for w in caught],
-    }
+    t0 = time.perf_counter()
+    out = load_report()
     if not out["available"]:
-        out["seconds"] = round(time.perf_counter() - t0, 3)
         return out
-    from intent import lwpr_kernel
     from intent.lwpr import LWPR
     from intent.model_queue import ModelQueue
 
-    out["load_seconds"] = round(status["load_s"], 3)
-    hits = {
-        name: sum(getattr(lwpr_kernel, name).stats.cache_hits.values()) for name in ENTRY_POINTS
-    }
-    out["from_cache"] = all(hits.values())
     rng = np.random.default_rng(0)
     queue = ModelQueue(2, 3, groups=2)
     queue.tick(rng.uniform(-1, 1, (2, 4, 3)), rng.uniform(0, 1, (2, 4)), [np.zeros((5, 3))] * 2)
