@@ -11,13 +11,14 @@ packed RF rows of :class:`intent.lwpr.Layout`, the per-model counters) plus scra
 owned by the caller, so nothing is allocated and no Python object is touched in the hot path.
 They are compiled ahead for one fixed signature each (``SIGNATURES``), with ``cache=True`` (the
 machine code is written next to this module or where ``NUMBA_CACHE_DIR`` points) and
-``nogil=True`` (the engine's worker thread does not hold the GIL while it learns). No
+``nogil=True`` (the engine's worker thread does not hold the GIL while it learns), numpy's error
+model (a division by zero gives inf or nan, as in the reference, instead of raising). No
 ``fastmath``: every sum runs in the order the numpy reference uses (first input, RF or
 direction first), and products are associated as the reference writes them, so the two backends
 agree to rounding (the golden fixture's 1e-10 bound holds for both).
 
 Importing this module compiles the kernels (or loads them from the cache): that is the
-deployment's ``teleopd warmup``; :mod:`intent.lwpr_backend` imports it and falls back to numpy
+deployment's ``teleopd warmup``; :mod:`intent.lwpr_compiled` imports it and falls back to numpy
 when it cannot.
 """
 
@@ -52,7 +53,9 @@ N_VEC = 16
 UPDATE_THRESHOLD = 0.001  # intent.lwpr.UPDATE_THRESHOLD
 NO_PREDICTION_CONF = 1e20  # intent.lwpr.NO_PREDICTION_CONF
 
-_JIT = dict(cache=True, nogil=True)
+# error_model="numpy": a float division by zero gives inf/nan as in the numpy reference (and
+# costs no check), instead of raising ZeroDivisionError
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
 
 
 @njit(**_JIT)
