@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import logging
 import math
 import os
@@ -93,6 +94,10 @@ def engine_columns(engine_cfg: Any) -> list[str]:
     """The flight-log columns of the engine's TickRecord (probed once on a fresh engine)."""
     from intent.engine import IntentEngine
 
+    # on the numpy LWPR backend: the columns do not depend on it, and the control process then
+    # never loads (or, on a cold cache, compiles) the kernels, which the worker does
+    if getattr(engine_cfg, "lwpr_backend", "numpy") != "numpy":
+        engine_cfg = dataclasses.replace(engine_cfg, lwpr_backend="numpy")
     engine = IntentEngine(engine_cfg, seed=0)
     zero = np.zeros(3)
     record = engine.observe_and_prepare(zero, engine.select(zero))

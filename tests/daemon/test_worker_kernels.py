@@ -4,6 +4,8 @@ blocking), then answering as usual."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -92,3 +94,17 @@ def test_cold_cache_compiles_in_the_worker_while_the_loop_flies_raw(tmp_path, mo
     # raw while compiling: every submission refused, and the loop's poll never waited on it
     assert out["refused"] >= 25 and out["longest_poll_s"] < 0.1
     assert len(out["answers"]) >= 2  # then assisted: the engine answers
+
+
+def test_the_control_process_never_loads_the_kernels():
+    """The flight log's engine columns are probed in the control process: on the numpy
+    backend, so that a cold cache can never compile there (the worker loads the kernels)."""
+    code = (
+        "import sys\n"
+        "from daemon.app import engine_columns\n"
+        "from intent.config import EngineConfig\n"
+        "assert engine_columns(EngineConfig(lwpr_backend='numba'))\n"
+        "assert 'numba' not in sys.modules and 'intent.lwpr_kernel' not in sys.modules\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
