@@ -11,6 +11,7 @@ difference in s (the golden test allows 1e-8 for the same reason; random streams
 directions). RF counts must match exactly: a threshold decision that flipped would show.
 """
 
+import json
 import sys
 import warnings
 
@@ -177,3 +178,16 @@ def test_missing_numba_falls_back_to_numpy_with_one_warning(monkeypatch):
     assert status["available"] is False and "numba" in status["error"]
     model.update(np.zeros(2), 1.0)  # and it learns
     assert model.n_rfs == 1
+
+
+def test_bench_queue_runs_both_backends_alternating_on_one_stream(capsys):
+    from daemon.cli import main
+
+    args = ["bench", "queue", "--json", "--ticks", "6", "--warmup", "2", "--k", "3"]
+    assert main([*args, "--backend", "both", "--groups", "2"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    numba, numpy_ = result["backends"]["numba"], result["backends"]["numpy"]
+    assert result["backend"] == "both" and set(result["speedup_cpu"]) == {"p50", "p99"}
+    assert numba["front_n_rfs_mean"] == numpy_["front_n_rfs_mean"] > 0  # the same models
+    for block in (numba, numpy_):
+        assert 0 < block["us_per_tick"]["p50"] <= block["us_per_tick"]["p99"]
