@@ -56,9 +56,13 @@ NO_PREDICTION_CONF = 1e20  # intent.lwpr.NO_PREDICTION_CONF
 # error_model="numpy": a float division by zero gives inf/nan as in the numpy reference (and
 # costs no check), instead of raising ZeroDivisionError
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
+# the small helpers and the per-sample step are inlined into their callers at numba's IR level:
+# ~11% off the queue tick's CPU p50 in an alternating A/B (272 -> 241 us at load 4.4), at the
+# same compile time (inlining the large RF update as well gained 2% more but doubled it)
+_INLINE = dict(_JIT, inline="always")
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _activation(row, o, x, n, diag_d):
     """Quadratic form q = (x - c)' D (x - c) of one RF (only D's diagonal when it is diagonal)."""
     oc, od = o[C], o[D]
@@ -76,7 +80,7 @@ def _activation(row, o, x, n, diag_d):
     return q
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _kernel(q, gaussian):
     """Activation w, dw/dq and d2w/dq2 of the quadratic form q."""
     if gaussian:
@@ -88,7 +92,7 @@ def _kernel(q, gaussian):
     return 0.0, 0.0, 0.0
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
@@ -234,7 +238,7 @@ def _update_metric(row, o, x, w, dwdq, ddwdqdq, e_cv, e, R, oml0, last_ok, prm, 
         row[oRR + r] = row[oRR + r] * lr + (sm * sm) * fr
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _idbd(row, ib, ih, ia, rate, tr, g, g2):
     """Incremental delta-bar-delta on one element of M (b, hM, alpha at columns ib, ih, ia)."""
     b_new = _clip(row[ib] - _clip(rate * tr * g * row[ih], -0.1, 0.1), -10.0, 10.0)
@@ -452,7 +456,7 @@ def _add_or_prune(rows, b, n_rfs, valid, cap_hits, n_pruned, o, x, y, w_all, m, 
     n_pruned[b] += 1
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _learn(rows, b, n_rfs, valid, cap_hits, n_pruned, o, xn, yn, prm, flg, fresh, wbuf, vec, mat):
     """One normalised sample (xn, yn) through sub-model b: activations, every RF above the
     update threshold learns, then add or prune; returns the reference's update value."""
@@ -552,7 +556,7 @@ def _predict(rows, b, m, o, X, cutoff, with_conf, flg, norm_in, scale, mean, con
             trusted[j] = any_ready
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _input_stats(b, n_data, mean_x, var_x, x):
     """The model-level running mean and variance of the raw input (statistics only)."""
     cnt = float(n_data[b] - 1)
