@@ -1,11 +1,21 @@
 """The compiled LWPR kernel (numba) and the numpy reference give the same models.
 
-Tolerance: relative 1e-9 on predictions, update values and every RF field (absolute 1e-12 near
-zero), 1e-6 on confidences, exact on RF counts. Neither backend uses fastmath, and the kernel
-sums in the reference's order (first input, RF, direction first) and associates products as the
-numpy code writes them, so the two differ only where numpy's own routines round differently
-(its SIMD exp, einsum and matmul orders): single ulps that a stream carries along but does not
-amplify (the golden fixture's 1e-10 holds for both). Confidences get more room because a young
+Tolerance: relative 1e-9 on predictions and update values (absolute 1e-10 of the outputs'
+scale of 1 where they pass near zero: a fit of 5e-4 is a difference of terms of order 1), 1e-7
+of each RF field's largest magnitude on that field's elements, 1e-6 on confidences, exact on RF
+counts; confidences squared to 1e-6 (absolute 1e-12), as the reference-trace test compares them.
+The state gets more room than the predictions because a full metric with fast
+forgetting (lambda 0.9-0.95) carries the rounding differences along: measured on one such
+stream (seed 6035013, 105 samples), U drifted to 1.4e-9 and mean_x to 6e-10 of their scale while
+the predictions stayed within 1e-9; early fields that are differences of nearly equal terms
+(SXresYres right after an RF's first sample) even show 1e-6 of their then tiny scale. An
+algorithmic difference shows as 1e-3 or as a different RF count.
+
+Neither backend uses fastmath, and the kernel sums in the reference's order (first input, RF,
+direction first) and associates products as the numpy code writes them, so the two differ only
+where numpy's own routines round differently (its SIMD exp, einsum and matmul orders): single
+ulps, which a stream carries along (the golden fixture's 1e-10 holds for both). Confidences get
+more room because a young
 direction's SSs2 starts at init_S2 = 1e-10, so sigma^2 ~ s^2 / SSs2 magnifies a last-bit
 difference in s (the golden test allows 1e-8 for the same reason; random streams reach younger
 directions). RF counts must match exactly: a threshold decision that flipped would show.
@@ -27,12 +37,25 @@ from intent.engine import IntentEngine
 from intent.lwpr import LWPR
 from intent.model_queue import ModelQueue
 
-RTOL, ATOL = 1e-9, 1e-12
+# ATOL: 1e-10 of the outputs' scale (the targets are of order 1), for values that pass near zero
+RTOL, ATOL = 1e-9, 1e-10
+# RF fields, relative to each field's largest magnitude (see the module docstring)
+STATE_RTOL = 1e-7
 CONF_RTOL = 1e-6
 
 
+def assert_same_conf(got: np.ndarray, want: np.ndarray) -> None:
+    """Confidences compared squared, as the reference-trace test does: conf is the square root
+    of a difference that can cancel to ~1e-16, whose root (1e-8) is rounding, not signal."""
+    np.testing.assert_allclose(np.square(got), np.square(want), CONF_RTOL, 1e-12)
+
+
 def assert_same_state(a: dict, b: dict) -> None:
-    """Two LWPR/queue states: same structure, counts exact, floats to RTOL."""
+    """Two LWPR/queue states: same structure, counts exact, every float field to RTOL of that
+    field's largest magnitude (as the golden fixture compares field sums to their sums of
+    magnitudes): an element far below its field's scale, say one entry of a full metric M, is
+    a difference of products of the larger ones and keeps their absolute rounding, not its own
+    relative one."""
     if isinstance(a, dict):
         assert sorted(a) == sorted(b)
         for key in a:
@@ -44,7 +67,10 @@ def assert_same_state(a: dict, b: dict) -> None:
     elif isinstance(a, int | str | bool) or a is None:
         assert a == b
     else:
-        np.testing.assert_allclose(np.array(a, float), np.array(b, float), rtol=RTOL, atol=ATOL)
+        want = np.array(b, float)
+        scale = float(np.max(np.abs(want), initial=0.0))
+        atol = ATOL + STATE_RTOL * scale
+        np.testing.assert_allclose(np.array(a, float), want, rtol=STATE_RTOL, atol=atol)
 
 
 lwpr_params = st.fixed_dictionaries(
@@ -64,7 +90,7 @@ lwpr_params = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     n_in=st.integers(1, 4),
     n_out=st.integers(1, 2),
@@ -93,7 +119,7 @@ def test_lwpr_backends_agree_on_random_streams(n_in, n_out, params, seed, n):
         mean_r, conf_r = ref.predict_conf(probes, cutoff)
         mean_f, conf_f = fast.predict_conf(probes, cutoff)
         np.testing.assert_allclose(mean_f, mean_r, RTOL, ATOL)
-        np.testing.assert_allclose(conf_f, conf_r, CONF_RTOL, ATOL)
+        assert_same_conf(conf_f, conf_r)
         np.testing.assert_allclose(fast.predict(probes, cutoff), mean_r, RTOL, ATOL)
     assert_same_state(fast.to_dict(), ref.to_dict())
 
@@ -133,7 +159,7 @@ def test_queue_backends_agree_tick_by_tick(groups, k, n_in, S, seed, diag_only, 
         for w, g in zip(want, got, strict=True):
             assert g.n_rfs == w.n_rfs
             np.testing.assert_allclose(g.mean, w.mean, RTOL, ATOL)
-            np.testing.assert_allclose(g.conf, w.conf, CONF_RTOL, ATOL)
+            assert_same_conf(g.conf, w.conf)
             np.testing.assert_array_equal(g.trusted, w.trusted)
         assert fast.n_rfs == ref.n_rfs and fast.capacity_hits == ref.capacity_hits
         assert fast.ticks == ref.ticks
