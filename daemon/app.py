@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import logging
 import math
 import os
@@ -98,6 +99,10 @@ def engine_columns(engine_cfg: Any) -> list[str]:
     """The flight-log columns of the engine's TickRecord (probed once on a fresh engine)."""
     from intent.engine import IntentEngine
 
+    # on the numpy LWPR backend: the columns do not depend on it, and the control process then
+    # never loads (or, on a cold cache, compiles) the kernels, which the worker does
+    if getattr(engine_cfg, "lwpr_backend", "numpy") != "numpy":
+        engine_cfg = dataclasses.replace(engine_cfg, lwpr_backend="numpy")
     engine = IntentEngine(engine_cfg, seed=0)
     zero = np.zeros(3)
     record = engine.observe_and_prepare(zero, engine.select(zero))
@@ -389,6 +394,11 @@ class Service:
         for answer in self.worker.poll(now_s, self.deadline_s):
             self.tracker.offer(answer)
             self._answer_us = answer.compute_us
+        for notice in self.worker.take_notices():  # the LWPR kernels: compiling, then ready
+            self._tick_events.append(notice)
+            compiling = notice == "kernel_compiling"
+            suffix = " (LWPR kernels compiling: flying raw)" if compiling else ""
+            self.notifier.status(f"{self.sm.mode.state.value}{suffix}")
         for ev in self.worker.take_events():
             self._tick_events.append(ev)
             self._fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
