@@ -398,7 +398,7 @@ class Service:
             self._tick_events.append(notice)
             compiling = notice == "kernel_compiling"
             suffix = " (LWPR kernels compiling: flying raw)" if compiling else ""
-            self.notifier.status(f"{self.sm.mode.state.value}{suffix}")
+            self.notifier.status(self._status_line(f"{self.sm.mode.state.value}{suffix}"))
         for ev in self.worker.take_events():
             self._tick_events.append(ev)
             self._fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
