@@ -9,6 +9,11 @@ These are the conditions the adaptive engine is judged against:
   a first-order low-pass whose cut-off rises with the filtered speed of the
   signal, ``f_c = min_cutoff_hz + beta * |dx/dt|``, derivative filtered at
   ``d_cutoff_hz``.
+- ``AlphaBetaFilter``: the steady-state constant-velocity Kalman filter (Kalata 1984,
+  "The tracking index: a generalized parameter for alpha-beta and alpha-beta-gamma target
+  trackers", IEEE Trans. AES-20:174): predict ``x- = x + v dt``, residual ``r = u - x-``,
+  correct ``x = x- + alpha r``, ``v = v + beta r / dt``. It follows a ramp without lag in
+  steady state (a type-2 loop), which a first-order low-pass cannot.
 - ``Px4Shaping``: PX4-style stick expo ``(1 - e) x + e x^3`` followed by a
   first-order filter with time constant ``tau_s`` (PX4's yaw-rate setpoint
   filter), per dimension.
@@ -33,6 +38,10 @@ FILTER_PARAMS = {
         "beta": Spec(float, 0.0, 1000.0, doc="cut-off gain on speed [1/(stick unit)]"),
         "d_cutoff_hz": Spec(float, 0.0, 1000.0, lo_open=True, doc="cut-off of the speed estimate"),
     },
+    "alpha_beta": {
+        "alpha": Spec(float, 0.0, 1.0, lo_open=True, doc="position gain on the residual"),
+        "beta": Spec(float, 0.0, 2.0, lo_open=True, doc="velocity gain on the residual"),
+    },
     "px4_shaping": {
         "expo": Spec(float, 0.0, 1.0, doc="expo e of (1-e)x + e x^3"),
         "tau_s": Spec(float, 0.0, 10.0, doc="first-order filter time constant (0 = none)"),
@@ -41,6 +50,7 @@ FILTER_PARAMS = {
 FILTER_DEFAULTS = {
     "lpf": {"weight": 0.9},
     "one_euro": {"min_cutoff_hz": 1.0, "beta": 0.5, "d_cutoff_hz": 1.0},
+    "alpha_beta": {"alpha": 0.2, "beta": 0.01},
     "px4_shaping": {"expo": 0.6, "tau_s": 0.08},
 }
 
@@ -129,6 +139,52 @@ class OneEuroFilter(StickFilter):
         return a * x + (1.0 - a) * self._y
 
 
+class AlphaBetaFilter(StickFilter):
+    """Steady-state constant-velocity Kalman (alpha-beta) filter; the first sample passes
+    through with zero velocity.
+
+    The state (estimate ``x``, rate ``v`` [stick/s]) is kept unclipped so that the
+    recurrence is exact; only the output is clipped to [-1, 1]. Stable for
+    ``0 < alpha``, ``0 < beta`` and ``2 alpha + beta < 4`` (Jury's test on the error
+    dynamics ``z^2 - (2 - alpha - beta) z + (1 - alpha)``); every range allowed here is.
+    """
+
+    def __init__(self, dt_s: float, alpha: float = 0.2, beta: float = 0.01) -> None:
+        super().__init__(dt_s)
+        p = validate(FILTER_PARAMS["alpha_beta"], {"alpha": alpha, "beta": beta}, "alpha_beta.")
+        self.alpha = p["alpha"]
+        self.beta = p["beta"]
+        self._x: np.ndarray | None = None
+        self._v: np.ndarray | None = None
+
+    def reset(self) -> None:
+        super().reset()
+        self._x = None
+        self._v = None
+
+    @property
+    def rate(self) -> np.ndarray | None:
+        """The estimated rate ``v`` [stick units / s] (None before the first sample)."""
+        return None if self._v is None else self._v.copy()
+
+    def predict(self, ahead_s: float) -> np.ndarray | None:
+        """The constant-velocity extrapolation ``x + v ahead_s`` of the current state."""
+        if self._x is None or self._v is None:
+            return None
+        return self._x + self._v * ahead_s
+
+    def _step(self, x: np.ndarray) -> np.ndarray:
+        if self._x is None or self._v is None:
+            self._x = x.copy()
+            self._v = np.zeros_like(x)
+            return x
+        predicted = self._x + self._v * self.dt_s
+        residual = x - predicted
+        self._x = predicted + self.alpha * residual
+        self._v = self._v + (self.beta / self.dt_s) * residual
+        return self._x.copy()
+
+
 class Px4Shaping(StickFilter):
     """PX4-style expo ``(1 - e) x + e x^3`` then a first-order lag with time constant ``tau_s``."""
 
@@ -146,11 +202,17 @@ class Px4Shaping(StickFilter):
         return self._y + self._a * (shaped - self._y)
 
 
-FILTER_TYPES = {"lpf": LowPassFilter, "one_euro": OneEuroFilter, "px4_shaping": Px4Shaping}
+FILTER_TYPES = {
+    "lpf": LowPassFilter,
+    "one_euro": OneEuroFilter,
+    "alpha_beta": AlphaBetaFilter,
+    "px4_shaping": Px4Shaping,
+}
 
 
 def make_filter(kind: str, dt_s: float, **params: float) -> StickFilter:
-    """Build a filter by name (``lpf``, ``one_euro``, ``px4_shaping``) with validated params."""
+    """Build a filter by name (``lpf``, ``one_euro``, ``alpha_beta``, ``px4_shaping``) with
+    validated params."""
     if kind not in FILTER_TYPES:
         allowed = ", ".join(FILTER_TYPES)
         raise ValueError(f"filter kind={kind!r} is not allowed: expected one of {allowed}")

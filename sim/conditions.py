@@ -11,10 +11,10 @@ A condition is a config name. Three kinds:
   here the prepared set is never late).
 
 Built in (``BUILTIN_CONDITIONS``): ``raw``, ``lpf`` (paper, weight 0.9),
-``one_euro`` (min cut-off 1 Hz, beta 0.5), ``px4_shaping`` (expo 0.6, 0.08 s
-filter), ``adaptive`` (engine defaults), ``adaptive_literal`` (the paper's
-literal reading: ``selector=nearest``, ``label_delay=1``, ``bases=squared``, no hold rule),
-``prior_only`` (``beta=0``). Users add their own in YAML::
+``one_euro`` (min cut-off 1 Hz, beta 0.5), ``alpha_beta`` (alpha 0.2, beta 0.01),
+``px4_shaping`` (expo 0.6, 0.08 s filter), ``adaptive`` (engine defaults),
+``adaptive_literal`` (the paper's literal reading: ``selector=nearest``, ``label_delay=1``,
+``bases=squared``, no hold rule), ``prior_only`` (``beta=0``). Users add their own in YAML::
 
     conditions:
       lpf_half: {filter: lpf, weight: 0.5}
@@ -123,6 +123,7 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
     "raw": Condition("raw", "raw"),
     "lpf": Condition("lpf", "filter", "lpf", {"weight": 0.9}),
     "one_euro": Condition("one_euro", "filter", "one_euro", {"min_cutoff_hz": 1.0, "beta": 0.5}),
+    "alpha_beta": Condition("alpha_beta", "filter", "alpha_beta", {"alpha": 0.2, "beta": 0.01}),
     "px4_shaping": Condition("px4_shaping", "filter", "px4_shaping", {"expo": 0.6, "tau_s": 0.08}),
     "adaptive": Condition("adaptive", "engine"),
     "adaptive_literal": Condition(
@@ -133,6 +134,23 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
     "prior_only": Condition("prior_only", "engine", params={"beta": 0.0}),
 }
 DEFAULT_ORDER = tuple(BUILTIN_CONDITIONS)
+
+
+def sweep_conditions(grid: Mapping[str, tuple[float, ...]]) -> dict[str, list[Condition]]:
+    """The filter settings of a sweep grid (keys ``lpf_weight``, ``one_euro_min_cutoff_hz`` x
+    ``one_euro_beta``, ``alpha_beta_alpha`` x ``alpha_beta_beta``) as conditions per family."""
+    lpf = [Condition(f"lpf_w{w:g}", "filter", "lpf", {"weight": w}) for w in grid["lpf_weight"]]
+    euro = [
+        Condition(f"one_euro_f{f:g}_b{b:g}", "filter", "one_euro", {"min_cutoff_hz": f, "beta": b})
+        for f in grid["one_euro_min_cutoff_hz"]
+        for b in grid["one_euro_beta"]
+    ]
+    alpha_beta = [
+        Condition(f"alpha_beta_a{a:g}_b{b:g}", "filter", "alpha_beta", {"alpha": a, "beta": b})
+        for a in grid["alpha_beta_alpha"]
+        for b in grid["alpha_beta_beta"]
+    ]
+    return {"lpf": lpf, "one_euro": euro, "alpha_beta": alpha_beta}
 
 
 def condition_from_mapping(name: str, spec: Mapping[str, Any]) -> Condition:
@@ -153,7 +171,8 @@ def condition_from_mapping(name: str, spec: Mapping[str, Any]) -> Condition:
     if spec == {"raw": True}:
         return Condition(name, "raw")
     raise ValueError(
-        f"conditions.{name}: expected one of the keys filter (lpf, one_euro, px4_shaping), "
+        f"conditions.{name}: expected one of the keys filter (lpf, one_euro, alpha_beta, "
+        "px4_shaping), "
         "engine (a mapping of engine keys) or raw: true"
     )
 

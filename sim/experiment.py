@@ -13,7 +13,7 @@ Summary (``Experiment.summary``)::
                            "lap_s": [...]}},
      "intent_change_latency_ticks": {name: {"median": .., "per_trial": [...], "steps": n}},
      "sweeps": {"lpf": [{"params": {...}, "jse_cmd": .., "path_rms_m": .., ...}],
-                "one_euro": [...]},           # only with sweep=True
+                "one_euro": [...], "alpha_beta": [...]},  # only with sweep=True
      "pareto": {name: {"dominated_by": [...], "front_jse_at_path_rms": ..}},  # with sweep
      "targets": {...}, "alpha": {"cmd": .., "stick": ..}, "setup": {...}}
 
@@ -38,7 +38,13 @@ from intent.metrics import (
     steering_entropy,
 )
 from intent.params import Spec, validate
-from sim.conditions import DEFAULT_ORDER, Condition, condition_from_mapping, resolve_conditions
+from sim.conditions import (
+    DEFAULT_ORDER,
+    Condition,
+    condition_from_mapping,
+    resolve_conditions,
+    sweep_conditions,
+)
 from sim.paths import make_path
 from sim.pilot import PROFILES, PilotProfile
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
@@ -53,12 +59,22 @@ _TOP_KEYS: dict[str, Spec] = {
     "latency_min_step": Spec(float, 0.01, 2.0, doc="intended-yaw step that counts (stick units)"),
 }
 _SECTIONS = ("path", "pilot", "engine", "setpoints", "dynamics", "conditions", "condition_defs")
-_SWEEP_KEYS = ("lpf_weight", "one_euro_min_cutoff_hz", "one_euro_beta")
+_SWEEP_KEYS = (
+    "lpf_weight",
+    "one_euro_min_cutoff_hz",
+    "one_euro_beta",
+    "alpha_beta_alpha",
+    "alpha_beta_beta",
+)
 
 DEFAULT_SWEEP: dict[str, tuple[float, ...]] = {
     "lpf_weight": (0.1, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95),
     "one_euro_min_cutoff_hz": (0.1, 0.3, 1.0, 2.0, 5.0),
     "one_euro_beta": (0.0, 0.5, 1.0),
+    # the alpha x beta grid spans the issue's settings (0.2/0.01, 0.1/0.002, 0.05/0.01) and
+    # both sides of them: from heavy smoothing to nearly raw
+    "alpha_beta_alpha": (0.05, 0.1, 0.2, 0.4, 0.7),
+    "alpha_beta_beta": (0.002, 0.005, 0.01, 0.03),
 }
 #: the engine range the experiment uses: 0.5 m/s is a speed level (stick 0.4 of 11 levels)
 DEFAULT_ENGINE = {"speed_max_m_s": 1.25}
@@ -146,19 +162,8 @@ class ExperimentConfig:
         return setup
 
     def sweep_conditions(self) -> dict[str, list[Condition]]:
-        """The LPF and 1€ settings of ``--sweep`` as conditions."""
-        lpf = [
-            Condition(f"lpf_w{w:g}", "filter", "lpf", {"weight": w})
-            for w in self.sweep["lpf_weight"]
-        ]
-        euro = [
-            Condition(
-                f"one_euro_f{f:g}_b{b:g}", "filter", "one_euro", {"min_cutoff_hz": f, "beta": b}
-            )
-            for f in self.sweep["one_euro_min_cutoff_hz"]
-            for b in self.sweep["one_euro_beta"]
-        ]
-        return {"lpf": lpf, "one_euro": euro}
+        """The LPF, 1€ and alpha-beta settings of ``--sweep`` as conditions."""
+        return sweep_conditions(self.sweep)
 
 
 ProgressFn = Callable[[int, int, str], None]
@@ -369,6 +374,15 @@ def format_table(summary: dict[str, Any]) -> str:
         for i in pareto_front(points):
             params = ", ".join(f"{k}={v:g}" for k, v in rows[i]["params"].items())
             lines.append(f"   {params:<34} {rows[i]['path_rms_m']:.3f} m  {rows[i]['jse_cmd']:.3f}")
+    sweeps = summary.get("sweeps") or {}
+    if sweeps:
+        union = [(fam, r) for fam, rows in sweeps.items() for r in rows]
+        points = [(r["path_rms_m"], r["jse_cmd"]) for _, r in union]
+        lines.append("-- union front of every sweep (path RMS m, JSE cmd) --")
+        for i in pareto_front(points):
+            fam, r = union[i]
+            params = ", ".join(f"{k}={v:g}" for k, v in r["params"].items())
+            lines.append(f"   {fam:<10} {params:<24} {r['path_rms_m']:.3f} m  {r['jse_cmd']:.3f}")
     t = summary.get("targets")
     if t:
         lines.append(

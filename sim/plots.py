@@ -33,6 +33,7 @@ _COLOURS = {
     "raw": "tab:red",
     "lpf": "tab:green",
     "one_euro": "tab:olive",
+    "alpha_beta": "tab:orange",
     "px4_shaping": "tab:brown",
     "adaptive": "tab:blue",
     "adaptive_literal": "tab:purple",
@@ -110,19 +111,34 @@ def plot_time_series(experiment: Any, out: FsPath, condition: str = "adaptive") 
 
 
 def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
-    """Sweep points and their Pareto fronts in (path RMS, JSE), with every condition's mean."""
+    """Sweep points and their Pareto fronts in (path RMS, JSE), the union front (the one the
+    engine is judged against, dashed), and every condition's mean."""
     from sim.experiment import pareto_front
 
     fig, ax = plt.subplots(figsize=(7, 5))
-    for fam, marker, colour in (("lpf", "s", "tab:green"), ("one_euro", "^", "tab:olive")):
+    union: list[tuple[float, float]] = []
+    families = (("lpf", "s", "tab:green"), ("one_euro", "^", "tab:olive"))
+    for fam, marker, colour in (*families, ("alpha_beta", "D", "tab:orange")):
         rows = (summary.get("sweeps") or {}).get(fam, [])
         if not rows:
             continue
         pts = [(r["path_rms_m"], r["jse_cmd"]) for r in rows]
+        union.extend(pts)
         xs, ys = zip(*pts, strict=True)
         ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
         front = pareto_front(pts)
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], color=colour, lw=1.5)
+    if union:
+        front = pareto_front(union)
+        ax.step(
+            [union[i][0] for i in front],
+            [union[i][1] for i in front],
+            where="post",
+            color="k",
+            ls="--",
+            lw=1,
+            label="union front",
+        )
     for i, (name, c) in enumerate(summary["conditions"].items()):
         x, y = float(np.mean(c["path_rms_m"])), float(np.mean(c["jse_cmd"]))
         ax.errorbar(
@@ -141,7 +157,7 @@ def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     setup = summary.get("setup", {})
-    ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' front")
+    ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' fronts")
     fig.tight_layout()
     path = out / "pareto.png"
     fig.savefig(path, dpi=110)

@@ -16,6 +16,13 @@ reports, in stick units::
 ``rms_deviation`` / ``max_deviation`` are against the resampled input;
 ``changed_fraction`` is the share of ticks where the selection differs from the
 input by more than 10 % of the range (0.2 stick units).
+
+With ``sweep`` (a grid as ``sim.experiment.DEFAULT_SWEEP``) the summary also holds
+``"sweeps": {family: [{"params": .., "jse": .., "rms_deviation": ..}]}`` for the LPF, 1€
+and alpha-beta settings. ``aggregate(summaries)`` averages several logs' summaries: per
+condition and per sweep setting the mean JSE and mean RMS deviation, how many logs each
+condition is smoother than raw on, and which sweep settings have both a lower mean JSE and
+a lower mean RMS deviation than each condition (the union front's verdict).
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from __future__ import annotations
 import csv
 import io
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path as FsPath
 from typing import Any
@@ -32,7 +39,7 @@ import numpy as np
 
 from intent.config import YAW, EngineConfig
 from intent.metrics import jse_alpha, steering_entropy
-from sim.conditions import Condition
+from sim.conditions import Condition, sweep_conditions
 
 #: 10 % of the stick range [-1, 1]
 CHANGED_THRESHOLD = 0.2
@@ -132,8 +139,10 @@ def replay_log(
     seed: int = 0,
     max_seconds: float | None = None,
     progress: Callable[[str], None] | None = None,
+    sweep: Mapping[str, tuple[float, ...]] | None = None,
 ) -> Replay:
-    """Replay one log through ``conditions`` (``raw`` is added as the JSE baseline if missing)."""
+    """Replay one log through ``conditions`` (``raw`` is added as the JSE baseline if missing)
+    and, with ``sweep``, through every filter setting of that grid."""
     columns = read_stick_log(path)
     name = pick_column(columns, column)
     dt_s = 1.0 / engine.rate_hz
@@ -155,19 +164,10 @@ def replay_log(
     for cond in conditions:
         if progress is not None:
             progress(cond.name)
-        stepper = cond.start(engine, seed)
-        out = np.empty(t.size)
-        lo, hi, mean = np.empty(t.size), np.empty(t.size), np.empty(t.size)
-        for k in range(t.size):
-            selection, record = stepper.step(actions[k])
-            out[k] = selection.stick[YAW]
-            if record is not None:
-                lo[k] = record.belief_lower[YAW]
-                hi[k] = record.belief_upper[YAW]
-                mean[k] = record.belief_mean[YAW]
+        out, beliefs = _run(cond, engine, seed, actions)
         outputs[cond.name] = out
-        if stepper.engine is not None:
-            belief[cond.name] = (lo, hi, mean)
+        if beliefs is not None:
+            belief[cond.name] = beliefs
     alpha = jse_alpha(outputs["raw"], dt_s)
     summary: dict[str, Any] = {
         "log": str(path),
@@ -187,4 +187,81 @@ def replay_log(
             "max_deviation": float(np.max(np.abs(dev))),
             "changed_fraction": float(np.mean(np.abs(dev) > CHANGED_THRESHOLD)),
         }
+    if sweep is not None:
+        if progress is not None:
+            progress("sweep")
+        summary["sweeps"] = {}
+        for fam, conds in sweep_conditions(sweep).items():
+            rows = []
+            for cond in conds:
+                out = _run(cond, engine, seed, actions)[0]
+                dev = out - yaw
+                rows.append(
+                    {
+                        "params": dict(cond.params),
+                        "jse": steering_entropy(out, dt_s, alpha),
+                        "rms_deviation": float(np.sqrt(np.mean(dev * dev))),
+                    }
+                )
+            summary["sweeps"][fam] = rows
     return Replay(name, t, yaw, outputs, belief, summary)
+
+
+def _run(
+    cond: Condition, engine: EngineConfig, seed: int, actions: np.ndarray
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
+    """One condition open loop over ``actions`` (n, 3): its yaw output and, for an engine,
+    the belief's (lower, upper, mean)."""
+    n = actions.shape[0]
+    stepper = cond.start(engine, seed)
+    out = np.empty(n)
+    lo, hi, mean = np.empty(n), np.empty(n), np.empty(n)
+    for k in range(n):
+        selection, record = stepper.step(actions[k])
+        out[k] = selection.stick[YAW]
+        if record is not None:
+            lo[k] = record.belief_lower[YAW]
+            hi[k] = record.belief_upper[YAW]
+            mean[k] = record.belief_mean[YAW]
+    return out, ((lo, hi, mean) if stepper.engine is not None else None)
+
+
+def aggregate(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """Means over several logs' summaries, smoother-than-raw counts and the sweeps' verdict.
+
+    Only conditions (and sweep settings) present in every summary are averaged.
+    """
+    names = [n for n in summaries[0]["conditions"] if all(n in s["conditions"] for s in summaries)]
+    out: dict[str, Any] = {"logs": len(summaries), "conditions": {}}
+    for n in names:
+        jse = [s["conditions"][n]["jse"] for s in summaries]
+        raw = [s["conditions"]["raw"]["jse"] for s in summaries]
+        dev = [s["conditions"][n]["rms_deviation"] for s in summaries]
+        out["conditions"][n] = {
+            "mean_jse": float(np.mean(jse)),
+            "mean_rms_deviation": float(np.mean(dev)),
+            "jse_below_raw": int(sum(a < b for a, b in zip(jse, raw, strict=True))),
+        }
+    if all("sweeps" in s for s in summaries):
+        points = []
+        for fam, rows in summaries[0]["sweeps"].items():
+            for i, row in enumerate(rows):
+                points.append(
+                    {
+                        "filter": fam,
+                        "params": row["params"],
+                        "mean_jse": float(np.mean([s["sweeps"][fam][i]["jse"] for s in summaries])),
+                        "mean_rms_deviation": float(
+                            np.mean([s["sweeps"][fam][i]["rms_deviation"] for s in summaries])
+                        ),
+                    }
+                )
+        out["sweeps"] = points
+        for c in out["conditions"].values():
+            c["dominated_by"] = [
+                p
+                for p in points
+                if p["mean_jse"] < c["mean_jse"]
+                and p["mean_rms_deviation"] < c["mean_rms_deviation"]
+            ]
+    return out

@@ -42,7 +42,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--conditions", default=None, help="comma-separated condition names (default: all built-in)"
     )
     parser.add_argument("--config", type=FsPath, default=None, help="experiment YAML file")
-    parser.add_argument("--sweep", action="store_true", help="also sweep the LPF and 1€ filters")
+    parser.add_argument(
+        "--sweep", action="store_true", help="also sweep the LPF, 1€ and alpha-beta filters"
+    )
     parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
     parser.add_argument(
         "--plot", type=FsPath, default=None, metavar="DIR", help="write PNG figures"

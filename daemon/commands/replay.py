@@ -1,13 +1,15 @@
 """``teleopd replay LOG [LOG ...]``: open-loop replay of recorded stick input, every condition.
 
     teleopd replay flight.csv.gz --json [--column roll] [--plot DIR] [--config FILE]
-                   [--conditions raw,lpf,adaptive] [--max-seconds S]
+                   [--conditions raw,lpf,adaptive] [--max-seconds S] [--sweep]
 
 ``LOG`` is a CSV or gzip CSV with ``t_s`` and stick columns in [-1, 1] (the
 daemon's flight log reads unchanged). The chosen column (default ``stick_yaw``,
 else ``yaw``) feeds the adapted dimension. With one LOG the JSON on stdout is
 ``{"conditions": {...}, ...}`` (see ``sim.replay``); with several it is
-``{"logs": [...]}``. Exit 2 on a bad file, column or config.
+``{"logs": [...], "aggregate": {...}}`` (means over the logs, ``sim.replay.aggregate``).
+``--sweep`` also replays the LPF, 1€ and alpha-beta grids of the experiment and judges
+every condition against their union. Exit 2 on a bad file, column or config.
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--max-seconds", type=float, default=None, help="replay only the first S s")
     parser.add_argument("--seed", type=int, default=0, help="engine seed")
+    parser.add_argument(
+        "--sweep", action="store_true", help="also replay the LPF, 1€ and alpha-beta sweeps"
+    )
     parser.add_argument("--json", action="store_true", help="print the JSON summary on stdout")
     parser.add_argument(
         "--plot", type=FsPath, default=None, metavar="DIR", help="write PNG figures"
@@ -79,9 +84,24 @@ def _table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _aggregate_table(agg: dict) -> str:
+    lines = [
+        f"mean over {agg['logs']} logs",
+        f"  {'condition':<18} {'JSE':>6} {'RMS dev':>8} {'< raw':>6} {'dominated by':>13}",
+    ]
+    for name, c in agg["conditions"].items():
+        dom = len(c["dominated_by"]) if "dominated_by" in c else "-"
+        lines.append(
+            f"  {name:<18} {c['mean_jse']:6.3f} {c['mean_rms_deviation']:8.4f} "
+            f"{c['jse_below_raw']:>6} {dom:>13}"
+        )
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     """Replay each log; JSON on stdout, a table per log on stderr."""
-    from sim.replay import replay_log
+    from sim.experiment import DEFAULT_SWEEP
+    from sim.replay import aggregate, replay_log
 
     try:
         engine, conditions = _setup(args)
@@ -106,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
                     seed=args.seed,
                     max_seconds=args.max_seconds,
                     progress=progress,
+                    sweep=DEFAULT_SWEEP if args.sweep else None,
                 )
             except (ValueError, OSError) as exc:
                 print(f"teleopd replay: {log}: {exc}", file=sys.stderr)
@@ -123,8 +144,12 @@ def run(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         print(f"teleopd replay: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    if len(summaries) > 1:
+        print(_aggregate_table(aggregate(summaries)), file=sys.stderr)
     if args.json:
         out = summaries[0] if len(summaries) == 1 else {"logs": summaries}
+        if len(summaries) > 1:
+            out["aggregate"] = aggregate(summaries)
         json.dump(out, sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
     return EXIT_OK

@@ -21,7 +21,13 @@ SHORT = {
     "path": {"name": "circle", "radius_m": 0.4},
     "pilot": {"profile": "novice"},
     "conditions": ["raw", "lpf", "adaptive"],
-    "sweep": {"lpf_weight": [0.5, 0.9], "one_euro_min_cutoff_hz": [1.0], "one_euro_beta": [0.5]},
+    "sweep": {
+        "lpf_weight": [0.5, 0.9],
+        "one_euro_min_cutoff_hz": [1.0],
+        "one_euro_beta": [0.5],
+        "alpha_beta_alpha": [0.1, 0.4],
+        "alpha_beta_beta": [0.01],
+    },
 }
 
 
@@ -46,13 +52,17 @@ def test_short_experiment_writes_json_and_figures(tmp_path, capsys):
     assert set(summary["intent_change_latency_ticks"]) == {"raw", "lpf", "adaptive"}
     assert [r["params"]["weight"] for r in summary["sweeps"]["lpf"]] == [0.5, 0.9]
     assert len(summary["sweeps"]["one_euro"]) == 1
+    assert [r["params"] for r in summary["sweeps"]["alpha_beta"]] == [
+        {"alpha": 0.1, "beta": 0.01},
+        {"alpha": 0.4, "beta": 0.01},
+    ]
     for rows in summary["sweeps"].values():
         assert all(_finite(r["jse_cmd"]) and _finite(r["path_rms_m"]) for r in rows)
     assert "adaptive" in summary["pareto"] and summary["targets"]["trials"] == 2
     for name in ("fig4_jse_per_trial.png", "fig2_time_series.png", "pareto.png"):
         data = (plots / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
-    assert "Pareto front" in err
+    assert "Pareto front" in err and "union front of every sweep" in err
 
 
 def test_runner_is_deterministic_and_flies_the_path():

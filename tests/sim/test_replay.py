@@ -75,6 +75,38 @@ def test_cli_reads_the_daemons_gzip_flight_log(tmp_path, capsys):
     assert (tmp_path / "replay_flight-0001.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_cli_sweeps_and_aggregates_several_logs(tmp_path, capsys):
+    logs = []
+    for i, seconds in enumerate((5.0, 7.0)):
+        logs.append(tmp_path / f"pilot{i}.csv")
+        _pilot_csv(logs[-1], seconds=seconds)
+    code = main(
+        ["replay", *map(str, logs), "--column", "roll", "--conditions", "raw,lpf,alpha_beta"]
+        + ["--sweep", "--json"]
+    )
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    summary = json.loads(out)
+    assert len(summary["logs"]) == 2
+    families = summary["logs"][0]["sweeps"]
+    assert set(families) == {"lpf", "one_euro", "alpha_beta"} and len(families["alpha_beta"]) == 20
+    agg = summary["aggregate"]
+    assert agg["logs"] == 2 and set(agg["conditions"]) == {"raw", "lpf", "alpha_beta"}
+    for name, c in agg["conditions"].items():
+        per_log = [s["conditions"][name]["jse"] for s in summary["logs"]]
+        assert c["mean_jse"] == pytest.approx(np.mean(per_log))
+        assert 0 <= c["jse_below_raw"] <= 2
+        # the verdict is exactly the sweep points that are better on both axes
+        expected = [
+            p
+            for p in agg["sweeps"]
+            if p["mean_jse"] < c["mean_jse"] and p["mean_rms_deviation"] < c["mean_rms_deviation"]
+        ]
+        assert c["dominated_by"] == expected
+    assert agg["conditions"]["raw"]["jse_below_raw"] == 0
+    assert "mean over 2 logs" in err
+
+
 def test_cli_rejects_a_missing_column(tmp_path, capsys):
     log = tmp_path / "pilot.csv"
     _pilot_csv(log)
