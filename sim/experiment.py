@@ -15,6 +15,8 @@ Summary (``Experiment.summary``)::
      "sweeps": {"lpf": [{"params": {...}, "jse_cmd": .., "path_rms_m": .., ...}],
                 "one_euro": [...], "alpha_beta": [...]},  # only with sweep=True
      "pareto": {name: {"dominated_by": [...], "front_jse_at_path_rms": ..}},  # with sweep
+     "diagnostic": {name: {"ahead_ticks": [1, 8], "rms": {predictor: {"1": .., "8": ..}}}},
+                                               # with diagnose=True (sim.diagnose)
      "targets": {...}, "alpha": {"cmd": .., "stick": ..}, "setup": {...}}
 
 ``lap_s`` is null for a trial that timed out. Pure computation on a simulated
@@ -45,6 +47,7 @@ from sim.conditions import (
     resolve_conditions,
     sweep_conditions,
 )
+from sim.diagnose import format_diagnostic, horizon_ticks, prediction_errors
 from sim.paths import make_path
 from sim.pilot import PROFILES, PilotProfile
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
@@ -281,9 +284,17 @@ def _targets(summary: dict[str, Any], name: str = "adaptive") -> dict[str, Any] 
 
 
 def run_experiment(
-    cfg: ExperimentConfig, *, sweep: bool = False, progress: ProgressFn | None = None
+    cfg: ExperimentConfig,
+    *,
+    sweep: bool = False,
+    diagnose: bool = False,
+    progress: ProgressFn | None = None,
 ) -> Experiment:
-    """Fly every condition (and the sweeps), score them with one shared alpha, and summarise."""
+    """Fly every condition (and the sweeps), score them with one shared alpha, and summarise.
+
+    With ``diagnose`` the summary's ``diagnostic`` holds, for ``raw`` and every engine
+    condition, the prediction errors of ``sim.diagnose`` (next tick and 150 ms ahead).
+    """
     setup = cfg.trial_setup()
     conditions = list(cfg.conditions)
     if not any(c.name == "raw" for c in conditions):
@@ -336,6 +347,13 @@ def run_experiment(
                 )
             summary["sweeps"][fam] = rows
         summary["pareto"] = _judge(summary["conditions"], summary["sweeps"])
+    if diagnose:
+        ahead = horizon_ticks(cfg.engine.rate_hz)
+        summary["diagnostic"] = {
+            c.name: prediction_errors(results[c.name], ahead)
+            for c in conditions
+            if c.kind in ("raw", "engine")
+        }
     summary["targets"] = _targets(summary)
     summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick}
     summary["setup"] = {
@@ -383,6 +401,8 @@ def format_table(summary: dict[str, Any]) -> str:
             fam, r = union[i]
             params = ", ".join(f"{k}={v:g}" for k, v in r["params"].items())
             lines.append(f"   {fam:<10} {params:<24} {r['path_rms_m']:.3f} m  {r['jse_cmd']:.3f}")
+    if summary.get("diagnostic"):
+        lines.append(format_diagnostic(summary["diagnostic"], 1.0 / summary["setup"]["rate_hz"]))
     t = summary.get("targets")
     if t:
         lines.append(

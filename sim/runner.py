@@ -102,6 +102,7 @@ class TrialResult:
     belief_mean: np.ndarray  # (n,) yaw belief mean (stick units; selected for non-engine)
     belief_lower: np.ndarray
     belief_upper: np.ndarray
+    belief_mode: np.ndarray  # (n,) yaw value of highest belief in the prepared set
     events: dict[str, int]
     path_length_m: float
 
@@ -119,6 +120,12 @@ class TrialResult:
     def n_ticks(self) -> int:
         """Number of ticks flown."""
         return int(self.stick.shape[0])
+
+
+def _belief_mode(prepared, dim: int) -> float:
+    """The available value of highest belief on dimension ``dim`` of a prepared set."""
+    i = prepared.dims.index(dim)
+    return float(prepared.values[i][int(np.argmax(prepared.log_belief[i]))])
 
 
 def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult:
@@ -156,7 +163,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
     cmd_yaw = np.zeros(n)
     pos = np.zeros((n, 3))
     progress = np.zeros(n)
-    belief = np.zeros((n, 3))
+    belief = np.zeros((n, 4))
     events: dict[str, int] = {}
     s_true = 0.0
     state = quad.state
@@ -181,6 +188,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
                 record.belief_mean[YAW],
                 record.belief_lower[YAW],
                 record.belief_upper[YAW],
+                _belief_mode(record.prepared, YAW),
             )
         else:
             belief[k] = selection.stick[YAW]
@@ -206,6 +214,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         belief_mean=belief[sl, 0],
         belief_lower=belief[sl, 1],
         belief_upper=belief[sl, 2],
+        belief_mode=belief[sl, 3],
         events=events,
         path_length_m=path.length_m,
     )

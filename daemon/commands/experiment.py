@@ -1,7 +1,7 @@
 """``teleopd experiment [PATH]``: the paper's closed-loop experiment, its figures and JSON summary.
 
     teleopd experiment lemniscate --trials 10 --json [--plot DIR] [--config FILE]
-                       [--sweep] [--profile expert|novice|fatigued] [--path NAME]
+                       [--sweep] [--diagnose] [--profile expert|novice|fatigued] [--path NAME]
                        [--conditions raw,adaptive,...] [--seed N]
 
 The summary JSON (see ``sim.experiment``) goes to stdout with ``--json``; a
@@ -44,6 +44,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=FsPath, default=None, help="experiment YAML file")
     parser.add_argument(
         "--sweep", action="store_true", help="also sweep the LPF, 1€ and alpha-beta filters"
+    )
+    parser.add_argument(
+        "--diagnose",
+        action="store_true",
+        help="also measure how well selection, stick, alpha-beta and belief predict the intention",
     )
     parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
     parser.add_argument(
@@ -118,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     try:
         started = time.monotonic()
-        experiment = run_experiment(cfg, sweep=args.sweep, progress=_Progress())
+        experiment = run_experiment(
+            cfg, sweep=args.sweep, diagnose=args.diagnose, progress=_Progress()
+        )
         elapsed = time.monotonic() - started
         summary = experiment.summary
         summary["setup"]["wall_s"] = elapsed
