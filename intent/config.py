@@ -120,6 +120,39 @@ ENGINE_SPECS: dict[str, Spec] = {
     ),
     "eps": Spec(float, 0.0, 1.0, doc="floor of the importance weights"),
     "n_available": Spec(int, 0, 100000, doc="primitives drawn into the available set; 0 = N"),
+    # predictive belief (intent.predictive; issue 13)
+    "belief_model": Spec(
+        "choice",
+        choices=("predictive", "reward"),
+        doc="belief: prior on the predicted intention, width from the learned pilot noise; "
+        "or the paper's reward likelihood times a prior on the last selection",
+    ),
+    "predict_rate_gain": Spec(
+        float, 0.0, 2.0, doc="gain of the residual on the predicted intention's rate"
+    ),
+    "predict_std": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="prior std around the prediction at noise_ref [stick]"
+    ),
+    "predict_std_min": Spec(float, 0.0, 2.0, lo_open=True, doc="narrowest prior std [stick]"),
+    "predict_std_max": Spec(float, 0.0, 10.0, lo_open=True, doc="widest prior std [stick]"),
+    "predict_noise_power": Spec(
+        float, 0.0, 4.0, doc="exponent of noise_ref / learned noise in the prior std; 0 = fixed"
+    ),
+    "predict_tail": Spec(
+        float, 0.0, 0.5, doc="uniform share of the belief, so a stick far off is followed"
+    ),
+    "noise_ref": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="stick noise std at which the prior std is predict_std"
+    ),
+    "noise_window": Spec(
+        int, 1, 100, doc="half-window of the zero-phase hindsight smoothing [ticks]"
+    ),
+    "noise_queue_length": Spec(
+        int, 1, 1000, doc="LWPR models of the noise queue; each lives this many ticks"
+    ),
+    "noise_init_d": Spec(
+        float, 0.0, 1e6, lo_open=True, doc="init_D of the noise queue's receptive fields"
+    ),
 }
 
 
@@ -166,6 +199,17 @@ class EngineConfig:
     prior_std: float = 0.02
     eps: float = 0.05
     n_available: int = 0
+    belief_model: str = "predictive"
+    predict_rate_gain: float = 0.01
+    predict_std: float = 0.025
+    predict_std_min: float = 0.005
+    predict_std_max: float = 0.5
+    predict_noise_power: float = 1.0
+    predict_tail: float = 0.0
+    noise_ref: float = 0.014
+    noise_window: int = 5
+    noise_queue_length: int = 150
+    noise_init_d: float = 1.0
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")

@@ -45,6 +45,7 @@ from intent.belief import (
     systematic_counts,
 )
 from intent.config import DIMENSIONS, EngineConfig
+from intent.predictive import NoiseModel, log_predictive_belief, prior_width
 from intent.reward import RewardModel, merge_dimension_states
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
 
@@ -144,6 +145,11 @@ class IntentEngine:
         self._raw_recent = np.zeros((cfg.hold_ticks, 3))
         self._n_raw = 0
         self._reward = self._new_reward_model()
+        self._noise = NoiseModel(cfg, len(self._dims))
+        # predictive belief: the prior centre of the coming tick and the intention's rate
+        self._centre: list[float | None] = [None] * len(self._dims)
+        self._rate = [0.0] * len(self._dims)
+        self._width = [self.config.predict_std] * len(self._dims)
         self._prepared = self._cold_set()
 
     def _new_reward_model(self) -> RewardModel:
@@ -230,6 +236,21 @@ class IntentEngine:
         n_avail3 = np.ones(3, dtype=np.int64)
         values: list[np.ndarray] = []
         logbs: list[np.ndarray] = []
+        if cfg.belief_model == "predictive":
+            self._prepare_predictive(
+                u, sel, bool(selection.authority), values, logbs, (mean3, lower3, upper3)
+            )
+            n_rfs3, trusted3, conf3, n_avail3 = self._predictive_coverage(values)
+            return self._finish(
+                u,
+                sel,
+                selection,
+                values,
+                logbs,
+                (mean3, lower3, upper3),
+                (n_rfs3, trusted3, conf3, n_avail3),
+                self._noise.n_labelled,
+            )
         summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
         preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
         for i, d in enumerate(self._dims):
@@ -251,10 +272,35 @@ class IntentEngine:
             trusted3[d] = pred.coverage.trusted_fraction
             conf3[d] = pred.coverage.conf_median
             n_avail3[d] = idx.size
+        return self._finish(
+            u,
+            sel,
+            selection,
+            values,
+            logbs,
+            (mean3, lower3, upper3),
+            (n_rfs3, trusted3, conf3, n_avail3),
+            self._reward.n_labelled,
+        )
+
+    def _finish(
+        self,
+        u: np.ndarray,
+        sel: np.ndarray,
+        selection: Selection,
+        values: list[np.ndarray],
+        logbs: list[np.ndarray],
+        moments: tuple[np.ndarray, np.ndarray, np.ndarray],
+        coverage: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        n_labelled: int,
+    ) -> TickRecord:
+        """Advance the tick, build the prepared set for t+1 and the tick's record."""
         self._tick += 1
         self._prepared = self._build(
             self._tick, tuple(values), tuple(logbs), self._hold_info(u, sel)
         )
+        mean3, lower3, upper3 = moments
+        n_rfs3, trusted3, conf3, n_avail3 = coverage
         return TickRecord(
             tick=self._tick - 1,
             raw=u,
@@ -269,10 +315,81 @@ class IntentEngine:
             trusted_fraction=trusted3,
             conf_median=conf3,
             n_available=n_avail3,
-            n_labelled=self._reward.n_labelled,
+            n_labelled=n_labelled,
             prepared=self._prepared,
             held=bool(selection.held),
         )
+
+    def _prepare_predictive(
+        self,
+        u: np.ndarray,
+        sel: np.ndarray,
+        authority: bool,
+        values: list[np.ndarray],
+        logbs: list[np.ndarray],
+        moments: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        """The predictive belief (``intent.predictive``) of every adapted dimension for t+1:
+        update the intention's rate from this tick's residual, centre the prior on the
+        constant-velocity prediction, size it by the learned noise, draw the available set."""
+        cfg = self.config
+        dt_s = 1.0 / cfg.rate_hz
+        learning = cfg.beta > 0.0
+        if learning:
+            self._noise.learn(tuple(float(u[d]) for d in self._dims))
+        self._noise_now = []
+        forced = bool(authority)
+        mean3, lower3, upper3 = moments
+        for i, d in enumerate(self._dims):
+            dense = self._dense[i]
+            centre = self._centre[i]
+            if centre is None or forced:
+                estimate = float(sel[d])  # no prior yet, or the authority rule decided
+            else:
+                # the posterior mean of the intention given this tick's prior and stick (the
+                # selection is this value on the available grid); its residual drives the rate
+                residual = float(u[d]) - centre
+                w2 = self._width[i] ** 2
+                estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
+                self._rate[i] += cfg.predict_rate_gain * residual / dt_s
+            nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
+            self._centre[i] = nxt
+            noise, n_rfs = self._noise.noise_std(i, nxt) if learning else (None, 0)
+            self._noise_now.append((noise, n_rfs))
+            width = prior_width(cfg, noise)
+            self._width[i] = width
+            if cfg.prior == "uniform":
+                log_w = np.zeros(dense.shape[0])
+            else:
+                log_w = log_predictive_belief(dense, nxt, width, cfg.predict_tail)
+            weights, log_weights = normalize_log(log_w)
+            counts = systematic_counts(
+                weights, cfg.available_count, cfg.eps, float(self._rng.random())
+            )
+            idx = available_indices(counts, self._always[i])
+            values.append(dense[idx])
+            logbs.append(log_weights[idx])
+            m, sd = belief_moments(dense, weights)
+            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
+        if learning:
+            self._noise.rotate()
+
+    def _predictive_coverage(
+        self, values: list[np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Record fields of the predictive belief: the noise queue's front field count, whether
+        it knew the noise (1) or the fixed width was used (0), the noise std, the set sizes."""
+        n_rfs3 = np.zeros(3, dtype=np.int64)
+        trusted3 = np.zeros(3)
+        conf3 = np.zeros(3)
+        n_avail3 = np.ones(3, dtype=np.int64)
+        for i, d in enumerate(self._dims):
+            noise, n_rfs = self._noise_now[i]
+            n_rfs3[d] = n_rfs
+            trusted3[d] = 0.0 if noise is None else 1.0
+            conf3[d] = 0.0 if noise is None else noise
+            n_avail3[d] = values[i].size
+        return n_rfs3, trusted3, conf3, n_avail3
 
     def state_dict(self) -> dict[str, Any]:
         """A deep, picklable snapshot from which ``load_state_dict`` continues bit-identically."""
@@ -289,6 +406,12 @@ class IntentEngine:
                 "raw_recent": self._raw_recent,
                 "n_raw": self._n_raw,
                 "reward": self._reward.state_dict(),
+                "predictive": {
+                    "centre": list(self._centre),
+                    "rate": list(self._rate),
+                    "width": list(self._width),
+                    "noise": self._noise.state_dict(),
+                },
                 "prepared": {
                     "tick": p.tick,
                     "values": list(p.values),
@@ -326,6 +449,18 @@ class IntentEngine:
         self._raw_recent = np.array(state["raw_recent"], dtype=float).reshape(-1, 3)
         self._n_raw = int(state["n_raw"])
         self._reward = reward
+        noise = NoiseModel(self.config, len(self._dims))
+        predictive = state.get("predictive")  # absent in states of the reward-only engine
+        if predictive is not None:
+            noise.load_state_dict(predictive["noise"])
+            self._centre = [None if c is None else float(c) for c in predictive["centre"]]
+            self._rate = [float(v) for v in predictive["rate"]]
+            self._width = [float(v) for v in predictive["width"]]
+        else:
+            self._centre = [None] * len(self._dims)
+            self._rate = [0.0] * len(self._dims)
+            self._width = [self.config.predict_std] * len(self._dims)
+        self._noise = noise
         p = state["prepared"]
         self._prepared = self._build(
             int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]), p["hold"]

@@ -129,8 +129,16 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
     "adaptive_literal": Condition(
         "adaptive_literal",
         "engine",
-        params={"selector": "nearest", "label_delay": 1, "bases": "squared", "hold_ticks": 0},
+        params={
+            "belief_model": "reward",
+            "selector": "nearest",
+            "label_delay": 1,
+            "bases": "squared",
+            "hold_ticks": 0,
+        },
     ),
+    # the reward-likelihood belief of the paper's Eq. 2 with the previous defaults (issue 4)
+    "adaptive_reward": Condition("adaptive_reward", "engine", params={"belief_model": "reward"}),
     "prior_only": Condition("prior_only", "engine", params={"beta": 0.0}),
 }
 DEFAULT_ORDER = tuple(BUILTIN_CONDITIONS)

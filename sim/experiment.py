@@ -17,6 +17,8 @@ Summary (``Experiment.summary``)::
      "pareto": {name: {"dominated_by": [...], "front_jse_at_path_rms": ..}},  # with sweep
      "diagnostic": {name: {"ahead_ticks": [1, 8], "rms": {predictor: {"1": .., "8": ..}}}},
                                                # with diagnose=True (sim.diagnose)
+     "paired": {"adaptive_vs_raw": {"jse_cmd": {"wins": .., "pairs": .., "ratio": ..,
+                                                "ci95": [lo, hi]}, "path_rms_m": {...}}, ...},
      "targets": {...}, "alpha": {"cmd": .., "stick": ..}, "setup": {...}}
 
 ``lap_s`` is null for a trial that timed out. Pure computation on a simulated
@@ -51,6 +53,7 @@ from sim.diagnose import format_diagnostic, horizon_ticks, prediction_errors
 from sim.paths import make_path
 from sim.pilot import PROFILES, PilotProfile
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
+from sim.stats import paired_comparison
 from vehicle.dynamics import QuadrotorParams
 from vehicle.setpoints import SetpointConfig
 
@@ -258,6 +261,28 @@ def _judge(
     return out
 
 
+#: the paired comparisons of the summary: (condition, baseline)
+PAIRINGS = (
+    ("adaptive", "raw"),
+    ("prior_only", "raw"),
+    ("adaptive_literal", "raw"),
+    ("adaptive", "prior_only"),
+    ("adaptive", "adaptive_literal"),
+)
+
+
+def _paired(conditions: dict[str, Any]) -> dict[str, Any]:
+    """Per pairing present: wins and the bootstrap ratio of JSE and of path RMS."""
+    out = {}
+    for name, base in PAIRINGS:
+        if name in conditions and base in conditions:
+            out[f"{name}_vs_{base}"] = {
+                key: paired_comparison(conditions[name][key], conditions[base][key])
+                for key in ("jse_cmd", "path_rms_m")
+            }
+    return out
+
+
 def _targets(summary: dict[str, Any], name: str = "adaptive") -> dict[str, Any] | None:
     conds = summary["conditions"]
     if name not in conds or "raw" not in conds:
@@ -354,6 +379,7 @@ def run_experiment(
             for c in conditions
             if c.kind in ("raw", "engine")
         }
+    summary["paired"] = _paired(summary["conditions"])
     summary["targets"] = _targets(summary)
     summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick}
     summary["setup"] = {
@@ -401,6 +427,13 @@ def format_table(summary: dict[str, Any]) -> str:
             fam, r = union[i]
             params = ", ".join(f"{k}={v:g}" for k, v in r["params"].items())
             lines.append(f"   {fam:<10} {params:<24} {r['path_rms_m']:.3f} m  {r['jse_cmd']:.3f}")
+    for pair, by_key in (summary.get("paired") or {}).items():
+        cells = []
+        for key, p in by_key.items():
+            ci = p["ci95"]
+            ratio = "-" if p["ratio"] is None else f"x{p['ratio']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+            cells.append(f"{key} lower {p['wins']}/{p['pairs']}, {ratio}")
+        lines.append(f"{pair}: " + "; ".join(cells))
     if summary.get("diagnostic"):
         lines.append(format_diagnostic(summary["diagnostic"], 1.0 / summary["setup"]["rate_hz"]))
     t = summary.get("targets")

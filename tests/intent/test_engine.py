@@ -18,6 +18,9 @@ CFG = EngineConfig()
 FAST = EngineConfig(
     queue_length=4, train_samples=6, label_delay=3
 )  # same code paths, less LWPR work
+#: the reward-likelihood belief (the paper's Eq. 2, adaptive_literal's), for its own internals
+REWARD = dataclasses.replace(CFG, belief_model="reward")
+FAST_REWARD = dataclasses.replace(FAST, belief_model="reward")
 stick = st.floats(-1.0, 1.0, allow_nan=False)
 sticks = st.lists(st.tuples(stick, stick, stick).map(np.array), min_size=1, max_size=14)
 
@@ -85,9 +88,10 @@ def test_prior_only_with_uniform_prior_is_raw_input_for_the_whole_flight():
     raws=sticks,
     selector=st.sampled_from(["posterior", "nearest"]),
     beta=st.sampled_from([0.0, 8.0, 64.0]),
+    belief=st.sampled_from(["predictive", "reward"]),
 )
-def test_full_authority_for_any_history(raws, selector, beta):
-    cfg = dataclasses.replace(FAST, selector=selector, beta=beta)
+def test_full_authority_for_any_history(raws, selector, beta, belief):
+    cfg = dataclasses.replace(FAST, selector=selector, beta=beta, belief_model=belief)
     engine = IntentEngine(cfg, seed=1)
     fly(engine, raws)
     half = 1.0 / (cfg.n_primitives - 1)
@@ -174,7 +178,7 @@ def test_load_state_dict_rejects_other_configs_and_reset_restarts():
 
 
 def test_memory_is_bounded_by_the_queue_not_the_flight():
-    engine = IntentEngine(FAST, seed=4)
+    engine = IntentEngine(FAST_REWARD, seed=4)
     raws = pilot(260, seed=9)
     fly(engine, raws[:60])
     size_60 = len(state_bytes(engine))
@@ -187,15 +191,28 @@ def test_memory_is_bounded_by_the_queue_not_the_flight():
     assert len(state["queue"]["models"]) == FAST.queue_length
 
 
+def test_predictive_memory_is_bounded_by_the_noise_queue_not_the_flight():
+    cfg = dataclasses.replace(FAST, noise_queue_length=20)
+    engine = IntentEngine(cfg, seed=4)
+    raws = pilot(400, seed=9)
+    fly(engine, raws[:100])
+    size_100 = len(state_bytes(engine))
+    fly(engine, raws[100:])
+    assert len(state_bytes(engine)) <= 1.05 * size_100
+    noise = engine.state_dict()["predictive"]["noise"]
+    assert len(noise["sticks"]) == 2 * cfg.noise_window + 1
+    assert len(noise["queue"]["models"]) == cfg.noise_queue_length
+
+
 def test_front_model_covers_the_dense_set_with_trustworthy_fields():
     """Section 4's warning: with the reference's forgetting (0.999) no field is ever trusted."""
     raws = pilot(160, seed=10)
-    recs = fly(IntentEngine(CFG, seed=1), raws)[1]
+    recs = fly(IntentEngine(REWARD, seed=1), raws)[1]
     trusted = np.array([r.trusted_fraction[1] for r in recs[40:]])
     assert trusted.mean() >= 0.9
     assert np.median([r.conf_median[1] for r in recs[40:]]) > 0.0
     reference = dataclasses.replace(
-        CFG, lwpr_init_lambda=0.999, lwpr_final_lambda=0.99999, lwpr_tau_lambda=0.9999
+        REWARD, lwpr_init_lambda=0.999, lwpr_final_lambda=0.99999, lwpr_tau_lambda=0.9999
     )
     cold = fly(IntentEngine(reference, seed=1), raws[:80])[1]
     assert max(r.trusted_fraction[1] for r in cold) == 0.0
@@ -209,7 +226,7 @@ def test_learning_pulls_the_selection_towards_the_pilot_beyond_the_prior():
         err = np.array([s.stick[1] for s in sels]) - raws[:, 1]
         return float(np.sqrt(np.mean(err[60:] ** 2)))
 
-    assert lag(CFG) < lag(dataclasses.replace(CFG, beta=0.0))
+    assert lag(REWARD) < lag(dataclasses.replace(REWARD, beta=0.0))
 
 
 def test_three_adapted_dimensions_each_have_their_own_set_and_model():

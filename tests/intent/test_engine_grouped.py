@@ -17,7 +17,15 @@ from intent.engine import STATE_VERSION, IntentEngine
 from intent.reward import RewardModel
 from tests.support.engine_flight import fly
 
-FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3, adapt="all", n_primitives=41)
+#: the grouping under test is the reward model's (intent.reward), so the reward belief
+FAST = EngineConfig(
+    queue_length=4,
+    train_samples=6,
+    label_delay=3,
+    adapt="all",
+    n_primitives=41,
+    belief_model="reward",
+)
 
 
 class PerDimensionRewards:
@@ -68,7 +76,7 @@ def pilot(n_ticks, seed):
 @pytest.mark.parametrize(
     "cfg",
     [
-        EngineConfig(adapt="all"),
+        EngineConfig(adapt="all", belief_model="reward"),
         dataclasses.replace(FAST, bases="squared", label_delay=1, lwpr_w_prune=0.6, hold_ticks=0),
     ],
     ids=["defaults", "squared-H1-pruning"],

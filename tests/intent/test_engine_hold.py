@@ -12,7 +12,11 @@ from intent.config import EngineConfig
 from intent.engine import IntentEngine
 from intent.selector import Selector
 
-FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3, hold_ticks=3)
+#: the wander the hold removes is the reward belief's (the predictive one converges on a still
+#: stick by itself); the rule's invariants hold for either belief
+FAST = EngineConfig(
+    queue_length=4, train_samples=6, label_delay=3, hold_ticks=3, belief_model="reward"
+)
 HELD = np.array([0.5, 0.3, 0.0])
 
 

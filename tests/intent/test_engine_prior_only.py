@@ -10,7 +10,7 @@ from intent.engine import IntentEngine
 from intent.model_queue import ModelQueue
 from tests.support.engine_flight import fly
 
-FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3)
+FAST = EngineConfig(queue_length=4, train_samples=6, label_delay=3, belief_model="reward")
 #: learns and predicts, but beta * mu <= 1e-300 and (beta * s)^2 underflows to 0, so its belief
 #: is the prior's to the last bit: the selections the prior-only engine had while it still learned
 VANISHING_BETA = 1e-300

@@ -71,3 +71,20 @@ def test_a_flown_raw_trial_selects_its_stick_to_the_grid():
         assert abs(sel - stick) <= 0.01  # raw's selection is the stick on a 0.02 grid
         assert d["rms"]["belief_mean"][h] == pytest.approx(sel)  # no belief: the selection
     assert d["rms"]["raw_stick"]["8"] > d["rms"]["raw_stick"]["1"]
+
+
+def test_paired_comparison_counts_wins_and_brackets_the_ratio():
+    from sim.stats import paired_comparison
+
+    a = [1.0, 2.0, 3.0, 4.0]
+    b = [2.0, 2.5, 2.0, 8.0]
+    p = paired_comparison(a, b)
+    assert p["wins"] == 3 and p["pairs"] == 4
+    assert p["ratio"] == pytest.approx(10.0 / 14.5)
+    lo, hi = p["ci95"]
+    assert lo <= p["ratio"] <= hi
+    assert paired_comparison(a, b) == p  # seeded: the same interval every time
+    same = paired_comparison(b, b)
+    assert same["wins"] == 0 and same["ci95"] == [pytest.approx(1.0), pytest.approx(1.0)]
+    with pytest.raises(ValueError, match="equal"):
+        paired_comparison(a, b[:3])
