@@ -10,10 +10,11 @@ Per adapted dimension, after tick t's raw stick ``u_t`` and selection ``a_t`` ar
   the gain ``g = w^2 / (w^2 + sigma_sel^2)`` set by the prior's width ``w``.
 - **Learned model of the pilot** (``NoiseModel``): a queue of LWPR models learns, from
   hindsight, how far this pilot's stick strays from the intention it revealed: once the
-  ``noise_window`` sticks after tick c are known, the zero-phase (Savitzky-Golay, quadratic)
-  smoothing ``L_c`` of the sticks around c is the revealed intention, and the sample ``(L_c, |u_c - L_c|
-  sqrt(pi/2))`` (an unbiased estimate of the stick noise's std for Gaussian noise) teaches
-  the queue the pilot's stick noise as a function of where the stick is.
+  ``noise_window`` sticks after tick c are known, the zero-phase (Savitzky-Golay,
+  quadratic) smoothing ``L_c`` of the sticks around c is the revealed intention, and the
+  sample ``(L_c, |u_c - L_c| sqrt(pi/2))`` (an unbiased estimate of the stick noise's std
+  for Gaussian noise) teaches the queue the pilot's stick noise as a function of where the
+  stick is.
 - **Width follows the confidence**: ``w = predict_std * (noise_ref / sigma_hat) **
   predict_noise_power`` with ``sigma_hat`` the front model's noise at the prediction
   (clipped to ``[predict_std_min, predict_std_max]``): a steady pilot (small noise) gets a
