@@ -1,6 +1,7 @@
 """``teleopd replay LOG [LOG ...]``: open-loop replay of recorded stick input, every condition.
 
-    teleopd replay flight.csv.gz --json [--column roll] [--plot DIR] [--config FILE]
+    teleopd replay flight.csv.gz --json [--column roll] [--column-for 'GLOB=pitch']
+                   [--plot DIR] [--config FILE]
                    [--conditions raw,lpf,adaptive] [--max-seconds S] [--sweep]
 
 ``LOG`` is a CSV or gzip CSV with ``t_s`` and stick columns in [-1, 1] (the
@@ -29,6 +30,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--column",
         default=None,
         help="stick column fed to the adapted dimension (default stick_yaw, else yaw)",
+    )
+    parser.add_argument(
+        "--column-for",
+        action="append",
+        default=[],
+        metavar="GLOB=COLUMN",
+        help="a log whose file name matches GLOB replays COLUMN instead (repeatable)",
     )
     parser.add_argument(
         "--conditions", default=None, help="comma-separated condition names (default: all built-in)"
@@ -70,6 +78,27 @@ def _setup(args: argparse.Namespace):
     return engine, resolve_conditions(names, defs)
 
 
+def _column_overrides(specs: list[str]) -> list[tuple[str, str]]:
+    """``GLOB=COLUMN`` pairs of ``--column-for``; ValueError naming a malformed one."""
+    out = []
+    for spec in specs:
+        glob, sep, column = spec.partition("=")
+        if not sep or not glob or not column:
+            raise ValueError(f"--column-for={spec!r} is not allowed: expected GLOB=COLUMN")
+        out.append((glob, column))
+    return out
+
+
+def _column(log: FsPath, default: str | None, overrides: list[tuple[str, str]]) -> str | None:
+    """The column to replay for ``log``: the first matching override, else ``default``."""
+    from fnmatch import fnmatch
+
+    for glob, column in overrides:
+        if fnmatch(log.name, glob):
+            return column
+    return default
+
+
 def _table(summary: dict) -> str:
     lines = [
         f"{summary['log']}  column {summary['column']}, {summary['duration_s']:.1f} s, "
@@ -105,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         engine, conditions = _setup(args)
+        overrides = _column_overrides(args.column_for)
         if args.max_seconds is not None and not args.max_seconds > 0:
             raise ValueError(f"--max-seconds={args.max_seconds!r} must be > 0")
     except (ValueError, OSError) as exc:
@@ -122,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
                     log,
                     conditions,
                     engine,
-                    column=args.column,
+                    column=_column(log, args.column, overrides),
                     seed=args.seed,
                     max_seconds=args.max_seconds,
                     progress=progress,

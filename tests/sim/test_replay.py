@@ -82,12 +82,12 @@ def test_cli_sweeps_and_aggregates_several_logs(tmp_path, capsys):
         _pilot_csv(logs[-1], seconds=seconds)
     code = main(
         ["replay", *map(str, logs), "--column", "roll", "--conditions", "raw,lpf,alpha_beta"]
-        + ["--sweep", "--json"]
+        + ["--column-for", "pilot1*=pitch", "--sweep", "--json"]
     )
     out, err = capsys.readouterr()
     assert code == 0, err
     summary = json.loads(out)
-    assert len(summary["logs"]) == 2
+    assert [s["column"] for s in summary["logs"]] == ["roll", "pitch"]
     families = summary["logs"][0]["sweeps"]
     assert set(families) == {"lpf", "one_euro", "alpha_beta"} and len(families["alpha_beta"]) == 20
     agg = summary["aggregate"]
@@ -105,6 +105,8 @@ def test_cli_sweeps_and_aggregates_several_logs(tmp_path, capsys):
         assert c["dominated_by"] == expected
     assert agg["conditions"]["raw"]["jse_below_raw"] == 0
     assert "mean over 2 logs" in err
+    assert main(["replay", str(logs[0]), "--column-for", "nocolumn"]) == 2
+    assert "GLOB=COLUMN" in capsys.readouterr().err
 
 
 def test_cli_rejects_a_missing_column(tmp_path, capsys):
