@@ -159,7 +159,7 @@ engine:
   lwpr_update_d: true
   # cap on the predicted reward's confidence (std); a finite number in (0, 10]
   conf_cap: 0.5
-  # Boltzmann rationality; 0 = prior only; a finite number in [0, 1000]
+  # Boltzmann rationality; 0 = prior only (nothing learned); a finite number in [0, 1000]
   beta: 8.0
   # motion prior around the last selection; one of 'gaussian', 'uniform'
   prior: gaussian
@@ -169,6 +169,28 @@ engine:
   eps: 0.05
   # primitives drawn into the available set; 0 = N; an integer in [0, 100000]
   n_available: 0
+  # predictive (prior on the predicted intention, learned width) or reward (Eq. 2); one of 'predictive', 'reward'
+  belief_model: predictive
+  # gain of the residual on the predicted intention's rate; a finite number in [0, 2]
+  predict_rate_gain: 0.01
+  # prior std around the prediction at noise_ref [stick]; a finite number in (0, 2]
+  predict_std: 0.025
+  # narrowest prior std [stick]; a finite number in (0, 2]
+  predict_std_min: 0.005
+  # widest prior std [stick]; a finite number in (0, 10]
+  predict_std_max: 0.5
+  # exponent of noise_ref / learned noise in the prior std; 0 = fixed; a finite number in [0, 4]
+  predict_noise_power: 1.0
+  # uniform share of the belief, so a stick far off is followed; a finite number in [0, 0.5]
+  predict_tail: 0.0
+  # stick noise std at which the prior std is predict_std; a finite number in (0, 1]
+  noise_ref: 0.014
+  # half-window of the zero-phase hindsight smoothing [ticks]; an integer in [1, 100]
+  noise_window: 5
+  # LWPR models of the noise queue; each lives this many ticks; an integer in [1, 1000]
+  noise_queue_length: 150
+  # init_D of the noise queue's receptive fields; a finite number in (0, 1e+06]
+  noise_init_d: 1.0
 
 setpoints:
   # one of 'collective', 'climb_rate'

@@ -1,13 +1,17 @@
 """EngineConfig: every parameter of the intent engine, documented defaults, one range table.
 
-Defaults are the ones the closed-loop prototype found to work (design note
+Since issue 13 the default belief is ``predictive`` (``intent.predictive``): the prior is
+centred on the constant-velocity prediction of the intention and its width follows the
+pilot's stick noise that an LWPR queue learns from hindsight; ``beta=0`` switches the
+learning off (a fixed-gain alpha-beta on the engine's grid). ``belief_model="reward"`` is
+the earlier engine, whose defaults the closed-loop prototype found to work (design note
 intent-model.md, section 8): posterior selector, signed bases, label delay 5,
 Gaussian motion prior of std 0.02 around the last selected action; a still stick
 holds its selection (``hold_ticks=3``, ``hold_tolerance=0.02``, ``hold_band=0.04``;
 open loop on real pilots' sticks it removed the plateau wander, JSE 0.476 -> 0.391,
 lower on 6 of 6 logs; closed loop within the trials' noise). The paper's literal
-reading stays selectable (``selector="nearest"``, ``label_delay=1``, ``bases="squared"``,
-``hold_ticks=0``), as does learning switched off (``beta=0``).
+reading stays selectable (``belief_model="reward"``, ``selector="nearest"``, ``label_delay=1``,
+``bases="squared"``, ``hold_ticks=0``), as does learning switched off (``beta=0``).
 
 Build variants with ``dataclasses.replace(cfg, beta=0.0)``; build from a
 config file with ``EngineConfig.from_mapping(d)``, which validates every key
@@ -111,7 +115,9 @@ ENGINE_SPECS: dict[str, Spec] = {
         float, 0.0, 10.0, lo_open=True, doc="cap on the predicted reward's confidence (std)"
     ),
     # belief and available set (section 5)
-    "beta": Spec(float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only"),
+    "beta": Spec(
+        float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"
+    ),
     "prior": Spec(
         "choice", choices=("gaussian", "uniform"), doc="motion prior around the last selection"
     ),
@@ -124,8 +130,7 @@ ENGINE_SPECS: dict[str, Spec] = {
     "belief_model": Spec(
         "choice",
         choices=("predictive", "reward"),
-        doc="belief: prior on the predicted intention, width from the learned pilot noise; "
-        "or the paper's reward likelihood times a prior on the last selection",
+        doc="predictive (prior on the predicted intention, learned width) or reward (Eq. 2)",
     ),
     "predict_rate_gain": Spec(
         float, 0.0, 2.0, doc="gain of the residual on the predicted intention's rate"
