@@ -1,13 +1,17 @@
 """EngineConfig: every parameter of the intent engine, documented defaults, one range table.
 
-Defaults are the ones the closed-loop prototype found to work (design note
+Since issue 13 the default belief is ``predictive`` (``intent.predictive``): the prior is
+centred on the constant-velocity prediction of the intention and its width follows the
+pilot's stick noise that an LWPR queue learns from hindsight; ``beta=0`` switches the
+learning off (a fixed-gain alpha-beta on the engine's grid). ``belief_model="reward"`` is
+the earlier engine, whose defaults the closed-loop prototype found to work (design note
 intent-model.md, section 8): posterior selector, signed bases, label delay 5,
 Gaussian motion prior of std 0.02 around the last selected action; a still stick
 holds its selection (``hold_ticks=3``, ``hold_tolerance=0.02``, ``hold_band=0.04``;
 open loop on real pilots' sticks it removed the plateau wander, JSE 0.476 -> 0.391,
 lower on 6 of 6 logs; closed loop within the trials' noise). The paper's literal
-reading stays selectable (``selector="nearest"``, ``label_delay=1``, ``bases="squared"``,
-``hold_ticks=0``), as does learning switched off (``beta=0``).
+reading stays selectable (``belief_model="reward"``, ``selector="nearest"``, ``label_delay=1``,
+``bases="squared"``, ``hold_ticks=0``), as does learning switched off (``beta=0``).
 
 Build variants with ``dataclasses.replace(cfg, beta=0.0)``; build from a
 config file with ``EngineConfig.from_mapping(d)``, which validates every key
@@ -111,7 +115,9 @@ ENGINE_SPECS: dict[str, Spec] = {
         float, 0.0, 10.0, lo_open=True, doc="cap on the predicted reward's confidence (std)"
     ),
     # belief and available set (section 5)
-    "beta": Spec(float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only"),
+    "beta": Spec(
+        float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"
+    ),
     "prior": Spec(
         "choice", choices=("gaussian", "uniform"), doc="motion prior around the last selection"
     ),
@@ -125,6 +131,38 @@ ENGINE_SPECS: dict[str, Spec] = {
         "choice",
         choices=("numba", "numpy"),
         doc="LWPR backend: compiled (numba; numpy if it is unavailable) or the numpy reference",
+    ),
+    # predictive belief (intent.predictive; issue 13)
+    "belief_model": Spec(
+        "choice",
+        choices=("predictive", "reward"),
+        doc="predictive (prior on the predicted intention, learned width) or reward (Eq. 2)",
+    ),
+    "predict_rate_gain": Spec(
+        float, 0.0, 2.0, doc="gain of the residual on the predicted intention's rate"
+    ),
+    "predict_std": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="prior std around the prediction at noise_ref [stick]"
+    ),
+    "predict_std_min": Spec(float, 0.0, 2.0, lo_open=True, doc="narrowest prior std [stick]"),
+    "predict_std_max": Spec(float, 0.0, 10.0, lo_open=True, doc="widest prior std [stick]"),
+    "predict_noise_power": Spec(
+        float, 0.0, 4.0, doc="exponent of noise_ref / learned noise in the prior std; 0 = fixed"
+    ),
+    "predict_tail": Spec(
+        float, 0.0, 0.5, doc="uniform share of the belief, so a stick far off is followed"
+    ),
+    "noise_ref": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="stick noise std at which the prior std is predict_std"
+    ),
+    "noise_window": Spec(
+        int, 1, 100, doc="half-window of the zero-phase hindsight smoothing [ticks]"
+    ),
+    "noise_queue_length": Spec(
+        int, 1, 1000, doc="LWPR models of the noise queue; each lives this many ticks"
+    ),
+    "noise_init_d": Spec(
+        float, 0.0, 1e6, lo_open=True, doc="init_D of the noise queue's receptive fields"
     ),
 }
 
@@ -173,6 +211,17 @@ class EngineConfig:
     eps: float = 0.05
     n_available: int = 0
     lwpr_backend: str = "numba"
+    belief_model: str = "predictive"
+    predict_rate_gain: float = 0.01
+    predict_std: float = 0.025
+    predict_std_min: float = 0.005
+    predict_std_max: float = 0.5
+    predict_noise_power: float = 1.0
+    predict_tail: float = 0.0
+    noise_ref: float = 0.014
+    noise_window: int = 5
+    noise_queue_length: int = 150
+    noise_init_d: float = 1.0
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")
