@@ -97,8 +97,12 @@ async def test_emergency_stop_from_another_thread_hovers_then_hands_over_to_hold
             sent_s = await asyncio.to_thread(link.emergency_stop, hover)
             assert sent_s >= before
             await link.wait_for(lambda t: t.flight_mode == "HOLD", 3.0, "Hold after the stop")
-            received = mock.setpoints_received.since(before)
-            assert received and abs(received[0].yaw_rate_rad_s) < 1e-6  # the hover came first
+            received = [abs(r.yaw_rate_rad_s) < 1e-6 for r in mock.setpoints_received.since(before)]
+            # MAVSDK's own 20 Hz resend may put one last turn on the wire between ``before`` and
+            # the hover (its thread races the test's clock read); once the hover is there, it is
+            # the only setpoint the autopilot gets until Hold
+            assert True in received, "the hover never reached the autopilot"
+            assert all(received[received.index(True) :]), "a turn came again after the hover"
             assert link._offboard_calls == 0
             link.release_offboard()  # nothing in flight: the resend can be ended now
             with pytest.raises(VehicleError, match="non-finite"):
