@@ -24,6 +24,8 @@ from typing import Any
 
 import yaml
 
+from vehicle.severity import STATUS_TEXT_SEVERITIES
+
 REPO_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 SIM_CONFIG_PATH = REPO_CONFIGS / "sim.yaml"
 
@@ -326,16 +328,7 @@ TABLE: dict[str, dict[str, Any]] = {
             "choice",
             "info",
             "least severe MAV_SEVERITY that is sent",
-            choices=(
-                "debug",
-                "info",
-                "notice",
-                "warning",
-                "error",
-                "critical",
-                "alert",
-                "emergency",
-            ),
+            choices=STATUS_TEXT_SEVERITIES,
         ),
         "rate_limit_s": Key(
             "float",

@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from daemon.statemachine import Event, Mode
-from vehicle.link import STATUS_TEXT_SEVERITIES
+from vehicle.severity import STATUS_TEXT_SEVERITIES
 
 SEVERITIES: tuple[str, ...] = STATUS_TEXT_SEVERITIES
 PREFIX = "teleopd: "

@@ -57,6 +57,7 @@ from vehicle.flight_modes import (
     heartbeat_mode,
     landed_state_name,
 )
+from vehicle.severity import STATUS_TEXT_SEVERITIES
 from vehicle.source_guard import AutopilotSource
 from vehicle.state import Range, RateSetpoint, VehicleState, check_mapping_keys, validate_fields
 
@@ -140,16 +141,6 @@ class LinkTelemetry:
 # configuration (system id 1, the vehicle's own; heartbeats typed MAV_TYPE_ONBOARD_CONTROLLER),
 # with the component id MAV_COMP_ID_ONBOARD_COMPUTER instead of MAVSDK's default 195 (path planner).
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
-STATUS_TEXT_SEVERITIES = (
-    "debug",
-    "info",
-    "notice",
-    "warning",
-    "error",
-    "critical",
-    "alert",
-    "emergency",
-)
 
 
 def _onboard_computer_configuration():
