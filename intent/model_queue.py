@@ -164,17 +164,8 @@ class ModelQueue:
             )
             self._ticks += 1
             return
-        if self.groups == 1:
-            if np.ndim(X) == 3:  # the grouped form of one group: its models share one input
-                X, Y = (a[0] for a in self._check_groups(X, Y))
-            Xa, _ = check_rows(X, self.n_in)
-            Ya = np.asarray(Y, dtype=float)
-            if Ya.ndim == 2 and Ya.shape[1] == 1:
-                Ya = Ya[:, 0]
-            if Ya.shape != (Xa.shape[0],):
-                raise ValueError(f"Y must have shape ({Xa.shape[0]},), got {np.shape(Y)}")
-            if not np.all(np.isfinite(Ya)):
-                raise ValueError("Y holds NaN or inf")
+        if self.groups == 1:  # either form: its k models share one input row per sample
+            Xa, Ya = (a[0] for a in self._check_any(X, Y))
             Xn = Xa / self.cfg.norm_in
             Yn = Ya / self.cfg.p["norm_out"]
             yn = np.empty(self.k)
