@@ -24,6 +24,8 @@ from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import OFFBOARD_STATES, State
+from tests.support.flight_script import hold as _hold
+from tests.support.flight_script import until as _until
 from tests.support.mock_autopilot import connected_link, running_mock
 from tests.support.virtual_joystick import VirtualJoystick
 from vehicle.setpoints import hover_setpoint
@@ -47,19 +49,6 @@ def _cfg(tmp_path, duration_s: float, stall_ms: float = 1000.0, **faults):
         # link loss is not under test here: a heavily loaded CI box must not look like one
         control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=stall_ms),
     )
-
-
-async def _until(pred, timeout_s: float = 30.0):
-    end = time.monotonic() + timeout_s
-    while not pred():
-        assert time.monotonic() < end, "condition not reached in time"
-        await asyncio.sleep(0.01)
-
-
-async def _hold(stick: VirtualJoystick, button: int, seconds: float = 0.65):
-    stick.set_button(button, True)
-    await asyncio.sleep(seconds)
-    stick.set_button(button, False)
 
 
 def _rows(tmp_path):

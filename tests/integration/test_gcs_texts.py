@@ -23,6 +23,8 @@ from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.statemachine import OFFBOARD_STATES, State
+from tests.support.flight_script import hold as _hold
+from tests.support.flight_script import until as _until
 from tests.support.mock_autopilot import connected_link, mock_config
 from tests.support.virtual_joystick import VirtualJoystick
 from vehicle.link import MAV_COMP_ID_ONBOARD_COMPUTER
@@ -85,19 +87,6 @@ def _cfg(tmp_path, autopilot: str):
         control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=500.0),
         setpoints=setpoints,
     )
-
-
-async def _until(pred, timeout_s: float = 30.0, what: str = "condition"):
-    end = time.monotonic() + timeout_s
-    while not pred():
-        assert time.monotonic() < end, f"{what} not reached in {timeout_s} s"
-        await asyncio.sleep(0.01)
-
-
-async def _hold(stick: VirtualJoystick, button: int, seconds: float = 0.65):
-    stick.set_button(button, True)
-    await asyncio.sleep(seconds)
-    stick.set_button(button, False)
 
 
 async def _fly_script(tmp_path, autopilot: str):
