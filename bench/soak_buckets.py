@@ -19,8 +19,11 @@ import time
 from typing import Any
 
 PROBE_WARMUP_TICKS = 40
-#: one probe sample every this many ticks (about 5 % extra work; a bucket's median is robust)
-PROBE_EVERY_TICKS = 20
+#: one probe sample every this many ticks: ten in a 1000-tick bucket, enough for its median.
+#: Each sample first restores the saved engine state, untimed but not free (about 0.15 s with
+#: the predictive belief's 150-model noise queue), so sampling every 20 ticks, as before that
+#: queue existed, made the probe most of the soak's run time.
+PROBE_EVERY_TICKS = 100
 
 
 def percentile(values: list[float], q: float) -> float:

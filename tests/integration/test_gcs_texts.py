@@ -34,8 +34,10 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 ENGAGE, ASSIST = 0, 1
 MAV_TYPE_ONBOARD_CONTROLLER = 18
-SLOW_FROM_TICK, SLOW_TICKS = 1300, 60  # a 40 ms worker delay: misses every other tick, 1.2 s
-STALL_AT_TICK = 1800
+SLOW_FROM_TICK, SLOW_TICKS = 900, 60  # a 40 ms worker delay: misses every other tick, 1.2 s
+STALL_AT_TICK = 1300
+# the windows sit just after the script's scripted part: it ends its flapping by tick ~640 and
+# re-engages by ~1150 at a load average of 5.7 (measured), and the test asserts it did not run late
 LOAD_SLACK_S = 0.25
 LENIENT_LINK = {"heartbeat_timeout_s": 5.0, "message_timeout_s": 5.0}
 # what each condition's texts start with

@@ -104,8 +104,14 @@ def test_status_of_a_flying_sim_answers_fast_and_matches_the_flight_log(tmp_path
     print(json.dumps(figures))
 
     # the service is gone: no status file, exit 1 with a reason
+    # (asked of its own directory: the default search would also find any other teleopd
+    # flying on this machine, e.g. another test run's, through /tmp/teleopd-<uid>)
     gone = subprocess.run(
-        [*TELEOPD, "status", "--json"], env=env, cwd=REPO, capture_output=True, text=True
+        [*TELEOPD, "status", "--json", "--dir", str(run_dir)],
+        env=env,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
     )
     assert gone.returncode == 1 and "no teleopd service is running" in gone.stderr
     assert not (run_dir / STATUS_FILE).exists()
