@@ -1019,6 +1019,73 @@ async def _service_sigterm() -> dict[str, Any]:
         }
 
 
+async def _signal_child(sig: signal.Signals, tmp: Path) -> dict[str, Any]:
+    """One `teleopd sim --external` child flying its own mock, sent ``sig`` in offboard: its
+    exit code and time, when the mock left offboard, and its log as the signal left it."""
+    from vehicle.mock import MockAutopilot, MockConfig
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    mock = MockAutopilot(
+        MockConfig(autopilot="px4", url=f"udpout://127.0.0.1:{port}", ekf_ready_s=0.5)
+    ).start()
+    log_dir = tmp / sig.name / "logs"
+    log_dir.parent.mkdir(parents=True)
+    proc = await _sim_child(mock, log_dir)
+    try:
+        try:
+            await _offboard_for(mock, proc, 2.0)
+        except RuntimeError as exc:
+            tail = (log_dir.parent / "stderr.txt").read_text(errors="replace")[-800:]
+            raise RuntimeError(f"{exc}; its stderr ends: {tail}") from None
+        t_sig = time.monotonic()
+        proc.send_signal(sig)
+        left = None
+        while proc.poll() is None and time.monotonic() - t_sig < 5.0:
+            if left is None and mock.flight_mode != "OFFBOARD":
+                left = time.monotonic()
+            await asyncio.sleep(0.005)
+        exit_s = time.monotonic() - t_sig
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        if left is None and mock.flight_mode != "OFFBOARD":
+            left = time.monotonic()
+        received = mock.setpoints_received.snapshot()
+        last_rx = max((r.recv_time_s for r in received), default=t_sig)
+        ticks, _ = _read_ticks(log_dir)
+        # the child's closing summary says how many ticks the service ran (SIGTERM only);
+        # wall_time_s cannot place rows against the signal: the log keeps 9 digits of it
+        summary = re.search(
+            r"^\s*ticks\s+(\d+)",
+            (log_dir.parent / "stderr.txt").read_text(errors="replace"),
+            re.MULTILINE,
+        )
+        summary_ticks = int(summary.group(1)) if summary else None
+        contiguous = (
+            bool(ticks) and ticks == list(range(ticks[0], ticks[0] + len(ticks))) and ticks[0] == 0
+        )
+        return {
+            "exit_code": proc.returncode,
+            "exit_s": round(exit_s, 3),
+            "offboard_left_ms": None if left is None else round((left - t_sig) * 1e3, 1),
+            "log_rows": len(ticks),
+            "log_contiguous_from_0": contiguous,
+            "log_complete_to_summary": summary_ticks is not None
+            and len(ticks) == summary_ticks
+            and contiguous,
+            "summary_ticks": summary_ticks,
+            "last_setpoint_after_signal_ms": round((last_rx - t_sig) * 1e3, 1),
+            "bad_setpoints": sum(not _rx_ok(r) for r in received),
+        }
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        mock.stop()
+
+
 async def signals() -> dict[str, Any]:
     """10: SIGTERM in offboard: offboard stopped, log complete, exit 0 in 2 s; SIGKILL: log ok.
 
@@ -1026,75 +1093,13 @@ async def signals() -> dict[str, Any]:
     run() returned); SIGTERM and SIGKILL to a `teleopd sim --external` child flying the mock
     (exit code, offboard stopped, the log files as a crash leaves them).
     """
-    from vehicle.mock import MockAutopilot, MockConfig
-
     with tempfile.TemporaryDirectory(prefix="teleopd-signals-") as tmp:
-        results: dict[str, Any] = {}
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-                s.bind(("127.0.0.1", 0))
-                port = s.getsockname()[1]
-            mock = MockAutopilot(
-                MockConfig(autopilot="px4", url=f"udpout://127.0.0.1:{port}", ekf_ready_s=0.5)
-            ).start()
-            log_dir = Path(tmp) / sig.name / "logs"
-            log_dir.parent.mkdir(parents=True)
-            proc = await _sim_child(mock, log_dir)
-            try:
-                try:
-                    await _offboard_for(mock, proc, 2.0)
-                except RuntimeError as exc:
-                    tail = (log_dir.parent / "stderr.txt").read_text(errors="replace")[-800:]
-                    raise RuntimeError(f"{exc}; its stderr ends: {tail}") from None
-                t_sig = time.monotonic()
-                proc.send_signal(sig)
-                left = None
-                while proc.poll() is None and time.monotonic() - t_sig < 5.0:
-                    if left is None and mock.flight_mode != "OFFBOARD":
-                        left = time.monotonic()
-                    await asyncio.sleep(0.005)
-                exit_s = time.monotonic() - t_sig
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
-                if left is None and mock.flight_mode != "OFFBOARD":
-                    left = time.monotonic()
-                received = mock.setpoints_received.snapshot()
-                last_rx = max((r.recv_time_s for r in received), default=t_sig)
-                ticks, _ = _read_ticks(log_dir)
-                # the child's closing summary says how many ticks the service ran (SIGTERM only);
-                # wall_time_s cannot place rows against the signal: the log keeps 9 digits of it
-                summary = re.search(
-                    r"^\s*ticks\s+(\d+)",
-                    (log_dir.parent / "stderr.txt").read_text(errors="replace"),
-                    re.MULTILINE,
-                )
-                summary_ticks = int(summary.group(1)) if summary else None
-                contiguous = (
-                    bool(ticks)
-                    and ticks == list(range(ticks[0], ticks[0] + len(ticks)))
-                    and ticks[0] == 0
-                )
-                results[sig.name] = {
-                    "exit_code": proc.returncode,
-                    "exit_s": round(exit_s, 3),
-                    "offboard_left_ms": None if left is None else round((left - t_sig) * 1e3, 1),
-                    "log_rows": len(ticks),
-                    "log_contiguous_from_0": contiguous,
-                    "log_complete_to_summary": summary_ticks is not None
-                    and len(ticks) == summary_ticks
-                    and contiguous,
-                    "summary_ticks": summary_ticks,
-                    "last_setpoint_after_signal_ms": round((last_rx - t_sig) * 1e3, 1),
-                    "bad_setpoints": sum(not _rx_ok(r) for r in received),
-                }
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
-                mock.stop()
+        # the two children fly side by side, each against its own mock: half the wall time
+        term, kill = await asyncio.gather(
+            _signal_child(signal.SIGTERM, Path(tmp)), _signal_child(signal.SIGKILL, Path(tmp))
+        )
+        results: dict[str, Any] = {"SIGTERM": term, "SIGKILL": kill}
         service = results["SIGTERM_service"] = await _service_sigterm()
-        term, kill = results["SIGTERM"], results["SIGKILL"]
         passed = (
             service["shutdown_s"] <= 2.0
             and service["offboard_left_ms"] is not None
