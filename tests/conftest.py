@@ -14,7 +14,9 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 TESTS = Path(__file__).resolve().parent
 #: Tests that fly the daemon, MAVSDK or the mock on the wall clock: their timing assertions
 #: (setpoint gaps, detection times) were measured one at a time, so they stay one at a time.
-#: (The soak runs on a simulated clock and asserts no timing: it runs beside them.)
+#: (The soak runs on a simulated clock and asserts no timing: it runs beside them, and so do the
+#: wall-clock tests marked ``load_tolerant``, whose assertions do not depend on a quiet box: the
+#: real-time worker's serial share is the suite's critical path.)
 REALTIME = ("integration", "faults/test_scenarios.py", "faults/test_mavlink_fuzz.py")
 
 
@@ -23,6 +25,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         return
     for item in items:
         where = Path(item.path).resolve().relative_to(TESTS).as_posix()
+        if item.get_closest_marker("load_tolerant"):
+            continue
         if where.startswith(REALTIME) or item.get_closest_marker("integration"):
             item.add_marker(pytest.mark.xdist_group("realtime"))
 

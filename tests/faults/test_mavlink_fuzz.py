@@ -37,7 +37,8 @@ from tests.support.mock_autopilot import connected_link, fly_to_hover, running_m
 from vehicle.setpoints import SetpointConfig, hover_setpoint
 from vehicle.state import RateSetpoint
 
-pytestmark = [pytest.mark.faults, pytest.mark.integration]
+# what reaches the telemetry is judged, not when (the link-loss bound of 1.5 s has a 3 s timeout)
+pytestmark = [pytest.mark.faults, pytest.mark.integration, pytest.mark.load_tolerant]
 
 SETPOINTS = SetpointConfig()
 SELECTOR = Selector(EngineConfig())

@@ -191,6 +191,7 @@ async def test_11_log_disk_full_flight_continues_warned_and_degraded():
 
 
 @pytest.mark.slow
+@pytest.mark.load_tolerant  # exit codes and packets counted, nothing timed
 async def test_12_broken_configs_exit_2_before_anything_connects():
     """A few corpus files through `teleopd run` as a process; a UDP listener: nothing connects."""
     r = await faults.bad_configs(limit=4)

@@ -23,6 +23,7 @@ async def _stream(link, setpoint: RateSetpoint, seconds: float) -> None:
         await asyncio.sleep(0.02)
 
 
+@pytest.mark.load_tolerant  # the mock's physics are judged, with second-long timeouts
 async def test_guided_flight_both_thrust_meanings_and_rearm_after_landing() -> None:
     with running_mock("ardupilot") as mock:
         async with connected_link(mock) as link:
