@@ -511,6 +511,9 @@ class Service:
         mode = self.sm.mode
         sp = out.setpoint if sent else None
         sel = out.selection
+        # one tolist per vector: indexing an array makes a numpy scalar per value (slow, cold)
+        vn, ve, vd = state.vel_ned_m_s.tolist()
+        pn, pe, pd = state.pos_ned_m.tolist()
         row: dict[str, Any] = {
             "t_s": start_s - self.t0_s,
             "tick": tick,
@@ -536,21 +539,22 @@ class Service:
             "veh_roll_rad": state.roll_rad,
             "veh_pitch_rad": state.pitch_rad,
             "veh_yaw_rad": state.yaw_rad,
-            "veh_n_m": state.pos_ned_m[0],
-            "veh_e_m": state.pos_ned_m[1],
-            "veh_d_m": state.pos_ned_m[2],
-            "veh_vn_m_s": state.vel_ned_m_s[0],
-            "veh_ve_m_s": state.vel_ned_m_s[1],
-            "veh_vd_m_s": state.vel_ned_m_s[2],
+            "veh_n_m": pn,
+            "veh_e_m": pe,
+            "veh_d_m": pd,
+            "veh_vn_m_s": vn,
+            "veh_ve_m_s": ve,
+            "veh_vd_m_s": vd,
         }
         if sel is not None:
+            stick, action = sel.stick.tolist(), sel.action.tolist()
             row.update(
-                sel_speed=float(sel.stick[0]),
-                sel_yaw=float(sel.stick[1]),
-                sel_climb=float(sel.stick[2]),
-                act_speed_m_s=float(sel.action[0]),
-                act_yaw_rate_rad_s=float(sel.action[1]),
-                act_climb=float(sel.action[2]),
+                sel_speed=stick[0],
+                sel_yaw=stick[1],
+                sel_climb=stick[2],
+                act_speed_m_s=action[0],
+                act_yaw_rate_rad_s=action[1],
+                act_climb=action[2],
             )
         if sp is not None:
             row.update(

@@ -51,12 +51,22 @@ class TickOutput:
 
 
 def sanitize_stick(stick: Any) -> tuple[np.ndarray, bool]:
-    """The stick as a finite (3,) array in [-1, 1]; non-finite entries become 0 (flagged)."""
-    u = np.asarray(stick, dtype=float).reshape(3)
-    bad = ~np.isfinite(u)
-    if bad.any():
-        u = np.where(bad, 0.0, u)
-    return np.clip(u, -1.0, 1.0), bool(bad.any())
+    """The stick as a finite (3,) array in [-1, 1]; non-finite entries become 0 (flagged).
+
+    Scalar Python on the three values (the stick reader hands a tuple of floats): each small
+    numpy call costs tens of µs on the loop's cold cache, and one ``np.array`` makes the result.
+    """
+    values = stick if type(stick) is tuple else np.asarray(stick, dtype=float).reshape(3).tolist()
+    if len(values) != 3:
+        raise ValueError(f"stick has {len(values)} values: expected 3 (speed, yaw, climb)")
+    out = []
+    non_finite = False
+    for value in values:
+        v = float(value)
+        if not math.isfinite(v):
+            v, non_finite = 0.0, True
+        out.append(min(1.0, max(-1.0, v)))
+    return np.array(out), non_finite
 
 
 def _safe(setpoint: RateSetpoint, cfg: SetpointConfig) -> tuple[RateSetpoint, tuple[str, ...]]:
@@ -97,7 +107,7 @@ def control_step(
     )
     if not mode.flying_pilot:
         return TickOutput(KIND_NONE, None, selection, raw, False, False, events, kept)
-    action = np.asarray(selection.action, dtype=float)
+    action = np.asarray(selection.action, dtype=float).tolist()
     result = arc_to_setpoint(action, vehicle, setpoint_cfg, memory, dt_s)
     sp, ev = _safe(result.setpoint, setpoint_cfg)
     return TickOutput(

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from daemon.config import FaultsConfig, WorkerConfig
+from intent.selector import PreparedSet, Selection
 
 log = logging.getLogger("teleopd.worker")
 
@@ -56,7 +57,11 @@ KERNEL_COMPILE_TIMEOUT_S = 900.0
 
 @dataclass(frozen=True)
 class Answer:
-    """One worker answer: the TickRecord for ``tick`` (or an error), with its timing."""
+    """One worker answer: the TickRecord for ``tick`` (or an error), with its timing.
+
+    From a worker process ``record`` is a ``RemoteRecord`` (its ``prepared`` set only, which is
+    all the loop reads); the thread and inline modes hand over the engine's ``TickRecord``.
+    """
 
     generation: int
     tick: int
@@ -114,6 +119,89 @@ def _load_kernels(engine_cfg: Any, send: Any) -> None:
     send(("kernel", load_report()))
 
 
+# ---- the process backend's wire format
+# The loop and a worker process exchange plain Python floats and tuples, never numpy arrays:
+# on the loop's cold cache (one tick every 20 ms, other processes in between) unpickling one
+# small array costs ~30 us, since numpy rebuilds the dtype and the array through its Python
+# layer, and a TickRecord with its prepared set holds about fifteen. The loop needs only the
+# prepared set of an answer (the selector reads its decision tables and hold), so that is all
+# that comes back; float64 -> float -> float64 is exact, so the models see the same numbers.
+
+
+@dataclass(frozen=True)
+class RemoteRecord:
+    """What a worker process returns of its ``TickRecord``: the prepared set the loop uses."""
+
+    tick: int
+    prepared: PreparedSet
+
+
+def job_to_wire(job: tuple) -> tuple:
+    """``(tick, raw, selection, submit_s)`` as plain Python values for the pipe, tagged "job";
+    anything else (the fault rig's poisoned jobs) crosses as it is, for the worker to fail on."""
+    tick, raw, selection, submit_s = job
+    if type(raw) is not np.ndarray or not isinstance(selection, Selection):
+        return job
+    sel = (
+        tuple(selection.stick.tolist()),
+        tuple(selection.action.tolist()),
+        selection.assisted,
+        selection.authority,
+        selection.prepared_tick,
+        selection.held,
+    )
+    return ("job", tick, tuple(raw.tolist()), sel, submit_s)
+
+
+def job_from_wire(wire: tuple) -> tuple:
+    """The job ``job_to_wire`` encoded, with its arrays and ``Selection`` rebuilt."""
+    if len(wire) != 5 or wire[0] != "job":
+        return wire
+    _, tick, raw, (stick, action, assisted, authority, prepared_tick, held), submit_s = wire
+    selection = Selection(
+        np.array(stick), np.array(action), assisted, authority, prepared_tick, held
+    )
+    return (tick, np.array(raw), selection, submit_s)
+
+
+def prepared_to_wire(prepared: PreparedSet) -> tuple:
+    """A ``PreparedSet`` as nested tuples of Python floats (its tables already are)."""
+    p = prepared
+    values = tuple(tuple(v.tolist()) for v in p.values)
+    log_belief = tuple(tuple(b.tolist()) for b in p.log_belief)
+    return (p.tick, p.dims, values, log_belief, p.rule, p.tables, p.hold)
+
+
+def prepared_from_wire(wire: tuple) -> PreparedSet:
+    """The ``PreparedSet`` that ``prepared_to_wire`` encoded (equal, arrays rebuilt)."""
+    tick, dims, values, log_belief, rule, tables, hold = wire
+    return PreparedSet(
+        tick,
+        dims,
+        tuple(np.array(v) for v in values),
+        tuple(np.array(b) for b in log_belief),
+        rule,
+        tables,
+        hold,
+    )
+
+
+def _answer_to_wire(answer: tuple) -> tuple:
+    """A ``_compute`` result for the pipe: an "ok" answer carries its prepared set only."""
+    if answer[0] != "ok":
+        return answer
+    kind, tick, record, compute_us, submit_s, done_s = answer
+    return (kind, tick, prepared_to_wire(record.prepared), compute_us, submit_s, done_s)
+
+
+def _answer_from_wire(answer: tuple) -> tuple:
+    if answer[0] != "ok":
+        return answer
+    kind, tick, prepared, compute_us, submit_s, done_s = answer
+    record = RemoteRecord(tick, prepared_from_wire(prepared))
+    return (kind, tick, record, compute_us, submit_s, done_s)
+
+
 def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes."""
     _load_kernels(engine_cfg, conn.send)
@@ -126,7 +214,8 @@ def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -
             return
         if job is None:
             return
-        conn.send(_compute(engine, faults, job, in_process=True))
+        answer = _compute(engine, faults, job_from_wire(job), in_process=True)
+        conn.send(_answer_to_wire(answer))
 
 
 class _ProcessBackend:
@@ -153,12 +242,12 @@ class _ProcessBackend:
         threading.Thread(target=start, name="teleopd-worker-start", daemon=True).start()
 
     def send(self, job: tuple) -> None:
-        self.conn.send(job)
+        self.conn.send(job_to_wire(job))
 
     def receive(self) -> list[tuple]:
         out = []
         while self.conn.poll():
-            out.append(self.conn.recv())
+            out.append(_answer_from_wire(self.conn.recv()))
         return out
 
     def alive(self) -> bool:

@@ -49,8 +49,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from vehicle.flight_modes import (
     IN_AIR_STATES,
     heartbeat_armed,
@@ -156,6 +154,9 @@ def _finite(values: tuple) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
+_NOTHING_WAITING = object()  # the inbox has no message of that name
+
+
 def _message_fields(fields_json: str) -> dict | None:
     """A MAVLink-direct message's fields, or None if they do not parse as a JSON object."""
     try:
@@ -208,6 +209,7 @@ class VehicleLink:
         self._pos = (0.0, 0.0, 0.0)
         self._vel = (0.0, 0.0, 0.0)
         self._att_time_s = 0.0
+        self._state_cache: tuple[tuple, VehicleState] | None = None
         self._last_heartbeat_s = -math.inf
         self._last_message_s = -math.inf
         self._flight_mode = "UNKNOWN"
@@ -449,37 +451,61 @@ class VehicleLink:
     # which names each message's sender, and believed only from the autopilot's own system and
     # component id (vehicle.source_guard explains why MAVSDK's telemetry cannot be used here).
     # The filter runs on MAVSDK's callback thread, so a flood from another sender never reaches
-    # the event loop; only the autopilot's messages are parsed and handed to the loop.
+    # the event loop. The autopilot's messages wait in an inbox, the latest per name, and the
+    # loop is woken once per batch to parse and apply them: ATTITUDE and LOCAL_POSITION_NED come
+    # together at 50 Hz, and each wake-up of the loop (self-pipe, epoll, a callback) and each
+    # parse on MAVSDK's thread (which must take the GIL from the loop) costs CPU; a message that
+    # a newer one of the same name replaced before the loop ran would only have been overwritten.
     def _subscribe_autopilot_messages(self) -> None:
         loop = asyncio.get_running_loop()
         self.source = AutopilotSource(self._system_id)
-        handlers = {
+        self._autopilot_handlers = {
             "HEARTBEAT": self._on_autopilot_heartbeat,
             "ATTITUDE": self._on_autopilot_attitude,
             "LOCAL_POSITION_NED": self._on_autopilot_local_position,
             "GLOBAL_POSITION_INT": self._on_autopilot_global_position,
             "EXTENDED_SYS_STATE": self._on_autopilot_extended_state,
         }
+        self._inbox: dict[str, str] = {}
+        self._drain_scheduled = False
         plugin = self._direct._plugin
-        for name, handler in handlers.items():
-            plugin.subscribe_message(name, self._autopilot_only(loop, name, handler))
+        for name in self._autopilot_handlers:
+            plugin.subscribe_message(name, self._autopilot_only(loop, name))
 
     def _autopilot_only(
-        self, loop: asyncio.AbstractEventLoop, name: str, handler: Callable[[dict], None]
+        self, loop: asyncio.AbstractEventLoop, name: str
     ) -> Callable[[Any, Any], None]:
-        """A MAVSDK-thread callback: drop (and count) other senders, hand the rest to the loop."""
+        """A MAVSDK-thread callback: drop (and count) other senders; put the autopilot's message
+        in the inbox and wake the loop unless a wake-up is already on its way."""
         source = self.source
+        inbox = self._inbox
 
         def on_message(msg: Any, _user_data: Any = None) -> None:
             if not source.accept(msg.system_id, msg.component_id, name):
                 return
-            fields = _message_fields(msg.fields_json)
-            if fields is None:
-                return
-            with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
-                loop.call_soon_threadsafe(handler, fields)
+            inbox[name] = msg.fields_json
+            if not self._drain_scheduled:
+                self._drain_scheduled = True
+                with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                    loop.call_soon_threadsafe(self._drain_inbox)
 
         return on_message
+
+    def _drain_inbox(self) -> None:
+        """On the loop: parse and apply the waiting message of each name.
+
+        The flag is cleared before the inbox is read, so a message put in after that schedules
+        the next drain itself (``dict.pop`` and attribute stores are atomic under the GIL).
+        """
+        self._drain_scheduled = False
+        inbox = self._inbox
+        for name, handler in self._autopilot_handlers.items():
+            raw = inbox.pop(name, _NOTHING_WAITING)
+            if raw is _NOTHING_WAITING:
+                continue
+            fields = _message_fields(raw)
+            if fields is not None:
+                handler(fields)
 
     def _on_autopilot_heartbeat(self, f: dict) -> None:
         self._last_heartbeat_s = self._clock()
@@ -519,10 +545,17 @@ class VehicleLink:
         self._in_air = self._landed_state in IN_AIR_STATES
         self._changed()
 
-    @property
-    def telemetry(self) -> LinkTelemetry:
-        """The latest telemetry as one immutable snapshot."""
-        now = self._clock()
+    def _vehicle_state(self) -> VehicleState:
+        """The latest ``VehicleState``, rebuilt only when a message replaced one of its inputs.
+
+        The loop asks for telemetry more than once a tick and the state is frozen, so the
+        snapshot is shared until ATTITUDE or LOCAL_POSITION_NED bring new values (each handler
+        assigns new tuples, so comparing identities is enough).
+        """
+        key = (self._att, self._rates, self._vel, self._pos, self._att_time_s)
+        cached = self._state_cache
+        if cached is not None and all(a is b for a, b in zip(cached[0], key, strict=True)):
+            return cached[1]
         roll, pitch, yaw = self._att
         p, q, r = self._rates
         state = VehicleState.from_ned(
@@ -532,10 +565,18 @@ class VehicleLink:
             roll_rate_rad_s=p,
             pitch_rate_rad_s=q,
             yaw_rate_rad_s=r,
-            vel_ned_m_s=np.array(self._vel, dtype=float),
-            pos_ned_m=np.array(self._pos, dtype=float),
+            vel_ned_m_s=self._vel,
+            pos_ned_m=self._pos,
             timestamp_s=self._att_time_s,
         )
+        self._state_cache = (key, state)
+        return state
+
+    @property
+    def telemetry(self) -> LinkTelemetry:
+        """The latest telemetry as one immutable snapshot."""
+        now = self._clock()
+        state = self._vehicle_state()
         return LinkTelemetry(
             state=state,
             flight_mode=self._flight_mode,

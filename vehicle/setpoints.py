@@ -334,7 +334,7 @@ def arc_to_setpoint(
         events.append(EVENT_NONFINITE_ACTION)
         v = w = climb = 0.0
     roll, pitch, yaw = state.roll_rad, state.pitch_rad, state.yaw_rad
-    vn, ve, vd = (float(x) for x in state.vel_ned_m_s)
+    vn, ve, vd = state.vel_ned_m_s.tolist()  # one call, not three numpy scalars
     if not _finite(roll, pitch, yaw, vn, ve, vd):
         events.append(EVENT_NONFINITE_STATE)
         hold = mem._replace(last_thrust=math.nan, last_vel_down_m_s=math.nan)

@@ -104,6 +104,25 @@ def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> n
     )
 
 
+def ned_to_body(
+    roll_rad: float, pitch_rad: float, yaw_rad: float, north: float, east: float, down: float
+) -> tuple[float, float, float]:
+    """``R.T @ v`` for the NED vector ``v`` (``R = rotation_body_to_ned``) in scalar arithmetic.
+
+    Each component is the in-order sum of three products of ``R``'s entries as
+    ``rotation_body_to_ned`` forms them, which is what numpy's ``R.T @ v`` computes (no fused
+    multiply-add; tested equal on random angles).
+    """
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return (
+        cy * cp * north + sy * cp * east + -sp * down,
+        (cy * sp * sr - sy * cr) * north + (sy * sp * sr + cy * cr) * east + cp * sr * down,
+        (cy * sp * cr + sy * sr) * north + (sy * sp * cr - cy * sr) * east + cp * cr * down,
+    )
+
+
 def _vector3(name: str, value: object) -> np.ndarray:
     """A read-only float copy of a 3-vector, or ValueError naming the field."""
     arr = np.array(value, dtype=float).reshape(-1)
@@ -164,21 +183,31 @@ class VehicleState:
         pos_ned_m: object,
         timestamp_s: float,
     ) -> VehicleState:
-        """Build a state from telemetry-style inputs; the body velocity is rotated from NED."""
+        """Build a state from telemetry-style inputs; the body velocity is rotated from NED.
+
+        The same state as ``cls(...)`` with ``vel_body_m_s = R.T @ vel_ned``, assembled
+        directly: each vector is checked and copied once (not again by ``__post_init__``) and
+        the rotation is scalar arithmetic (``ned_to_body``), since the link builds one per
+        telemetry update on the control loop, where every small numpy call costs tens of µs
+        on a cold cache.
+        """
         vel_ned = _vector3("vel_ned_m_s", vel_ned_m_s)
-        rot = rotation_body_to_ned(roll_rad, pitch_rad, yaw_rad)
-        return cls(
-            roll_rad=roll_rad,
-            pitch_rad=pitch_rad,
-            yaw_rad=yaw_rad,
-            roll_rate_rad_s=roll_rate_rad_s,
-            pitch_rate_rad_s=pitch_rate_rad_s,
-            yaw_rate_rad_s=yaw_rate_rad_s,
-            vel_body_m_s=rot.T @ vel_ned,
-            vel_ned_m_s=vel_ned,
-            pos_ned_m=pos_ned_m,
-            timestamp_s=timestamp_s,
-        )
+        pos_ned = _vector3("pos_ned_m", pos_ned_m)
+        vel_body = np.array(ned_to_body(roll_rad, pitch_rad, yaw_rad, *vel_ned.tolist()))
+        vel_body.flags.writeable = False
+        obj = object.__new__(cls)
+        put = object.__setattr__
+        put(obj, "roll_rad", float(roll_rad))
+        put(obj, "pitch_rad", float(pitch_rad))
+        put(obj, "yaw_rad", float(yaw_rad))
+        put(obj, "roll_rate_rad_s", float(roll_rate_rad_s))
+        put(obj, "pitch_rate_rad_s", float(pitch_rate_rad_s))
+        put(obj, "yaw_rate_rad_s", float(yaw_rate_rad_s))
+        put(obj, "vel_body_m_s", vel_body)
+        put(obj, "vel_ned_m_s", vel_ned)
+        put(obj, "pos_ned_m", pos_ned)
+        put(obj, "timestamp_s", float(timestamp_s))
+        return obj
 
     @classmethod
     def _trusted(

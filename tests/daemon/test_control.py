@@ -96,3 +96,23 @@ def test_tracker_counts_a_miss_only_when_an_answer_was_due():
     assert tr.for_tick(3, False, True) == (None, True)  # still busy with an older job
     assert tr.for_tick(4, False, False) == ("set-for-2", False)  # re-engaged: latest, no miss
     assert tr.misses == 2
+
+
+def test_sanitize_stick_matches_the_numpy_reference():
+    """The scalar sanitize_stick gives numpy's clip of the finite values, bit for bit."""
+    from daemon.control import sanitize_stick
+
+    rng = np.random.default_rng(11)
+    specials = [math.nan, math.inf, -math.inf, -0.0, 0.0, 1.0, -1.0, 1e300, -1e-320]
+    for _ in range(300):
+        values = rng.normal(0.0, 1.5, 3).tolist()
+        for i in range(3):
+            if rng.random() < 0.3:
+                values[i] = specials[rng.integers(len(specials))]
+        for stick in (tuple(values), np.array(values), list(values)):
+            got, flagged = sanitize_stick(stick)
+            ref = np.asarray(values, dtype=float)
+            bad = ~np.isfinite(ref)
+            expected = np.clip(np.where(bad, 0.0, ref), -1.0, 1.0)
+            assert got.dtype == np.float64 and got.tobytes() == expected.tobytes()
+            assert flagged == bool(bad.any())

@@ -203,3 +203,40 @@ def test_worker_slow_answers_are_late_and_a_hang_restarts():
     finally:
         worker.stop()
     assert worker.restarts >= 1 and events[:2] == ["worker_fault", "worker_healthy"]
+
+
+def test_process_wire_format_carries_jobs_and_prepared_sets_exactly():
+    """The worker process's pipe carries plain floats: jobs and prepared sets come back equal,
+    bit for bit, with their numpy types (the engine and the selector see the same numbers)."""
+    from daemon.worker import (
+        job_from_wire,
+        job_to_wire,
+        prepared_from_wire,
+        prepared_to_wire,
+    )
+    from intent.engine import IntentEngine
+    from intent.selector import PreparedSet, Selection
+
+    cfg = EngineConfig()
+    engine, selector = IntentEngine(cfg, seed=3), Selector(cfg)
+    rng = np.random.default_rng(5)
+    selection = selector.raw(np.zeros(3))
+    for tick in range(40):
+        raw = np.clip(rng.normal(0.0, 0.4, 3), -1.0, 1.0)
+        job = (tick, raw, selection, 12.5 + tick)
+        back = job_from_wire(job_to_wire(job))
+        assert back[0] == tick and back[3] == job[3]
+        assert back[1].dtype == np.float64 and back[1].tobytes() == raw.tobytes()
+        assert isinstance(back[2], Selection) and back[2] == selection
+        record = engine.observe_and_prepare(raw, selection)
+        prepared = prepared_from_wire(prepared_to_wire(record.prepared))
+        assert isinstance(prepared, PreparedSet) and prepared == record.prepared
+        assert prepared.rule == record.prepared.rule
+        assert prepared.tables == record.prepared.tables
+        assert all(v.dtype == np.float64 for v in prepared.values + prepared.log_belief)
+        # the loop selects the same primitive from either
+        u = np.clip(raw + rng.normal(0.0, 0.2, 3), -1.0, 1.0)
+        assert selector.select(prepared, u) == selector.select(record.prepared, u)
+        selection = selector.select(record.prepared, raw)
+    poisoned = (7, "poisoned", None, 1.0)  # the fault rig's: crosses as it is, fails in the worker
+    assert job_from_wire(job_to_wire(poisoned)) == poisoned

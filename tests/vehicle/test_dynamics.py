@@ -234,6 +234,35 @@ def test_state_round_trips_through_from_ned():
         VehicleState(pos_ned_m=(1.0, 2.0))
 
 
+def test_from_ned_equals_the_dataclass_with_numpy_rotation():
+    """from_ned's scalar rotation gives numpy's R.T @ v bit for bit, and the same state as
+    building the dataclass with it (the fast constructor skips only the second copies)."""
+    from vehicle.state import ned_to_body, rotation_body_to_ned
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        roll, pitch, yaw = rng.uniform(-3.2, 3.2, 3).tolist()
+        vel = rng.normal(0.0, 5.0, 3)
+        reference = rotation_body_to_ned(roll, pitch, yaw).T @ vel
+        assert list(ned_to_body(roll, pitch, yaw, *vel.tolist())) == reference.tolist()
+    pos, rates = rng.normal(0.0, 20.0, 3), (0.1, -0.2, 1)
+    fast = VehicleState.from_ned(
+        roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw, roll_rate_rad_s=rates[0],
+        pitch_rate_rad_s=rates[1], yaw_rate_rad_s=rates[2], vel_ned_m_s=tuple(vel.tolist()),
+        pos_ned_m=pos, timestamp_s=3,
+    )  # fmt: skip
+    slow = VehicleState(roll, pitch, yaw, *rates, reference, vel, pos, 3)
+    assert fast == slow
+    assert type(fast.yaw_rate_rad_s) is float and type(fast.timestamp_s) is float
+    for name in ("vel_body_m_s", "vel_ned_m_s", "pos_ned_m"):
+        assert not getattr(fast, name).flags.writeable
+    with pytest.raises(ValueError, match="vel_ned_m_s"):
+        VehicleState.from_ned(
+            roll_rad=0, pitch_rad=0, yaw_rad=0, roll_rate_rad_s=0, pitch_rate_rad_s=0,
+            yaw_rate_rad_s=0, vel_ned_m_s=(1.0, 2.0), pos_ned_m=pos, timestamp_s=0,
+        )  # fmt: skip
+
+
 def test_arducopter_preset_hovers_at_its_fitted_thrust_and_yaws_faster():
     params = QuadrotorParams.arducopter_sitl()
     assert params.hover_thrust == pytest.approx(0.358)

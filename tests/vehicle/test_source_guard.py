@@ -74,3 +74,52 @@ def test_only_the_autopilots_system_and_component_are_accepted_the_rest_counted(
         "1/191 HEARTBEAT": 2,
         "42/1 ATTITUDE": 1,
     }
+
+
+def test_link_inbox_hands_the_loop_the_latest_autopilot_message_once_per_wakeup():
+    """The link's MAVSDK-thread callback drops foreign senders, keeps the autopilot's latest
+    message per name and wakes the loop once per batch; the loop applies each exactly once."""
+    import asyncio
+    import json
+    import threading
+    from types import SimpleNamespace
+
+    from vehicle.link import VehicleLink
+
+    def message(sysid, compid, **fields):
+        return SimpleNamespace(system_id=sysid, component_id=compid, fields_json=json.dumps(fields))
+
+    async def scenario():
+        link = VehicleLink()
+        link.source = AutopilotSource(1)
+        applied = []
+        link._autopilot_handlers = {
+            "ATTITUDE": lambda f: applied.append(("ATTITUDE", f["roll"])),
+            "HEARTBEAT": lambda f: applied.append(("HEARTBEAT", f["custom_mode"])),
+        }
+        link._inbox, link._drain_scheduled = {}, False
+        loop = asyncio.get_running_loop()
+        on_attitude = link._autopilot_only(loop, "ATTITUDE")
+        on_heartbeat = link._autopilot_only(loop, "HEARTBEAT")
+        wakeups = []
+        real_drain = link._drain_inbox
+        link._drain_inbox = lambda: (wakeups.append(1), real_drain())
+
+        def mavsdk_thread():  # a batch: two attitudes, a foreign one, a heartbeat
+            on_attitude(message(1, 1, roll=0.1))
+            on_attitude(message(1, 154, roll=9.0))  # a gimbal of the same system: dropped
+            on_attitude(message(1, 1, roll=0.2))
+            on_heartbeat(message(1, 1, custom_mode=7))
+
+        thread = threading.Thread(target=mavsdk_thread)
+        thread.start()
+        thread.join()
+        await asyncio.sleep(0.05)
+        assert applied == [("ATTITUDE", 0.2), ("HEARTBEAT", 7)]
+        assert len(wakeups) == 1
+        assert link.source.dropped() == {"1/154 ATTITUDE": 1}
+        on_attitude(message(1, 1, roll=0.3))  # the next batch wakes the loop again
+        await asyncio.sleep(0.05)
+        assert applied[-1] == ("ATTITUDE", 0.3) and len(wakeups) == 2
+
+    asyncio.run(scenario())
