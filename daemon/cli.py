@@ -109,20 +109,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Parse arguments and run one subcommand; returns its exit code."""
+    """Parse arguments and run one subcommand; returns its exit code.
+
+    A named command (or ``bench NAME``) imports only its own module: building the full parser
+    imports every command and benchmark (scipy, the fault rig...), which cost `teleopd run`
+    and every experiment about half a second before they started. ``--help`` and unknown
+    names go through the full parser.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["status"]:  # fast path: skip importing every command (numpy, ...)
-        return _run_one("status", argv[1:])
+    if argv[:1] and argv[0] in COMMANDS:
+        code = _run_one(COMMANDS, argv[0], f"teleopd {argv[0]}", argv[1:])
+        if code is not None:
+            return code
+    if argv[:1] == ["bench"] and len(argv) > 1 and argv[1] in BENCHMARKS:
+        code = _run_one(BENCHMARKS, argv[1], f"teleopd bench {argv[1]}", argv[2:])
+        if code is not None:
+            return code
     parser = build_parser()
     args = parser.parse_args(argv)
     return int(args._run(args) or EXIT_OK)
 
 
-def _run_one(name: str, argv: list[str]) -> int:
-    """One subcommand with only its own module imported."""
-    module_name, help_text = COMMANDS[name]
-    module = importlib.import_module(module_name)
-    parser = argparse.ArgumentParser(prog=f"teleopd {name}", description=help_text)
+def _run_one(
+    table: dict[str, tuple[str, str]], name: str, prog: str, argv: list[str]
+) -> int | None:
+    """One subcommand with only its own module imported (None: its module is absent)."""
+    module_name, help_text = table[name]
+    module = _load(module_name)
+    if module is None:
+        return None
+    parser = argparse.ArgumentParser(prog=prog, description=help_text)
     module.configure(parser)
     return int(module.run(parser.parse_args(argv)) or EXIT_OK)
 
