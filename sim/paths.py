@@ -110,12 +110,21 @@ class Path:
         ds = float(self.s_m[1])
         n_seg = self.s_m.size - 1
         centre = int(round(s_hint_m / ds))
-        steps = np.arange(centre - int(round(back_m / ds)), centre + int(round(ahead_m / ds)) + 1)
+        first = centre - int(round(back_m / ds))
+        last = centre + int(round(ahead_m / ds))
+        p = np.asarray(p_m, dtype=float)[:2]
+        if self.closed:
+            lap = (first // n_seg) * n_seg  # a window inside one lap is a slice, not a gather
+            if last - lap < n_seg:
+                d = self.points_m[first - lap : last - lap + 1] - p
+                j = int(np.argmin(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))
+                return float((first + j) * ds)
+        steps = np.arange(first, last + 1)
         if self.closed:
             idx = np.mod(steps, n_seg)
         else:
             idx = np.clip(steps, 0, n_seg)
-        d = self.points_m[idx] - np.asarray(p_m, dtype=float)[:2]
+        d = self.points_m[idx] - p
         j = int(np.argmin(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))
         best = steps[j] * ds
         if not self.closed:
