@@ -1054,7 +1054,7 @@ def check_rows(X: Any, n_in: int, name: str = "X") -> tuple[np.ndarray, bool]:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != n_in:
         raise ValueError(f"{name} must have shape (n, {n_in}) or ({n_in},), got {np.shape(X)}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # the method: np.all's Python layer costs as much again
         raise ValueError(f"{name} holds NaN or inf")
     return arr, single
 
@@ -1119,7 +1119,7 @@ class LWPR:
         ya = np.asarray(y, dtype=float).reshape(-1) if np.ndim(y) <= 1 else None
         if ya is None or ya.shape != (self.n_out,):
             raise ValueError(f"y must have shape ({self.n_out},) or be a scalar, got {np.shape(y)}")
-        if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(ya))):
+        if not (np.isfinite(xa).all() and np.isfinite(ya).all()):
             raise ValueError("x and y must be finite (NaN or inf given)")
         return xa, ya
 
@@ -1147,7 +1147,7 @@ class LWPR:
             Ya = Ya[:, None]
         if Ya.shape != (Xa.shape[0], self.n_out):
             raise ValueError(f"Y must have shape ({Xa.shape[0]},) or ({Xa.shape[0]}, {self.n_out})")
-        if not np.all(np.isfinite(Ya)):
+        if not np.isfinite(Ya).all():
             raise ValueError("Y holds NaN or inf")
         if self._bank.compiled:
             return self._bank.learn_raw(Xa, Ya)

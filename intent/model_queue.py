@@ -192,7 +192,7 @@ class ModelQueue:
                 Ya = Ya[:, 0]
             if Ya.shape != (Xa.shape[0],):
                 raise ValueError(f"Y must have shape ({Xa.shape[0]},), got {np.shape(Y)}")
-            if not np.all(np.isfinite(Ya)):
+            if not np.isfinite(Ya).all():
                 raise ValueError("Y holds NaN or inf")
             return Xa[None], Ya[None]
         return self._check_groups(X, Y)
@@ -206,7 +206,7 @@ class ModelQueue:
         Ya = np.asarray(Y, dtype=float)
         if Ya.shape != Xa.shape[:2]:
             raise ValueError(f"Y must have shape {Xa.shape[:2]}, got {np.shape(Y)}")
-        if not (np.all(np.isfinite(Xa)) and np.all(np.isfinite(Ya))):
+        if not (np.isfinite(Xa).all() and np.isfinite(Ya).all()):
             raise ValueError("X or Y holds NaN or inf")
         return Xa, Ya
 
