@@ -10,7 +10,7 @@ as a human would with a hold on the real stick.
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -55,8 +55,16 @@ class SimulatedPilotStick:
         self._pending.append(action)
 
     def relative_state(self, state: Any) -> Any:
-        """The vehicle state with the position relative to the path origin."""
-        return dataclasses.replace(state, pos_ned_m=np.asarray(state.pos_ned_m) - self.origin_ned_m)
+        """The vehicle state with the position relative to the path origin.
+
+        A copy with only ``pos_ned_m`` replaced: ``dataclasses.replace`` would re-check and
+        re-copy every field (a dozen small numpy calls per tick on the loop's cold cache).
+        """
+        pos = np.asarray(state.pos_ned_m, dtype=float) - self.origin_ned_m
+        pos.flags.writeable = False
+        relative = copy.copy(state)
+        object.__setattr__(relative, "pos_ned_m", pos)
+        return relative
 
     def poll(self, now_s: float) -> StickSample:
         """One stick reading: centred, or the pilot's command for the current telemetry."""
