@@ -31,3 +31,20 @@ def test_warmup_compiles_or_loads_the_kernels_and_says_how_long(capsys):
     assert result["seconds"] >= 0.0 and result["load_seconds"] >= 0.0
     assert result["from_cache"] in (True, False) and result["cache_dir"]
     assert "LWPR kernels" in out.err and " s (" in out.err
+
+
+def test_a_named_command_imports_only_its_own_module():
+    """`teleopd check-config` runs without importing the other commands or the benchmarks (the
+    full parser would import them all first); --help still lists every command."""
+    code = (
+        "import sys\n"
+        "from daemon.cli import main\n"
+        "from daemon.config import SIM_CONFIG_PATH\n"
+        "rc = main(['check-config', str(SIM_CONFIG_PATH)])\n"
+        "loaded = sorted(m for m in sys.modules if m.startswith(('bench', 'daemon.commands.')))\n"
+        "print('LOADED', rc, ','.join(loaded), file=sys.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    line = next(x for x in proc.stderr.splitlines() if x.startswith("LOADED"))
+    _, rc, loaded = line.split(" ", 2)
+    assert rc == "0" and loaded == "daemon.commands.check_config"
