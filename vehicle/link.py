@@ -154,9 +154,6 @@ def _finite(values: tuple) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
-_NOTHING_WAITING = object()  # the inbox has no message of that name
-
-
 def _message_fields(fields_json: str) -> dict | None:
     """A MAVLink-direct message's fields, or None if they do not parse as a JSON object."""
     try:
@@ -451,61 +448,37 @@ class VehicleLink:
     # which names each message's sender, and believed only from the autopilot's own system and
     # component id (vehicle.source_guard explains why MAVSDK's telemetry cannot be used here).
     # The filter runs on MAVSDK's callback thread, so a flood from another sender never reaches
-    # the event loop. The autopilot's messages wait in an inbox, the latest per name, and the
-    # loop is woken once per batch to parse and apply them: ATTITUDE and LOCAL_POSITION_NED come
-    # together at 50 Hz, and each wake-up of the loop (self-pipe, epoll, a callback) and each
-    # parse on MAVSDK's thread (which must take the GIL from the loop) costs CPU; a message that
-    # a newer one of the same name replaced before the loop ran would only have been overwritten.
+    # the event loop; only the autopilot's messages are parsed and handed to the loop.
     def _subscribe_autopilot_messages(self) -> None:
         loop = asyncio.get_running_loop()
         self.source = AutopilotSource(self._system_id)
-        self._autopilot_handlers = {
+        handlers = {
             "HEARTBEAT": self._on_autopilot_heartbeat,
             "ATTITUDE": self._on_autopilot_attitude,
             "LOCAL_POSITION_NED": self._on_autopilot_local_position,
             "GLOBAL_POSITION_INT": self._on_autopilot_global_position,
             "EXTENDED_SYS_STATE": self._on_autopilot_extended_state,
         }
-        self._inbox: dict[str, str] = {}
-        self._drain_scheduled = False
         plugin = self._direct._plugin
-        for name in self._autopilot_handlers:
-            plugin.subscribe_message(name, self._autopilot_only(loop, name))
+        for name, handler in handlers.items():
+            plugin.subscribe_message(name, self._autopilot_only(loop, name, handler))
 
     def _autopilot_only(
-        self, loop: asyncio.AbstractEventLoop, name: str
+        self, loop: asyncio.AbstractEventLoop, name: str, handler: Callable[[dict], None]
     ) -> Callable[[Any, Any], None]:
-        """A MAVSDK-thread callback: drop (and count) other senders; put the autopilot's message
-        in the inbox and wake the loop unless a wake-up is already on its way."""
+        """A MAVSDK-thread callback: drop (and count) other senders, hand the rest to the loop."""
         source = self.source
-        inbox = self._inbox
 
         def on_message(msg: Any, _user_data: Any = None) -> None:
             if not source.accept(msg.system_id, msg.component_id, name):
                 return
-            inbox[name] = msg.fields_json
-            if not self._drain_scheduled:
-                self._drain_scheduled = True
-                with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
-                    loop.call_soon_threadsafe(self._drain_inbox)
+            fields = _message_fields(msg.fields_json)
+            if fields is None:
+                return
+            with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                loop.call_soon_threadsafe(handler, fields)
 
         return on_message
-
-    def _drain_inbox(self) -> None:
-        """On the loop: parse and apply the waiting message of each name.
-
-        The flag is cleared before the inbox is read, so a message put in after that schedules
-        the next drain itself (``dict.pop`` and attribute stores are atomic under the GIL).
-        """
-        self._drain_scheduled = False
-        inbox = self._inbox
-        for name, handler in self._autopilot_handlers.items():
-            raw = inbox.pop(name, _NOTHING_WAITING)
-            if raw is _NOTHING_WAITING:
-                continue
-            fields = _message_fields(raw)
-            if fields is not None:
-                handler(fields)
 
     def _on_autopilot_heartbeat(self, f: dict) -> None:
         self._last_heartbeat_s = self._clock()
