@@ -49,8 +49,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from vehicle.flight_modes import (
     IN_AIR_STATES,
     heartbeat_armed,
@@ -208,6 +206,7 @@ class VehicleLink:
         self._pos = (0.0, 0.0, 0.0)
         self._vel = (0.0, 0.0, 0.0)
         self._att_time_s = 0.0
+        self._state_cache: tuple[tuple, VehicleState] | None = None
         self._last_heartbeat_s = -math.inf
         self._last_message_s = -math.inf
         self._flight_mode = "UNKNOWN"
@@ -519,10 +518,17 @@ class VehicleLink:
         self._in_air = self._landed_state in IN_AIR_STATES
         self._changed()
 
-    @property
-    def telemetry(self) -> LinkTelemetry:
-        """The latest telemetry as one immutable snapshot."""
-        now = self._clock()
+    def _vehicle_state(self) -> VehicleState:
+        """The latest ``VehicleState``, rebuilt only when a message replaced one of its inputs.
+
+        The loop asks for telemetry more than once a tick and the state is frozen, so the
+        snapshot is shared until ATTITUDE or LOCAL_POSITION_NED bring new values (each handler
+        assigns new tuples, so comparing identities is enough).
+        """
+        key = (self._att, self._rates, self._vel, self._pos, self._att_time_s)
+        cached = self._state_cache
+        if cached is not None and all(a is b for a, b in zip(cached[0], key, strict=True)):
+            return cached[1]
         roll, pitch, yaw = self._att
         p, q, r = self._rates
         state = VehicleState.from_ned(
@@ -532,10 +538,18 @@ class VehicleLink:
             roll_rate_rad_s=p,
             pitch_rate_rad_s=q,
             yaw_rate_rad_s=r,
-            vel_ned_m_s=np.array(self._vel, dtype=float),
-            pos_ned_m=np.array(self._pos, dtype=float),
+            vel_ned_m_s=self._vel,
+            pos_ned_m=self._pos,
             timestamp_s=self._att_time_s,
         )
+        self._state_cache = (key, state)
+        return state
+
+    @property
+    def telemetry(self) -> LinkTelemetry:
+        """The latest telemetry as one immutable snapshot."""
+        now = self._clock()
+        state = self._vehicle_state()
         return LinkTelemetry(
             state=state,
             flight_mode=self._flight_mode,
