@@ -103,6 +103,29 @@ def request_realtime(priority: int) -> RealtimeResult:
     return RealtimeResult(priority, True, "", limit)
 
 
+def normal_priority() -> int:
+    """SCHED_OTHER for every thread of this process (and so for those it starts later); returns
+    how many it lowered (Linux /proc; 0 elsewhere). The inference worker's process calls it
+    first: spawned from a thread of a loop that may hold SCHED_FIFO, it inherits it, and so do
+    the threads its imports start (numpy's BLAS pool); its jobs, and a cold cache's minute-long
+    compile, would then compete with the loop and MAVSDK's threads at real-time priority
+    instead of giving way to them."""
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [0]
+    lowered = 0
+    for tid in tids:
+        try:
+            if os.sched_getscheduler(tid) == os.SCHED_OTHER:
+                continue
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            lowered += 1
+        except (AttributeError, OSError):  # no such API here, or the thread ended meanwhile
+            continue
+    return lowered
+
+
 def raise_other_threads(priority: int) -> int:
     """SCHED_FIFO ``priority`` - 1 (at least 1) for every other thread of this process that is
     still SCHED_OTHER; returns how many were raised (Linux /proc; 0 elsewhere)."""

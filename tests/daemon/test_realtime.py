@@ -91,3 +91,55 @@ def test_a_granted_priority_lifts_the_threads_already_running_one_below() -> Non
     assert r["raised"] >= 1
     assert r["helper"] == [os.SCHED_FIFO, 9]  # one below the loop's 10
     assert r["late"] == os.SCHED_FIFO  # threads started afterwards inherit it
+
+
+WORKER_CHILD = """
+import json, os, time
+from daemon.config import build_section
+from daemon.realtime import request_realtime
+from daemon.worker import InferenceWorker
+from intent.config import EngineConfig
+result = request_realtime(10)
+worker = InferenceWorker(
+    EngineConfig(lwpr_backend="numpy"),
+    build_section("worker", {"mode": "process"}),
+    build_section("faults"),
+    period_s=0.02,
+)
+worker.start()  # spawned from a helper thread, which inherits the loop's SCHED_FIFO
+end = time.monotonic() + 60
+while not worker.ready and time.monotonic() < end:
+    worker.poll(time.monotonic(), 0.5)
+    time.sleep(0.02)
+pid = worker._backend.proc.pid
+policy = [os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{pid}/task")]
+worker.stop()
+print(json.dumps({"granted": result.granted, "ready": worker.ready, "worker": policy,
+                  "loop": os.sched_getscheduler(0)}))
+"""
+
+
+@pytest.mark.integration
+def test_the_worker_process_runs_at_normal_priority_under_a_real_time_loop() -> None:
+    """The worker (its jobs, a cold cache's compile) gives way to the loop and MAVSDK's threads:
+    it does not keep the SCHED_FIFO of the loop thread it was spawned from."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    proc = subprocess.run(
+        [sys.executable, "-c", WORKER_CHILD],
+        cwd=repo,
+        env=dict(os.environ, PYTHONPATH=str(repo)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    if not r["granted"]:
+        pytest.skip("this machine refuses SCHED_FIFO (the refusal is tested above)")
+    assert r["loop"] == os.SCHED_FIFO and r["ready"]
+    assert r["worker"] and all(p == os.SCHED_OTHER for p in r["worker"])
