@@ -121,6 +121,7 @@ class Service:
         notifier: SdNotifier | None = None,
         clock: Callable[[], float] = time.monotonic,
         status_dir: str | None = None,
+        worker: InferenceWorker | None = None,
     ) -> None:
         from intent.selector import Selector
 
@@ -136,7 +137,8 @@ class Service:
         self.loop_memory: Any = None  # the setpoint loops' memory (integrals, hover estimate)
         period = cfg.control.period_s
         self.deadline_s = cfg.control.deadline_ms / 1000.0
-        self.worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, period)
+        # (a worker may come already started: `teleopd run` starts it while the link connects)
+        self.worker = worker or InferenceWorker(cfg.engine, cfg.worker, cfg.faults, period)
         self.tracker = PreparedTracker(self.deadline_s)
         self.flightlog: FlightLog | None = None
         self.watchdog = StallWatchdog(cfg.control.stall_ms / 1000.0, self._on_stall)

@@ -365,8 +365,11 @@ class InferenceWorker:
         self._max_submitted_tick = -1
 
     def start(self) -> None:
-        """Start the first backend."""
-        self._spawn()
+        """Start the first backend; a second call keeps it (``teleopd run`` starts the worker
+        before the link connects, so the kernels load meanwhile, and the service's start
+        then finds it running)."""
+        if self._backend is None and self.generation == 0:
+            self._spawn()
 
     def _spawn(self) -> None:
         self.generation += 1

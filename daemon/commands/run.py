@@ -32,6 +32,7 @@ async def _serve(cfg, environ) -> int:
     from daemon.commands.status import status_dir
     from daemon.joystick import JoystickReader
     from daemon.sdnotify import SdNotifier
+    from daemon.worker import InferenceWorker
     from vehicle.link import VehicleError, VehicleLink
 
     route_mavsdk_logs()
@@ -39,12 +40,16 @@ async def _serve(cfg, environ) -> int:
     remove = install_signal_handlers(stop)
     notifier = SdNotifier.from_environ(environ)
     notifier.status("connecting to the autopilot")
+    # the worker loads its kernels (about a second from numba's cache) while the link connects
+    worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s)
+    worker.start()
     link = VehicleLink(cfg.link)
     try:
         await link.connect()
     except VehicleError as exc:
         from daemon.firstrun import link_failure_message
 
+        worker.stop()
         message = link_failure_message(cfg.link.url, exc.reason, cfg.link.connect_timeout_s)
         print(f"teleopd: {message}", file=sys.stderr)
         return 1
@@ -56,7 +61,9 @@ async def _serve(cfg, environ) -> int:
 
             message = no_joystick_message(cfg.joystick.device, describe_joysticks())
             print(f"teleopd: {message}; waiting for it", file=sys.stderr)
-        service = Service(cfg, link, stick, notifier=notifier, status_dir=status_dir(environ))
+        service = Service(
+            cfg, link, stick, notifier=notifier, status_dir=status_dir(environ), worker=worker
+        )
         stats = await service.run(stop)
         print(
             f"teleopd: stopped after {stats.ticks} ticks, {stats.setpoints_sent} setpoints, "
@@ -66,6 +73,7 @@ async def _serve(cfg, environ) -> int:
         return 0
     finally:
         remove()
+        worker.stop()  # (the service stopped it already unless it never ran)
         await link.close()
         notifier.close()
 
