@@ -164,6 +164,30 @@ ENGINE_SPECS: dict[str, Spec] = {
     "noise_init_d": Spec(
         float, 0.0, 1e6, lo_open=True, doc="init_D of the noise queue's receptive fields"
     ),
+    # learned centre of the predictive belief (intent.centre; issue 13)
+    "predict_centre": Spec(
+        "choice",
+        choices=("learned", "extrapolated"),
+        doc="prior centre: the learned predictor (RLS on hindsight) or the extrapolation only",
+    ),
+    "centre_taps": Spec(int, 1, 64, doc="past raw sticks the learned centre reads"),
+    "centre_forgetting": Spec(
+        float, 0.9, 1.0, hi_open=True, doc="RLS forgetting factor (memory 1/(1-lambda) ticks)"
+    ),
+    "centre_label_sigma": Spec(
+        float, 0.0, 50.0, lo_open=True, doc="std of the zero-phase hindsight label [ticks]"
+    ),
+    "centre_smoothness": Spec(
+        float, 0.0, 1e6, doc="weight of the centre's squared second difference in its fit"
+    ),
+    "centre_width": Spec(
+        "choice",
+        choices=("noise", "error", "ratio"),
+        doc="prior width: from the learned stick noise, the centre's learned error, or both",
+    ),
+    "centre_width_scale": Spec(
+        float, 0.0, 100.0, lo_open=True, doc="prior std per learned error std (centre_width=error)"
+    ),
 }
 
 
@@ -222,6 +246,13 @@ class EngineConfig:
     noise_window: int = 5
     noise_queue_length: int = 150
     noise_init_d: float = 1.0
+    predict_centre: str = "learned"
+    centre_taps: int = 16
+    centre_forgetting: float = 0.995
+    centre_label_sigma: float = 3.0
+    centre_smoothness: float = 1000.0
+    centre_width: str = "error"
+    centre_width_scale: float = 0.5
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")

@@ -44,6 +44,7 @@ from intent.belief import (
     normalize_log,
     systematic_counts,
 )
+from intent.centre import CentreModel
 from intent.config import DIMENSIONS, EngineConfig
 from intent.predictive import NoiseModel, log_predictive_belief, prior_width
 from intent.reward import RewardModel, merge_dimension_states
@@ -150,7 +151,16 @@ class IntentEngine:
         self._centre: list[float | None] = [None] * len(self._dims)
         self._rate = [0.0] * len(self._dims)
         self._width = [self.config.predict_std] * len(self._dims)
+        self._centre_models = self._new_centre_models()
         self._prepared = self._cold_set()
+
+    def _new_centre_models(self) -> list[CentreModel]:
+        return [CentreModel.from_config(self.config) for _ in self._dims]
+
+    @property
+    def _learned_centre(self) -> bool:
+        cfg = self.config
+        return cfg.beta > 0.0 and cfg.predict_centre == "learned"
 
     def _new_reward_model(self) -> RewardModel:
         return RewardModel(self.config, self._dense, tuple(d == 0 for d in self._dims))
@@ -334,8 +344,10 @@ class IntentEngine:
         constant-velocity prediction, size it by the learned noise, draw the available set."""
         cfg = self.config
         dt_s = 1.0 / cfg.rate_hz
-        learning = cfg.beta > 0.0
-        if learning:
+        learned = self._learned_centre
+        # the noise queue only learns when it sizes the prior (not under the error width)
+        noise_used = cfg.beta > 0.0 and not (learned and cfg.centre_width == "error")
+        if noise_used:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
         forced = bool(authority)
@@ -347,16 +359,30 @@ class IntentEngine:
                 estimate = float(sel[d])  # no prior yet, or the authority rule decided
             else:
                 # the posterior mean of the intention given this tick's prior and stick (the
-                # selection is this value on the available grid); its residual drives the rate
+                # selection is this value on the available grid); its residual drives the rate.
+                # Under a learned centre this extrapolation is one of its inputs, with the
+                # fixed gain, and the learned centre is the prior's
                 residual = float(u[d]) - centre
-                w2 = self._width[i] ** 2
+                w2 = (cfg.predict_std if learned else self._width[i]) ** 2
                 estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
                 self._rate[i] += cfg.predict_rate_gain * residual / dt_s
             nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
             self._centre[i] = nxt
-            noise, n_rfs = self._noise.noise_std(i, nxt) if learning else (None, 0)
-            self._noise_now.append((noise, n_rfs))
-            width = prior_width(cfg, noise)
+            if learned:
+                # the learned correction of the extrapolation (the extrapolation while cold)
+                model = self._centre_models[i]
+                nxt = min(1.0, max(-1.0, model.observe(float(u[d]), nxt)))
+            noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
+            if learned and cfg.centre_width != "noise" and model.n_labelled > 0:
+                error = model.error_std
+                self._noise_now.append((error, 0))
+                width = cfg.centre_width_scale * error
+                if cfg.centre_width == "ratio" and noise is not None:
+                    width *= cfg.noise_ref / noise
+                width = min(max(width, cfg.predict_std_min), cfg.predict_std_max)
+            else:
+                self._noise_now.append((noise, n_rfs))
+                width = prior_width(cfg, noise)
             self._width[i] = width
             if cfg.prior == "uniform":
                 log_w = np.zeros(dense.shape[0])
@@ -371,7 +397,7 @@ class IntentEngine:
             logbs.append(log_weights[idx])
             m, sd = belief_moments(dense, weights)
             mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
-        if learning:
+        if noise_used:
             self._noise.rotate()
 
     def _predictive_coverage(
@@ -411,6 +437,7 @@ class IntentEngine:
                     "rate": list(self._rate),
                     "width": list(self._width),
                     "noise": self._noise.state_dict(),
+                    "centre_models": [m.state_dict() for m in self._centre_models],
                 },
                 "prepared": {
                     "tick": p.tick,
@@ -456,7 +483,13 @@ class IntentEngine:
             self._centre = [None if c is None else float(c) for c in predictive["centre"]]
             self._rate = [float(v) for v in predictive["rate"]]
             self._width = [float(v) for v in predictive["width"]]
-        else:
+        centre_models = self._new_centre_models()
+        for model, saved in zip(
+            centre_models, (predictive or {}).get("centre_models", ()), strict=False
+        ):
+            model.load_state_dict(saved)
+        self._centre_models = centre_models
+        if predictive is None:
             self._centre = [None] * len(self._dims)
             self._rate = [0.0] * len(self._dims)
             self._width = [self.config.predict_std] * len(self._dims)

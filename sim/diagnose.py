@@ -11,7 +11,11 @@ horizon h in ``ahead_ticks`` (the next tick, and 150 ms ahead):
   (``intent.filters.AlphaBetaFilter``, the condition's default gains), and
   ``alpha_beta_extrapolated``: that estimate extrapolated h ticks with its rate;
 - ``belief_mean`` and ``belief_mode``: the engine's belief over t+1's primitives (its mean,
-  and the available primitive of highest belief).
+  and the available primitive of highest belief);
+- ``learned_centre``: the engine's learned centre (``intent.centre.CentreModel`` with the
+  engine's default keys) run on the trial's raw yaw stick on top of that alpha-beta
+  extrapolation: its one-tick prediction, learned online from hindsight, used as it is for
+  every horizon.
 
 Errors are in stick units: the RMS over a trial's ticks, then the mean over trials (and
 each trial's value). If the belief predicts no better than the last selection, the learned
@@ -24,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from intent.config import YAW
+from intent.centre import CentreModel
+from intent.config import YAW, EngineConfig
 from intent.filters import FILTER_DEFAULTS, AlphaBetaFilter
 from sim.runner import TrialResult
 
@@ -35,6 +40,7 @@ PREDICTORS = (
     "alpha_beta_extrapolated",
     "belief_mean",
     "belief_mode",
+    "learned_centre",
 )
 
 
@@ -47,11 +53,15 @@ def _predictions(r: TrialResult, h: int) -> dict[str, np.ndarray]:
     """Every predictor's value at each tick t for the intention at t + h."""
     stick = r.stick[:, YAW]
     ab = AlphaBetaFilter(r.dt_s, **FILTER_DEFAULTS["alpha_beta"])
+    centre = CentreModel.from_config(EngineConfig())
     est = np.empty(stick.size)
     ahead = np.empty(stick.size)
+    learned = np.empty(stick.size)
     for k, u in enumerate(stick):
         est[k] = ab(np.array([u]))[0]
         ahead[k] = float(np.clip(ab.predict(h * r.dt_s)[0], -1.0, 1.0))
+        nxt = float(np.clip(ab.predict(r.dt_s)[0], -1.0, 1.0))
+        learned[k] = float(np.clip(centre.observe(float(u), nxt), -1.0, 1.0))
     return {
         "last_selection": r.selected[:, YAW],
         "raw_stick": stick,
@@ -59,6 +69,7 @@ def _predictions(r: TrialResult, h: int) -> dict[str, np.ndarray]:
         "alpha_beta_extrapolated": ahead,
         "belief_mean": r.belief_mean,
         "belief_mode": r.belief_mode,
+        "learned_centre": learned,
     }
 
 

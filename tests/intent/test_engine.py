@@ -192,7 +192,8 @@ def test_memory_is_bounded_by_the_queue_not_the_flight():
 
 
 def test_predictive_memory_is_bounded_by_the_noise_queue_not_the_flight():
-    cfg = dataclasses.replace(FAST, noise_queue_length=20)
+    # the noise queue learns when it sizes the prior (centre_width=noise)
+    cfg = dataclasses.replace(FAST, noise_queue_length=20, centre_width="noise")
     engine = IntentEngine(cfg, seed=4)
     raws = pilot(400, seed=9)
     fly(engine, raws[:100])
@@ -202,6 +203,9 @@ def test_predictive_memory_is_bounded_by_the_noise_queue_not_the_flight():
     noise = engine.state_dict()["predictive"]["noise"]
     assert len(noise["sticks"]) == 2 * cfg.noise_window + 1
     assert len(noise["queue"]["models"]) == cfg.noise_queue_length
+    (centre,) = engine.state_dict()["predictive"]["centre_models"]
+    assert len(centre["pending"]) == int(np.ceil(3 * cfg.centre_label_sigma)) + 1
+    assert len(centre["theta"]) == cfg.centre_taps
 
 
 def test_front_model_covers_the_dense_set_with_trustworthy_fields():

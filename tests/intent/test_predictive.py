@@ -82,8 +82,10 @@ def test_without_learning_the_prior_is_the_alpha_beta_recurrence():
 
 
 def test_a_noisier_pilot_gets_a_narrower_prior_and_more_smoothing():
+    noise_width = dataclasses.replace(CFG, centre_width="noise")
+
     def fly_profile(noise_std):
-        recs = fly(IntentEngine(CFG, seed=1), smooth_stick(600, noise_std, seed=5))[1]
+        recs = fly(IntentEngine(noise_width, seed=1), smooth_stick(600, noise_std, seed=5))[1]
         noise = np.median([r.conf_median[1] for r in recs[300:]])
         width = np.median([r.belief_upper[1] - r.belief_lower[1] for r in recs[300:]]) / 4.0
         return noise, width
