@@ -193,6 +193,20 @@ engine:
   noise_queue_length: 150
   # init_D of the noise queue's receptive fields; a finite number in (0, 1e+06]
   noise_init_d: 1.0
+  # prior centre: the learned predictor (RLS on hindsight) or the extrapolation only; one of 'learned', 'extrapolated'
+  predict_centre: learned
+  # past raw sticks the learned centre reads; an integer in [1, 64]
+  centre_taps: 16
+  # RLS forgetting factor (memory 1/(1-lambda) ticks); a finite number in [0.9, 1)
+  centre_forgetting: 0.995
+  # std of the zero-phase hindsight label [ticks]; a finite number in (0, 50]
+  centre_label_sigma: 3.0
+  # weight of the centre's squared second difference in its fit; a finite number in [0, 1e+06]
+  centre_smoothness: 1000.0
+  # prior width: from the learned stick noise, the centre's learned error, or both; one of 'noise', 'error', 'ratio'
+  centre_width: error
+  # prior std per learned error std (centre_width error, ratio); a finite number in (0, 100]
+  centre_width_scale: 0.5
 
 setpoints:
   # one of 'collective', 'climb_rate'

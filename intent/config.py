@@ -1,9 +1,12 @@
 """EngineConfig: every parameter of the intent engine, documented defaults, one range table.
 
 Since issue 13 the default belief is ``predictive`` (``intent.predictive``): the prior is
-centred on the constant-velocity prediction of the intention and its width follows the
-pilot's stick noise that an LWPR queue learns from hindsight; ``beta=0`` switches the
-learning off (a fixed-gain alpha-beta on the engine's grid). ``belief_model="reward"`` is
+centred on the learned prediction of the intention (``intent.centre``: an online linear
+predictor trained from hindsight on top of the constant-velocity extrapolation) and its
+width follows that predictor's learned error (``centre_width=error``; ``noise``: the
+pilot's stick noise that an LWPR queue learns from hindsight, the design before the
+learned centre); ``beta=0`` switches the learning off (the extrapolation as the centre,
+a fixed-gain alpha-beta on the engine's grid). ``belief_model="reward"`` is
 the earlier engine, whose defaults the closed-loop prototype found to work (design note
 intent-model.md, section 8): posterior selector, signed bases, label delay 5,
 Gaussian motion prior of std 0.02 around the last selected action; a still stick
@@ -186,7 +189,11 @@ ENGINE_SPECS: dict[str, Spec] = {
         doc="prior width: from the learned stick noise, the centre's learned error, or both",
     ),
     "centre_width_scale": Spec(
-        float, 0.0, 100.0, lo_open=True, doc="prior std per learned error std (centre_width=error)"
+        float,
+        0.0,
+        100.0,
+        lo_open=True,
+        doc="prior std per learned error std (centre_width error, ratio)",
     ),
 }
 

@@ -340,8 +340,10 @@ class IntentEngine:
         moments: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> None:
         """The predictive belief (``intent.predictive``) of every adapted dimension for t+1:
-        update the intention's rate from this tick's residual, centre the prior on the
-        constant-velocity prediction, size it by the learned noise, draw the available set."""
+        update the intention's rate from this tick's residual, extrapolate at constant
+        velocity, centre the prior on the learned correction of that extrapolation
+        (``intent.centre``; the extrapolation itself with learning off), size it by the
+        learned error (or noise), draw the available set."""
         cfg = self.config
         dt_s = 1.0 / cfg.rate_hz
         learned = self._learned_centre

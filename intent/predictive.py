@@ -21,6 +21,12 @@ Per adapted dimension, after tick t's raw stick ``u_t`` and selection ``a_t`` ar
   wide prior, so the selection follows the stick; a shaky one a narrow prior, so it
   follows the prediction. Without learning (``beta = 0``, or a cold model) the width is
   ``predict_std``: a fixed-gain alpha-beta filter on the engine's grid, the ablation.
+- **Learned centre** (``predict_centre="learned"``, the default; ``intent.centre``): the
+  prior is centred on ``CentreModel``'s prediction, the extrapolation above corrected by an
+  online linear predictor of the revealed intention, and (``centre_width="error"``, the
+  default) its width is ``centre_width_scale`` times that predictor's learned error; the
+  extrapolation then runs with the fixed gain of ``predict_std`` and the noise queue only
+  learns when it sizes the prior (``centre_width`` ``noise`` or ``ratio``).
 - **Tail**: the belief is ``(1 - predict_tail) N(c; p, w^2) + predict_tail / N``, so a stick
   that leaves the predicted band is followed at once instead of being pulled back.
 
