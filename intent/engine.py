@@ -362,8 +362,8 @@ class IntentEngine:
             else:
                 # the posterior mean of the intention given this tick's prior and stick (the
                 # selection is this value on the available grid); its residual drives the rate.
-                # Under a learned centre this extrapolation is one of its inputs, with the
-                # fixed gain, and the learned centre is the prior's
+                # Under a learned centre this recurrence runs with the fixed gain and its
+                # extrapolation is the base that the learned correction moves
                 residual = float(u[d]) - centre
                 w2 = (cfg.predict_std if learned else self._width[i]) ** 2
                 estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
@@ -406,7 +406,9 @@ class IntentEngine:
         self, values: list[np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Record fields of the predictive belief: the noise queue's front field count, whether
-        it knew the noise (1) or the fixed width was used (0), the noise std, the set sizes."""
+        a learned quantity sized the prior (1) or the fixed width was used (0), that quantity
+        (the noise std, or the learned centre's error std under ``centre_width`` error or
+        ratio), the set sizes."""
         n_rfs3 = np.zeros(3, dtype=np.int64)
         trusted3 = np.zeros(3)
         conf3 = np.zeros(3)
