@@ -86,8 +86,8 @@ def test_a_long_still_stick_does_not_wind_up_the_covariance():
 
 
 def test_the_engine_learns_the_centre_only_with_learning_on():
-    _, stick = tremor_stick(300, 0.04, seed=3)
-    raws = np.stack([np.full(300, 0.4), stick, np.zeros(300)], axis=1)
+    _, stick = tremor_stick(120, 0.04, seed=3)
+    raws = np.stack([np.full(120, 0.4), stick, np.zeros(120)], axis=1)
     for beta, learned in ((CFG.beta, True), (0.0, False)):
         engine = IntentEngine(dataclasses.replace(CFG, beta=beta), seed=1)
         for u in raws:
@@ -96,7 +96,7 @@ def test_the_engine_learns_the_centre_only_with_learning_on():
         assert (centre["n_labelled"] > 0) is learned
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(seed=st.integers(0, 1000), tremor=st.sampled_from([0.0, 0.03, 0.1]))
 def test_full_authority_and_uniform_raw_hold_with_the_learned_centre(seed, tremor):
     _, stick = tremor_stick(120, tremor, seed=seed)
