@@ -144,6 +144,8 @@ def intent_change_latency_ticks(
     if x.shape != y.shape:
         raise ValueError(f"intended {x.shape} and selected {y.shape} must have the same shape")
     steps = intended_steps(x, min_step)
+    if steps.size == 0:  # a constant intention (a held speed stick, say) has no step to time
+        return np.zeros(0, dtype=int)
     ends = np.append(steps[1:], x.size)
     latencies = []
     for k, end in zip(steps, ends, strict=True):

@@ -14,7 +14,10 @@ Built in (``BUILTIN_CONDITIONS``): ``raw``, ``lpf`` (paper, weight 0.9),
 ``one_euro`` (min cut-off 1 Hz, beta 0.5), ``alpha_beta`` (alpha 0.2, beta 0.01),
 ``px4_shaping`` (expo 0.6, 0.08 s filter), ``adaptive`` (engine defaults),
 ``adaptive_literal`` (the paper's literal reading: ``selector=nearest``, ``label_delay=1``,
-``bases=squared``, no hold rule), ``prior_only`` (``beta=0``). Users add their own in YAML::
+``bases=squared``, no hold rule), ``prior_only`` (``beta=0``), and, named only on request,
+``adaptive_yaw`` (``adapt=yaw``: beside ``adaptive`` under ``engine.adapt: all``). Filters act
+on every adapted dimension (``engine.adapt: all``: speed, yaw rate and climb). Users add
+their own in YAML::
 
     conditions:
       lpf_half: {filter: lpf, weight: 0.5}
@@ -140,8 +143,12 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
     # the reward-likelihood belief of the paper's Eq. 2 with the previous defaults (issue 4)
     "adaptive_reward": Condition("adaptive_reward", "engine", params={"belief_model": "reward"}),
     "prior_only": Condition("prior_only", "engine", params={"beta": 0.0}),
+    # the same engine adapting yaw only, flown beside ``adaptive`` under ``engine.adapt: all``
+    # (issue 14): what the extra axes' adaptation changes, on the same raw baseline
+    "adaptive_yaw": Condition("adaptive_yaw", "engine", params={"adapt": "yaw"}),
 }
-DEFAULT_ORDER = tuple(BUILTIN_CONDITIONS)
+#: the conditions flown when none are named (``adaptive_yaw`` only when asked for)
+DEFAULT_ORDER = tuple(n for n in BUILTIN_CONDITIONS if n != "adaptive_yaw")
 
 
 def sweep_conditions(grid: Mapping[str, tuple[float, ...]]) -> dict[str, list[Condition]]:

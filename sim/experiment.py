@@ -42,6 +42,15 @@ from intent.metrics import (
     steering_entropy,
 )
 from intent.params import Spec, validate
+from sim.axes import (
+    adapt_all_vs_yaw,
+    axis_alphas,
+    axis_latency,
+    axis_trial_metrics,
+    format_axes_table,
+    judge_3d,
+    targets_3d,
+)
 from sim.conditions import (
     DEFAULT_ORDER,
     Condition,
@@ -51,7 +60,7 @@ from sim.conditions import (
 )
 from sim.diagnose import format_diagnostic, horizon_ticks, prediction_errors
 from sim.paths import make_path
-from sim.pilot import PROFILES, PilotProfile
+from sim.pilot import PROFILES, PilotProfile, pilot_axes
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
 from sim.stats import paired_comparison
 from vehicle.dynamics import QuadrotorParams
@@ -82,6 +91,8 @@ DEFAULT_SWEEP: dict[str, tuple[float, ...]] = {
     "alpha_beta_alpha": (0.05, 0.1, 0.2, 0.4, 0.7),
     "alpha_beta_beta": (0.002, 0.005, 0.01, 0.03),
 }
+#: the per-axis figures a sweep row also averages (issue 14, ``sim.axes``)
+_AXIS_SWEEP_KEYS = ("jse_speed", "jse_climb", "jse_sum", "path_rms_3d_m", "height_rms_m")
 #: the engine range the experiment uses: 0.5 m/s is a speed level (stick 0.4 of 11 levels)
 DEFAULT_ENGINE = {"speed_max_m_s": 1.25}
 
@@ -189,12 +200,15 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _trial_metrics(r: TrialResult, alpha_cmd: float, alpha_stick: float) -> dict[str, Any]:
+def _trial_metrics(
+    r: TrialResult, alpha_cmd: float, alpha_stick: float, alpha_axes: dict[str, float]
+) -> dict[str, Any]:
     return {
         "jse_cmd": steering_entropy(r.cmd_yaw_rate_rad_s, r.dt_s, alpha_cmd),
         "jse_stick": steering_entropy(r.stick[:, YAW], r.dt_s, alpha_stick),
         "path_rms_m": path_rms_m(r.distance_m),
         "lap_s": _finite_or_none(r.lap_s),
+        **axis_trial_metrics(r, alpha_axes),  # speed and climb too (sim.axes)
     }
 
 
@@ -346,18 +360,21 @@ def run_experiment(
     dt_s = setup.dt_s
     alpha_cmd = jse_alpha([r.cmd_yaw_rate_rad_s for r in results["raw"]], dt_s)
     alpha_stick = jse_alpha([r.stick[:, YAW] for r in results["raw"]], dt_s)
+    alpha_axes = axis_alphas(results["raw"], dt_s)
     summary: dict[str, Any] = {"conditions": {}, "intent_change_latency_ticks": {}}
+    summary["intent_change_latency_axes"] = {}
     for name, rs in results.items():
-        rows = [_trial_metrics(r, alpha_cmd, alpha_stick) for r in rs]
+        rows = [_trial_metrics(r, alpha_cmd, alpha_stick, alpha_axes) for r in rs]
         summary["conditions"][name] = {k: [row[k] for row in rows] for k in rows[0]}
         summary["conditions"][name]["completed"] = sum(r.completed for r in rs)
         summary["intent_change_latency_ticks"][name] = _latency(rs, cfg.latency_min_step)
+        summary["intent_change_latency_axes"][name] = axis_latency(rs, cfg.latency_min_step)
     if sweep:
         summary["sweeps"] = {}
         for fam, pairs in sweep_results.items():
             rows = []
             for cond, rs in pairs:
-                ms = [_trial_metrics(r, alpha_cmd, alpha_stick) for r in rs]
+                ms = [_trial_metrics(r, alpha_cmd, alpha_stick, alpha_axes) for r in rs]
                 laps = [m["lap_s"] for m in ms if m["lap_s"] is not None]
                 lat = _latency(rs, cfg.latency_min_step)
                 rows.append(
@@ -368,10 +385,12 @@ def run_experiment(
                         "path_rms_m": float(np.mean([m["path_rms_m"] for m in ms])),
                         "lap_s": float(np.mean(laps)) if laps else None,
                         "latency_ticks": lat["median"],
+                        **{key: float(np.mean([m[key] for m in ms])) for key in _AXIS_SWEEP_KEYS},
                     }
                 )
             summary["sweeps"][fam] = rows
         summary["pareto"] = _judge(summary["conditions"], summary["sweeps"])
+        summary["pareto_3d"] = judge_3d(summary["conditions"], summary["sweeps"])
     if diagnose:
         ahead = horizon_ticks(cfg.engine.rate_hz)
         summary["diagnostic"] = {
@@ -381,7 +400,9 @@ def run_experiment(
         }
     summary["paired"] = _paired(summary["conditions"])
     summary["targets"] = _targets(summary)
-    summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick}
+    summary["targets_3d"] = targets_3d(summary)
+    summary["adapt_all_vs_yaw"] = adapt_all_vs_yaw(summary["conditions"])
+    summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick, "axes": alpha_axes}
     summary["setup"] = {
         "path": cfg.path,
         "path_length_m": setup.path.length_m,
@@ -391,6 +412,8 @@ def run_experiment(
         "seed": cfg.seed,
         "rate_hz": cfg.engine.rate_hz,
         "yaw_rate_max_rad_s": cfg.engine.yaw_rate_max_rad_s,
+        "adapt": cfg.engine.adapt,
+        "pilot_axes": pilot_axes(cfg.pilot, setup.path),
         "conditions": {c.name: c.describe() for c in conditions},
     }
     return Experiment(cfg, results, sweep_results, summary)
@@ -453,4 +476,6 @@ def format_table(summary: dict[str, Any]) -> str:
                 f"{'below' if below is not None and below > 0 else 'not below'} the front"
                 + (f" ({below:+.1%})" if below is not None else "")
             )
+    if any("jse_sum" in c for c in summary["conditions"].values()):
+        lines.append(format_axes_table(summary))
     return "\n".join(lines)

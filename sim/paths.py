@@ -13,12 +13,22 @@ Shapes (``make_path(name, **params)``):
 - ``slalom``: an open sinusoidal weave of ``n_gates`` half-waves, ``amplitude_m``
   either side over ``length_m``.
 
+3-D courses (issue 14) add a height profile ``height_m`` (m above the trial's altitude, up
+positive) over the same horizontal arc length ``s`` (the 2-D paths above keep height 0):
+- ``climbing_lemniscate``: the lemniscate with a height sine, ``climb_amplitude_m`` x
+  ``sin(2π climb_waves s / L)`` (one wave: the north lobe above, the south lobe below, the
+  crossing level).
+- ``gate_slalom``: the slalom whose gates (the weave's extremes) sit at different heights,
+  ``gate_height_m (-1)^k (1 - k / n_gates)`` for gate k (up, down, less up, ...), joined
+  by half-cosine ramps in the north coordinate (level at each gate), level at both ends.
+
 Pure numpy, immutable after construction.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +48,26 @@ class Path:
     heading_rad: np.ndarray  # (n,) tangent yaw, unwrapped
     curvature_1_m: np.ndarray  # (n,) signed curvature
     closed: bool
+    height_m: np.ndarray | None = None  # (n,) height above the start level, up positive
+
+    def __post_init__(self) -> None:
+        if self.height_m is None:
+            height = np.zeros(self.s_m.shape)
+            height.setflags(write=False)
+            object.__setattr__(self, "height_m", height)
+        slope = np.gradient(self.height_m, self.s_m) if self.s_m.size > 1 else self.height_m
+        slope.setflags(write=False)
+        object.__setattr__(self, "climb_slope", slope)
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether the path has a height profile (a 2-D path keeps height 0 everywhere)."""
+        return bool(np.any(self.height_m != 0.0))
+
+    @property
+    def max_abs_climb_slope(self) -> float:
+        """The steepest climb or descent on the path (m of height per m flown horizontally)."""
+        return float(np.max(np.abs(self.climb_slope)))
 
     @property
     def length_m(self) -> float:
@@ -70,27 +100,52 @@ class Path:
         """Signed curvature (1/m) at arc length ``s_m``."""
         return self.curvature_1_m[self._index(s_m)]
 
+    def height_at(self, s_m: float | np.ndarray) -> np.ndarray | float:
+        """Height above the start level (m, up positive) at arc length ``s_m``."""
+        return self.height_m[self._index(s_m)]
+
+    def climb_slope_at(self, s_m: float | np.ndarray) -> np.ndarray | float:
+        """``dh/ds`` (m of height per m of horizontal arc) at arc length ``s_m``."""
+        return self.climb_slope[self._index(s_m)]
+
     def distance_to(self, p_m: np.ndarray) -> np.ndarray | float:
-        """Shortest distance (m) from point(s) ``p_m`` (2,) or (n, 2) to the polyline.
+        """Shortest horizontal distance (m) from point(s) ``p_m`` (2,) or (n, 2) to the polyline.
 
         The nearest vertex is found with a k-d tree, then the exact distance to
         its two adjacent segments is taken (exact for a polyline this dense).
         """
+        return self._distance(self.points_m, "_tree", p_m, 2)
+
+    def distance_3d_to(self, p_m: np.ndarray) -> np.ndarray | float:
+        """Shortest 3-D distance (m) from point(s) ``(north, east, height)`` to the 3-D polyline.
+
+        ``height`` is up from the start level, as ``height_m``; on a 2-D path this is the
+        horizontal distance combined with the height error.
+        """
+        points = self.__dict__.get("_points_3d")
+        if points is None:
+            points = np.column_stack([self.points_m, self.height_m])
+            object.__setattr__(self, "_points_3d", points)
+        return self._distance(points, "_tree_3d", p_m, 3)
+
+    def _distance(
+        self, points: np.ndarray, tree_key: str, p_m: np.ndarray, n_dims: int
+    ) -> np.ndarray | float:
         from scipy.spatial import cKDTree
 
         p = np.asarray(p_m, dtype=float)
         single = p.ndim == 1
-        q = np.atleast_2d(p)[:, :2]
-        tree = self.__dict__.get("_tree")
+        q = np.atleast_2d(p)[:, :n_dims]
+        tree = self.__dict__.get(tree_key)
         if tree is None:
-            tree = cKDTree(self.points_m)
-            object.__setattr__(self, "_tree", tree)
+            tree = cKDTree(points)
+            object.__setattr__(self, tree_key, tree)
         _, nearest = tree.query(q)
-        last = self.points_m.shape[0] - 1
+        last = points.shape[0] - 1
         best = np.full(q.shape[0], np.inf)
         for first in (np.maximum(nearest - 1, 0), np.minimum(nearest, last - 1)):
-            a = self.points_m[first]
-            ab = self.points_m[first + 1] - a
+            a = points[first]
+            ab = points[first + 1] - a
             ap = q - a
             t = np.clip(np.einsum("ij,ij->i", ap, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
             d = ap - t[:, None] * ab
@@ -127,8 +182,16 @@ class Path:
         return self.points_m[0].copy(), float(self.heading_at(0.0))
 
 
-def _from_curve(name: str, xy: np.ndarray, closed: bool) -> Path:
-    """Resample a finely sampled curve (m, 2) evenly in arc length and derive heading/curvature."""
+def _from_curve(
+    name: str,
+    xy: np.ndarray,
+    closed: bool,
+    height_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> Path:
+    """Resample a finely sampled curve (m, 2) evenly in arc length and derive heading/curvature.
+
+    ``height_fn(s, points)`` gives the height profile on the resampled arc length and points.
+    """
     if closed and np.hypot(*(xy[-1] - xy[0])) > 1e-9:
         xy = np.vstack([xy, xy[:1]])
     seg = np.hypot(*np.diff(xy, axis=0).T)
@@ -156,20 +219,35 @@ def _from_curve(name: str, xy: np.ndarray, closed: bool) -> Path:
         curvature = np.convolve(np.r_[curvature[-6:-1], curvature, curvature[1:6]], kernel, "valid")
     else:
         curvature = np.convolve(np.pad(curvature, 5, mode="edge"), kernel, "valid")
-    for arr in (pts, s, heading, curvature):
+    height = None if height_fn is None else np.asarray(height_fn(s, pts), dtype=float)
+    for arr in (pts, s, heading, curvature, *([] if height is None else [height])):
         arr.setflags(write=False)
-    return Path(name, pts, s, heading, curvature, closed)
+    return Path(name, pts, s, heading, curvature, closed, height)
 
 
-def lemniscate(a_m: float = 0.95) -> Path:
-    """Bernoulli lemniscate with half-width ``a_m``, starting at the crossing heading north-east."""
+def _lemniscate_xy(a_m: float) -> np.ndarray:
     t = np.linspace(0.0, 2.0 * math.pi, 20001) + math.pi / 2.0
     den = 1.0 + np.sin(t) ** 2
     # x along north, the lobes to the north and south; start at the centre
     north = a_m * np.cos(t) / den
     east = a_m * np.sin(t) * np.cos(t) / den
-    xy = np.column_stack([-north, -east])
-    return _from_curve("lemniscate", xy, closed=True)
+    return np.column_stack([-north, -east])
+
+
+def lemniscate(a_m: float = 0.95) -> Path:
+    """Bernoulli lemniscate with half-width ``a_m``, starting at the crossing heading north-east."""
+    return _from_curve("lemniscate", _lemniscate_xy(a_m), closed=True)
+
+
+def climbing_lemniscate(
+    a_m: float = 0.95, climb_amplitude_m: float = 0.4, climb_waves: int = 1
+) -> Path:
+    """The lemniscate with the height sine ``climb_amplitude_m sin(2π climb_waves s / L)``."""
+
+    def height(s: np.ndarray, _pts: np.ndarray) -> np.ndarray:
+        return climb_amplitude_m * np.sin(2.0 * math.pi * climb_waves * s / s[-1])
+
+    return _from_curve("climbing_lemniscate", _lemniscate_xy(a_m), closed=True, height_fn=height)
 
 
 def circle(radius_m: float = 0.8) -> Path:
@@ -219,6 +297,30 @@ def slalom(length_m: float = 6.0, amplitude_m: float = 0.4, n_gates: int = 4) ->
     return _from_curve("slalom", np.column_stack([x, y]), closed=False)
 
 
+def gate_slalom(
+    length_m: float = 6.0, amplitude_m: float = 0.4, n_gates: int = 4, gate_height_m: float = 0.4
+) -> Path:
+    """The slalom with gate k (at the weave's k-th extreme) at ``gate_height_m (-1)^k (1 - k/n)``.
+
+    Between the start (level), the gates and the end (level) the height follows half-cosine
+    ramps in the north coordinate, so the course is level at every gate.
+    """
+    x = np.linspace(0.0, length_m, 12001)
+    y = amplitude_m * np.sin(math.pi * n_gates * x / length_m)
+    k = np.arange(n_gates)
+    knots_x = np.r_[0.0, (k + 0.5) * length_m / n_gates, length_m]
+    knots_h = np.r_[0.0, gate_height_m * (-1.0) ** k * (1.0 - k / n_gates), 0.0]
+
+    def height(_s: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        north = np.clip(pts[:, 0], 0.0, length_m)
+        j = np.clip(np.searchsorted(knots_x, north, side="right") - 1, 0, knots_x.size - 2)
+        u = (north - knots_x[j]) / (knots_x[j + 1] - knots_x[j])
+        ramp = 0.5 - 0.5 * np.cos(math.pi * u)
+        return knots_h[j] + (knots_h[j + 1] - knots_h[j]) * ramp
+
+    return _from_curve("gate_slalom", np.column_stack([x, y]), closed=False, height_fn=height)
+
+
 _SHAPES = {
     "lemniscate": (lemniscate, {"a_m": Spec(float, 0.1, 50.0, doc="half-width")}),
     "circle": (circle, {"radius_m": Spec(float, 0.1, 50.0)}),
@@ -232,6 +334,24 @@ _SHAPES = {
             "length_m": Spec(float, 0.5, 200.0),
             "amplitude_m": Spec(float, 0.0, 20.0, lo_open=True),
             "n_gates": Spec(int, 1, 50),
+        },
+    ),
+    # 3-D courses (issue 14)
+    "climbing_lemniscate": (
+        climbing_lemniscate,
+        {
+            "a_m": Spec(float, 0.1, 50.0, doc="half-width"),
+            "climb_amplitude_m": Spec(float, 0.0, 20.0),
+            "climb_waves": Spec(int, 1, 20),
+        },
+    ),
+    "gate_slalom": (
+        gate_slalom,
+        {
+            "length_m": Spec(float, 0.5, 200.0),
+            "amplitude_m": Spec(float, 0.0, 20.0, lo_open=True),
+            "n_gates": Spec(int, 1, 50),
+            "gate_height_m": Spec(float, -20.0, 20.0),
         },
     ),
 }

@@ -24,16 +24,42 @@ is defensible on its own (nothing here was tuned to make any condition win):
   Brain 123:1545), larger when fatigued (Lippold 1981, J. Physiol. 318:29).
 - Stick quantization to ``stick_resolution`` (a joystick's ADC steps).
 
-Altitude is held with a proportional climb stick; speed with a constant speed
-stick. Profiles ``expert``, ``novice``, ``fatigued``; every field can be set from
-YAML (``PilotProfile.from_mapping``). Seeded and deterministic; pure numpy.
+Speed and height (issue 14). ``axes: yaw`` is the original pilot: altitude held with a
+proportional climb stick, a constant speed stick, intent on yaw only. ``axes: all`` flies
+all three sticks with intent, each through the same pieces as yaw (the perception delay,
+an intermittent revision of its own held intention, its own band-limited signal-dependent
+noise and tremor, the shared neuromuscular lag and quantization):
+
+- Speed intent from the path ahead by the two-thirds power law of human movement
+  (Lacquaniti, Terzuolo & Viviani 1983, Acta Psychol. 54:115; Viviani & Flash 1995,
+  J. Exp. Psychol. HPP 21:32): ``v = K |kappa|^(-speed_law_exponent)`` with exponent 1/3,
+  ``kappa`` the tightest curvature within the preview distance ahead (slowing *into* a
+  turn), capped by the envelope: the engine's full-stick speed and the speed at which that
+  turn (or the climb ahead) needs ``FEASIBLE_SHARE`` of the yaw-rate (climb-rate) range.
+  ``K`` is the one value for which the lap at that speed profile takes ``length /
+  speed_m_s``: ``speed_m_s`` stays the pilot's pace, the law only distributes it.
+- Height intent by the vertical twin of the pure-pursuit law: the climb rate that reaches
+  the path's height at the preview point in ``preview_s``, ``(h(s + L) - h) / preview_s``.
+- Per-axis noise: the yaw axis's ``noise_floor``, ``sdn_gain`` and ``tremor_rms`` times
+  ``speed_noise_scale`` (0.67) or ``climb_noise_scale`` (0.16), the medians over the 22
+  real pilot logs (``shared/data/pilot-logs``) of each axis's short-term unpredictability
+  against the steering axis: the 90th percentile of the JSE's 150 ms Taylor prediction
+  error of pitch (forward speed) and of throttle (climb, on the [-1, 1] scale) over that of
+  roll (quartiles 0.53-1.06 and 0.07-0.36). The extra axes draw from their own random
+  stream, so the yaw axis's draws are the same with or without them.
+
+``axes: auto`` (the default) is ``all`` on a 3-D course (a path with a height profile) and
+``yaw`` on the 2-D paths, whose trials therefore stay exactly as before (a 2-D path keeps
+its height, and its speed stick stays constant); ``axes: all`` on a 2-D path gives a pilot
+who slows into its corners. Profiles ``expert``, ``novice``, ``fatigued``; every field can
+be set from YAML (``PilotProfile.from_mapping``). Seeded and deterministic; pure numpy.
 
 API: ``PilotModel(profile, seed, path=..., speed_max_m_s=..., yaw_rate_max_rad_s=...)``,
 ``.reset()``, ``.stick(observation, t_s) -> np.ndarray (3,)`` in stick units
 (speed, yaw, climb), where ``observation`` has ``pos_ned_m`` (3,), ``yaw_rad`` and
 ``vel_ned_m_s`` (3,) (a ``vehicle.state.VehicleState``). After each call
-``.intended_yaw_stick`` is the noise-free held intention and ``.progress_m`` the
-arc length flown.
+``.intended_yaw_stick`` is the noise-free held intention (``.intended_stick`` (3,) of every
+axis) and ``.progress_m`` the arc length flown.
 """
 
 from __future__ import annotations
@@ -68,7 +94,15 @@ PILOT_PARAMS: dict[str, Spec] = {
     "tremor_hz": Spec(float, 1.0, 20.0),
     "stick_resolution": Spec(float, 0.0, 0.2, doc="quantization step (0 = none)"),
     "altitude_gain_1_m": Spec(float, 0.0, 10.0, doc="climb stick per metre of height error"),
+    # the three-axis pilot (issue 14; see the module docstring)
+    "axes": Spec("choice", choices=("auto", "yaw", "all"), doc="axes that carry intent"),
+    "speed_law_exponent": Spec(float, 0.0, 1.0, doc="beta of v = K kappa^-beta (1/3)"),
+    "speed_noise_scale": Spec(float, 0.0, 5.0, doc="speed-axis noise / yaw-axis noise"),
+    "climb_noise_scale": Spec(float, 0.0, 5.0, doc="climb-axis noise / yaw-axis noise"),
 }
+
+#: share of the full-stick yaw (climb) rate the speed law leaves the turn (climb) ahead
+FEASIBLE_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -93,6 +127,10 @@ class PilotProfile:
     tremor_hz: float = 10.0
     stick_resolution: float = 2.0 / 1024.0
     altitude_gain_1_m: float = 1.0
+    axes: str = "auto"
+    speed_law_exponent: float = 1.0 / 3.0
+    speed_noise_scale: float = 0.67
+    climb_noise_scale: float = 0.16
 
     def __post_init__(self) -> None:
         validate(PILOT_PARAMS, asdict(self), "pilot.")
@@ -171,6 +209,72 @@ def profile_fields() -> tuple[str, ...]:
     return tuple(f.name for f in fields(PilotProfile))
 
 
+def pilot_axes(profile: PilotProfile, path: Path) -> str:
+    """``yaw`` or ``all``: the axes that carry intent (``auto``: all on a 3-D course)."""
+    if profile.axes == "auto":
+        return "all" if path.is_3d else "yaw"
+    return profile.axes
+
+
+def _ahead_max(values: np.ndarray, window: int, closed: bool) -> np.ndarray:
+    """Per sample, the largest of ``values`` over that sample and the next ``window``."""
+    n = values.size
+    ext = np.r_[values, values[1 : window + 1]] if closed else np.r_[values, np.zeros(window)]
+    if closed and ext.size < n + window:  # a window longer than a lap: the whole lap
+        return np.full(n, float(values.max()))
+    view = np.lib.stride_tricks.sliding_window_view(ext[: n + window], window + 1)
+    return view.max(axis=1)
+
+
+class SpeedLaw:
+    """The pilot's intended speed along a path: the two-thirds power law under the envelope.
+
+    ``speed_at(s)`` = ``min(K |kappa_ahead(s)|^-beta, cap(s))`` where ``kappa_ahead`` is the
+    tightest curvature within ``window_m`` ahead and ``cap`` the envelope (full-stick speed,
+    and ``FEASIBLE_SHARE`` of the yaw- and climb-rate ranges on the turn and slope ahead).
+    ``K`` is solved (bisection) so that the lap's time ``∫ ds / v`` is ``length / pace``.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        pace_m_s: float,
+        exponent: float,
+        window_m: float,
+        speed_max_m_s: float,
+        yaw_rate_max_rad_s: float,
+        climb_rate_max_m_s: float,
+    ) -> None:
+        ds = float(path.s_m[1])
+        window = max(int(round(window_m / ds)), 0)
+        kappa = _ahead_max(np.abs(path.curvature_1_m), window, path.closed)
+        slope = _ahead_max(np.abs(path.climb_slope), window, path.closed)
+        cap = np.full(kappa.shape, speed_max_m_s)
+        with np.errstate(divide="ignore"):
+            cap = np.minimum(cap, FEASIBLE_SHARE * yaw_rate_max_rad_s / kappa)
+            cap = np.minimum(cap, FEASIBLE_SHARE * climb_rate_max_m_s / slope)
+        shape = np.maximum(kappa, 1e-9) ** (-exponent)
+        target_s = path.length_m / pace_m_s  # the lap time at the pilot's pace
+
+        def lap_s(k: float) -> float:
+            return float(np.mean(1.0 / np.minimum(k * shape, cap)) * path.length_m)
+
+        lo, hi = 1e-6, 1e6
+        for _ in range(100):  # lap time falls as K grows; geometric bisection
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if lap_s(mid) > target_s else (lo, mid)
+        self.gain = math.sqrt(lo * hi)
+        speed = np.minimum(self.gain * shape, cap)
+        speed.setflags(write=False)
+        self.speed_m_s = speed
+        self._path = path
+
+    def speed_at(self, s_m: float) -> float:
+        """The intended speed (m/s) at arc length ``s_m``."""
+        return float(self.speed_m_s[self._path._index(s_m)])
+
+
 class PilotModel:
     """A seeded simulated pilot: observation of the vehicle in, three stick axes out."""
 
@@ -184,9 +288,12 @@ class PilotModel:
         speed_max_m_s: float,
         yaw_rate_max_rad_s: float,
         hold_altitude_m: float | None = None,
+        climb_rate_max_m_s: float = 1.0,
     ) -> None:
         if not (dt_s > 0.0 and speed_max_m_s > 0.0 and yaw_rate_max_rad_s > 0.0):
             raise ValueError("dt_s, speed_max_m_s and yaw_rate_max_rad_s must be > 0")
+        if not climb_rate_max_m_s > 0.0:
+            raise ValueError(f"climb_rate_max_m_s={climb_rate_max_m_s!r} must be > 0")
         self.profile = profile
         self.seed = int(seed)
         self.path = path
@@ -194,7 +301,29 @@ class PilotModel:
         self.speed_max_m_s = float(speed_max_m_s)
         self.yaw_rate_max_rad_s = float(yaw_rate_max_rad_s)
         self.hold_altitude_m = hold_altitude_m
+        self.climb_rate_max_m_s = float(climb_rate_max_m_s)
+        self.axes = pilot_axes(profile, path)
+        self.speed_law: SpeedLaw | None = None
+        if self.axes == "all":
+            self.speed_law = SpeedLaw(
+                path,
+                pace_m_s=profile.speed_m_s,
+                exponent=profile.speed_law_exponent,
+                window_m=self._lookahead_m(profile.speed_m_s),
+                speed_max_m_s=speed_max_m_s,
+                yaw_rate_max_rad_s=yaw_rate_max_rad_s,
+                climb_rate_max_m_s=climb_rate_max_m_s,
+            )
         self.reset()
+
+    def _lookahead_m(self, speed_m_s: float) -> float:
+        p = self.profile
+        return max(p.min_lookahead_m, p.preview_s * max(speed_m_s, p.speed_m_s))
+
+    @property
+    def start_speed_m_s(self) -> float:
+        """The speed the pilot intends at the start of the path."""
+        return self.profile.speed_m_s if self.speed_law is None else self.speed_law.speed_at(0.0)
 
     def reset(self) -> None:
         """Back to the start of a run: empty perception buffer, centred hand, same seed."""
@@ -212,11 +341,20 @@ class PilotModel:
         self._altitude_ref_m = self.hold_altitude_m
         self._last_desired: float | None = None
         self._desired_rate = 0.0
+        # the speed and climb axes (axes: all): own random stream, held intentions, noise
+        self._rng_axes = np.random.default_rng([self.seed, 14])
+        self.intended_stick = np.zeros(3)
+        self._last_axis_revision_s = np.full(3, -math.inf)
+        self._axis_noise = np.zeros(3)
+        self._axis_tremor_phase = self._rng_axes.uniform(0.0, 2.0 * math.pi, size=3)
+        self._axis_tremor_amp = np.zeros(3)
+        if self.speed_law is not None:
+            self.intended_stick[0] = min(self.start_speed_m_s / self.speed_max_m_s, 1.0)
 
     def _desired_yaw_stick(self, pos_ne: np.ndarray, yaw_rad: float, speed_m_s: float) -> float:
         p = self.profile
         self.progress_m = self.path.project(pos_ne, self.progress_m)
-        lookahead = max(p.min_lookahead_m, p.preview_s * max(speed_m_s, p.speed_m_s))
+        lookahead = self._lookahead_m(speed_m_s)
         target = self.path.point_at(self.progress_m + lookahead)
         los = target - pos_ne
         eta = math.atan2(los[1], los[0]) - yaw_rad
@@ -256,9 +394,15 @@ class PilotModel:
         desired = _clamp(desired + p.lead_s * self._desired_rate)
         self._revise(desired, t_s)
 
-        speed_cmd = min(p.speed_m_s / self.speed_max_m_s, 1.0)
-        climb_cmd = float(_clamp(p.altitude_gain_1_m * (self._altitude_ref_m + float(seen_pos[2]))))
-        command = np.array([speed_cmd, self.intended_yaw_stick, climb_cmd])
+        if self.speed_law is None:
+            speed_cmd = min(p.speed_m_s / self.speed_max_m_s, 1.0)
+            climb_cmd = float(
+                _clamp(p.altitude_gain_1_m * (self._altitude_ref_m + float(seen_pos[2])))
+            )
+            command = np.array([speed_cmd, self.intended_yaw_stick, climb_cmd])
+        else:
+            command = self._speed_and_climb(seen_pos, seen_speed, t_s)
+        self.intended_stick[1] = self.intended_yaw_stick
 
         # band-limited signal-dependent motor noise on the steering axis
         a_noise = 1.0 - math.exp(-2.0 * math.pi * p.noise_bandwidth_hz * self.dt_s)
@@ -283,6 +427,62 @@ class PilotModel:
         )
         out = self._hand.copy()
         out[1] += self._tremor_amp * math.sin(self._tremor_phase)
+        if self.speed_law is not None:
+            out += self._axis_tremor()
         if p.stick_resolution > 0.0:
             out = np.round(out / p.stick_resolution) * p.stick_resolution
         return np.clip(out, -1.0, 1.0)
+
+    def _speed_and_climb(self, seen_pos: np.ndarray, seen_speed: float, t_s: float) -> np.ndarray:
+        """Command (3,) with the speed and climb axes' held intentions plus their motor noise."""
+        p = self.profile
+        s_now = self.progress_m  # projected by the yaw axis from the same delayed percept
+        speed_m_s = self.speed_law.speed_at(s_now)
+        desired = np.zeros(3)
+        desired[0] = _clamp(speed_m_s / self.speed_max_m_s)
+        ahead = s_now + self._lookahead_m(seen_speed)
+        height = -float(seen_pos[2]) - self._altitude_ref_m
+        climb_rate = (float(self.path.height_at(ahead)) - height) / p.preview_s
+        desired[2] = _clamp(climb_rate / self.climb_rate_max_m_s)
+        for axis in (0, 2):
+            self._revise_axis(axis, desired[axis], t_s)
+        command = self.intended_stick.copy()
+        command[1] = self.intended_yaw_stick
+        a_noise = 1.0 - math.exp(-2.0 * math.pi * p.noise_bandwidth_hz * self.dt_s)
+        for axis, scale in ((0, p.speed_noise_scale), (2, p.climb_noise_scale)):
+            std = scale * (p.noise_floor + p.sdn_gain * abs(self.intended_stick[axis]))
+            white = float(self._rng_axes.standard_normal()) * std
+            white *= math.sqrt((2.0 - a_noise) / a_noise)
+            self._axis_noise[axis] += a_noise * (white - self._axis_noise[axis])
+            command[axis] += self._axis_noise[axis]
+        return command
+
+    def _revise_axis(self, axis: int, desired: float, t_s: float) -> None:
+        """The yaw axis's intermittent revision (``_revise``) on another axis's intention."""
+        p = self.profile
+        since = t_s - self._last_axis_revision_s[axis]
+        error = desired - self.intended_stick[axis]
+        if since < p.refractory_s:
+            return
+        if abs(error) < p.revise_threshold and since < p.max_hold_s:
+            return
+        gain = math.exp(p.correction_gain_sd * float(self._rng_axes.standard_normal()))
+        self.intended_stick[axis] = _clamp(self.intended_stick[axis] + gain * error)
+        self._last_axis_revision_s[axis] = t_s
+
+    def _axis_tremor(self) -> np.ndarray:
+        """Tremor (3,) on the speed and climb axes: the yaw axis's oscillator, own phase, scaled."""
+        p = self.profile
+        out = np.zeros(3)
+        for axis, scale in ((0, p.speed_noise_scale), (2, p.climb_noise_scale)):
+            rms = scale * p.tremor_rms
+            self._axis_tremor_phase[axis] += 2.0 * math.pi * p.tremor_hz * self.dt_s + 0.3 * float(
+                self._rng_axes.standard_normal()
+            )
+            amp = self._axis_tremor_amp[axis]
+            amp += 0.2 * (rms * math.sqrt(2.0) - amp) + 0.05 * rms * float(
+                self._rng_axes.standard_normal()
+            )
+            self._axis_tremor_amp[axis] = amp
+            out[axis] = amp * math.sin(self._axis_tremor_phase[axis])
+        return out

@@ -6,6 +6,9 @@
   odometry against the path (raw, LPF, adaptive), and over time the raw input,
   the LPF (0.9) of that same input, the belief's mean with its bounds and the
   selected input.
+- ``fig2_axes.png``: the Fig. 2 analogue with one panel per axis (speed, yaw rate, climb)
+  for one trial of ``adaptive`` (issue 14): the pilot's held intention, the raw input, the
+  LPF (0.9) of it, the belief's mean with its bounds and the selection.
 - ``pareto.png``: the filters' sweep in the (path RMS, JSE) plane with their
   Pareto front and every condition's mean.
 - ``replay_<name>.png``: a replayed log's input, LPF, belief and selection,
@@ -105,6 +108,38 @@ def plot_time_series(experiment: Any, out: FsPath, condition: str = "adaptive") 
     fig.suptitle(f"trial seed {r.seed}: {name}")
     fig.tight_layout()
     out_path = out / "fig2_time_series.png"
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path
+
+
+def plot_time_series_axes(experiment: Any, out: FsPath, condition: str = "adaptive") -> FsPath:
+    """Fig. 2 with one panel per axis: intention, raw, LPF, belief mean ± bounds, selected."""
+    results = experiment.results
+    name = condition if condition in results else next(iter(results))
+    r = results[name][0]
+    t = np.arange(r.n_ticks) * r.dt_s
+    fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
+    for dim, (ax, label) in enumerate(zip(axes, ("speed", "yaw rate", "climb"), strict=True)):
+        raw = r.stick[:, dim]
+        lower, upper, mean = (r.belief_axes[:, dim, j] for j in (1, 2, 0))
+        ax.fill_between(t, lower, upper, color="lightblue", label="belief bounds")
+        ax.plot(t, r.intended_stick[:, dim], color="0.5", lw=1.5, label="held intention")
+        ax.plot(t, raw, color="tab:red", lw=0.8, label="raw input")
+        ax.plot(t, _lpf(raw, r.dt_s), color="tab:green", lw=1, label="LPF 0.9 of raw")
+        ax.plot(t, mean, color="tab:blue", lw=1, label="belief mean")
+        ax.plot(t, r.selected[:, dim], color="k", lw=0.6, label=f"selected ({name})")
+        ax.set_ylabel(f"{label} stick")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=6, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    setup = experiment.summary.get("setup", {})
+    fig.suptitle(
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt "
+        f"{setup.get('adapt', '')}: trial seed {r.seed}, {name}"
+    )
+    fig.tight_layout()
+    out_path = out / "fig2_axes.png"
     fig.savefig(out_path, dpi=110)
     plt.close(fig)
     return out_path

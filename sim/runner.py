@@ -17,7 +17,13 @@ One tick at ``engine.rate_hz``:
 A trial ends when the vehicle's own progress along the path completes a lap
 (or reaches the end of an open path), or at ``timeout_factor`` times the
 nominal lap time. ``check_feasible`` refuses a path whose tightest turn needs
-more yaw rate than the stick's range gives at the pilot's speed.
+more yaw rate than the stick's range gives at the pilot's speed (a three-axis pilot's
+speed law keeps inside the range by construction, so only its pace is checked).
+
+Every axis is recorded (issue 14): the pilot's held intention per axis, the commanded
+forward speed (m/s), yaw rate (rad/s) and climb rate (m/s), the belief on every axis,
+the 3-D distance to the path and the height error (height above the trial's altitude
+against the path's height at the vehicle's progress).
 
 API: ``TrialSetup`` (frozen), ``run_trial(setup, condition, seed) -> TrialResult``,
 ``TrialResult`` (per-tick arrays and lap/path metrics).
@@ -34,7 +40,7 @@ from intent.config import YAW, EngineConfig
 from intent.metrics import lap_time_s
 from sim.conditions import Condition
 from sim.paths import Path
-from sim.pilot import PilotModel, PilotProfile
+from sim.pilot import PilotModel, PilotProfile, pilot_axes
 from vehicle.dynamics import Quadrotor, QuadrotorParams
 from vehicle.setpoints import SetpointConfig, arc_to_setpoint
 
@@ -73,6 +79,8 @@ def check_feasible(setup: TrialSetup) -> None:
         raise ValueError(
             f"pilot.speed_m_s={speed:g} exceeds engine.speed_max_m_s={setup.engine.speed_max_m_s:g}"
         )
+    if pilot_axes(setup.pilot, setup.path) == "all":
+        return  # the speed law slows into every turn and climb to inside the range
     need = speed * setup.path.max_abs_curvature_1_m
     have = FEASIBLE_YAW_SHARE * setup.engine.yaw_rate_max_rad_s
     if need > have:
@@ -105,6 +113,12 @@ class TrialResult:
     belief_mode: np.ndarray  # (n,) yaw value of highest belief in the prepared set
     events: dict[str, int]
     path_length_m: float
+    # every axis (speed, yaw, climb), issue 14; None where a caller built a yaw-only record
+    intended_stick: np.ndarray | None = None  # (n, 3) held intentions
+    cmd_axes: np.ndarray | None = None  # (n, 3) forward speed m/s, yaw rate rad/s, climb m/s
+    belief_axes: np.ndarray | None = None  # (n, 3, 3) [tick, axis, (mean, lower, upper)]
+    distance_3d_m: np.ndarray | None = None  # (n,) 3-D distance to the path
+    height_error_m: np.ndarray | None = None  # (n,) height minus the path's height
 
     @property
     def lap_s(self) -> float:
@@ -134,17 +148,6 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
     dt_s = setup.dt_s
     path = setup.path
     start_ne, start_yaw = path.start_pose()
-    quad = Quadrotor(setup.dynamics)
-    # start already moving at the pilot's speed along the path, as the paper's trials do
-    quad.reset(
-        pos_ned_m=(start_ne[0], start_ne[1], -setup.altitude_m),
-        yaw_rad=start_yaw,
-        vel_ned_m_s=(
-            setup.pilot.speed_m_s * math.cos(start_yaw),
-            setup.pilot.speed_m_s * math.sin(start_yaw),
-            0.0,
-        ),
-    )
     cfg = condition.engine_config(setup.engine)
     pilot = PilotModel(
         setup.pilot,
@@ -154,6 +157,15 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         speed_max_m_s=cfg.speed_max_m_s,
         yaw_rate_max_rad_s=cfg.yaw_rate_max_rad_s,
         hold_altitude_m=setup.altitude_m,
+        climb_rate_max_m_s=setup.setpoint.max_climb_rate_m_s,
+    )
+    quad = Quadrotor(setup.dynamics)
+    # start already moving at the pilot's speed along the path, as the paper's trials do
+    start_speed = pilot.start_speed_m_s
+    quad.reset(
+        pos_ned_m=(start_ne[0], start_ne[1], -(setup.altitude_m + float(path.height_at(0.0)))),
+        yaw_rad=start_yaw,
+        vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
     )
     stepper = condition.start(setup.engine, seed)
     n = setup.max_ticks
@@ -164,6 +176,12 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
     pos = np.zeros((n, 3))
     progress = np.zeros(n)
     belief = np.zeros((n, 4))
+    intended_axes = np.zeros((n, 3))
+    cmd_axes = np.zeros((n, 3))
+    belief_axes = np.zeros((n, 3, 3))
+    height_error = np.zeros(n)
+    climb_scale = setup.setpoint.max_climb_rate_m_s
+    speed_limit = setup.setpoint.max_speed_m_s
     events: dict[str, int] = {}
     s_true = 0.0
     state = quad.state
@@ -181,6 +199,13 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         s_true = path.project(state.pos_ned_m[:2], s_true)
         stick[k] = u
         intended[k] = pilot.intended_yaw_stick
+        intended_axes[k] = pilot.intended_stick
+        cmd_axes[k] = (
+            min(max(float(selection.action[0]), -speed_limit), speed_limit),
+            result.setpoint.yaw_rate_rad_s,
+            min(max(float(selection.action[2]), -1.0), 1.0) * climb_scale,
+        )
+        height_error[k] = -float(state.pos_ned_m[2]) - setup.altitude_m - path.height_at(s_true)
         selected[k] = selection.stick
         cmd_yaw[k] = result.setpoint.yaw_rate_rad_s
         pos[k] = state.pos_ned_m
@@ -192,8 +217,15 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
                 record.belief_upper[YAW],
                 _belief_mode(record.prepared, YAW),
             )
+            belief_axes[k] = np.column_stack(
+                [record.belief_mean, record.belief_lower, record.belief_upper]
+            )
+            for dim in range(3):
+                if dim not in cfg.adapted_dims:
+                    belief_axes[k, dim] = selection.stick[dim]
         else:
             belief[k] = selection.stick[YAW]
+            belief_axes[k] = np.asarray(selection.stick, dtype=float)[:, None]
         if not math.isfinite(float(state.pos_ned_m.sum()) + state.yaw_rad):
             raise RuntimeError(
                 f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
@@ -219,4 +251,14 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         belief_mode=belief[sl, 3],
         events=events,
         path_length_m=path.length_m,
+        intended_stick=intended_axes[sl],
+        cmd_axes=cmd_axes[sl],
+        belief_axes=belief_axes[sl],
+        distance_3d_m=np.asarray(path.distance_3d_to(_north_east_height(pos[sl], setup))),
+        height_error_m=height_error[sl],
     )
+
+
+def _north_east_height(pos_ned_m: np.ndarray, setup: TrialSetup) -> np.ndarray:
+    """NED positions (n, 3) as (north, east, height above the trial's altitude)."""
+    return np.column_stack([pos_ned_m[:, :2], -pos_ned_m[:, 2] - setup.altitude_m])

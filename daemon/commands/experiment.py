@@ -2,7 +2,12 @@
 
     teleopd experiment lemniscate --trials 10 --json [--plot DIR] [--config FILE]
                        [--sweep] [--diagnose] [--profile expert|novice|fatigued] [--path NAME]
-                       [--conditions raw,adaptive,...] [--seed N]
+                       [--conditions raw,adaptive,...] [--seed N] [--adapt yaw|all]
+
+``--adapt all`` sets ``engine.adapt: all`` (speed, yaw rate and climb each adapted; the
+filters then act on all three too); on a 3-D course (``climbing_lemniscate``,
+``gate_slalom``) the pilot flies all three axes with intent, and ``--plot`` adds
+``fig2_axes.png``, the Fig. 2 analogue with one panel per axis.
 
 The summary JSON (see ``sim.experiment``) goes to stdout with ``--json``; a
 table, the filters' Pareto front and the target verdict go to stderr, with a
@@ -28,7 +33,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         nargs="?",
         default=None,
         metavar="PATH",
-        help="reference path: lemniscate (default), circle, rounded_square, slalom",
+        help="reference path: lemniscate (default), circle, rounded_square, slalom; 3-D: "
+        "climbing_lemniscate, gate_slalom",
     )
     parser.add_argument("--path", dest="path_flag", default=None, help="same as PATH")
     parser.add_argument(
@@ -49,6 +55,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--diagnose",
         action="store_true",
         help="also measure how well selection, stick, alpha-beta and belief predict the intention",
+    )
+    parser.add_argument(
+        "--adapt",
+        choices=("yaw", "all"),
+        default=None,
+        help="engine.adapt: the adapted dimensions (yaw rate only, or speed, yaw and climb)",
     )
     parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
     parser.add_argument(
@@ -106,6 +118,8 @@ def _load(args: argparse.Namespace):
         data["trials"] = args.trials
     if args.seed is not None:
         data["seed"] = args.seed
+    if args.adapt is not None:
+        data["engine"] = {**(data.get("engine") or {}), "adapt": args.adapt}
     if args.conditions:
         data["conditions"] = [c.strip() for c in args.conditions.split(",") if c.strip()]
     return ExperimentConfig.from_mapping(data)
@@ -139,6 +153,7 @@ def run(args: argparse.Namespace) -> int:
                 plots.plot_jse_per_trial(summary, args.plot),
                 plots.plot_time_series(experiment, args.plot),
                 plots.plot_pareto(summary, args.plot),
+                plots.plot_time_series_axes(experiment, args.plot),
             ]
             print("figures: " + ", ".join(str(p) for p in written), file=sys.stderr)
         if args.json:
