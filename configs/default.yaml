@@ -271,7 +271,7 @@ sim:
   autopilot: px4
   # simulated pilot profile (sim/pilot.py); one of 'expert', 'novice', 'fatigued'
   pilot_profile: expert
-  # reference path the simulated pilot flies (sim/paths.py); one of 'lemniscate', 'circle', 'rounded_square', 'slalom'
+  # reference path the simulated pilot flies (sim/paths.py); one of 'lemniscate', 'circle', 'rounded_square', 'slalom', 'climbing_lemniscate', 'gate_slalom'
   path: lemniscate
   # seed of the simulated pilot; an integer in [0, 2.14748e+09]
   seed: 1

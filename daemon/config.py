@@ -280,7 +280,14 @@ TABLE: dict[str, dict[str, Any]] = {
             "choice",
             "lemniscate",
             "reference path the simulated pilot flies (sim/paths.py)",
-            choices=("lemniscate", "circle", "rounded_square", "slalom"),
+            choices=(
+                "lemniscate",
+                "circle",
+                "rounded_square",
+                "slalom",
+                "climbing_lemniscate",
+                "gate_slalom",
+            ),
         ),
         "seed": Key("int", 1, "seed of the simulated pilot", 0, 2**31 - 1),
         "takeoff_alt_m": Key(

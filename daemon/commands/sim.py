@@ -427,6 +427,7 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                     dt_s=cfg.control.period_s,
                     speed_max_m_s=cfg.engine.speed_max_m_s,
                     yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
+                    climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
                 )
                 simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             service = await fly(
