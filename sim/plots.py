@@ -11,6 +11,8 @@
   LPF (0.9) of it, the belief's mean with its bounds and the selection.
 - ``pareto.png``: the filters' sweep in the (path RMS, JSE) plane with their
   Pareto front and every condition's mean.
+- ``pareto_3d.png``: the same in (3-D path RMS, JSE summed over the three commanded axes),
+  the plane of the three-axis verdict (issue 14).
 - ``replay_<name>.png``: a replayed log's input, LPF, belief and selection,
   and JSE per condition.
 
@@ -41,6 +43,7 @@ _COLOURS = {
     "adaptive": "tab:blue",
     "adaptive_literal": "tab:purple",
     "prior_only": "tab:cyan",
+    "adaptive_yaw": "tab:pink",
 }
 
 
@@ -195,6 +198,57 @@ def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
     ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' fronts")
     fig.tight_layout()
     path = out / "pareto.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_pareto_3d(summary: dict[str, Any], out: FsPath) -> FsPath:
+    """Sweep points, the union front and every condition's mean in (3-D path RMS, JSE sum)."""
+    from sim.experiment import pareto_front
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    union: list[tuple[float, float]] = []
+    markers = {"lpf": ("s", "tab:green"), "one_euro": ("^", "tab:olive")}
+    for fam, rows in (summary.get("sweeps") or {}).items():
+        marker, colour = markers.get(fam, ("D", "tab:orange"))
+        pts = [(r["path_rms_3d_m"], r["jse_sum"]) for r in rows]
+        union.extend(pts)
+        xs, ys = zip(*pts, strict=True)
+        ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
+    if union:
+        front = pareto_front(union)
+        ax.step(
+            [union[i][0] for i in front],
+            [union[i][1] for i in front],
+            where="post",
+            color="k",
+            ls="--",
+            lw=1,
+            label="union front",
+        )
+    for i, (name, c) in enumerate(summary["conditions"].items()):
+        ax.errorbar(
+            float(np.mean(c["path_rms_3d_m"])),
+            float(np.mean(c["jse_sum"])),
+            xerr=np.std(c["path_rms_3d_m"]),
+            yerr=np.std(c["jse_sum"]),
+            fmt="o",
+            color=_colour(name, i),
+            ms=7,
+            capsize=2,
+            label=name,
+        )
+    ax.set_xlabel("3-D path RMS error [m]")
+    ax.set_ylabel("JSE summed over speed, yaw rate and climb")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    setup = summary.get("setup", {})
+    ax.set_title(
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt {setup.get('adapt', '')}"
+    )
+    fig.tight_layout()
+    path = out / "pareto_3d.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -7,7 +7,8 @@
 ``--adapt all`` sets ``engine.adapt: all`` (speed, yaw rate and climb each adapted; the
 filters then act on all three too); on a 3-D course (``climbing_lemniscate``,
 ``gate_slalom``) the pilot flies all three axes with intent, and ``--plot`` adds
-``fig2_axes.png``, the Fig. 2 analogue with one panel per axis.
+``fig2_axes.png``, the Fig. 2 analogue with one panel per axis, and ``pareto_3d.png``, the
+sweeps in (3-D path RMS, JSE summed over the axes).
 
 The summary JSON (see ``sim.experiment``) goes to stdout with ``--json``; a
 table, the filters' Pareto front and the target verdict go to stderr, with a
@@ -154,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 plots.plot_time_series(experiment, args.plot),
                 plots.plot_pareto(summary, args.plot),
                 plots.plot_time_series_axes(experiment, args.plot),
+                plots.plot_pareto_3d(summary, args.plot),
             ]
             print("figures: " + ", ".join(str(p) for p in written), file=sys.stderr)
         if args.json:

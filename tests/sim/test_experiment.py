@@ -59,7 +59,12 @@ def test_short_experiment_writes_json_and_figures(tmp_path, capsys):
     for rows in summary["sweeps"].values():
         assert all(_finite(r["jse_cmd"]) and _finite(r["path_rms_m"]) for r in rows)
     assert "adaptive" in summary["pareto"] and summary["targets"]["trials"] == 2
-    for name in ("fig4_jse_per_trial.png", "fig2_time_series.png", "pareto.png"):
+    for c in summary["conditions"].values():  # the per-axis figures too (issue 14)
+        for key in ("jse_speed", "jse_climb", "jse_sum", "path_rms_3d_m", "height_rms_m"):
+            assert len(c[key]) == 2 and all(_finite(v) for v in c[key])
+    assert "adaptive" in summary["pareto_3d"] and summary["targets_3d"]["trials"] == 2
+    names = ("fig4_jse_per_trial.png", "fig2_time_series.png", "pareto.png")
+    for name in (*names, "fig2_axes.png", "pareto_3d.png"):
         data = (plots / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert "Pareto front" in err and "union front of every sweep" in err
