@@ -338,11 +338,13 @@ class IntentEngine:
         if learning:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
-        forced = bool(authority)
         mean3, lower3, upper3 = moments
         for i, d in enumerate(self._dims):
             dense = self._dense[i]
             centre = self._centre[i]
+            # the authority rule decided this dimension (not merely another one: with adapt all a
+            # centred climb stick must not reset the yaw belief to the selection every tick)
+            forced = authority and self.selector.authority_value(d, float(u[d])) is not None
             if centre is None or forced:
                 estimate = float(sel[d])  # no prior yet, or the authority rule decided
             else:
