@@ -6,8 +6,13 @@
   odometry against the path (raw, LPF, adaptive), and over time the raw input,
   the LPF (0.9) of that same input, the belief's mean with its bounds and the
   selected input.
+- ``fig2_axes.png``: the Fig. 2 analogue with one panel per axis (speed, yaw rate, climb)
+  for one trial of ``adaptive`` (issue 14): the pilot's held intention, the raw input, the
+  LPF (0.9) of it, the belief's mean with its bounds and the selection.
 - ``pareto.png``: the filters' sweep in the (path RMS, JSE) plane with their
   Pareto front and every condition's mean.
+- ``pareto_3d.png``: the same in (3-D path RMS, JSE summed over the three commanded axes),
+  the plane of the three-axis verdict (issue 14).
 - ``replay_<name>.png``: a replayed log's input, LPF, belief and selection,
   and JSE per condition.
 
@@ -38,6 +43,7 @@ _COLOURS = {
     "adaptive": "tab:blue",
     "adaptive_literal": "tab:purple",
     "prior_only": "tab:cyan",
+    "adaptive_yaw": "tab:pink",
 }
 
 
@@ -110,6 +116,38 @@ def plot_time_series(experiment: Any, out: FsPath, condition: str = "adaptive") 
     return out_path
 
 
+def plot_time_series_axes(experiment: Any, out: FsPath, condition: str = "adaptive") -> FsPath:
+    """Fig. 2 with one panel per axis: intention, raw, LPF, belief mean ± bounds, selected."""
+    results = experiment.results
+    name = condition if condition in results else next(iter(results))
+    r = results[name][0]
+    t = np.arange(r.n_ticks) * r.dt_s
+    fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
+    for dim, (ax, label) in enumerate(zip(axes, ("speed", "yaw rate", "climb"), strict=True)):
+        raw = r.stick[:, dim]
+        lower, upper, mean = (r.belief_axes[:, dim, j] for j in (1, 2, 0))
+        ax.fill_between(t, lower, upper, color="lightblue", label="belief bounds")
+        ax.plot(t, r.intended_stick[:, dim], color="0.5", lw=1.5, label="held intention")
+        ax.plot(t, raw, color="tab:red", lw=0.8, label="raw input")
+        ax.plot(t, _lpf(raw, r.dt_s), color="tab:green", lw=1, label="LPF 0.9 of raw")
+        ax.plot(t, mean, color="tab:blue", lw=1, label="belief mean")
+        ax.plot(t, r.selected[:, dim], color="k", lw=0.6, label=f"selected ({name})")
+        ax.set_ylabel(f"{label} stick")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=6, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    setup = experiment.summary.get("setup", {})
+    fig.suptitle(
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt "
+        f"{setup.get('adapt', '')}: trial seed {r.seed}, {name}"
+    )
+    fig.tight_layout()
+    out_path = out / "fig2_axes.png"
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path
+
+
 def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
     """Sweep points and their Pareto fronts in (path RMS, JSE), the union front (the one the
     engine is judged against, dashed), and every condition's mean."""
@@ -160,6 +198,57 @@ def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
     ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' fronts")
     fig.tight_layout()
     path = out / "pareto.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_pareto_3d(summary: dict[str, Any], out: FsPath) -> FsPath:
+    """Sweep points, the union front and every condition's mean in (3-D path RMS, JSE sum)."""
+    from sim.experiment import pareto_front
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    union: list[tuple[float, float]] = []
+    markers = {"lpf": ("s", "tab:green"), "one_euro": ("^", "tab:olive")}
+    for fam, rows in (summary.get("sweeps") or {}).items():
+        marker, colour = markers.get(fam, ("D", "tab:orange"))
+        pts = [(r["path_rms_3d_m"], r["jse_sum"]) for r in rows]
+        union.extend(pts)
+        xs, ys = zip(*pts, strict=True)
+        ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
+    if union:
+        front = pareto_front(union)
+        ax.step(
+            [union[i][0] for i in front],
+            [union[i][1] for i in front],
+            where="post",
+            color="k",
+            ls="--",
+            lw=1,
+            label="union front",
+        )
+    for i, (name, c) in enumerate(summary["conditions"].items()):
+        ax.errorbar(
+            float(np.mean(c["path_rms_3d_m"])),
+            float(np.mean(c["jse_sum"])),
+            xerr=np.std(c["path_rms_3d_m"]),
+            yerr=np.std(c["jse_sum"]),
+            fmt="o",
+            color=_colour(name, i),
+            ms=7,
+            capsize=2,
+            label=name,
+        )
+    ax.set_xlabel("3-D path RMS error [m]")
+    ax.set_ylabel("JSE summed over speed, yaw rate and climb")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    setup = summary.get("setup", {})
+    ax.set_title(
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt {setup.get('adapt', '')}"
+    )
+    fig.tight_layout()
+    path = out / "pareto_3d.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
