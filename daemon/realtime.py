@@ -103,27 +103,42 @@ def request_realtime(priority: int) -> RealtimeResult:
     return RealtimeResult(priority, True, "", limit)
 
 
-def normal_priority() -> int:
-    """SCHED_OTHER for every thread of this process (and so for those it starts later); returns
-    how many it lowered (Linux /proc; 0 elsewhere). The inference worker's process calls it
-    first: spawned from a thread of a loop that may hold SCHED_FIFO, it inherits it, and so do
-    the threads its imports start (numpy's BLAS pool); its jobs, and a cold cache's minute-long
-    compile, would then compete with the loop and MAVSDK's threads at real-time priority
-    instead of giving way to them."""
+#: how far below the loop's SCHED_FIFO priority the inference worker's process runs: under
+#: MAVSDK's threads (one below the loop) as well
+WORKER_STEPS_BELOW_LOOP = 2
+
+
+def below_the_loop(steps: int = WORKER_STEPS_BELOW_LOOP) -> int:
+    """For a process spawned from the real-time loop (the inference worker): every thread at
+    SCHED_FIFO ``steps`` below the priority it inherited (at least 1); returns how many threads
+    it changed (none when it inherited SCHED_OTHER; Linux /proc; 0 elsewhere).
+
+    The worker is spawned from a thread of the loop and inherits the loop's priority, and so do
+    the threads its imports start (numpy's BLAS pool). Kept there, its jobs and a cold cache's
+    minute-long compile would compete with the loop itself; at SCHED_OTHER, normal-priority
+    load would starve it and the loop would fly raw. ``steps`` below, it still beats ordinary
+    load but gives way to the loop and to MAVSDK's threads, which carry the setpoints out.
+    """
     try:
+        if os.sched_getscheduler(0) != os.SCHED_FIFO:
+            return 0
+        target = max(1, os.sched_getparam(0).sched_priority - steps)
         tids = [int(t) for t in os.listdir("/proc/self/task")]
-    except OSError:
-        tids = [0]
-    lowered = 0
+    except (AttributeError, OSError):
+        return 0
+    changed = 0
     for tid in tids:
         try:
-            if os.sched_getscheduler(tid) == os.SCHED_OTHER:
+            if (
+                os.sched_getscheduler(tid) == os.SCHED_FIFO
+                and os.sched_getparam(tid).sched_priority == target
+            ):
                 continue
-            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
-            lowered += 1
-        except (AttributeError, OSError):  # no such API here, or the thread ended meanwhile
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(target))
+            changed += 1
+        except OSError:  # the thread ended meanwhile, or the kernel refused
             continue
-    return lowered
+    return changed
 
 
 def raise_other_threads(priority: int) -> int:

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from daemon.config import FaultsConfig, WorkerConfig
-from daemon.realtime import normal_priority
+from daemon.realtime import below_the_loop
 from intent.selector import PreparedSet, Selection
 
 log = logging.getLogger("teleopd.worker")
@@ -205,8 +205,8 @@ def _answer_from_wire(answer: tuple) -> tuple:
 
 def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
-    It runs at normal priority whatever the loop that spawned it holds (``normal_priority``)."""
-    normal_priority()
+    Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``)."""
+    below_the_loop()
     _load_kernels(engine_cfg, conn.send)
     engine = _make_engine(engine_cfg, seed)
     conn.send(("ready",))

@@ -112,17 +112,18 @@ while not worker.ready and time.monotonic() < end:
     worker.poll(time.monotonic(), 0.5)
     time.sleep(0.02)
 pid = worker._backend.proc.pid
-policy = [os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{pid}/task")]
+tids = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+threads = [[os.sched_getscheduler(t), os.sched_getparam(t).sched_priority] for t in tids]
 worker.stop()
-print(json.dumps({"granted": result.granted, "ready": worker.ready, "worker": policy,
+print(json.dumps({"granted": result.granted, "ready": worker.ready, "worker": threads,
                   "loop": os.sched_getscheduler(0)}))
 """
 
 
 @pytest.mark.integration
-def test_the_worker_process_runs_at_normal_priority_under_a_real_time_loop() -> None:
-    """The worker (its jobs, a cold cache's compile) gives way to the loop and MAVSDK's threads:
-    it does not keep the SCHED_FIFO of the loop thread it was spawned from."""
+def test_the_worker_process_runs_below_the_loop_and_mavsdk_threads() -> None:
+    """Its jobs and a cold cache's compile give way to the loop (10) and MAVSDK's threads (9),
+    but it stays real-time (8), above ordinary load: every thread of it, its BLAS pool too."""
     import json
     import subprocess
     import sys
@@ -142,4 +143,4 @@ def test_the_worker_process_runs_at_normal_priority_under_a_real_time_loop() -> 
     if not r["granted"]:
         pytest.skip("this machine refuses SCHED_FIFO (the refusal is tested above)")
     assert r["loop"] == os.SCHED_FIFO and r["ready"]
-    assert r["worker"] and all(p == os.SCHED_OTHER for p in r["worker"])
+    assert len(r["worker"]) >= 1 and all(t == [os.SCHED_FIFO, 8] for t in r["worker"])
