@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from intent.metrics import intent_change_latency_ticks, jse_alpha, path_rms_m, steering_entropy
+from sim.fronts import judge_against_sweeps
 from sim.stats import paired_comparison
 
 AXES = ("speed", "yaw", "climb")
@@ -76,30 +77,9 @@ def axis_latency(results: list[Any], min_step: float) -> dict[str, dict[str, Any
 
 
 def judge_3d(conditions: dict[str, Any], sweeps: dict[str, list[dict[str, Any]]]) -> dict:
-    """Per condition: the sweep settings with both a lower mean ``jse_sum`` and 3-D path RMS."""
-    settings = [(fam, s) for fam, rows in sweeps.items() for s in rows]
-    out = {}
-    for name, c in conditions.items():
-        jse = float(np.mean(c["jse_sum"]))
-        rms = float(np.mean(c["path_rms_3d_m"]))
-        dominated_by = [
-            {
-                "filter": fam,
-                "params": s["params"],
-                "jse_sum": s["jse_sum"],
-                "rms": s["path_rms_3d_m"],
-            }
-            for fam, s in settings
-            if s["jse_sum"] < jse and s["path_rms_3d_m"] < rms
-        ]
-        at_or_below = [s["jse_sum"] for _, s in settings if s["path_rms_3d_m"] <= rms]
-        out[name] = {
-            "mean_jse_sum": jse,
-            "mean_path_rms_3d_m": rms,
-            "dominated_by": dominated_by,
-            "front_jse_sum_at_path_rms": min(at_or_below) if at_or_below else None,
-        }
-    return out
+    """Per condition: the sweep settings with both a lower mean ``jse_sum`` and 3-D path RMS,
+    and the union front's summed JSE at its 3-D path error (``sim.fronts``)."""
+    return judge_against_sweeps(conditions, sweeps, jse_key="jse_sum", rms_key="path_rms_3d_m")
 
 
 def _wins(a: list[float], b: list[float]) -> int:

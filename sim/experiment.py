@@ -59,6 +59,7 @@ from sim.conditions import (
     sweep_conditions,
 )
 from sim.diagnose import format_diagnostic, horizon_ticks, prediction_errors
+from sim.fronts import judge_against_sweeps, pareto_front
 from sim.paths import make_path
 from sim.pilot import PROFILES, PilotProfile, pilot_axes
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
@@ -227,54 +228,6 @@ def _latency(results: list[TrialResult], min_step: float) -> dict[str, Any]:
     }
 
 
-def pareto_front(points: list[tuple[float, float]]) -> list[int]:
-    """Indices of the non-dominated points of (path_rms, jse) pairs (both lower-is-better)."""
-    front = []
-    for i, (x, y) in enumerate(points):
-        dominated = any(
-            (x2 <= x and y2 <= y) and (x2 < x or y2 < y)
-            for j, (x2, y2) in enumerate(points)
-            if j != i
-        )
-        if not dominated:
-            front.append(i)
-    return sorted(front, key=lambda i: points[i][0])
-
-
-def _judge(
-    summary_conditions: dict[str, Any], sweeps: dict[str, list[dict[str, Any]]]
-) -> dict[str, Any]:
-    """Per condition: the sweep settings that dominate it, and the front's JSE at its path error."""
-    settings = [(fam, s) for fam, rows in sweeps.items() for s in rows]
-    out = {}
-    for name, c in summary_conditions.items():
-        rms = float(np.mean(c["path_rms_m"]))
-        jse = float(np.mean(c["jse_cmd"]))
-        dominated_by = [
-            {
-                "filter": fam,
-                "params": s["params"],
-                "jse_cmd": s["jse_cmd"],
-                "path_rms_m": s["path_rms_m"],
-            }
-            for fam, s in settings
-            if s["jse_cmd"] < jse and s["path_rms_m"] < rms
-        ]
-        at_or_below = [s["jse_cmd"] for _, s in settings if s["path_rms_m"] <= rms]
-        front_jse = min(at_or_below) if at_or_below else None
-        out[name] = {
-            "mean_jse_cmd": jse,
-            "mean_path_rms_m": rms,
-            "dominated_by": dominated_by,
-            "front_jse_at_path_rms": front_jse,
-            # relative gap below the front; undefined where the front is (near) zero JSE
-            "below_front_by": None
-            if front_jse is None or front_jse < 0.01
-            else (front_jse - jse) / front_jse,
-        }
-    return out
-
-
 #: the paired comparisons of the summary: (condition, baseline)
 PAIRINGS = (
     ("adaptive", "raw"),
@@ -389,7 +342,7 @@ def run_experiment(
                     }
                 )
             summary["sweeps"][fam] = rows
-        summary["pareto"] = _judge(summary["conditions"], summary["sweeps"])
+        summary["pareto"] = judge_against_sweeps(summary["conditions"], summary["sweeps"])
         summary["pareto_3d"] = judge_3d(summary["conditions"], summary["sweeps"])
     if diagnose:
         ahead = horizon_ticks(cfg.engine.rate_hz)

@@ -148,19 +148,34 @@ def plot_time_series_axes(experiment: Any, out: FsPath, condition: str = "adapti
     return out_path
 
 
-def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
-    """Sweep points and their Pareto fronts in (path RMS, JSE), the union front (the one the
-    engine is judged against, dashed), and every condition's mean."""
-    from sim.experiment import pareto_front
+#: marker and colour of each filter family's sweep points and front
+_FAMILY_STYLE = {
+    "lpf": ("s", "tab:green"),
+    "one_euro": ("^", "tab:olive"),
+    "alpha_beta": ("D", "tab:orange"),
+}
 
+
+def _plot_fronts(
+    summary: dict[str, Any],
+    path: FsPath,
+    keys: tuple[str, str],
+    labels: tuple[str, str],
+    title: str,
+) -> FsPath:
+    """Sweep points and each family's Pareto front in (``keys[0]``, ``keys[1]``) = (path error,
+    JSE), the union front (the one the engine is judged against, dashed), and every
+    condition's mean with its spread; saved to ``path``."""
+    from sim.fronts import pareto_front
+
+    rms_key, jse_key = keys
     fig, ax = plt.subplots(figsize=(7, 5))
     union: list[tuple[float, float]] = []
-    families = (("lpf", "s", "tab:green"), ("one_euro", "^", "tab:olive"))
-    for fam, marker, colour in (*families, ("alpha_beta", "D", "tab:orange")):
-        rows = (summary.get("sweeps") or {}).get(fam, [])
+    for fam, rows in (summary.get("sweeps") or {}).items():
         if not rows:
             continue
-        pts = [(r["path_rms_m"], r["jse_cmd"]) for r in rows]
+        marker, colour = _FAMILY_STYLE.get(fam, ("o", "tab:gray"))
+        pts = [(r[rms_key], r[jse_key]) for r in rows]
         union.extend(pts)
         xs, ys = zip(*pts, strict=True)
         ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
@@ -178,80 +193,52 @@ def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
             label="union front",
         )
     for i, (name, c) in enumerate(summary["conditions"].items()):
-        x, y = float(np.mean(c["path_rms_m"])), float(np.mean(c["jse_cmd"]))
         ax.errorbar(
-            x,
-            y,
-            xerr=np.std(c["path_rms_m"]),
-            yerr=np.std(c["jse_cmd"]),
+            float(np.mean(c[rms_key])),
+            float(np.mean(c[jse_key])),
+            xerr=np.std(c[rms_key]),
+            yerr=np.std(c[jse_key]),
             fmt="o",
             color=_colour(name, i),
             ms=7,
             capsize=2,
             label=name,
         )
-    ax.set_xlabel("path RMS error [m]")
-    ax.set_ylabel("JSE of the commanded yaw rate")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    setup = summary.get("setup", {})
-    ax.set_title(f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' fronts")
+    ax.set_title(title)
     fig.tight_layout()
-    path = out / "pareto.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_pareto(summary: dict[str, Any], out: FsPath) -> FsPath:
+    """The yaw verdict's plane: the filters' fronts and the conditions in (path RMS, JSE of
+    the commanded yaw rate)."""
+    setup = summary.get("setup", {})
+    return _plot_fronts(
+        summary,
+        out / "pareto.png",
+        ("path_rms_m", "jse_cmd"),
+        ("path RMS error [m]", "JSE of the commanded yaw rate"),
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}: filters' fronts",
+    )
 
 
 def plot_pareto_3d(summary: dict[str, Any], out: FsPath) -> FsPath:
-    """Sweep points, the union front and every condition's mean in (3-D path RMS, JSE sum)."""
-    from sim.experiment import pareto_front
-
-    fig, ax = plt.subplots(figsize=(7, 5))
-    union: list[tuple[float, float]] = []
-    markers = {"lpf": ("s", "tab:green"), "one_euro": ("^", "tab:olive")}
-    for fam, rows in (summary.get("sweeps") or {}).items():
-        marker, colour = markers.get(fam, ("D", "tab:orange"))
-        pts = [(r["path_rms_3d_m"], r["jse_sum"]) for r in rows]
-        union.extend(pts)
-        xs, ys = zip(*pts, strict=True)
-        ax.scatter(xs, ys, marker=marker, color=colour, alpha=0.5, label=f"{fam} sweep")
-    if union:
-        front = pareto_front(union)
-        ax.step(
-            [union[i][0] for i in front],
-            [union[i][1] for i in front],
-            where="post",
-            color="k",
-            ls="--",
-            lw=1,
-            label="union front",
-        )
-    for i, (name, c) in enumerate(summary["conditions"].items()):
-        ax.errorbar(
-            float(np.mean(c["path_rms_3d_m"])),
-            float(np.mean(c["jse_sum"])),
-            xerr=np.std(c["path_rms_3d_m"]),
-            yerr=np.std(c["jse_sum"]),
-            fmt="o",
-            color=_colour(name, i),
-            ms=7,
-            capsize=2,
-            label=name,
-        )
-    ax.set_xlabel("3-D path RMS error [m]")
-    ax.set_ylabel("JSE summed over speed, yaw rate and climb")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    """The three-axis verdict's plane: the filters' fronts and the conditions in (3-D path
+    RMS, JSE summed over speed, yaw rate and climb)."""
     setup = summary.get("setup", {})
-    ax.set_title(
-        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt {setup.get('adapt', '')}"
+    return _plot_fronts(
+        summary,
+        out / "pareto_3d.png",
+        ("path_rms_3d_m", "jse_sum"),
+        ("3-D path RMS error [m]", "JSE summed over speed, yaw rate and climb"),
+        f"{setup.get('path', '')}, pilot {setup.get('pilot', '')}, adapt {setup.get('adapt', '')}",
     )
-    fig.tight_layout()
-    path = out / "pareto_3d.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_replay(replay: Any, out: FsPath, name: str) -> FsPath:

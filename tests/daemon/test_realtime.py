@@ -68,9 +68,9 @@ print(json.dumps({"granted": result.granted, "raised": raised, "helper": helper,
 """
 
 
-@pytest.mark.integration
-def test_a_granted_priority_lifts_the_threads_already_running_one_below() -> None:
-    """MAVSDK's threads exist before the loop asks: they must not stay SCHED_OTHER."""
+def _granted_child(code: str) -> dict:
+    """Run ``code`` in a fresh interpreter (which asks for SCHED_FIFO 10 itself) and return the
+    JSON its last line prints; skip where this machine refuses SCHED_FIFO."""
     import json
     import subprocess
     import sys
@@ -78,16 +78,24 @@ def test_a_granted_priority_lifts_the_threads_already_running_one_below() -> Non
 
     repo = Path(__file__).resolve().parents[2]
     proc = subprocess.run(
-        [sys.executable, "-c", GRANTED_CHILD],
+        [sys.executable, "-c", code],
         cwd=repo,
         env=dict(os.environ, PYTHONPATH=str(repo)),
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=120,
     )
+    assert proc.returncode == 0, proc.stderr
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     if not r["granted"]:
         pytest.skip("this machine refuses SCHED_FIFO (the refusal is tested above)")
+    return r
+
+
+@pytest.mark.integration
+def test_a_granted_priority_lifts_the_threads_already_running_one_below() -> None:
+    """MAVSDK's threads exist before the loop asks: they must not stay SCHED_OTHER."""
+    r = _granted_child(GRANTED_CHILD)
     assert r["raised"] >= 1
     assert r["helper"] == [os.SCHED_FIFO, 9]  # one below the loop's 10
     assert r["late"] == os.SCHED_FIFO  # threads started afterwards inherit it
@@ -124,23 +132,6 @@ print(json.dumps({"granted": result.granted, "ready": worker.ready, "worker": th
 def test_the_worker_process_runs_below_the_loop_and_mavsdk_threads() -> None:
     """Its jobs and a cold cache's compile give way to the loop (10) and MAVSDK's threads (9),
     but it stays real-time (8), above ordinary load: every thread of it, its BLAS pool too."""
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    repo = Path(__file__).resolve().parents[2]
-    proc = subprocess.run(
-        [sys.executable, "-c", WORKER_CHILD],
-        cwd=repo,
-        env=dict(os.environ, PYTHONPATH=str(repo)),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stderr
-    r = json.loads(proc.stdout.strip().splitlines()[-1])
-    if not r["granted"]:
-        pytest.skip("this machine refuses SCHED_FIFO (the refusal is tested above)")
+    r = _granted_child(WORKER_CHILD)
     assert r["loop"] == os.SCHED_FIFO and r["ready"]
     assert len(r["worker"]) >= 1 and all(t == [os.SCHED_FIFO, 8] for t in r["worker"])
