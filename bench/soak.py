@@ -353,7 +353,13 @@ def soak(
     """Fly ``sim_seconds`` on a simulated clock; return the measurements (the benchmark's JSON)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
     from daemon.control import PreparedTracker, control_step
-    from daemon.flightlog import ENGINE_PREFIX, FlightLog, read_flight_log
+    from daemon.flightlog import (
+        ENGINE_PREFIX,
+        FlightLog,
+        read_flight_log,
+        selection_columns,
+        setpoint_columns,
+    )
     from daemon.statemachine import Event, State, StateMachine
     from daemon.worker import InferenceWorker
     from intent.selector import Selector
@@ -492,22 +498,9 @@ def soak(
                 "veh_d_m": state.pos_ned_m[2],
             }
             if out.selection is not None:
-                s, a = out.selection.stick, out.selection.action
-                row.update(
-                    sel_speed=s[0],
-                    sel_yaw=s[1],
-                    sel_climb=s[2],
-                    act_speed_m_s=a[0],
-                    act_yaw_rate_rad_s=a[1],
-                    act_climb=a[2],
-                )
+                row.update(selection_columns(out.selection))
             if sp is not None:
-                row.update(
-                    sp_roll_rate_rad_s=sp.roll_rate_rad_s,
-                    sp_pitch_rate_rad_s=sp.pitch_rate_rad_s,
-                    sp_yaw_rate_rad_s=sp.yaw_rate_rad_s,
-                    sp_thrust=sp.thrust,
-                )
+                row.update(setpoint_columns(sp))
             flightlog.append(row)
             offboard_ticks += vehicle.flight_mode == "OFFBOARD"
             alt_min, alt_max = min(alt_min, vehicle.altitude_m), max(alt_max, vehicle.altitude_m)

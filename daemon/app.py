@@ -41,7 +41,7 @@ import numpy as np
 
 from daemon.config import DaemonConfig
 from daemon.control import KIND_NONE, PreparedTracker, control_step
-from daemon.flightlog import ENGINE_PREFIX, FlightLog
+from daemon.flightlog import ENGINE_PREFIX, FlightLog, selection_columns, setpoint_columns
 from daemon.gcstext import GcsAnnouncer
 from daemon.joystick import StickSample
 from daemon.livestatus import LiveStatus
@@ -549,23 +549,9 @@ class Service:
             "veh_vd_m_s": vd,
         }
         if sel is not None:
-            stick, action = sel.stick.tolist(), sel.action.tolist()
-            row.update(
-                sel_speed=stick[0],
-                sel_yaw=stick[1],
-                sel_climb=stick[2],
-                act_speed_m_s=action[0],
-                act_yaw_rate_rad_s=action[1],
-                act_climb=action[2],
-            )
+            row.update(selection_columns(sel))
         if sp is not None:
-            row.update(
-                sp_roll_rate_rad_s=sp.roll_rate_rad_s,
-                sp_pitch_rate_rad_s=sp.pitch_rate_rad_s,
-                sp_yaw_rate_rad_s=sp.yaw_rate_rad_s,
-                sp_thrust=sp.thrust,
-                sp_events="|".join(out.events),
-            )
+            row.update(setpoint_columns(sp), sp_events="|".join(out.events))
         if out.memory is not None and math.isfinite(out.memory.hover_thrust):
             row["hover_thrust_est"] = out.memory.hover_thrust
         self._tick_events = []

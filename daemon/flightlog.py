@@ -90,6 +90,30 @@ ENGINE_PREFIX = "eng_"
 EXACT_COLUMNS: frozenset[str] = frozenset({"t_s", "wall_time_s"})  # floats written repr-exact
 
 
+def selection_columns(selection: Any) -> dict[str, float]:
+    """A tick's selection as the log's columns: the selected stick (speed, yaw, climb) and the
+    physical action it stands for. One place, so the soak's rows are the daemon's."""
+    stick, action = selection.stick.tolist(), selection.action.tolist()  # one tolist each
+    return {
+        "sel_speed": stick[0],
+        "sel_yaw": stick[1],
+        "sel_climb": stick[2],
+        "act_speed_m_s": action[0],
+        "act_yaw_rate_rad_s": action[1],
+        "act_climb": action[2],
+    }
+
+
+def setpoint_columns(sp: Any) -> dict[str, float]:
+    """A sent setpoint as the log's columns (body rates and thrust)."""
+    return {
+        "sp_roll_rate_rad_s": sp.roll_rate_rad_s,
+        "sp_pitch_rate_rad_s": sp.pitch_rate_rad_s,
+        "sp_yaw_rate_rad_s": sp.yaw_rate_rad_s,
+        "sp_thrust": sp.thrust,
+    }
+
+
 def _fmt(value: Any, exact: bool = False) -> str:
     """One CSV field: floats with 9 significant digits, or repr-exact when ``exact``."""
     if value is None:
