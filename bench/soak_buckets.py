@@ -34,6 +34,12 @@ def percentile(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, int(q * (len(s) - 1) + 0.5))]
 
 
+def _live_objects() -> int:
+    """Objects the garbage collector tracks after a full collection."""
+    gc.collect()
+    return len(gc.get_objects())
+
+
 def cpu_jiffies() -> tuple[int, int]:
     """(steal, total) jiffies of all CPUs since boot from /proc/stat ((0, 0) where unreadable)."""
     try:
@@ -156,7 +162,9 @@ class BucketMeter:
             else 0.0,
             "rss_mb": round(rss_mb, 2),
             "gc_collections": sum(s["collections"] for s in gc.get_stats()) - self._gc0,
-            "gc_tracked_objects": len(gc.get_objects()),
+            # live objects: what is left after a collection (so garbage that another user of
+            # this process, e.g. a test before the soak, leaves to the collector is not counted)
+            "gc_tracked_objects": _live_objects(),
             "log_part": log_part,
         }
         self.buckets.append(row)

@@ -37,8 +37,10 @@ from tests.support.mock_autopilot import connected_link, fly_to_hover, running_m
 from vehicle.setpoints import SetpointConfig, hover_setpoint
 from vehicle.state import RateSetpoint
 
-# what reaches the telemetry is judged, not when (the link-loss bound of 1.5 s has a 3 s timeout)
-pytestmark = [pytest.mark.faults, pytest.mark.integration, pytest.mark.load_tolerant]
+# on the real-time worker: its sprays (2000 datagrams a second into MAVSDK's threads) are more
+# load than a real-time test beside them should get (a clean-clone run with them beside the
+# real-time tests saw one loop stall of 1 s)
+pytestmark = [pytest.mark.faults, pytest.mark.integration]
 
 SETPOINTS = SetpointConfig()
 SELECTOR = Selector(EngineConfig())
