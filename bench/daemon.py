@@ -252,6 +252,18 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
     }
 
 
+def _priority_allowed(flag: str, value: int, highest: int) -> bool:
+    """Whether ``value`` is a SCHED_FIFO priority in [0, ``highest``]; if not, says so (naming
+    the flag and the allowed values) on stderr."""
+    if 0 <= value <= highest:
+        return True
+    print(
+        f"teleopd: {flag}: value {value!r} is not allowed; expected an integer in [0, {highest}]",
+        file=sys.stderr,
+    )
+    return False
+
+
 def run(args: argparse.Namespace) -> int:
     """Fly the benchmark and print one JSON object."""
     import asyncio
@@ -268,21 +280,11 @@ def run(args: argparse.Namespace) -> int:
     if args.worker:
         cfg = dataclasses.replace(cfg, worker=dataclasses.replace(cfg.worker, mode=args.worker))
     if args.realtime_priority is not None:
-        if not 0 <= args.realtime_priority <= 99:
-            print(
-                f"teleopd: --realtime-priority: value {args.realtime_priority!r} is not allowed; "
-                "expected an integer in [0, 99]",
-                file=sys.stderr,
-            )
+        if not _priority_allowed("--realtime-priority", args.realtime_priority, 99):
             return 2
         control = dataclasses.replace(cfg.control, realtime_priority=args.realtime_priority)
         cfg = dataclasses.replace(cfg, control=control)
-    if not 0 <= args.mock_priority <= 98:
-        print(
-            f"teleopd: --mock-priority: value {args.mock_priority!r} is not allowed; "
-            "expected an integer in [0, 98]",
-            file=sys.stderr,
-        )
+    if not _priority_allowed("--mock-priority", args.mock_priority, 98):
         return 2
     from bench.load import BackgroundLoad
 

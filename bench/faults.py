@@ -326,6 +326,22 @@ class Rig:
                 )
             await asyncio.sleep(0.005)
 
+    async def freeze_and_recover(
+        self, seconds: float, detect_s: float, back_s: float
+    ) -> tuple[float, float, float]:
+        """Freeze the mock autopilot for ``seconds``; wait (at most ``detect_s``) for the daemon's
+        FAILSAFE, then (at most ``back_s``) for it to be CONNECTED or READY again after the
+        freeze. Returns the monotonic times (frozen, FAILSAFE, back)."""
+        t_freeze = time.monotonic()
+        self.mock.freeze(seconds)
+        t_det = await self.until(lambda: self.state == "FAILSAFE", detect_s, "FAILSAFE")
+        t_back = await self.until(
+            lambda: self.state in ("CONNECTED", "READY") and time.monotonic() > t_freeze + seconds,
+            back_s,
+            "reconnected",
+        )
+        return t_freeze, t_det, t_back
+
     def received(self, t_from: float = -math.inf, t_to: float = math.inf) -> list[Any]:
         """Setpoints the mock received in [t_from, t_to] (monotonic)."""
         return [
@@ -658,14 +674,7 @@ def _ms_after(obj: Any, attr: str, t0: float) -> float | None:
 async def link_loss() -> dict[str, Any]:
     """5: mock frozen 3 s: loss seen within 1.5 s (FAILSAFE), reconnection, no offboard re-entry."""
     async with Rig() as rig:
-        t_f = time.monotonic()
-        rig.mock.freeze(3.0)
-        t_det = await rig.until(lambda: rig.state == "FAILSAFE", 3.0, "FAILSAFE")
-        t_back = await rig.until(
-            lambda: rig.state in ("CONNECTED", "READY") and time.monotonic() > t_f + 3.0,
-            8.0,
-            "reconnected",
-        )
+        t_f, t_det, t_back = await rig.freeze_and_recover(3.0, detect_s=3.0, back_s=8.0)
         await asyncio.sleep(2.0)
         after = rig.rows_between(t_back)
         reentered = (
@@ -1217,14 +1226,7 @@ async def foreign_component_on(autopilot: str) -> dict[str, Any]:
             stream = stream_ok(window, len(rig.received(t_f, t_end + 0.01)))
             dropped = rig.link.source.dropped_total
             # the autopilot dies; the foreigner keeps beating: the loss must still be seen
-            t_freeze = time.monotonic()
-            rig.mock.freeze(3.0)
-            t_det = await rig.until(lambda: rig.state == "FAILSAFE", 4.0, "FAILSAFE")
-            t_back = await rig.until(
-                lambda: rig.state in ("CONNECTED", "READY") and time.monotonic() > t_freeze + 3.0,
-                10.0,
-                "reconnected",
-            )
+            t_freeze, t_det, t_back = await rig.freeze_and_recover(3.0, detect_s=4.0, back_s=10.0)
         finally:
             foreign.stop()
         detect_s = t_det - t_freeze

@@ -368,7 +368,7 @@ class InferenceWorker:
         """Start the first backend; a second call keeps it (``teleopd run`` starts the worker
         before the link connects, so the kernels load meanwhile, and the service's start
         then finds it running)."""
-        if self._backend is None and self.generation == 0:
+        if self.generation == 0:
             self._spawn()
 
     def _spawn(self) -> None:
