@@ -178,7 +178,7 @@ def _tick_durations_s(t: np.ndarray) -> np.ndarray:
 
 
 def _segments(flight: Flight, period_s: float) -> list[Segment]:
-    from intent.metrics import JSE_ALPHA_PERCENTILE, entropy_of_errors, jse_errors
+    from intent.metrics import stick_and_command_jse
 
     t = flight.col("t_s")
     engaged = np.array([s.startswith("OFFBOARD") for s in flight.state], dtype=bool)
@@ -192,10 +192,7 @@ def _segments(flight: Flight, period_s: float) -> list[Segment]:
             stick = np.nan_to_num(flight.col("stick_yaw")[start:stop])
             command = flight.col("sel_yaw")[start:stop]
             command = np.where(np.isfinite(command), command, stick)
-            stick_errors = jse_errors(stick, period_s)
-            alpha = float(np.percentile(np.abs(stick_errors), JSE_ALPHA_PERCENTILE))
-            jse_stick = float(entropy_of_errors(stick_errors, alpha))
-            jse_command = float(entropy_of_errors(jse_errors(command, period_s), alpha))
+            jse_stick, jse_command = stick_and_command_jse(stick, command, period_s)
         out.append(
             Segment(
                 float(seg_t[0]),

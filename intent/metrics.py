@@ -93,6 +93,27 @@ def entropy_of_errors(errors: np.ndarray, alpha: float) -> float:
     return float(max(0.0, -np.sum(p * np.log(p)) / np.log(9.0)))
 
 
+def stick_and_command_jse(
+    stick: np.ndarray, command: np.ndarray, dt_s: float
+) -> tuple[float, float]:
+    """JSE of the pilot's ``stick`` and of the ``command`` flown, both on the stick's alpha.
+
+    One alpha for both puts the command's entropy on the pilot's own error scale, so a lower
+    command JSE than stick JSE is smoothing the assistance did (the flight report and
+    ``teleopd sim``'s summary both show this pair).
+    """
+    stick_errors = jse_errors(stick, dt_s)
+    alpha = (
+        float(np.percentile(np.abs(stick_errors), JSE_ALPHA_PERCENTILE))
+        if stick_errors.size
+        else 0.0
+    )
+    return (
+        entropy_of_errors(stick_errors, alpha),
+        entropy_of_errors(jse_errors(command, dt_s), alpha),
+    )
+
+
 def steering_entropy(
     signal: np.ndarray, dt_s: float, alpha: float | None = None, step_s: float = JSE_RESAMPLE_S
 ) -> float:

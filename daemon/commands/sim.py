@@ -8,9 +8,11 @@ estimate, arms, takes off, has the pilot press engage (offboard starts), flies t
 pilot's path for ``--duration`` seconds, disengages and lands. The pilot is the
 simulated one (``sim.pilot``) or, with ``--joystick``, a real stick (engage with its
 button, or ``--auto-engage``). A live status line goes to stderr; the closing summary
-(ticks, setpoints sent, deadline misses, path error, JSE, and how well the vehicle held the
-selected speed, height and yaw rate) too, and ``--json`` prints it as the last stdout line:
-``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse", "speed_ratio",
+(ticks, setpoints sent, deadline misses, path error, the JSE of the stick and of the command
+flown on the stick's alpha, as the flight report gives them, so the summary shows what the
+assistance did, and how well the vehicle held the selected speed, height and yaw rate) too,
+and ``--json`` prints it as the last stdout line: ``{"ticks", "setpoints_sent",
+"deadline_misses", "path_rms_m", "jse_stick", "jse_command", "speed_ratio",
 "height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms"}`` (the last four from the offboard pilot
 ticks, ``sim.flight_metrics``; null when a flight gives no value, e.g. no turn).
 
@@ -28,6 +30,7 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -148,6 +151,8 @@ class FlightTrace:
     origin: Any = None
     positions_ne_m: list[tuple[float, float]] = dataclasses.field(default_factory=list)
     yaw_stick: list[float] = dataclasses.field(default_factory=list)
+    #: the yaw the tick flew, in stick units (the selection, or the stick where it flew raw)
+    yaw_command: list[float] = dataclasses.field(default_factory=list)
     #: per offboard pilot tick: vn, ve, down, yaw, selected speed, selected yaw rate
     tracking: list[tuple[float, float, float, float, float, float]] = dataclasses.field(
         default_factory=list
@@ -161,7 +166,10 @@ class FlightTrace:
         self.positions_ne_m.append(
             (row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1])
         )
-        self.yaw_stick.append(float(row["stick_yaw"]))
+        stick_yaw = float(row["stick_yaw"])
+        selected_yaw = float(row.get("sel_yaw", float("nan")))
+        self.yaw_stick.append(stick_yaw)
+        self.yaw_command.append(selected_yaw if math.isfinite(selected_yaw) else stick_yaw)
         if row.get("sp_kind") == "pilot" and "act_speed_m_s" in row:
             self.tracking.append(
                 (
@@ -176,8 +184,6 @@ class FlightTrace:
 
     def tracking_figures(self, period_s: float) -> dict[str, float | None]:
         """Speed ratio, height std, yaw-rate gain and delay of the offboard pilot ticks."""
-        import math
-
         import numpy as np
 
         from sim.flight_metrics import tracking_figures
@@ -203,22 +209,26 @@ class FlightTrace:
 
 
 def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
-    """The closing summary: ticks, setpoints sent, deadline misses, path RMS error, JSE."""
+    """The closing summary: ticks, setpoints sent, deadline misses, path RMS error, the stick's
+    and the command's JSE (on the stick's alpha)."""
     import numpy as np
 
-    from intent.metrics import path_rms_m, steering_entropy
+    from intent.metrics import path_rms_m, stick_and_command_jse
 
-    jse = (
-        steering_entropy(np.asarray(trace.yaw_stick), period_s)
+    jse_stick, jse_command = (
+        stick_and_command_jse(
+            np.asarray(trace.yaw_stick), np.asarray(trace.yaw_command), period_s
+        )
         if len(trace.yaw_stick) > 10
-        else 0.0
+        else (0.0, 0.0)
     )
     return {
         "ticks": stats.ticks,
         "setpoints_sent": stats.setpoints_sent,
         "deadline_misses": stats.deadline_misses,
         "path_rms_m": round(path_rms_m(trace.distances_m()), 4),
-        "jse": round(float(jse), 4),
+        "jse_stick": round(float(jse_stick), 4),
+        "jse_command": round(float(jse_command), 4),
         **trace.tracking_figures(period_s),
     }
 

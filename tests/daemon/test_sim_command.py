@@ -97,3 +97,29 @@ def test_flight_trace_keeps_only_offboard_pilot_ticks_and_summarises_them():
     figures = trace.tracking_figures(0.02)
     assert figures["speed_ratio"] == 1.0 and figures["height_std_m"] == 0.0
     assert figures["yaw_rate_gain"] is None  # no turn: no figure, JSON null
+
+
+def test_summary_gives_the_sticks_and_the_commands_jse_on_the_sticks_alpha():
+    """A smoothed command reads lower than the noisy stick it came from; a tick that flew raw
+    (no selection, NaN) counts as the stick itself."""
+    from types import SimpleNamespace
+
+    from daemon.commands.sim import summary
+
+    rng = np.random.default_rng(0)
+    t = np.arange(1500) * 0.02
+    intended = 0.5 * np.sin(2 * np.pi * t / 12.0)
+    stick = intended + rng.normal(0.0, 0.08, t.size)
+    base = {"state": "OFFBOARD_ASSIST", "veh_n_m": 0.0, "veh_e_m": 0.0, "sp_kind": "hover"}
+
+    def flown(commands):
+        trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
+        for s, c in zip(stick, commands, strict=True):
+            trace.listener({**base, "stick_yaw": s, "sel_yaw": c})
+        stats = SimpleNamespace(ticks=t.size, setpoints_sent=t.size, deadline_misses=0)
+        return summary(stats, trace, 0.02)
+
+    assisted = flown(intended)
+    assert assisted["jse_command"] < 0.8 * assisted["jse_stick"]
+    raw = flown(np.full(t.size, np.nan))
+    assert raw["jse_command"] == raw["jse_stick"] == assisted["jse_stick"]
