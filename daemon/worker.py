@@ -36,6 +36,7 @@ import logging
 import multiprocessing as mp
 import os
 import queue
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -205,7 +206,10 @@ def _answer_from_wire(answer: tuple) -> tuple:
 
 def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
-    Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``)."""
+    Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
+    SIGINT is the service's to handle (it arrives blocked, see ``_ProcessBackend``): ignored
+    here, so a Ctrl-C in a terminal prints no worker traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     below_the_loop()
     _load_kernels(engine_cfg, conn.send)
     engine = _make_engine(engine_cfg, seed)
@@ -236,6 +240,11 @@ class _ProcessBackend:
         self._started = threading.Event()
 
         def start() -> None:
+            # The child inherits this thread's signal mask across spawn's fork and exec: with
+            # SIGINT blocked from its first instruction, a terminal's Ctrl-C (sent to the whole
+            # process group) never reaches the worker, even while it imports. The service
+            # alone handles it and stops the worker through the pipe.
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
             try:
                 self.proc.start()
             finally:

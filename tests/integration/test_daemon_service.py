@@ -26,10 +26,12 @@ REPO = Path(__file__).resolve().parents[2]
 
 @contextlib.contextmanager
 def running_daemon(
-    tmp_path: Path, **sections: dict
+    tmp_path: Path, own_process_group: bool = False, **sections: dict
 ) -> Iterator[tuple[subprocess.Popen, socket.socket]]:
     """`teleopd run` on the sim config against a PX4 mock, with $NOTIFY_SOCKET bound to a socket
-    of ours (yielded beside the process); ``sections`` override config sections. Killed at exit."""
+    of ours (yielded beside the process); ``sections`` override config sections;
+    ``own_process_group`` starts it as a terminal's foreground job would be (its own group, the
+    mock outside it). Killed at exit."""
     sock_path = tmp_path / "notify.sock"
     server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     server.bind(str(sock_path))
@@ -50,6 +52,7 @@ def running_daemon(
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
+            start_new_session=own_process_group,
         ) as proc:
             try:
                 yield proc, server
@@ -107,3 +110,34 @@ def test_second_sigint_exits_130_even_while_the_event_loop_is_stuck(tmp_path):
         code = proc.wait(timeout=10)  # ...the second ends it, 20 s before the stall would
         err = proc.stderr.read()
     assert code == 130, err
+
+
+def test_ctrl_c_to_the_process_group_stops_the_service_without_a_worker_traceback(tmp_path):
+    """A terminal's Ctrl-C sends SIGINT to the whole foreground group, the inference worker
+    process included: the service stops cleanly (exit 0) and the worker prints nothing."""
+    with running_daemon(tmp_path, own_process_group=True, worker={"mode": "process"}) as (
+        proc,
+        server,
+    ):
+        messages = []
+        while not any("READY=1" in m for m in messages):
+            messages.append(server.recv(4096).decode())
+        deadline = time.monotonic() + 30.0
+        while not _children(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _children(proc.pid), "no inference worker process was spawned"
+        time.sleep(1.0)  # the worker is past its imports and serving
+        os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=10)
+        err = proc.stderr.read()
+    assert code == 0, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "stopped after " in err
+
+
+def _children(pid: int) -> list[int]:
+    """The live child processes of ``pid`` (of every one of its threads)."""
+    tasks = Path(f"/proc/{pid}/task")
+    with contextlib.suppress(FileNotFoundError):
+        return [int(c) for t in tasks.iterdir() for c in (t / "children").read_text().split()]
+    return []
