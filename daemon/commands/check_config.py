@@ -1,5 +1,7 @@
 """`teleopd check-config FILE`: validate a config file and print the resolved config (exit 2 if
-bad)."""
+bad). It checks what `teleopd run` checks before it starts: every key, and the files the config
+names, the link URL's form and the stick mapping against the calibration (``daemon.preflight``).
+"""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.epilog = (
         "Exit codes: 0 valid, 2 invalid (the message names the key path, the value and "
-        "what is allowed)."
+        "what is allowed). Run it as the service's user: it reads the files the config names."
     )
 
 
@@ -26,12 +28,20 @@ def run(args: argparse.Namespace) -> int:
     import yaml
 
     from daemon.config import ConfigError, load_config, resolved_mapping
+    from daemon.preflight import deployment_notes, deployment_problems
 
     try:
         cfg = load_config(args.file)
     except ConfigError as exc:
         print(f"teleopd: invalid config: {exc}", file=sys.stderr)
         return 2
+    problems = deployment_problems(cfg)
+    for problem in problems:
+        print(f"teleopd: invalid config: {problem}", file=sys.stderr)
+    if problems:
+        return 2
+    for note in deployment_notes(cfg):
+        print(f"teleopd: note: {note}", file=sys.stderr)
     data = resolved_mapping(cfg)
     if args.json:
         print(json.dumps(data, indent=2, sort_keys=False))

@@ -85,11 +85,17 @@ def run(args: argparse.Namespace) -> int:
     import os
 
     from daemon.config import ConfigError, load_config
+    from daemon.preflight import deployment_problems
 
     try:
         cfg = load_config(args.config)
     except ConfigError as exc:
         print(f"teleopd: invalid config: {exc}", file=sys.stderr)
+        return 2
+    problems = deployment_problems(cfg)  # what check-config checks, before anything starts
+    for problem in problems:
+        print(f"teleopd: invalid config: {problem}", file=sys.stderr)
+    if problems:
         return 2
     logging.basicConfig(
         level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s"

@@ -157,8 +157,24 @@ def test_default_yaml_documents_every_key_and_matches_the_tables():
     assert text.count("\n  # ") >= sum(1 for s in TABLE.values() for _ in _keys(s)) - 12
 
 
-def test_check_config_prints_resolved_config(capsys):
-    assert main(["check-config", str(REPO_CONFIGS / "px4-x500.yaml")]) == 0
+def _field_config_with_calibration(tmp_path: Path, axes=(0, 1, 3), **stick) -> Path:
+    """configs/px4-x500.yaml with its calibration file written (as `joysticks --calibrate`
+    would) for ``axes``, and ``stick`` keys changed."""
+    from daemon.shaping import AxisCalibration, save_calibration
+
+    calibration = tmp_path / "joystick-calibration.json"
+    save_calibration(
+        calibration, "stick", "0300", {a: AxisCalibration(-0.9, 0.02, 0.95) for a in axes}
+    )
+    data = yaml.safe_load((REPO_CONFIGS / "px4-x500.yaml").read_text())
+    data["joystick"].update(calibration_file=str(calibration), **stick)
+    path = tmp_path / "teleopd.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_check_config_prints_resolved_config(tmp_path, capsys):
+    assert main(["check-config", str(_field_config_with_calibration(tmp_path))]) == 0
     out = yaml.safe_load(capsys.readouterr().out)
     assert out["setpoints"]["hover_thrust"] == 0.38 and out["control"]["stall_ms"] == 200.0
     assert out["engine"]["beta"] == 8.0
@@ -175,3 +191,61 @@ def test_run_rejects_bad_config_before_connecting(tmp_path):
         cwd=Path(__file__).resolve().parents[2],
     )
     assert proc.returncode == 2 and "control.rate_hz" in proc.stderr
+
+
+def test_check_config_checks_what_run_checks_the_calibration_file(tmp_path, capsys):
+    """The field config as shipped names a calibration file that is written at install: until
+    it is, check-config says so (exit 2) and says how to write it, as run would."""
+    assert main(["check-config", str(REPO_CONFIGS / "px4-x500.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "joystick.calibration_file" in err and "does not exist" in err
+    assert "teleopd joysticks --calibrate" in err
+
+
+def test_check_config_checks_the_mapping_against_the_calibration(tmp_path, capsys):
+    path = _field_config_with_calibration(tmp_path, axes=(0, 1))  # the speed axis 3 is absent
+    assert main(["check-config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "joystick.speed.axis=3" in err and "[0, 1]" in err
+    controller = _field_config_with_calibration(tmp_path, mapping="gamecontroller")
+    assert main(["check-config", str(controller)]) == 2
+    assert "gamecontroller" in capsys.readouterr().err
+    (tmp_path / "joystick-calibration.json").write_text("{not json")
+    assert main(["check-config", str(path)]) == 2
+    assert "calibration file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "url",
+    [
+        "udpin://127.0.0.1",
+        "udpin://127.0.0.1:0",
+        "udpin://127.0.0.1:99999",
+        "tcpout://:5760",
+        "serial:///dev/ttyAMA0",
+        "serial://ttyAMA0:921600",
+        "serial:///dev/ttyAMA0:fast",
+    ],
+)
+def test_check_config_checks_the_link_urls_form(tmp_path, capsys, url):
+    data = yaml.safe_load((REPO_CONFIGS / "sim.yaml").read_text())
+    data["link"]["url"] = url
+    path = tmp_path / "teleopd.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check-config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "link.url" in err and url in err and "e.g." in err
+
+
+def test_run_refuses_what_check_config_refuses_before_anything_starts(tmp_path):
+    field_config = str(REPO_CONFIGS / "px4-x500.yaml")
+    proc = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "run", "--config", field_config],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "joystick.calibration_file" in proc.stderr and "Traceback" not in proc.stderr
+    assert "connect" not in proc.stderr.lower()  # nothing was connected to
