@@ -12,9 +12,10 @@ was started), 130 interrupted by a second SIGINT.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -127,7 +128,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return code
     parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args._run(args) or EXIT_OK)
+    with _missing_package_says_one_line(" ".join(argv[:2]) if argv[:1] == ["bench"] else argv[0]):
+        return int(args._run(args) or EXIT_OK)
+    return EXIT_FAILURE
 
 
 def _run_one(
@@ -140,7 +143,34 @@ def _run_one(
         return None
     parser = argparse.ArgumentParser(prog=prog, description=help_text)
     module.configure(parser)
-    return int(module.run(parser.parse_args(argv)) or EXIT_OK)
+    args = parser.parse_args(argv)
+    with _missing_package_says_one_line(prog.removeprefix("teleopd ")):
+        return int(module.run(args) or EXIT_OK)
+    return EXIT_FAILURE
+
+
+#: teleopd's own packages: a missing one of these is a broken install, not a missing part
+_OWN_PACKAGES = ("intent", "vehicle", "daemon", "sim", "bench")
+#: import name -> the name pip installs it by, where they differ
+_PIP_NAMES = {"yaml": "PyYAML"}
+
+
+@contextlib.contextmanager
+def _missing_package_says_one_line(command: str) -> Iterator[None]:
+    """A third-party package a command needs but the install lacks: one line that names it and
+    the install command, exit 1 (the ``with`` body's return is skipped), never a traceback."""
+    try:
+        yield
+    except ModuleNotFoundError as exc:
+        package = (exc.name or "").partition(".")[0]
+        if not package or package in _OWN_PACKAGES:
+            raise
+        print(
+            f"teleopd {command}: needs the Python package {package!r}, which is not installed "
+            f"here; install it into this environment with `pip install -c constraints.txt "
+            f"{_PIP_NAMES.get(package, package)}` (from the teleopd checkout)",
+            file=sys.stderr,
+        )
 
 
 if __name__ == "__main__":
