@@ -70,6 +70,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "a real autopilot is its own computer and does not wait for this machine's CPU",
     )
     parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="also split the CPU per part of the tick (stick, telemetry, worker round trip, "
+        'setpoint send, log, asyncio) and per thread, as a "profile" object',
+    )
+    parser.add_argument(
         "--wire-tap",
         action="store_true",
         help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
@@ -112,18 +118,23 @@ def _raise_process(pid: int, priority: int) -> int:
     return raised
 
 
-async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0) -> dict:
+async def _bench(
+    cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0, profile: bool = False
+) -> dict:
     import resource
 
     import numpy as np
 
+    from bench import daemon_profile
     from daemon.app import jitter_ms, percentile, route_mavsdk_logs
     from daemon.commands.sim import FlightTrace, fly, start_mock
     from daemon.simpilot import SimulatedPilotStick
+    from daemon.tickprofile import TickProfile
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
+    tick_profile = TickProfile()
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
@@ -179,8 +190,17 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True
                     cpu["t0"] = snapshot(service)
+                    if profile:
+                        cpu["p0"] = profile_snapshot(service)
                 if trace.origin is None and _state["armed"] and "t1" not in cpu:
                     cpu["t1"] = snapshot(service)
+                    if profile:
+                        cpu["p1"] = profile_snapshot(service)
+
+            def profile_snapshot(service):
+                return daemon_profile.take(
+                    tick_profile, service.worker.process_cpu_s(), link.callback_thread_id
+                )
 
             def _cpu_self() -> float:
                 ru = resource.getrusage(resource.RUSAGE_SELF)
@@ -188,6 +208,8 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
 
             def hook2(service):
                 hook(service)
+                if profile:
+                    service.profile = tick_profile
                 service.listeners.append(on_row)
 
             service = await fly(
@@ -221,6 +243,8 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
             for name, v in parts.items()
         }
         split["wire_tap_error"] = tap.error
+    if profile:
+        split["profile"] = daemon_profile.split(cpu["p0"], cpu.get("p1") or cpu["p0"])
     return {
         "tick_jitter_ms": {
             "p50": round(percentile(jitter, 50), 3),
@@ -301,7 +325,9 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     with load:
-        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap, args.mock_priority))
+        result = asyncio.run(
+            _bench(cfg, args.duration, args.wire_tap, args.mock_priority, args.profile)
+        )
     result["load"] = load.report()
     print(json.dumps(result))
     return 0

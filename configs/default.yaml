@@ -277,6 +277,8 @@ link:
   reconnect_after_s: 3.0
   # a finite number in [0.5, 120]
   command_timeout_s: 10.0
+  # one of 'daemon', 'mavsdk'
+  streams: daemon
 
 sim:
   # length of `teleopd sim` in seconds; a finite number in [1, 86400]

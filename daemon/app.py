@@ -49,6 +49,7 @@ from daemon.ratekeeper import RateKeeper
 from daemon.realtime import RealtimeResult, raise_other_threads, request_realtime
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
+from daemon.tickprofile import NULL_PROFILE
 from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
 from vehicle.link import VehicleError
@@ -157,6 +158,8 @@ class Service:
         self._tick_events: list[str] = []
         self._last_watchdog_feed = 0.0
         self.listeners: list[Callable[[dict[str, Any]], None]] = []
+        #: per-part CPU of the tick (``daemon.tickprofile``; `bench daemon --profile` sets one)
+        self.profile: Any = NULL_PROFILE
         self.stall_hover_sent_s: float | None = None
         self.stall_stopped_s: float | None = None
         self._stall_lock = threading.Lock()  # held while the watchdog thread is inside MAVSDK
@@ -439,6 +442,8 @@ class Service:
                 self.flightlog.append(row)
 
     async def _tick_body(self, tick: int, start_s: float, lag_s: float) -> None:
+        prof = self.profile
+        prof.begin()
         faults = self.cfg.faults
         if tick == faults.loop_stall_at_tick and faults.loop_stall_ms > 0:
             time.sleep(faults.loop_stall_ms / 1000.0)  # fault hook: a blocking call inside the loop
@@ -447,10 +452,15 @@ class Service:
             self._tick_events.append("watchdog_tripped")
             self._fire(Event.WATCHDOG_TRIPPED)
         now_s = self.clock()
+        prof.mark("events")
         sample = self.stick.poll(now_s - self.t0_s)
+        prof.mark("stick")
         tel = self.link.telemetry
+        prof.mark("telemetry")
         self._events(sample, tel, now_s)
+        prof.mark("events")
         self._worker_step(now_s)
+        prof.mark("worker_round_trip")
         mode = self.sm.mode
         prepared, miss = None, False
         if mode.assisted:
@@ -471,6 +481,7 @@ class Service:
         self.loop_memory = out.memory
         # every hover the daemon sends (failsafe, stop, stall) uses the online hover estimate
         self.hover = hover_setpoint(self.cfg.setpoints, out.memory)
+        prof.mark("control_step")
         sent = False
         # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
         # send would block on its offboard lock until the autopilot answers: the tick does not send
@@ -485,9 +496,11 @@ class Service:
                 self.stats.send_errors += 1
                 self._tick_events.append(f"send_error:{type(exc).__name__}")
         sent_s = self.clock()
+        prof.mark("setpoint_send")
         if mode.flying_pilot and out.selection is not None:
             if self.worker.submit(tick, out.raw, out.selection, sent_s):
                 self._submitted_tick = tick
+        prof.mark("worker_round_trip")
         st = self.stats
         st.ticks += 1
         st.deadline_misses += int(miss)
@@ -503,9 +516,12 @@ class Service:
             self.notifier.watchdog()
             self._last_watchdog_feed = now_s
         self.watchdog.kick()
+        prof.mark("bookkeeping")
         self._log_row(
             tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared
         )
+        prof.mark("log")
+        prof.end()
 
     def _log_row(
         self, tick, start_s, lag_s, compute_s, sample, out, miss, sent, state, tel, prepared

@@ -45,6 +45,7 @@ import numpy as np
 
 from daemon.config import FaultsConfig, WorkerConfig
 from daemon.realtime import below_the_loop
+from daemon.worker_channel import FramedChannel
 from intent.selector import PreparedSet, Selection
 
 log = logging.getLogger("teleopd.worker")
@@ -203,33 +204,43 @@ def _answer_from_wire(answer: tuple) -> tuple:
     return (kind, tick, record, compute_us, submit_s, done_s)
 
 
-def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+def _process_main(
+    conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
+) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
-    Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``)."""
+    Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
+    ``framed``: the messages cross as ``FramedChannel`` frames (else as ``Connection``'s own)."""
     below_the_loop()
-    _load_kernels(engine_cfg, conn.send)
+    channel = FramedChannel(conn.fileno(), blocking=True) if framed else None
+    send = channel.send if channel is not None else conn.send
+    recv = channel.receive_one if channel is not None else conn.recv
+    _load_kernels(engine_cfg, send)
     engine = _make_engine(engine_cfg, seed)
-    conn.send(("ready",))
+    send(("ready",))
     while True:
         try:
-            job = conn.recv()
+            job = recv()
         except (EOFError, OSError):
             return
         if job is None:
             return
         answer = _compute(engine, faults, job_from_wire(job), in_process=True)
-        conn.send(_answer_to_wire(answer))
+        send(_answer_to_wire(answer))
 
 
 class _ProcessBackend:
     """A spawned worker process; started and reaped on helper threads, never in the loop."""
 
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(
+        self, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
+    ) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
+        #: the loop's end, read without blocking (None: the legacy ``Connection`` calls)
+        self.channel = FramedChannel(self.conn.fileno(), blocking=False) if framed else None
         self.proc = ctx.Process(
             target=_process_main,
-            args=(child, engine_cfg, seed, faults),
+            args=(child, engine_cfg, seed, faults, framed),
             name="teleopd-inference",
             daemon=True,
         )
@@ -245,9 +256,14 @@ class _ProcessBackend:
         threading.Thread(target=start, name="teleopd-worker-start", daemon=True).start()
 
     def send(self, job: tuple) -> None:
-        self.conn.send(job_to_wire(job))
+        if self.channel is not None:
+            self.channel.send(job_to_wire(job))
+        else:
+            self.conn.send(job_to_wire(job))
 
     def receive(self) -> list[tuple]:
+        if self.channel is not None:
+            return [_answer_from_wire(item) for item in self.channel.receive()]
         out = []
         while self.conn.poll():
             out.append(_answer_from_wire(self.conn.recv()))
@@ -260,7 +276,10 @@ class _ProcessBackend:
         conn, proc, started = self.conn, self.proc, self._started
         if graceful:
             with contextlib.suppress(OSError, ValueError):
-                conn.send(None)
+                if self.channel is not None:
+                    self.channel.send(None)
+                else:
+                    conn.send(None)
 
         def reap() -> None:
             started.wait(30.0)
@@ -363,6 +382,9 @@ class InferenceWorker:
         self._restart_at_s: float | None = None
         self._spawned_s = 0.0
         self._max_submitted_tick = -1
+        #: the process backend's messages as ``multiprocessing.Connection``'s own calls (the
+        #: earlier channel, for `bench daemon --legacy worker_channel`) instead of frames
+        self.legacy_channel = False
 
     def start(self) -> None:
         """Start the first backend; a second call keeps it (``teleopd run`` starts the worker
@@ -376,9 +398,12 @@ class InferenceWorker:
         self.ready = False
         self._in_flight = None
         self._spawned_s = time.monotonic()
-        self._backend = _BACKENDS[self.cfg.mode](
-            self.engine_cfg, self.cfg.seed, self._armed_faults()
-        )
+        backend = _BACKENDS[self.cfg.mode]
+        args = (self.engine_cfg, self.cfg.seed, self._armed_faults())
+        if backend is _ProcessBackend:
+            self._backend = backend(*args, framed=not self.legacy_channel)
+        else:
+            self._backend = backend(*args)
 
     def _armed_faults(self) -> FaultsConfig:
         """The fault hooks for a new backend: a crash/exit hook whose tick was reached has fired."""

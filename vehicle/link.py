@@ -58,6 +58,13 @@ from vehicle.flight_modes import (
 from vehicle.severity import STATUS_TEXT_SEVERITIES
 from vehicle.source_guard import AutopilotSource
 from vehicle.state import Range, RateSetpoint, VehicleState, check_mapping_keys, validate_fields
+from vehicle.stream_rates import (
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    SENT_UNCONFIRMED,
+    STREAM_CHOICES,
+    StreamRates,
+    daemon_streams,
+)
 
 _LINK_RANGES: dict[str, Range] = {
     "connect_timeout_s": Range(0.1, 600.0),
@@ -67,9 +74,19 @@ _LINK_RANGES: dict[str, Range] = {
     "status_rate_hz": Range(0.2, 50.0),
     "reconnect_after_s": Range(0.5, 600.0),
     "command_timeout_s": Range(0.5, 120.0),
+    "streams": Range(choices=STREAM_CHOICES),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
+_RESTORE_BUDGET_S = 3.0  # close(): longest wait for the autopilot to take its stream rates back
+_ANSWERING_S = 0.25  # ... and it is waited for only if its telemetry is this fresh
+_STREAM_COMMAND_TIMEOUT_S = 2.0  # longest wait for one stream-rate command (MAVSDK retries inside)
+#: the earlier ways of the link, selectable for `bench daemon --legacy` (old and new in one run):
+#: "telemetry_hops" hands every streamed message to the event loop (call_soon_threadsafe);
+#: "setpoint_call" sends through MAVSDK's AttitudeRate wrapper instead of its C function
+LEGACY_PATHS = frozenset({"telemetry_hops", "setpoint_call"})
+#: streamed at the telemetry rate: handled on MAVSDK's callback thread, never woken into the loop
+_STREAMED_MESSAGES = frozenset({"ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"})
 _ARDUPILOT_GUIDED = 4
 _ARDUPILOT_NOT_ARMABLE = ("LAND", "HOLD", "RETURN_TO_LAUNCH")  # MAVSDK's names for LAND, BRAKE, RTL
 _URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
@@ -95,6 +112,9 @@ class LinkConfig:
     status_rate_hz: float = 5.0
     reconnect_after_s: float = 3.0
     command_timeout_s: float = 10.0
+    #: "daemon": only the streams the daemon reads, at its rates, the rest off, all restored on
+    #: close (vehicle/stream_rates.py); "mavsdk": MAVSDK's rate requests, nothing restored
+    streams: str = "daemon"
 
     def __post_init__(self) -> None:
         if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
@@ -163,6 +183,23 @@ def _message_fields(fields_json: str) -> dict | None:
     return fields if isinstance(fields, dict) else None
 
 
+def _message_interval_fields(target_system: int, msg_id: int, interval_us: float) -> dict:
+    """COMMAND_LONG fields of MAV_CMD_SET_MESSAGE_INTERVAL to the autopilot (component 1)."""
+    return {
+        "target_system": target_system,
+        "target_component": 1,
+        "command": MAV_CMD_SET_MESSAGE_INTERVAL,
+        "confirmation": 0,
+        "param1": float(msg_id),
+        "param2": float(interval_us),
+        "param3": 0.0,
+        "param4": 0.0,
+        "param5": 0.0,
+        "param6": 0.0,
+        "param7": 0.0,
+    }
+
+
 def _wrap(exc: BaseException, what: str) -> VehicleError:
     result = getattr(exc, "result", None)
     name = getattr(result, "name", None)
@@ -174,10 +211,26 @@ class VehicleLink:
     """One autopilot over MAVSDK: telemetry in, attitude-rate setpoints out, link health watched."""
 
     def __init__(
-        self, config: LinkConfig | None = None, clock: Callable[[], float] = time.monotonic
+        self,
+        config: LinkConfig | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        legacy: frozenset[str] = frozenset(),
     ) -> None:
         self.config = config if config is not None else LinkConfig()
         self._clock = clock
+        unknown = set(legacy) - LEGACY_PATHS
+        if unknown:
+            raise ValueError(
+                f"legacy={sorted(unknown)!r} is not allowed: expected names among "
+                + ", ".join(sorted(LEGACY_PATHS))
+            )
+        self.legacy = frozenset(legacy)
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._telemetry_waiters = 0  # wait_for calls in progress: streamed messages wake the loop
+        self.callback_thread_id: int | None = None  # MAVSDK's callback thread (for the profile)
+        self._stream_rates = StreamRates(self._send_message_interval)
+        self._setpoint_struct: Any = None  # MAVSDK's C struct, filled in place by each send
+        self._offboard_success = -1  # OffboardResult.SUCCESS, read with the struct's type
         self._mavsdk = None
         self._system = None
         self._connection_handle = None
@@ -236,6 +289,7 @@ class VehicleLink:
         """
         from mavsdk.asyncio import Mavsdk, MavsdkConnectionError
 
+        self._loop = asyncio.get_running_loop()
         self._mavsdk = Mavsdk(_onboard_computer_configuration())
         try:
             self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
@@ -283,7 +337,9 @@ class VehicleLink:
         return name
 
     async def close(self) -> None:
-        """Stop the subscriptions and release MAVSDK."""
+        """Give the autopilot its stream rates back (``link.streams: daemon``), stop the
+        subscriptions and release MAVSDK."""
+        await self._restore_stream_rates()
         tasks, self._tasks = self._tasks, []
         for task in tasks:
             task.cancel()
@@ -370,6 +426,9 @@ class VehicleLink:
         at the configured rates (both autopilots need asking).
         """
         self._last_rate_request_s = self._clock()
+        if self.config.streams == "daemon":
+            await self._request_daemon_streams()
+            return
         fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
         t = self._telemetry._plugin  # MAVSDK's blocking calls, run by _call_blocking
         requests = (
@@ -393,6 +452,66 @@ class VehicleLink:
             ) as exc:  # a refused stream degrades telemetry, it does not stop the link
                 self.rate_request_failures.append(f"{name}: {_wrap(exc, 'set_rate').reason}")
 
+    # ------------------------------------------------------------------ streams: daemon
+    async def _request_daemon_streams(self) -> None:
+        """SET_MESSAGE_INTERVAL for the daemon's stream plan (``vehicle.stream_rates``)."""
+        plan = daemon_streams(
+            self.autopilot, self.config.telemetry_rate_hz, self.config.status_rate_hz
+        )
+        self.rate_request_failures.extend(await self._stream_rates.apply(plan))
+
+    async def _send_message_interval(self, msg_id: int, interval_us: float) -> int:
+        """One MAV_CMD_SET_MESSAGE_INTERVAL to the autopilot (MAVSDK's MAVLink-direct command,
+        which retries and waits for the COMMAND_ACK); returns its MAV_RESULT."""
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
+
+        self._require()
+        target = self._system_id
+        fields = _message_interval_fields(target, msg_id, interval_us)
+        msg = MavlinkMessage("COMMAND_LONG", 0, 0, target, 1, json.dumps(fields))
+        plugin = self._direct._plugin
+        reply = await asyncio.wait_for(
+            self._call_blocking(lambda: plugin.send_command(msg)),
+            min(self.config.command_timeout_s, _STREAM_COMMAND_TIMEOUT_S),
+        )
+        ack = json.loads(reply.fields_json or "{}") if reply is not None else {}
+        return int(ack.get("result", -1))
+
+    async def _restore_stream_rates(self) -> None:
+        """At close, on a live link: every stream the plan touched back to its default rate,
+        each acknowledged. An autopilot that has gone quiet gets the commands once, without
+        waiting for answers, so that close never waits on it (nor leaves blocking calls
+        inside MAVSDK)."""
+        if not self._stream_rates.touched or self._system is None or not self._connected:
+            return
+        quiet = self._clock() - self._last_message_s > _ANSWERING_S
+        send = self._send_message_interval_unacked if quiet else None
+        try:
+            failed = await asyncio.wait_for(self._stream_rates.restore(send), _RESTORE_BUDGET_S)
+        except TimeoutError:
+            failed = [f"restoring the stream rates took over {_RESTORE_BUDGET_S:g} s"]
+        self.rate_request_failures.extend(failed)
+
+    async def _send_message_interval_unacked(self, msg_id: int, interval_us: float) -> int:
+        """The same command as ``_send_message_interval``, queued and not waited for."""
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
+
+        msg = MavlinkMessage(
+            "COMMAND_LONG",
+            0,
+            0,
+            self._system_id,
+            1,
+            json.dumps(_message_interval_fields(self._system_id, msg_id, interval_us)),
+        )
+        self._direct._plugin.send_message(msg)
+        return SENT_UNCONFIRMED
+
+    @property
+    def streams_touched(self) -> frozenset[int]:
+        """Message ids whose rate this link set and has not yet given back."""
+        return frozenset(self._stream_rates.touched)
+
     def _start_subscriptions(self) -> None:
         t = self._telemetry
         subs: list[tuple[Any, Callable[[Any], None]]] = [
@@ -414,9 +533,14 @@ class VehicleLink:
             await gen.aclose()
 
     def _touch(self) -> None:
-        """A streamed telemetry message arrived (attitude, rates, position): the stream is alive."""
+        """A streamed telemetry message arrived (attitude, rates, position): the stream is alive.
+
+        Runs on MAVSDK's callback thread (or, with the legacy hops, on the loop): the loop is
+        woken only while a ``wait_for`` waits for a change."""
         self._last_message_s = self._clock()
-        self._telemetry_changed.set()
+        if self._telemetry_waiters and self._loop is not None:
+            with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                self._loop.call_soon_threadsafe(self._telemetry_changed.set)
 
     def _changed(self) -> None:
         """Heartbeat-derived or event telemetry changed (mode, armed, landed, text)."""
@@ -463,17 +587,29 @@ class VehicleLink:
         for name, handler in handlers.items():
             plugin.subscribe_message(name, self._autopilot_only(loop, name, handler))
 
+    def _in_callback_thread(self, name: str) -> bool:
+        """Whether message ``name`` is handled on MAVSDK's callback thread: the streamed ones,
+        whose handlers only replace tuples (atomic under the GIL), unless the legacy hops are
+        asked for; heartbeat-rate messages still go to the loop."""
+        return name in _STREAMED_MESSAGES and "telemetry_hops" not in self.legacy
+
     def _autopilot_only(
         self, loop: asyncio.AbstractEventLoop, name: str, handler: Callable[[dict], None]
     ) -> Callable[[Any, Any], None]:
         """A MAVSDK-thread callback: drop (and count) other senders, hand the rest to the loop."""
         source = self.source
+        in_thread = self._in_callback_thread(name)
 
         def on_message(msg: Any, _user_data: Any = None) -> None:
             if not source.accept(msg.system_id, msg.component_id, name):
                 return
             fields = _message_fields(msg.fields_json)
             if fields is None:
+                return
+            if in_thread:
+                if self.callback_thread_id is None:
+                    self.callback_thread_id = threading.get_native_id()
+                handler(fields)
                 return
             with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
                 loop.call_soon_threadsafe(handler, fields)
@@ -639,18 +775,22 @@ class VehicleLink:
     ) -> LinkTelemetry:
         """Wait until predicate(telemetry) holds; VehicleError after timeout_s."""
         deadline = self._clock() + timeout_s
-        while True:
-            snap = self.telemetry
-            if predicate(snap):
-                return snap
-            remaining = deadline - self._clock()
-            if remaining <= 0:
-                raise VehicleError(
-                    f"timed out after {timeout_s:g} s waiting for {what or 'telemetry'}"
-                )
-            self._telemetry_changed.clear()
-            with contextlib.suppress(asyncio.TimeoutError):
-                await asyncio.wait_for(self._telemetry_changed.wait(), min(remaining, 0.1))
+        self._telemetry_waiters += 1  # streamed messages wake the loop while this waits
+        try:
+            while True:
+                snap = self.telemetry
+                if predicate(snap):
+                    return snap
+                remaining = deadline - self._clock()
+                if remaining <= 0:
+                    raise VehicleError(
+                        f"timed out after {timeout_s:g} s waiting for {what or 'telemetry'}"
+                    )
+                self._telemetry_changed.clear()
+                with contextlib.suppress(asyncio.TimeoutError):
+                    await asyncio.wait_for(self._telemetry_changed.wait(), min(remaining, 0.1))
+        finally:
+            self._telemetry_waiters -= 1
 
     async def wait_healthy(self, timeout_s: float = 30.0) -> LinkTelemetry:
         """Wait until the autopilot reports local, global and home position OK and is armable."""
@@ -699,6 +839,9 @@ class VehicleLink:
         """Send one body-rate + thrust setpoint
         (MAVSDK keeps re-sending it at 20 Hz until the next).
         """
+        if "setpoint_call" not in self.legacy:
+            self._send_attitude_rate_c(setpoint)
+            return
         rate = self._attitude_rate(setpoint)
         self._require()
         sync_plugin = self._offboard._plugin
@@ -708,6 +851,36 @@ class VehicleLink:
             sync_plugin.set_attitude_rate(rate)
         except Exception as exc:
             raise _wrap(exc, "send setpoint") from exc
+
+    def _send_attitude_rate_c(self, sp: RateSetpoint) -> None:
+        """``send`` through MAVSDK's C function itself, with one preallocated C struct filled in
+        place: the same C call as ``Offboard.set_attitude_rate`` without its per-call Python
+        (an ``AttitudeRate``, a fresh ctypes struct, an ``OffboardResult`` enum)."""
+        values = (sp.roll_rate_rad_s, sp.pitch_rate_rad_s, sp.yaw_rate_rad_s, sp.thrust)
+        if not _finite(values):
+            raise VehicleError(f"refusing a non-finite setpoint {sp!r}")
+        self._require()
+        plugin = self._offboard._plugin  # (release_offboard swaps the plugin: read it each time)
+        c = self._setpoint_struct
+        if c is None:
+            from mavsdk.plugins.offboard.offboard import AttitudeRateCStruct, OffboardResult
+
+            c = self._setpoint_struct = AttitudeRateCStruct()
+            self._offboard_success = int(OffboardResult.SUCCESS)
+        # the only place with degrees: MAVSDK's AttitudeRate takes deg/s and thrust 0..1
+        c.roll_deg_s = math.degrees(values[0])
+        c.pitch_deg_s = math.degrees(values[1])
+        c.yaw_deg_s = math.degrees(values[2])
+        c.thrust_value = min(max(float(values[3]), 0.0), 1.0)
+        try:
+            code = plugin._lib.mavsdk_offboard_set_attitude_rate(plugin._require_handle(), c)
+        except Exception as exc:
+            raise _wrap(exc, "send setpoint") from exc
+        if code != self._offboard_success:
+            from mavsdk.plugins.offboard.offboard import OffboardResult
+
+            name = OffboardResult(code).name if code in OffboardResult._value2member_map_ else code
+            raise VehicleError(f"send setpoint failed: {name}")
 
     def _make_server_utility(self, system) -> None:
         """MAVSDK's server-utility plugin (STATUSTEXT out), made at connect: a few ms once."""
