@@ -20,6 +20,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 
 LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
@@ -76,6 +77,31 @@ def configure(parser: argparse.ArgumentParser) -> None:
         'setpoint send, log, asyncio) and per thread, as a "profile" object',
     )
     parser.add_argument(
+        "--cpu-quota",
+        type=float,
+        default=None,
+        metavar="F",
+        help="fly the control process and the worker in a cgroup with F of one core (e.g. "
+        "0.25, a small companion computer's budget; root and a cgroup cpu controller needed)",
+    )
+    parser.add_argument(
+        "--legacy",
+        default="",
+        metavar="STEPS",
+        help="fly the earlier way for these steps (comma-separated, or 'all'): "
+        + ", ".join(LEGACY_STEPS),
+    )
+    parser.add_argument(
+        "--compare",
+        default="",
+        metavar="STEPS",
+        help="alternate flights with and without --legacy STEPS (comma-separated, or 'all'), "
+        "--rounds times each, in this one process; prints both sides' medians",
+    )
+    parser.add_argument(
+        "--rounds", type=int, default=3, help="flights per side with --compare (default 3)"
+    )
+    parser.add_argument(
         "--wire-tap",
         action="store_true",
         help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
@@ -118,9 +144,31 @@ def _raise_process(pid: int, priority: int) -> int:
     return raised
 
 
-async def _bench(
-    cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0, profile: bool = False
-) -> dict:
+@dataclass(frozen=True)
+class FlightOptions:
+    """How one benchmark flight runs (beside the config)."""
+
+    wire_tap: bool = False
+    mock_priority: int = 0
+    profile_cpu: bool = False  # --profile
+    legacy: frozenset[str] = frozenset()  # --legacy: the earlier paths (``LEGACY_STEPS``)
+    cpu_quota: float | None = None  # --cpu-quota: fraction of one core for control + worker
+
+
+#: the steps of issue 24, each with its earlier path selectable (`--legacy`, `--compare`)
+LEGACY_STEPS = ("streams", "telemetry_hops", "setpoint_call", "worker_channel")
+
+
+def legacy_config(cfg, legacy: frozenset[str]):
+    """``cfg`` with the legacy steps that live in the config (``streams``) applied."""
+    import dataclasses
+
+    if "streams" in legacy:
+        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, streams="mavsdk"))
+    return cfg
+
+
+async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions()) -> dict:
     import resource
 
     import numpy as np
@@ -135,10 +183,21 @@ async def _bench(
     from vehicle.link import VehicleLink
 
     tick_profile = TickProfile()
+    wire_tap, mock_priority, profile_cpu = (
+        options.wire_tap,
+        options.mock_priority,
+        options.profile_cpu,
+    )
+    cfg = legacy_config(cfg, options.legacy)
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
+    quota = tap = None
     try:
+        if options.cpu_quota is not None:  # after the mock: it stays outside the group
+            from bench.cpu_quota import CpuQuota
+
+            quota = CpuQuota(options.cpu_quota).enter()
         import dataclasses
 
         cfg = dataclasses.replace(
@@ -146,7 +205,6 @@ async def _bench(
             link=dataclasses.replace(cfg.link, url=mock.client_url),
             sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
         )
-        tap = None
         if wire_tap:
             from bench.wiretap import WireTap
 
@@ -159,7 +217,8 @@ async def _bench(
         def hook(service):
             marks["service"] = service
 
-        async with VehicleLink(cfg.link) as link:
+        link_legacy = options.legacy & {"telemetry_hops", "setpoint_call"}
+        async with VehicleLink(cfg.link, legacy=link_legacy) as link:
             pilot = PilotModel(
                 profile(cfg.sim.pilot_profile),
                 cfg.sim.seed,
@@ -190,11 +249,13 @@ async def _bench(
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True
                     cpu["t0"] = snapshot(service)
-                    if profile:
+                    cpu["q0"] = quota.throttling() if quota is not None else {}
+                    if profile_cpu:
                         cpu["p0"] = profile_snapshot(service)
                 if trace.origin is None and _state["armed"] and "t1" not in cpu:
                     cpu["t1"] = snapshot(service)
-                    if profile:
+                    cpu["q1"] = quota.throttling() if quota is not None else {}
+                    if profile_cpu:
                         cpu["p1"] = profile_snapshot(service)
 
             def profile_snapshot(service):
@@ -208,8 +269,9 @@ async def _bench(
 
             def hook2(service):
                 hook(service)
-                if profile:
+                if profile_cpu:
                     service.profile = tick_profile
+                service.worker.legacy_channel = "worker_channel" in options.legacy
                 service.listeners.append(on_row)
 
             service = await fly(
@@ -217,6 +279,9 @@ async def _bench(
             )
         received = mock.setpoints()
     finally:
+        quota_report = quota.report() if quota is not None else None
+        if quota is not None:
+            quota.close()
         mock.stop()
         if wire_tap and tap is not None:
             tap.stop()
@@ -243,7 +308,11 @@ async def _bench(
             for name, v in parts.items()
         }
         split["wire_tap_error"] = tap.error
-    if profile:
+    if quota_report is not None:
+        q0, q1 = cpu.get("q0", {}), cpu.get("q1") or cpu.get("q0", {})
+        window = {k: round(q1[k] - q0[k], 4) for k in q1 if k in q0}
+        split["cpu_quota"] = {**quota_report, "offboard_window": window}
+    if profile_cpu:
         split["profile"] = daemon_profile.split(cpu["p0"], cpu.get("p1") or cpu["p0"])
     return {
         "tick_jitter_ms": {
@@ -272,6 +341,7 @@ async def _bench(
         "realtime": stats.realtime,
         "mock_priority": mock_priority,
         "mock_threads_raised": mock_threads_raised,
+        "legacy": sorted(options.legacy),
         **split,
     }
 
@@ -324,10 +394,107 @@ def run(args: argparse.Namespace) -> int:
         f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
         file=sys.stderr,
     )
-    with load:
-        result = asyncio.run(
-            _bench(cfg, args.duration, args.wire_tap, args.mock_priority, args.profile)
-        )
+    try:
+        legacy = parse_steps("--legacy", args.legacy)
+        compare = parse_steps("--compare", args.compare)
+        if args.cpu_quota is not None:
+            from bench.cpu_quota import CpuQuota
+
+            CpuQuota(args.cpu_quota)  # checks the value before anything flies
+    except ValueError as exc:
+        print(f"teleopd: {exc}", file=sys.stderr)
+        return 2
+    if compare and not 1 <= args.rounds <= 50:
+        print(f"teleopd: --rounds {args.rounds} is not allowed: expected 1..50", file=sys.stderr)
+        return 2
+    options = FlightOptions(
+        args.wire_tap, args.mock_priority, args.profile or bool(compare), legacy, args.cpu_quota
+    )
+    from bench.cpu_quota import QuotaUnavailable
+
+    try:
+        with load:
+            if compare:
+                result = compare_steps(cfg, args.duration, options, compare, args.rounds)
+            else:
+                result = asyncio.run(_bench(cfg, args.duration, options))
+    except QuotaUnavailable as exc:
+        print(f"teleopd: --cpu-quota: {exc}", file=sys.stderr)
+        return 3
     result["load"] = load.report()
     print(json.dumps(result))
     return 0
+
+
+def parse_steps(flag: str, text: str) -> frozenset[str]:
+    """The steps named in ``text`` (comma-separated, 'all', or empty); ValueError naming the
+    flag and the allowed names for anything else."""
+    names = {n.strip() for n in text.split(",") if n.strip()}
+    if names == {"all"}:
+        return frozenset(LEGACY_STEPS)
+    unknown = names - set(LEGACY_STEPS)
+    if unknown:
+        raise ValueError(
+            f"{flag}: {', '.join(sorted(unknown))} is not allowed; expected 'all' or names "
+            "among " + ", ".join(LEGACY_STEPS)
+        )
+    return frozenset(names)
+
+
+_COMPARED = (
+    "cpu_fraction",
+    "cpu_fraction_control",
+    "cpu_fraction_worker",
+    "deadline_miss_fraction",
+)
+
+
+def compare_steps(
+    cfg, duration_s: float, options: FlightOptions, steps: frozenset[str], rounds: int
+) -> dict:
+    """Alternate flights with the ``steps`` legacy ("old") and without ("new"), ``rounds`` each,
+    the order swapped every round; both sides' flights, medians and per-part medians."""
+    import asyncio
+    import dataclasses
+    import os
+
+    import numpy as np
+
+    flights: dict[str, list[dict]] = {"old": [], "new": []}
+    for r in range(rounds):
+        order = ("old", "new") if r % 2 == 0 else ("new", "old")
+        for side in order:
+            legacy = options.legacy | steps if side == "old" else options.legacy - steps
+            flight = asyncio.run(
+                _bench(cfg, duration_s, dataclasses.replace(options, legacy=legacy))
+            )
+            flight["loadavg_1min_after"] = round(os.getloadavg()[0], 2)
+            flights[side].append(flight)
+            print(
+                f"bench daemon --compare: round {r + 1}/{rounds} {side}: "
+                f"cpu {flight['cpu_fraction']:.4f} (control {flight['cpu_fraction_control']:.4f}"
+                f", worker {flight['cpu_fraction_worker']:.4f}), load {os.getloadavg()[0]:.1f}",
+                file=sys.stderr,
+            )
+
+    def median(side: str, get) -> float:
+        return round(float(np.median([get(f) for f in flights[side]])), 5)
+
+    summary = {}
+    for side in ("old", "new"):
+        parts = flights[side][0]["profile"]["parts_cpu_fraction"]
+        summary[side] = {
+            **{k: median(side, lambda f, k=k: f[k]) for k in _COMPARED},
+            "stick_to_setpoint_p99_ms": median(side, lambda f: f["stick_to_setpoint_ms"]["p99"]),
+            "parts_cpu_fraction": {
+                p: median(side, lambda f, p=p: f["profile"]["parts_cpu_fraction"][p]) for p in parts
+            },
+        }
+    saved = {k: round(summary["old"][k] - summary["new"][k], 5) for k in _COMPARED[:3]}
+    return {
+        "compare": sorted(steps),
+        "rounds": rounds,
+        "median": summary,
+        "saved_cpu_fraction": saved,
+        "flights": flights,
+    }
