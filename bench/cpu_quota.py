@@ -1,7 +1,8 @@
 """A CPU quota for the benchmark's daemon: a cgroup of its own, as a companion computer's
 systemd unit gives it (``CPUQuota=``), for `teleopd bench daemon --cpu-quota F`.
 
-``CpuQuota(fraction)`` makes a child cgroup with ``fraction`` of one core over a 100 ms period
+``CpuQuota(fraction)`` makes a child cgroup with ``fraction`` of one core per 10 ms period (the
+unit's ``CPUQuotaPeriodSec``: throttled, the daemon waits at most the rest of 10 ms)
 and moves the calling process (the control process with all its threads) into it; the
 inference worker, spawned later, inherits it. The mock autopilot is started before and stays
 outside (a real autopilot is its own computer). Either cgroup interface:
@@ -21,7 +22,7 @@ import contextlib
 import os
 from pathlib import Path
 
-PERIOD_US = 100_000
+PERIOD_US = 10_000  # as systemd/teleopd.service's CPUQuotaPeriodSec=10ms
 _V2_ROOTS = (Path("/sys/fs/cgroup"), Path("/sys/fs/cgroup/unified"))
 _V1_CPU = Path("/sys/fs/cgroup/cpu")
 
@@ -56,6 +57,19 @@ def _v1_parent() -> Path | None:
     return None
 
 
+def unavailable_reason() -> str | None:
+    """Why no quota can be set here (in one line), or None: checked by making and removing an
+    empty group, before anything flies."""
+    probe = CpuQuota(0.5)
+    try:
+        probe.enter(move=False)
+    except QuotaUnavailable as exc:
+        return str(exc)
+    finally:
+        probe.close()
+    return None
+
+
 class CpuQuota:
     """This process in a cgroup with ``fraction`` of one core (0.01..64)."""
 
@@ -71,15 +85,16 @@ class CpuQuota:
         self.interface = ""
         self._home: Path | None = None
 
-    def enter(self) -> CpuQuota:
-        """Create the group, set the quota, move this process in. QuotaUnavailable if not."""
+    def enter(self, move: bool = True) -> CpuQuota:
+        """Create the group, set the quota, move this process in (unless ``move`` is False).
+        QuotaUnavailable if any of it cannot be done."""
         name = f"teleopd-bench-{os.getpid()}"
         v2 = _v2_parent()
         v1 = None if v2 is not None else _v1_parent()
         if v2 is None and v1 is None:
             raise QuotaUnavailable(
                 "no cgroup CPU controller: neither cgroup v2 with the cpu controller delegated "
-                "(cgroup.subtree_control) nor the v1 cpu hierarchy at /sys/fs/cgroup/cpu"
+                f"(cgroup.subtree_control) nor the v1 cpu hierarchy at {_V1_CPU}"
             )
         parent = v2 if v2 is not None else v1
         assert parent is not None
@@ -98,7 +113,8 @@ class CpuQuota:
                 (group / "cpu.cfs_period_us").write_text(f"{PERIOD_US}\n")
                 (group / "cpu.cfs_quota_us").write_text(f"{self.quota_us}\n")
             self._home = parent
-            (group / "cgroup.procs").write_text(f"{os.getpid()}\n")
+            if move:
+                (group / "cgroup.procs").write_text(f"{os.getpid()}\n")
         except OSError as exc:
             self.close()
             raise QuotaUnavailable(f"cannot set a CPU quota in {group}: {exc.strerror}") from exc

@@ -387,13 +387,6 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"teleopd: {exc}", file=sys.stderr)
         return 2
-    logging.basicConfig(level=logging.ERROR)
-    print(
-        f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
-        f"worker={cfg.worker.mode}, realtime_priority={cfg.control.realtime_priority}, "
-        f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
-        file=sys.stderr,
-    )
     from bench.daemon_compare import parse_steps
 
     try:
@@ -409,12 +402,26 @@ def run(args: argparse.Namespace) -> int:
     if compare and not 1 <= args.rounds <= 50:
         print(f"teleopd: --rounds {args.rounds} is not allowed: expected 1..50", file=sys.stderr)
         return 2
+    if args.cpu_quota is not None:
+        from bench.cpu_quota import unavailable_reason
+
+        reason = unavailable_reason()
+        if reason is not None:
+            print(f"teleopd: --cpu-quota: {reason}", file=sys.stderr)
+            return 3
     options = FlightOptions(
         args.wire_tap, args.mock_priority, args.profile or bool(compare), legacy, args.cpu_quota
     )
     from bench.cpu_quota import QuotaUnavailable
     from bench.daemon_compare import compare_steps
 
+    logging.basicConfig(level=logging.ERROR)
+    print(
+        f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
+        f"worker={cfg.worker.mode}, realtime_priority={cfg.control.realtime_priority}, "
+        f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
+        file=sys.stderr,
+    )
     try:
         with load:
             if compare:

@@ -62,6 +62,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
         "bench.daemon",
         "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
     ),
+    "streams": (
+        "bench.streams",
+        "messages a second the autopilot sends the link, per link.streams, and after close",
+    ),
     "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
     "soak": (
         "bench.soak",

@@ -124,3 +124,39 @@ def test_a_profiled_flight_splits_its_cpu_into_parts_that_add_up() -> None:
     total = prof["total_cpu_fraction"]
     assert prof["parts_sum_fraction"] == pytest.approx(total, rel=0.15)
     assert result["cpu_fraction"] == pytest.approx(total, rel=0.15)  # the bench's own count
+
+
+def test_no_cgroup_cpu_controller_is_one_line_and_exit_3(monkeypatch, tmp_path, capsys) -> None:
+    import argparse
+
+    from bench import cpu_quota
+    from bench import daemon as bench_daemon
+
+    monkeypatch.setattr(cpu_quota, "_V2_ROOTS", (tmp_path / "v2",))
+    monkeypatch.setattr(cpu_quota, "_V1_CPU", tmp_path / "v1")
+    assert "no cgroup CPU controller" in cpu_quota.unavailable_reason()
+    parser = argparse.ArgumentParser()
+    bench_daemon.configure(parser)
+    assert bench_daemon.run(parser.parse_args(["--cpu-quota", "0.25"])) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "teleopd: --cpu-quota: no cgroup CPU controller: neither cgroup v2 with the cpu "
+        "controller delegated (cgroup.subtree_control) nor the v1 cpu hierarchy at "
+        f"{tmp_path / 'v1'}"
+    ]
+
+
+def test_quota_group_is_made_and_removed_where_the_kernel_has_one() -> None:
+    from bench import cpu_quota
+
+    reason = cpu_quota.unavailable_reason()
+    if reason is not None:
+        pytest.skip(reason)
+    quota = cpu_quota.CpuQuota(0.25).enter(move=False)
+    try:
+        assert quota.group is not None and quota.group.is_dir()
+        assert quota.report()["quota_us"] == 2500 and quota.report()["period_us"] == 10_000
+    finally:
+        group = quota.group
+        quota.close()
+    assert not group.exists()

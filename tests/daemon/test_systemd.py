@@ -66,5 +66,7 @@ def test_unit_keeps_what_the_daemon_needs():
         "PrivateTmp=yes",
         "RuntimeDirectory=teleopd",
         "RuntimeDirectoryMode=0750",
+        "CPUQuota=50%",  # the budget the README explains; a short period: short waits
+        "CPUQuotaPeriodSec=10ms",
     ):
         assert needed in text
