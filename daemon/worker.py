@@ -122,6 +122,10 @@ def _load_kernels(engine_cfg: Any, send: Any) -> None:
 
 
 # ---- the process backend's wire format
+# Each message is one frame of ``daemon.worker_channel.FramedChannel`` (a length-prefixed pickle
+# on the pipe's socket; the loop reads it without blocking). A job is ``job_to_wire``'s tuple,
+# an answer ``_answer_to_wire``'s; a field added to either tuple (and read back in its
+# ``*_from_wire``) crosses with no other change.
 # The loop and a worker process exchange plain Python floats and tuples, never numpy arrays:
 # on the loop's cold cache (one tick every 20 ms, other processes in between) unpickling one
 # small array costs ~30 us, since numpy rebuilds the dtype and the array through its Python
