@@ -78,7 +78,7 @@ _LINK_RANGES: dict[str, Range] = {
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
-_RESTORE_BUDGET_S = 3.0  # close(): longest wait for the autopilot to take its stream rates back
+_RESTORE_BUDGET_S = 0.5  # close(): longest wait for the autopilot to take its stream rates back
 _ANSWERING_S = 0.25  # ... and it is waited for only if its telemetry is this fresh
 _STREAM_COMMAND_TIMEOUT_S = 2.0  # longest wait for one stream-rate command (MAVSDK retries inside)
 #: the earlier ways of the link, selectable for `bench daemon --legacy` (old and new in one run):
@@ -488,8 +488,8 @@ class VehicleLink:
         send = self._send_message_interval_unacked if quiet else None
         try:
             failed = await asyncio.wait_for(self._stream_rates.restore(send), _RESTORE_BUDGET_S)
-        except TimeoutError:
-            failed = [f"restoring the stream rates took over {_RESTORE_BUDGET_S:g} s"]
+        except TimeoutError:  # unanswered within the budget: once more, not waited for
+            failed = await self._stream_rates.restore(self._send_message_interval_unacked)
         self.rate_request_failures.extend(failed)
 
     async def _send_message_interval_unacked(self, msg_id: int, interval_us: float) -> int:

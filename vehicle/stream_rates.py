@@ -17,6 +17,7 @@ The plan is pure (``daemon_streams``); ``StreamRates`` applies and restores it t
 
 from __future__ import annotations
 
+import asyncio
 import math
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
@@ -120,9 +121,11 @@ class StreamRates:
         """Set every stream this link touched back to the autopilot's default rate, through
         ``send`` if given (the link's unacknowledged sender when the autopilot has gone quiet);
         returns what was refused or is not confirmed."""
+        ids = sorted(self.touched)
+        # all at once: a service stop has about a second for everything (daemon.app)
+        reasons = await asyncio.gather(*(self._one(m, INTERVAL_DEFAULT_US, send) for m in ids))
         failed = []
-        for msg_id in sorted(self.touched):
-            reason = await self._one(msg_id, INTERVAL_DEFAULT_US, send)
+        for msg_id, reason in zip(ids, reasons, strict=True):
             if reason:
                 failed.append(f"restore {msg_id}: {reason}")
             else:
