@@ -9,7 +9,11 @@ outside (a real autopilot is its own computer). Either cgroup interface:
 
 - v2 (``/sys/fs/cgroup`` or its ``unified`` mount) with the ``cpu`` controller enabled for
   children: ``cpu.max`` = "quota period";
-- v1 (``/sys/fs/cgroup/cpu``): ``cpu.cfs_quota_us`` and ``cpu.cfs_period_us``.
+- v1 (``/sys/fs/cgroup/cpu``): ``cpu.cfs_quota_us`` and ``cpu.cfs_period_us``, and where the
+  kernel groups real-time time too, ``cpu.rt_runtime_us`` at the same share of its period (a
+  ``--realtime-priority`` loop is refused in a group without one). cgroup v2 does not limit
+  real-time threads at all (the kernel's cgroup-v2 documentation): there a SCHED_FIFO
+  daemon is bounded only by the kernel's global real-time throttling.
 
 ``close()`` moves the process back and removes the group. Without either (not root, no cpu
 controller), ``QuotaUnavailable`` says why in one line. ``throttling()`` reads the group's
@@ -84,6 +88,7 @@ class CpuQuota:
         self.group: Path | None = None
         self.interface = ""
         self._home: Path | None = None
+        self.rt_runtime_us: int | None = None  # v1: the group's real-time budget per period
 
     def enter(self, move: bool = True) -> CpuQuota:
         """Create the group, set the quota, move this process in (unless ``move`` is False).
@@ -112,6 +117,7 @@ class CpuQuota:
                 self.interface = "cgroup1 cpu.cfs_quota_us"
                 (group / "cpu.cfs_period_us").write_text(f"{PERIOD_US}\n")
                 (group / "cpu.cfs_quota_us").write_text(f"{self.quota_us}\n")
+                self._allow_realtime_v1(parent, group)
             self._home = parent
             if move:
                 (group / "cgroup.procs").write_text(f"{os.getpid()}\n")
@@ -119,6 +125,19 @@ class CpuQuota:
             self.close()
             raise QuotaUnavailable(f"cannot set a CPU quota in {group}: {exc.strerror}") from exc
         return self
+
+    def _allow_realtime_v1(self, parent: Path, group: Path) -> None:
+        """v1 with real-time group scheduling: the group's SCHED_FIFO threads get the same
+        share of the real-time period (``cpu.rt_runtime_us``; 0 would refuse a real-time loop
+        in the group), at most what the parent has."""
+        runtime, period = group / "cpu.rt_runtime_us", parent / "cpu.rt_period_us"
+        if not runtime.exists() or not period.exists():
+            return
+        rt_period_us = int(period.read_text())
+        parent_us = int((parent / "cpu.rt_runtime_us").read_text())
+        wanted = int(self.fraction * rt_period_us)
+        self.rt_runtime_us = min(wanted, parent_us) if parent_us >= 0 else wanted
+        runtime.write_text(f"{self.rt_runtime_us}\n")
 
     def throttling(self) -> dict[str, float]:
         """The group's ``cpu.stat`` so far: periods, throttled periods, throttled seconds."""
@@ -148,6 +167,7 @@ class CpuQuota:
             "quota_us": self.quota_us,
             "period_us": PERIOD_US,
             "interface": self.interface,
+            "rt_runtime_us": self.rt_runtime_us,
             "group": str(self.group) if self.group else None,
             **self.throttling(),
         }
