@@ -20,6 +20,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 
 LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
@@ -70,6 +71,37 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "a real autopilot is its own computer and does not wait for this machine's CPU",
     )
     parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="also split the CPU per part of the tick (stick, telemetry, worker round trip, "
+        'setpoint send, log, asyncio) and per thread, as a "profile" object',
+    )
+    parser.add_argument(
+        "--cpu-quota",
+        type=float,
+        default=None,
+        metavar="F",
+        help="fly the control process and the worker in a cgroup with F of one core (e.g. "
+        "0.25, a small companion computer's budget; root and a cgroup cpu controller needed)",
+    )
+    parser.add_argument(
+        "--legacy",
+        default="",
+        metavar="STEPS",
+        help="fly the earlier way for these steps (comma-separated, or 'all'): "
+        + ", ".join(LEGACY_STEPS),
+    )
+    parser.add_argument(
+        "--compare",
+        default="",
+        metavar="STEPS",
+        help="alternate flights with and without --legacy STEPS (comma-separated, or 'all'), "
+        "--rounds times each, in this one process; prints both sides' medians",
+    )
+    parser.add_argument(
+        "--rounds", type=int, default=3, help="flights per side with --compare (default 3)"
+    )
+    parser.add_argument(
         "--wire-tap",
         action="store_true",
         help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
@@ -112,22 +144,60 @@ def _raise_process(pid: int, priority: int) -> int:
     return raised
 
 
-async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: int = 0) -> dict:
+@dataclass(frozen=True)
+class FlightOptions:
+    """How one benchmark flight runs (beside the config)."""
+
+    wire_tap: bool = False
+    mock_priority: int = 0
+    profile_cpu: bool = False  # --profile
+    legacy: frozenset[str] = frozenset()  # --legacy: the earlier paths (``LEGACY_STEPS``)
+    cpu_quota: float | None = None  # --cpu-quota: fraction of one core for control + worker
+
+
+#: the steps of issue 24, each with its earlier path selectable (`--legacy`, `--compare`)
+LEGACY_STEPS = ("streams", "telemetry_hops", "setpoint_call", "worker_channel")
+
+
+def legacy_config(cfg, legacy: frozenset[str]):
+    """``cfg`` with the legacy steps that live in the config (``streams``) applied."""
+    import dataclasses
+
+    if "streams" in legacy:
+        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, streams="mavsdk"))
+    return cfg
+
+
+async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions()) -> dict:
     import resource
 
     import numpy as np
 
+    from bench import daemon_profile
     from daemon.app import jitter_ms, percentile, route_mavsdk_logs
     from daemon.commands.sim import FlightTrace, fly, start_mock
     from daemon.simpilot import SimulatedPilotStick
+    from daemon.tickprofile import TickProfile
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
+    tick_profile = TickProfile()
+    wire_tap, mock_priority, profile_cpu = (
+        options.wire_tap,
+        options.mock_priority,
+        options.profile_cpu,
+    )
+    cfg = legacy_config(cfg, options.legacy)
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
+    quota = tap = None
     try:
+        if options.cpu_quota is not None:  # after the mock: it stays outside the group
+            from bench.cpu_quota import CpuQuota
+
+            quota = CpuQuota(options.cpu_quota).enter()
         import dataclasses
 
         cfg = dataclasses.replace(
@@ -135,7 +205,6 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
             link=dataclasses.replace(cfg.link, url=mock.client_url),
             sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
         )
-        tap = None
         if wire_tap:
             from bench.wiretap import WireTap
 
@@ -148,7 +217,8 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
         def hook(service):
             marks["service"] = service
 
-        async with VehicleLink(cfg.link) as link:
+        link_legacy = options.legacy & {"telemetry_hops", "setpoint_call"}
+        async with VehicleLink(cfg.link, legacy=link_legacy) as link:
             pilot = PilotModel(
                 profile(cfg.sim.pilot_profile),
                 cfg.sim.seed,
@@ -179,8 +249,19 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
                 if trace.origin is not None and not _state["armed"]:
                     _state["armed"] = True
                     cpu["t0"] = snapshot(service)
+                    cpu["q0"] = quota.throttling() if quota is not None else {}
+                    if profile_cpu:
+                        cpu["p0"] = profile_snapshot(service)
                 if trace.origin is None and _state["armed"] and "t1" not in cpu:
                     cpu["t1"] = snapshot(service)
+                    cpu["q1"] = quota.throttling() if quota is not None else {}
+                    if profile_cpu:
+                        cpu["p1"] = profile_snapshot(service)
+
+            def profile_snapshot(service):
+                return daemon_profile.take(
+                    tick_profile, service.worker.process_cpu_s(), link.callback_thread_id
+                )
 
             def _cpu_self() -> float:
                 ru = resource.getrusage(resource.RUSAGE_SELF)
@@ -188,6 +269,9 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
 
             def hook2(service):
                 hook(service)
+                if profile_cpu:
+                    service.profile = tick_profile
+                service.worker.legacy_channel = "worker_channel" in options.legacy
                 service.listeners.append(on_row)
 
             service = await fly(
@@ -195,6 +279,9 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
             )
         received = mock.setpoints()
     finally:
+        quota_report = quota.report() if quota is not None else None
+        if quota is not None:
+            quota.close()
         mock.stop()
         if wire_tap and tap is not None:
             tap.stop()
@@ -221,6 +308,12 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
             for name, v in parts.items()
         }
         split["wire_tap_error"] = tap.error
+    if quota_report is not None:
+        q0, q1 = cpu.get("q0", {}), cpu.get("q1") or cpu.get("q0", {})
+        window = {k: round(q1[k] - q0[k], 4) for k in q1 if k in q0}
+        split["cpu_quota"] = {**quota_report, "offboard_window": window}
+    if profile_cpu:
+        split["profile"] = daemon_profile.split(cpu["p0"], cpu.get("p1") or cpu["p0"])
     return {
         "tick_jitter_ms": {
             "p50": round(percentile(jitter, 50), 3),
@@ -248,6 +341,7 @@ async def _bench(cfg, duration_s: float, wire_tap: bool = False, mock_priority: 
         "realtime": stats.realtime,
         "mock_priority": mock_priority,
         "mock_threads_raised": mock_threads_raised,
+        "legacy": sorted(options.legacy),
         **split,
     }
 
@@ -293,6 +387,34 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"teleopd: {exc}", file=sys.stderr)
         return 2
+    from bench.daemon_compare import parse_steps
+
+    try:
+        legacy = parse_steps("--legacy", args.legacy)
+        compare = parse_steps("--compare", args.compare)
+        if args.cpu_quota is not None:
+            from bench.cpu_quota import CpuQuota
+
+            CpuQuota(args.cpu_quota)  # checks the value before anything flies
+    except ValueError as exc:
+        print(f"teleopd: {exc}", file=sys.stderr)
+        return 2
+    if compare and not 1 <= args.rounds <= 50:
+        print(f"teleopd: --rounds {args.rounds} is not allowed: expected 1..50", file=sys.stderr)
+        return 2
+    if args.cpu_quota is not None:
+        from bench.cpu_quota import unavailable_reason
+
+        reason = unavailable_reason()
+        if reason is not None:
+            print(f"teleopd: --cpu-quota: {reason}", file=sys.stderr)
+            return 3
+    options = FlightOptions(
+        args.wire_tap, args.mock_priority, args.profile or bool(compare), legacy, args.cpu_quota
+    )
+    from bench.cpu_quota import QuotaUnavailable
+    from bench.daemon_compare import compare_steps
+
     logging.basicConfig(level=logging.ERROR)
     print(
         f"bench daemon: {args.duration:g} s of offboard flight on the mock, "
@@ -300,8 +422,15 @@ def run(args: argparse.Namespace) -> int:
         f"load: {args.load} CPU hogs{', disk writer' if args.io_load else ''}",
         file=sys.stderr,
     )
-    with load:
-        result = asyncio.run(_bench(cfg, args.duration, args.wire_tap, args.mock_priority))
+    try:
+        with load:
+            if compare:
+                result = compare_steps(cfg, args.duration, options, compare, args.rounds)
+            else:
+                result = asyncio.run(_bench(cfg, args.duration, options))
+    except QuotaUnavailable as exc:
+        print(f"teleopd: --cpu-quota: {exc}", file=sys.stderr)
+        return 3
     result["load"] = load.report()
     print(json.dumps(result))
     return 0
