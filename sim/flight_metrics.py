@@ -12,6 +12,11 @@ way for the mock and for a real autopilot, so ``teleopd sim`` prints comparable 
   response, dead time plus lag);
 - ``yaw_rate_gain``: least-squares slope of the measured rate on the selected rate at that lag.
 
+``turning_figures`` adds what a turn does to the horizontal velocity, in the heading frame
+(the body frame levelled by the measured yaw): the forward speed ``vn cos(psi) + ve sin(psi)``
+(mean and population standard deviation) and the side-slip ``-vn sin(psi) + ve cos(psi)``
+(RMS), the figures of issue 23's PX4-against-mock comparison.
+
 Pure: arrays in, a dict out. ``tracking_figures`` returns NaN for a figure whose inputs are
 too short or constant (a flight without turns has no yaw-rate gain).
 """
@@ -89,4 +94,25 @@ def tracking_figures(
         "height_std_m": height_std,
         "yaw_rate_gain": gain,
         "yaw_rate_delay_ms": delay_s * 1e3,
+    }
+
+
+def turning_figures(vel_ned_m_s: np.ndarray, yaw_rad: np.ndarray) -> dict[str, float]:
+    """``forward_speed_mean_m_s``, ``forward_speed_sd_m_s``, ``side_slip_rms_m_s`` (see above).
+
+    ``vel_ned_m_s`` is (N, 2) or (N, 3) (north, east[, down]), ``yaw_rad`` (N,); NaN for none.
+    """
+    yaw = np.asarray(yaw_rad, dtype=float)
+    vel = np.asarray(vel_ned_m_s, dtype=float).reshape(len(yaw), -1)
+    if yaw.size == 0:
+        return dict.fromkeys(
+            ("forward_speed_mean_m_s", "forward_speed_sd_m_s", "side_slip_rms_m_s"), math.nan
+        )
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    forward = cy * vel[:, 0] + sy * vel[:, 1]
+    lateral = -sy * vel[:, 0] + cy * vel[:, 1]
+    return {
+        "forward_speed_mean_m_s": float(np.mean(forward)),
+        "forward_speed_sd_m_s": float(np.std(forward)),
+        "side_slip_rms_m_s": float(np.sqrt(np.mean(lateral**2))),
     }

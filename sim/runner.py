@@ -12,7 +12,9 @@ One tick at ``engine.rate_hz``:
 3. ``vehicle.setpoints.arc_to_setpoint`` (the daemon's conversion) turns the
    primitive's action into a body-rate + thrust setpoint from the state;
 4. ``vehicle.dynamics.Quadrotor`` (the mock autopilot's physics) flies it for
-   one tick.
+   one tick; the pilot and the setpoints then see its state through the autopilot's
+   estimator errors (``TrialSetup.estimate``, ``vehicle.estimate``; none by default), and
+   the distances are those of the estimated positions, as the daemon's flight log has them.
 
 A trial ends when the vehicle's own progress along the path completes a lap
 (or reaches the end of an open path), or at ``timeout_factor`` times the
@@ -42,6 +44,7 @@ from sim.conditions import Condition
 from sim.paths import Path
 from sim.pilot import PilotModel, PilotProfile, pilot_axes
 from vehicle.dynamics import Quadrotor, QuadrotorParams
+from vehicle.estimate import EstimateErrorParams, EstimateErrors
 from vehicle.setpoints import SetpointConfig, arc_to_setpoint
 
 #: share of the full-stick yaw rate the tightest turn may need (headroom for corrections)
@@ -57,6 +60,8 @@ class TrialSetup:
     engine: EngineConfig = field(default_factory=EngineConfig)
     setpoint: SetpointConfig = field(default_factory=SetpointConfig)
     dynamics: QuadrotorParams = field(default_factory=QuadrotorParams)
+    #: the autopilot estimator's errors on what the pilot and the setpoints see (none: truth)
+    estimate: EstimateErrorParams = field(default_factory=EstimateErrorParams)
     altitude_m: float = 2.0
     timeout_factor: float = 3.0
 
@@ -167,6 +172,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         yaw_rad=start_yaw,
         vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
     )
+    estimate = EstimateErrors(setup.estimate, seed=seed)
     stepper = condition.start(setup.engine, seed)
     n = setup.max_ticks
     stick = np.zeros((n, 3))
@@ -196,6 +202,8 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
             events[event] = events.get(event, 0) + 1
         quad.advance(result.setpoint, dt_s)
         state = quad.state
+        estimate.advance(state.yaw_rad, dt_s)
+        state = estimate.apply(state)
         s_true = path.project(state.pos_ned_m[:2], s_true)
         stick[k] = u
         intended[k] = pilot.intended_yaw_stick

@@ -18,6 +18,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicle.dynamics import Quadrotor, QuadrotorParams
+from vehicle.estimate import EstimateErrorParams, EstimateErrors
 from vehicle.mock import controller as nav
 from vehicle.mock.config import MockConfig
 from vehicle.mock.faults import FaultState
@@ -108,6 +109,7 @@ class AutopilotCore:
             None, srcSystem=config.system_id, srcComponent=config.component_id
         )
         self.vehicle = Quadrotor(self.dynamics_params())
+        self.estimate = EstimateErrors(self.estimate_params(), seed=config.seed)
         self.hover_thrust = float(self.vehicle.params.hover_thrust)
         self.boot_count = 0
         self.last_gcs_heartbeat_s: float | None = None
@@ -118,6 +120,10 @@ class AutopilotCore:
     def dynamics_params(self) -> QuadrotorParams:
         """The airframe and rate loop this flavour flies (PX4: the SIH calibration)."""
         return QuadrotorParams(physics_hz=max(self.config.physics_hz, 200.0))
+
+    def estimate_params(self) -> EstimateErrorParams:
+        """How far the streamed estimate strays from the truth (PX4: EKF2 on SIH, issue 23)."""
+        return EstimateErrorParams.px4_ekf2()
 
     # ------------------------------------------------------------------ lifecycle
     def boot(self, now_s: float) -> None:
@@ -136,6 +142,7 @@ class AutopilotCore:
         self.last_setpoint_s = -1e9
         self.last_setpoint: ReceivedSetpoint | None = None
         self.vehicle.reset(pos_ned_m=(0.0, 0.0, 0.0), yaw_rad=0.0, armed=False)
+        self.estimate.reset()
         self._state = self.vehicle.state
         self.intervals_s: dict[int, float] = {
             mid: 1.0 / hz for mid, hz in self.default_streams_hz.items() if hz > 0
@@ -150,8 +157,22 @@ class AutopilotCore:
     # ------------------------------------------------------------------ helpers
     @property
     def state(self):
-        """The latest simulated vehicle state (a `VehicleState`, refreshed every physics step)."""
+        """The latest state estimate (a `VehicleState`, refreshed every physics step): the
+        truth plus the estimator's errors (``estimate_params``); what the streams report and
+        the mock's own Hold / Takeoff / Land fly on, as on the real autopilot."""
         return self._state
+
+    @property
+    def true_state(self):
+        """The simulated vehicle's true state (no estimator error)."""
+        return self.vehicle.state
+
+    def _quaternion_wxyz(self) -> tuple[float, float, float, float]:
+        """The estimated attitude as a quaternion (the truth's own when there is no error)."""
+        if not self.estimate.params.active:
+            return self.vehicle.quaternion_wxyz
+        s = self._state
+        return euler_to_quaternion(s.roll_rad, s.pitch_rad, s.yaw_rad)
 
     @property
     def time_boot_ms(self) -> int:
@@ -440,7 +461,9 @@ class AutopilotCore:
         self.now_s = now_s
         sp = self._control() if self.armed else RateSetpoint(0.0, 0.0, 0.0, 0.0)
         self.vehicle.advance(sp, dt_s)
-        self._state = self.vehicle.state
+        truth = self.vehicle.state
+        self.estimate.advance(truth.yaw_rad, dt_s, airborne=self.armed and not self.vehicle.landed)
+        self._state = self.estimate.apply(truth)
         self._update_landed(now_s)
         self._update_logic(now_s)
 
@@ -539,7 +562,7 @@ class AutopilotCore:
 
     def _msg_attitude_quaternion(self, now_s: float):
         s = self.state
-        w, x, y, z = self.vehicle.quaternion_wxyz
+        w, x, y, z = self._quaternion_wxyz()
         return self._mav.attitude_quaternion_encode(
             self.time_boot_ms, w, x, y, z, s.roll_rate_rad_s, s.pitch_rate_rad_s, s.yaw_rate_rad_s
         )
@@ -679,7 +702,7 @@ class AutopilotCore:
     def _msg_odometry(self, now_s: float):
         s = self.state
         p, v = s.pos_ned_m, s.vel_ned_m_s
-        q = self.vehicle.quaternion_wxyz
+        q = self._quaternion_wxyz()
         nan21 = [float("nan")] * 21
         return self._mav.odometry_encode(
             int((now_s - self.boot_time_s) * 1e6),

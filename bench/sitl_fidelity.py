@@ -1,0 +1,235 @@
+"""Does the mock fly as the real autopilot does? ``teleopd sim`` on SITL and mock, alternating.
+
+Each round boots a fresh SITL (``../shared/sitl/start-sitl``, parameters at their defaults),
+flies ``teleopd sim --external URL --autopilot A --duration D`` against it, stops it, then flies
+the same command against the mock (no ``--external``), with the same config: the embedded sim
+config unless ``--config`` says otherwise, its flight-log folder moved into a temporary one.
+Alternating keeps the two populations under the same load on a shared machine.
+
+From each run's summary (``--json``) and flight log (offboard ticks with ``sp_kind`` pilot):
+``path_rms_m``, ``speed_ratio``, ``yaw_rate_gain``, ``yaw_rate_delay_ms`` (the summary) and the
+heading-frame ``forward_speed_sd_m_s`` and ``side_slip_rms_m_s`` (``sim.flight_metrics``).
+The closing object compares the medians against issue 23's targets: path RMS <= 1.5x the
+mock's + 2 cm; speed ratio 0.95-1.05; forward-speed sd <= 1.3x and side-slip RMS <= 1.3x the
+mock's; yaw-rate gain within 0.1 and delay within 60 ms of the mock's.
+
+Run from the worktree: ``python -m bench.sitl_fidelity --autopilot px4 --instance 4 --rounds 2``.
+Prints one JSON object per run and a last one with the medians, the verdicts and the load
+averages (``os.getloadavg``) before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_SITL = Path(os.environ.get("TELEOPD_SITL_DIR", REPO.parent.parent / "shared" / "sitl"))
+
+FIGURES = (
+    "path_rms_m",
+    "speed_ratio",
+    "forward_speed_sd_m_s",
+    "side_slip_rms_m_s",
+    "yaw_rate_gain",
+    "yaw_rate_delay_ms",
+    "height_std_m",
+    "jse",
+)
+
+
+def link_url(autopilot: str, instance: int) -> str:
+    """The MAVSDK URL of SITL instance ``instance`` (shared/sitl/README.md)."""
+    if autopilot == "px4":
+        return f"udpin://127.0.0.1:{14540 + instance}"
+    return f"tcpout://127.0.0.1:{5760 + 10 * instance}"
+
+
+def start_sitl(autopilot: str, instance: int, log_path: Path) -> subprocess.Popen:
+    """Boot a fresh SITL in its own process group (so stopping it stops its children)."""
+    script = SHARED_SITL / "start-sitl"
+    if not script.exists():
+        raise SystemExit(f"sitl_fidelity: {script} is not there (set TELEOPD_SITL_DIR)")
+    kind = "px4" if autopilot == "px4" else "ardupilot"
+    out = open(log_path, "wb")  # noqa: SIM115 - closed with the process
+    proc = subprocess.Popen(
+        [str(script), kind, str(instance)],
+        stdout=out,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    proc.log_file = out  # type: ignore[attr-defined]
+    if autopilot == "px4":
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            if b"Ready for takeoff" in log_path.read_bytes():
+                break
+            time.sleep(0.5)
+        time.sleep(2.0)
+    return proc
+
+
+def stop_sitl(proc: subprocess.Popen) -> None:
+    """SIGTERM the SITL's process group and wait for it."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=20.0)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    proc.log_file.close()  # type: ignore[attr-defined]
+
+
+def write_config(source: Path | None, log_dir: Path, out: Path) -> None:
+    """The config with its flight-log folder replaced by ``log_dir``."""
+    import yaml
+
+    from daemon.config import SIM_CONFIG_PATH
+
+    data = yaml.safe_load((source or SIM_CONFIG_PATH).read_text()) or {}
+    data.setdefault("log", {})["dir"] = str(log_dir)
+    out.write_text(yaml.safe_dump(data))
+
+
+def log_figures(log_dir: Path) -> dict[str, float]:
+    """Heading-frame forward-speed sd and side-slip RMS of the offboard pilot ticks."""
+    from daemon.flightlog import read_flight_log
+    from sim.flight_metrics import turning_figures
+
+    logs = sorted(log_dir.glob("*.csv*"))
+    if not logs:
+        return {}
+    _, rows = read_flight_log(logs[-1])
+    rows = [r for r in rows if r["state"].startswith("OFFBOARD") and r["sp_kind"] == "pilot"]
+    if not rows:
+        return {}
+    vel = np.array([[float(r["veh_vn_m_s"]), float(r["veh_ve_m_s"])] for r in rows])
+    yaw = np.array([float(r["veh_yaw_rad"]) for r in rows])
+    return turning_figures(vel, yaw)
+
+
+def fly(args: argparse.Namespace, external: bool, work: Path, tag: str) -> dict[str, Any]:
+    """One ``teleopd sim`` run; its figures."""
+    log_dir = work / f"logs-{tag}"
+    cfg = work / f"{tag}.yaml"
+    write_config(args.config, log_dir, cfg)
+    cmd = [
+        sys.executable,
+        "-m",
+        "daemon.cli",
+        "sim",
+        "--config",
+        str(cfg),
+        "--autopilot",
+        args.autopilot,
+        "--duration",
+        str(args.duration),
+        "--json",
+        "--quiet",
+    ]
+    sitl = None
+    if external:
+        sitl = start_sitl(args.autopilot, args.instance, work / f"{tag}-sitl.log")
+        cmd += ["--external", link_url(args.autopilot, args.instance)]
+    load_before = os.getloadavg()[0]
+    try:
+        done = subprocess.run(
+            cmd, cwd=REPO, capture_output=True, text=True, timeout=args.duration + 240.0
+        )
+    finally:
+        if sitl is not None:
+            stop_sitl(sitl)
+    result: dict[str, Any] = {
+        "run": tag,
+        "against": "sitl" if external else "mock",
+        "exit": done.returncode,
+        "load_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
+    }
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    if done.returncode != 0 or not lines:
+        result["error"] = (done.stderr or done.stdout)[-600:]
+        return result
+    result.update(json.loads(lines[-1]))
+    result.update({k: round(v, 4) for k, v in log_figures(log_dir).items()})
+    if args.keep:
+        for log in log_dir.glob("*.csv*"):
+            dest = Path(args.keep) / f"{args.autopilot}-{tag}{''.join(log.suffixes)}"
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_bytes(log.read_bytes())
+    return result
+
+
+def _median(runs: list[dict[str, Any]], key: str) -> float:
+    values = [r[key] for r in runs if isinstance(r.get(key), (int, float))]
+    return statistics.median(values) if values else math.nan
+
+
+def verdict(sitl: list[dict[str, Any]], mock: list[dict[str, Any]]) -> dict[str, Any]:
+    """Medians per side and issue 23's targets, each with its numbers."""
+    s = {k: _median(sitl, k) for k in FIGURES}
+    m = {k: _median(mock, k) for k in FIGURES}
+    checks = {
+        "path_rms": (s["path_rms_m"], 1.5 * m["path_rms_m"] + 0.02),
+        "speed_ratio": (s["speed_ratio"], (0.95, 1.05)),
+        "forward_speed_sd": (s["forward_speed_sd_m_s"], 1.3 * m["forward_speed_sd_m_s"]),
+        "side_slip_rms": (s["side_slip_rms_m_s"], 1.3 * m["side_slip_rms_m_s"]),
+        "yaw_rate_gain": (s["yaw_rate_gain"] - m["yaw_rate_gain"], 0.1),
+        "yaw_rate_delay_ms": (s["yaw_rate_delay_ms"] - m["yaw_rate_delay_ms"], 60.0),
+    }
+    out: dict[str, Any] = {}
+    for name, (value, bound) in checks.items():
+        if isinstance(bound, tuple):
+            ok = bound[0] <= value <= bound[1]
+        elif name.startswith("yaw"):
+            ok = abs(value) <= bound
+        else:
+            ok = value <= bound
+        out[name] = {"value": round(value, 4), "bound": bound, "ok": bool(ok)}
+    return {"sitl_median": s, "mock_median": m, "targets": out}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
+    parser.add_argument("--instance", type=int, default=4, help="SITL instance number")
+    parser.add_argument("--rounds", type=int, default=2, help="SITL + mock pairs")
+    parser.add_argument("--duration", type=float, default=60.0, help="offboard seconds per run")
+    parser.add_argument("--config", type=Path, default=None, help="default: the embedded sim")
+    parser.add_argument("--keep", default=None, help="copy the flight logs into this folder")
+    args = parser.parse_args(argv)
+    load = os.getloadavg()
+    sitl: list[dict[str, Any]] = []
+    mock: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix="sitl-fidelity-") as tmp:
+        for i in range(args.rounds):
+            for external in (True, False):
+                tag = f"{'sitl' if external else 'mock'}{i}"
+                r = fly(args, external, Path(tmp), tag)
+                (sitl if external else mock).append(r)
+                print(json.dumps(r), flush=True)
+    result = {
+        "autopilot": args.autopilot,
+        "rounds": args.rounds,
+        "duration_s": args.duration,
+        "loadavg_before": [round(x, 2) for x in load],
+        "loadavg_after": [round(x, 2) for x in os.getloadavg()],
+        **verdict([r for r in sitl if "error" not in r], [r for r in mock if "error" not in r]),
+    }
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
