@@ -236,9 +236,9 @@ setpoints:
   # a finite number in [0, 50]
   attitude_p_gain_1_s: 5.0
   # a finite number in [0, 20]
-  speed_p_gain_1_s: 1.0
+  speed_p_gain_1_s: 2.0
   # a finite number in [0, 20]
-  lateral_speed_p_gain_1_s: 1.0
+  lateral_speed_p_gain_1_s: 2.0
   # a finite number in [0, 20]
   climb_p_gain_1_s: 2.0
   # a finite number in [0, 10]

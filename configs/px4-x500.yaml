@@ -49,9 +49,9 @@ setpoints:
   # Speed loop: P (1/s), I (1/s^2) and the drag feed-forward (1/s, the airframe's linear drag
   # per kg; 0.2 is conservative, the integral makes up the rest). The integral is clamped to
   # speed_integral_max_m_s2 (about g tan(max tilt) / 2) and frozen while the tilt limit bites.
-  speed_p_gain_1_s: 1.0
+  speed_p_gain_1_s: 2.0
   speed_i_gain_1_s2: 1.0
-  lateral_speed_p_gain_1_s: 1.0
+  lateral_speed_p_gain_1_s: 2.0
   lateral_speed_i_gain_1_s2: 1.0
   drag_ff_1_s: 0.2
   speed_integral_max_m_s2: 3.0

@@ -95,7 +95,7 @@ class QuadrotorParams:
 
     mass_kg: float = 1.0
     max_thrust_n: float = 19.7
-    drag_n_per_m_s: float = 1.05
+    drag_n_per_m_s: float = 1.0
     vertical_drag_n_per_m_s: float = 0.81
     drag_quadratic_n_per_m2_s2: float = 0.0
     roll_rate_tau_s: float = 0.021

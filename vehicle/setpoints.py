@@ -141,8 +141,10 @@ class SetpointConfig:
     climb_rate_up_max_m_s: float = 2.5
     climb_rate_down_max_m_s: float = 1.5
     attitude_p_gain_1_s: float = 5.0
-    speed_p_gain_1_s: float = 1.0
-    lateral_speed_p_gain_1_s: float = 1.0
+    #: 2/s each (issue 23): on PX4 the estimate's velocity corrections, chased by a 1/s loop,
+    #: doubled the side-slip; 2/s holds it as ArduCopter holds it, with margin for 0.08 s delay
+    speed_p_gain_1_s: float = 2.0
+    lateral_speed_p_gain_1_s: float = 2.0
     climb_p_gain_1_s: float = 2.0
     #: the default physics' (PX4 SIH) linear drag per kg; the integral makes up a mismatch
     drag_ff_1_s: float = 1.0
@@ -321,18 +323,13 @@ def arc_to_setpoint(
     ``memory`` is the previous result's ``memory`` (None: a fresh one) and ``dt_s`` the time
     since that call; with ``dt_s`` 0 nothing integrates (a one-off conversion). The result is
     always finite and inside ``cfg``'s envelope; see the module docstring for the control law
-    and the events.
+    and the events. The steps: read the action, the attitude references, the body rates, the
+    thrust, the clamp, the next memory.
     """
     mem = memory if memory is not None else LoopMemory()
     dt_s = dt_s if (math.isfinite(dt_s) and dt_s > 0.0) else 0.0
     events: list[str] = []
-    try:
-        v, w, climb = (float(action[0]), float(action[1]), float(action[2]))
-    except (TypeError, ValueError, IndexError):
-        v = w = climb = math.nan
-    if not _finite(v, w, climb):
-        events.append(EVENT_NONFINITE_ACTION)
-        v = w = climb = 0.0
+    v, w, climb = _read_action(action, cfg, events)
     roll, pitch, yaw = state.roll_rad, state.pitch_rad, state.yaw_rad
     vn, ve, vd = state.vel_ned_m_s.tolist()  # one call, not three numpy scalars
     if not _finite(roll, pitch, yaw, vn, ve, vd):
@@ -340,15 +337,61 @@ def arc_to_setpoint(
         hold = mem._replace(last_thrust=math.nan, last_vel_down_m_s=math.nan)
         return SetpointResult(hover_setpoint(cfg, mem), tuple(events), hold)
 
-    v = _clip(v, -cfg.max_speed_m_s, cfg.max_speed_m_s)
-    w = _clip(w, -cfg.max_yaw_rate_rad_s, cfg.max_yaw_rate_rad_s)
-    climb = _clip(climb, -1.0, 1.0)
-
     # horizontal velocity in the heading frame
     cy, sy = math.cos(yaw), math.sin(yaw)
     v_fwd = cy * vn + sy * ve
     v_lat = -sy * vn + cy * ve
+    refs = _attitude_references(v, w, v_fwd, v_lat, mem, cfg, events)
+    p, q, r = _body_rates(refs, w, roll, pitch, cfg)
+    climb_rate = climb * cfg.max_climb_rate_m_s
+    if cfg.thrust_mode == "collective":
+        vertical = _collective_thrust(climb_rate, state, roll, pitch, vd, mem, cfg, dt_s)
+    else:
+        vertical = _climb_rate_thrust(climb_rate, mem, cfg)
+    clamped = clamp_setpoint(RateSetpoint(p, q, r, vertical.thrust), cfg)
+    new_memory = _next_memory(
+        v - v_fwd, -v_lat, refs, vertical, clamped.setpoint, vd, mem, cfg, dt_s
+    )
+    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events, new_memory)
 
+
+def _read_action(
+    action: Sequence[float], cfg: SetpointConfig, events: list[str]
+) -> tuple[float, float, float]:
+    """Step 1: ``(v, w, climb)`` as finite floats inside the envelope (zero for a bad action)."""
+    try:
+        v, w, climb = (float(action[0]), float(action[1]), float(action[2]))
+    except (TypeError, ValueError, IndexError):
+        v = w = climb = math.nan
+    if not _finite(v, w, climb):
+        events.append(EVENT_NONFINITE_ACTION)
+        v = w = climb = 0.0
+    return (
+        _clip(v, -cfg.max_speed_m_s, cfg.max_speed_m_s),
+        _clip(w, -cfg.max_yaw_rate_rad_s, cfg.max_yaw_rate_rad_s),
+        _clip(climb, -1.0, 1.0),
+    )
+
+
+class _AttitudeRefs(NamedTuple):
+    """Step 2's output: the tilt references and which integral a biting tilt limit blocks."""
+
+    roll_ref_rad: float
+    pitch_ref_rad: float
+    fwd_blocked: int
+    lat_blocked: int
+
+
+def _attitude_references(
+    v: float,
+    w: float,
+    v_fwd: float,
+    v_lat: float,
+    mem: LoopMemory,
+    cfg: SetpointConfig,
+    events: list[str],
+) -> _AttitudeRefs:
+    """Step 2: the speed loops' accelerations, held by pitch and bank, limited to the tilt."""
     a_fwd = cfg.speed_p_gain_1_s * (v - v_fwd) + cfg.drag_ff_1_s * v + mem.speed_integral_m_s2
     a_lat = v * w - cfg.lateral_speed_p_gain_1_s * v_lat + mem.lateral_integral_m_s2
     pitch_ref = -math.atan2(a_fwd, GRAVITY_M_S2)
@@ -361,86 +404,140 @@ def arc_to_setpoint(
         lat_blocked = (1 if a_lat > 0 else -1) if abs(roll_ref) > tilt else 0
         pitch_ref = _clip(pitch_ref, -tilt, tilt)
         roll_ref = _clip(roll_ref, -tilt, tilt)
+    return _AttitudeRefs(roll_ref, pitch_ref, fwd_blocked, lat_blocked)
 
-    roll_dot = cfg.attitude_p_gain_1_s * _wrap_pi(roll_ref - roll)
-    pitch_dot = cfg.attitude_p_gain_1_s * _wrap_pi(pitch_ref - pitch)
+
+def _body_rates(
+    refs: _AttitudeRefs, w: float, roll: float, pitch: float, cfg: SetpointConfig
+) -> tuple[float, float, float]:
+    """Step 3: attitude P loop, Euler rates mapped to FRD body rates (yaw-rate feed-forward)."""
+    roll_dot = cfg.attitude_p_gain_1_s * _wrap_pi(refs.roll_ref_rad - roll)
+    pitch_dot = cfg.attitude_p_gain_1_s * _wrap_pi(refs.pitch_ref_rad - pitch)
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
-    p = roll_dot - sp * w
-    q = cr * pitch_dot + sr * cp * w
-    r = -sr * pitch_dot + cr * cp * w
+    return (roll_dot - sp * w, cr * pitch_dot + sr * cp * w, -sr * pitch_dot + cr * cp * w)
 
-    climb_rate = climb * cfg.max_climb_rate_m_s
-    hover = mem.hover_thrust_or(cfg)
-    hover_samples = mem.hover_samples
-    height_ref = mem.height_ref_down_m
-    climb_integral = mem.climb_integral_m_s2
-    if cfg.thrust_mode == "collective":
-        if cfg.hover_estimate_tau_s > 0.0 and dt_s > 0.0 and abs(vd) < _HOVER_MAX_VEL_DOWN_M_S:
-            sample = _hover_sample(
-                cfg,
-                hover,
-                mem.last_thrust,
-                (vd - mem.last_vel_down_m_s) / dt_s,
-                roll,
-                pitch,
-                dt_s,
-                cfg.hover_estimate_tau_s,
-                _HOVER_MAX_ACCEL_M_S2,
-            )
-            if sample is not None:
-                hover, hover_samples = sample, hover_samples + 1
-        down = float(state.pos_ned_m[2])
-        up_speed_target = climb_rate
-        if math.isfinite(down):
-            if not math.isfinite(height_ref):
-                height_ref = down
-            height_ref -= climb_rate * dt_s
-            height_ref = _clip(
-                height_ref, down - cfg.height_error_max_m, down + cfg.height_error_max_m
-            )
-            up_speed_target += cfg.height_p_gain_1_s * (down - height_ref)
-        else:
-            height_ref = math.nan
-        speed_error_up = up_speed_target + vd
-        a_up = cfg.climb_p_gain_1_s * speed_error_up + cfg.drag_ff_1_s * climb_rate + climb_integral
-        tilt_factor = max(cr * cp, math.cos(tilt) ** 2)
-        thrust = hover * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
-        blocked = 1 if thrust > cfg.thrust_max else -1 if thrust < cfg.thrust_min else 0
-        climb_integral = _integrate(
-            climb_integral,
-            cfg.climb_i_gain_1_s2,
-            speed_error_up,
+
+class _Vertical(NamedTuple):
+    """Step 4's output: the thrust field and what the vertical loops carry to the next tick."""
+
+    thrust: float
+    hover_thrust: float
+    hover_samples: int
+    height_ref_down_m: float
+    climb_integral_m_s2: float
+
+
+def _climb_rate_thrust(climb_rate: float, mem: LoopMemory, cfg: SetpointConfig) -> _Vertical:
+    """Step 4, climb-rate mode: ArduCopter's ``0.5 + climb_rate / (2 WPNAV_SPEED_UP|DN)``."""
+    scale = cfg.climb_rate_up_max_m_s if climb_rate >= 0.0 else cfg.climb_rate_down_max_m_s
+    return _Vertical(
+        0.5 + climb_rate / (2.0 * scale),
+        mem.hover_thrust_or(cfg),
+        mem.hover_samples,
+        mem.height_ref_down_m,
+        mem.climb_integral_m_s2,
+    )
+
+
+def _collective_thrust(
+    climb_rate: float,
+    state: VehicleState,
+    roll: float,
+    pitch: float,
+    vd: float,
+    mem: LoopMemory,
+    cfg: SetpointConfig,
+    dt_s: float,
+) -> _Vertical:
+    """Step 4, collective mode: hover estimate, height hold, vertical-speed loop, tilt factor."""
+    hover, hover_samples = mem.hover_thrust_or(cfg), mem.hover_samples
+    if cfg.hover_estimate_tau_s > 0.0 and dt_s > 0.0 and abs(vd) < _HOVER_MAX_VEL_DOWN_M_S:
+        sample = _hover_sample(
+            cfg,
+            hover,
+            mem.last_thrust,
+            (vd - mem.last_vel_down_m_s) / dt_s,
+            roll,
+            pitch,
             dt_s,
-            cfg.climb_integral_max_m_s2,
-            blocked,
+            cfg.hover_estimate_tau_s,
+            _HOVER_MAX_ACCEL_M_S2,
         )
-    else:
-        scale = cfg.climb_rate_up_max_m_s if climb_rate >= 0.0 else cfg.climb_rate_down_max_m_s
-        thrust = 0.5 + climb_rate / (2.0 * scale)
+        if sample is not None:
+            hover, hover_samples = sample, hover_samples + 1
+    height_ref, up_speed_target = _height_hold(climb_rate, state, mem, cfg, dt_s)
+    speed_error_up = up_speed_target + vd
+    a_up = (
+        cfg.climb_p_gain_1_s * speed_error_up
+        + cfg.drag_ff_1_s * climb_rate
+        + mem.climb_integral_m_s2
+    )
+    tilt_factor = max(math.cos(roll) * math.cos(pitch), math.cos(cfg.max_tilt_rad) ** 2)
+    thrust = hover * (1.0 + a_up / GRAVITY_M_S2) / tilt_factor
+    blocked = 1 if thrust > cfg.thrust_max else -1 if thrust < cfg.thrust_min else 0
+    climb_integral = _integrate(
+        mem.climb_integral_m_s2,
+        cfg.climb_i_gain_1_s2,
+        speed_error_up,
+        dt_s,
+        cfg.climb_integral_max_m_s2,
+        blocked,
+    )
+    return _Vertical(thrust, hover, hover_samples, height_ref, climb_integral)
 
-    clamped = clamp_setpoint(RateSetpoint(p, q, r, thrust), cfg)
+
+def _height_hold(
+    climb_rate: float, state: VehicleState, mem: LoopMemory, cfg: SetpointConfig, dt_s: float
+) -> tuple[float, float]:
+    """The held height (NED down, following the climb command, near the vehicle) and the upward
+    speed target; without a finite position only the climb command (and NaN for the height)."""
+    down = float(state.pos_ned_m[2])
+    if not math.isfinite(down):
+        return math.nan, climb_rate
+    height_ref = mem.height_ref_down_m if math.isfinite(mem.height_ref_down_m) else down
+    height_ref -= climb_rate * dt_s
+    height_ref = _clip(height_ref, down - cfg.height_error_max_m, down + cfg.height_error_max_m)
+    return height_ref, climb_rate + cfg.height_p_gain_1_s * (down - height_ref)
+
+
+def _next_memory(
+    fwd_error_m_s: float,
+    lat_error_m_s: float,
+    refs: _AttitudeRefs,
+    vertical: _Vertical,
+    sent: RateSetpoint,
+    vd: float,
+    mem: LoopMemory,
+    cfg: SetpointConfig,
+    dt_s: float,
+) -> LoopMemory:
+    """Step 6: the speed integrals stepped (anti-windup) and what the vertical loops carry."""
     limit = cfg.speed_integral_max_m_s2
-    new_memory = LoopMemory(
+    return LoopMemory(
         speed_integral_m_s2=_integrate(
-            mem.speed_integral_m_s2, cfg.speed_i_gain_1_s2, v - v_fwd, dt_s, limit, fwd_blocked
+            mem.speed_integral_m_s2,
+            cfg.speed_i_gain_1_s2,
+            fwd_error_m_s,
+            dt_s,
+            limit,
+            refs.fwd_blocked,
         ),
         lateral_integral_m_s2=_integrate(
             mem.lateral_integral_m_s2,
             cfg.lateral_speed_i_gain_1_s2,
-            -v_lat,
+            lat_error_m_s,
             dt_s,
             limit,
-            lat_blocked,
+            refs.lat_blocked,
         ),
-        climb_integral_m_s2=climb_integral,
-        height_ref_down_m=height_ref,
-        hover_thrust=hover if cfg.thrust_mode == "collective" else math.nan,
-        last_thrust=clamped.setpoint.thrust,
+        climb_integral_m_s2=vertical.climb_integral_m_s2,
+        height_ref_down_m=vertical.height_ref_down_m,
+        hover_thrust=vertical.hover_thrust if cfg.thrust_mode == "collective" else math.nan,
+        last_thrust=sent.thrust,
         last_vel_down_m_s=vd,
-        hover_samples=hover_samples,
+        hover_samples=vertical.hover_samples,
     )
-    return SetpointResult(clamped.setpoint, tuple(events) + clamped.events, new_memory)
 
 
 class HoverThrustEstimator:
