@@ -24,10 +24,13 @@ The model (per horizontal axis, SI, a fixed step ``h``):
 - velocity error ``ev``: the acceleration the estimator misattributes through the tilt error,
   ``-g e_pitch`` forward and ``+g e_roll`` sideways (heading frame, rotated to NED), pulled back
   towards the truth with time constant ``velocity_correction_tau_s`` (GPS velocity fusion);
-- position error ``ep``: the integral of ``ev``, pulled back with ``position_correction_tau_s``.
+- position error ``ep``: the integral of ``ev``, pulled back with ``position_correction_tau_s``;
+- and the estimate's step-to-step jitter: PX4's velocity error moves by 0.0103 m/s (sd) from one
+  20 ms sample to the next, with nearly uncorrelated steps (lag-1 correlation 0.10-0.12), a
+  white acceleration noise of 0.073 m/s per sqrt(s) (``velocity_noise_m_s1_5``) on ``ev``.
 
-With PX4's 0.72 deg and 1.4 s, corrections of 2.8 s and 0.8 s give a velocity error of 0.20 m/s
-(correlation 0.98 / 0.94 / 0.80 after 0.4 / 0.8 / 1.6 s) and a position error of 0.15-0.17 m.
+With PX4's 0.72 deg and 1.4 s, the jitter, and corrections of 2.5 s and 0.8 s, the velocity error
+is about 0.2 m/s and the position error about 0.15 m, as in the ULog.
 The errors run only in the air (``advance(..., airborne=False)`` decays them to zero: on the
 ground the estimator has zero-velocity fusion), and are deterministic given the seed.
 
@@ -51,6 +54,7 @@ _RANGES: dict[str, Range] = {
     "attitude_error_tau_s": Range(0.01, 60.0),
     "velocity_correction_tau_s": Range(0.01, 60.0),
     "position_correction_tau_s": Range(0.01, 60.0),
+    "velocity_noise_m_s1_5": Range(0.0, 5.0),
 }
 
 
@@ -67,6 +71,9 @@ class EstimateErrorParams:
     attitude_error_tau_s: float = 1.4
     velocity_correction_tau_s: float = 2.8
     position_correction_tau_s: float = 0.8
+    #: white acceleration noise on the velocity error (m/s per sqrt(s)): the estimate's step-to-step
+    #: jitter (GPS and accelerometer fusion), a random walk held back by the velocity correction
+    velocity_noise_m_s1_5: float = 0.0
 
     def __post_init__(self) -> None:
         validate_fields(self, _RANGES, "estimate.")
@@ -79,12 +86,21 @@ class EstimateErrorParams:
     @classmethod
     def px4_ekf2(cls) -> EstimateErrorParams:
         """PX4 v1.16 EKF2 on SIH, as the ULog of a teleopd flight shows it (module docstring)."""
-        return cls(tilt_error_sd_rad=math.radians(0.72), yaw_error_sd_rad=math.radians(0.59))
+        return cls(
+            tilt_error_sd_rad=math.radians(0.72),
+            yaw_error_sd_rad=math.radians(0.59),
+            velocity_correction_tau_s=2.5,
+            velocity_noise_m_s1_5=0.073,
+        )
 
     @property
     def active(self) -> bool:
         """Whether any error is modelled at all."""
-        return self.tilt_error_sd_rad > 0.0 or self.yaw_error_sd_rad > 0.0
+        return (
+            self.tilt_error_sd_rad > 0.0
+            or self.yaw_error_sd_rad > 0.0
+            or self.velocity_noise_m_s1_5 > 0.0
+        )
 
 
 class EstimateErrors:
@@ -120,21 +136,23 @@ class EstimateErrors:
             return
         phi = math.exp(-dt_s / prm.attitude_error_tau_s)
         kick = math.sqrt(1.0 - phi * phi)
-        noise = self._rng.standard_normal(3)
+        noise = self._rng.standard_normal(5)
         sds = (prm.tilt_error_sd_rad, prm.tilt_error_sd_rad, prm.yaw_error_sd_rad)
         e_roll, e_pitch, _ = self._att
         self._att = [
-            phi * a + kick * sd * float(n) for a, sd, n in zip(self._att, sds, noise, strict=True)
+            phi * a + kick * sd * float(n)
+            for a, sd, n in zip(self._att, sds, noise[:3], strict=True)
         ]
         a_fwd = -GRAVITY_M_S2 * e_pitch
         a_lat = GRAVITY_M_S2 * e_roll
         cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
         accel = (cy * a_fwd - sy * a_lat, sy * a_fwd + cy * a_lat)
         tv, tp = prm.velocity_correction_tau_s, prm.position_correction_tau_s
+        jitter = prm.velocity_noise_m_s1_5 * math.sqrt(dt_s)
         for i in range(2):
             v = self._vel[i]
             self._pos[i] += dt_s * (v - self._pos[i] / tp)
-            self._vel[i] = v + dt_s * (accel[i] - v / tv)
+            self._vel[i] = v + dt_s * (accel[i] - v / tv) + jitter * float(noise[3 + i])
 
     def apply(self, state: VehicleState) -> VehicleState:
         """The state the estimator reports: ``state`` plus the current errors (rates untouched)."""
