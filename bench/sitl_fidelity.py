@@ -9,7 +9,9 @@ Alternating keeps the two populations under the same load on a shared machine.
 From each run's summary (``--json``) and flight log (offboard ticks with ``sp_kind`` pilot):
 ``path_rms_m``, ``speed_ratio``, ``yaw_rate_gain``, ``yaw_rate_delay_ms`` (the summary) and the
 heading-frame ``forward_speed_sd_m_s`` and ``side_slip_rms_m_s`` (``sim.flight_metrics``).
-The closing object compares the medians against issue 23's targets: path RMS <= 1.5x the
+A run whose telemetry stalled (the SITL process starved on a loaded machine, see
+``telemetry_stalls``) is counted; the closing object compares the medians of all runs, and again
+of the runs without a stall, against issue 23's targets: path RMS <= 1.5x the
 mock's + 2 cm; speed ratio 0.95-1.05; forward-speed sd <= 1.3x and side-slip RMS <= 1.3x the
 mock's; yaw-rate gain within 0.1 and delay within 60 ms of the mock's.
 
@@ -117,7 +119,29 @@ def log_figures(log_dir: Path) -> dict[str, float]:
         return {}
     vel = np.array([[float(r["veh_vn_m_s"]), float(r["veh_ve_m_s"])] for r in rows])
     yaw = np.array([float(r["veh_yaw_rad"]) for r in rows])
-    return turning_figures(vel, yaw)
+    return {**turning_figures(vel, yaw), "telemetry_stalls": telemetry_stalls(rows)}
+
+
+#: ticks (at 50 Hz: 0.3 s) of an unchanged state that count as a telemetry stall
+STALL_TICKS = 15
+
+
+def telemetry_stalls(rows: list[dict[str, str]]) -> int:
+    """Stretches of at least ``STALL_TICKS`` ticks in which the logged state did not change.
+
+    On an overloaded machine the SITL process itself stops for a while (its telemetry repeats)
+    and then integrates the last setpoint over the whole gap: a flight with a stall measures the
+    machine, not the autopilot, and the summary keeps it apart.
+    """
+    stalls = run = 0
+    last = None
+    for r in rows:
+        key = (r["veh_roll_rad"], r["veh_vn_m_s"], r["veh_yaw_rad"])
+        run = run + 1 if key == last else 0
+        if run == STALL_TICKS:
+            stalls += 1
+        last = key
+    return stalls
 
 
 def fly(args: argparse.Namespace, external: bool, work: Path, tag: str) -> dict[str, Any]:
@@ -200,6 +224,11 @@ def verdict(sitl: list[dict[str, Any]], mock: list[dict[str, Any]]) -> dict[str,
     return {"sitl_median": s, "mock_median": m, "targets": out}
 
 
+def clean(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The runs that flew and whose telemetry never stalled (``telemetry_stalls``)."""
+    return [r for r in runs if "error" not in r and not r.get("telemetry_stalls")]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
@@ -226,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         "loadavg_before": [round(x, 2) for x in load],
         "loadavg_after": [round(x, 2) for x in os.getloadavg()],
         **verdict([r for r in sitl if "error" not in r], [r for r in mock if "error" not in r]),
+        "without_stalled_runs": verdict(clean(sitl), clean(mock)),
     }
     print(json.dumps(result))
     return 0
