@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import signal
 import statistics
@@ -195,25 +194,35 @@ def fly(args: argparse.Namespace, external: bool, work: Path, tag: str) -> dict[
     return result
 
 
-def _median(runs: list[dict[str, Any]], key: str) -> float:
+def _median(runs: list[dict[str, Any]], key: str) -> float | None:
     values = [r[key] for r in runs if isinstance(r.get(key), (int, float))]
-    return statistics.median(values) if values else math.nan
+    return statistics.median(values) if values else None
 
 
 def verdict(sitl: list[dict[str, Any]], mock: list[dict[str, Any]]) -> dict[str, Any]:
     """Medians per side and issue 23's targets, each with its numbers."""
     s = {k: _median(sitl, k) for k in FIGURES}
     m = {k: _median(mock, k) for k in FIGURES}
+
+    def scaled(figures: dict[str, Any], key: str, factor: float, plus: float = 0.0) -> Any:
+        return None if figures[key] is None else factor * figures[key] + plus
+
+    def diff(key: str) -> Any:
+        return None if s[key] is None or m[key] is None else s[key] - m[key]
+
     checks = {
-        "path_rms": (s["path_rms_m"], 1.5 * m["path_rms_m"] + 0.02),
+        "path_rms": (s["path_rms_m"], scaled(m, "path_rms_m", 1.5, 0.02)),
         "speed_ratio": (s["speed_ratio"], (0.95, 1.05)),
-        "forward_speed_sd": (s["forward_speed_sd_m_s"], 1.3 * m["forward_speed_sd_m_s"]),
-        "side_slip_rms": (s["side_slip_rms_m_s"], 1.3 * m["side_slip_rms_m_s"]),
-        "yaw_rate_gain": (s["yaw_rate_gain"] - m["yaw_rate_gain"], 0.1),
-        "yaw_rate_delay_ms": (s["yaw_rate_delay_ms"] - m["yaw_rate_delay_ms"], 60.0),
+        "forward_speed_sd": (s["forward_speed_sd_m_s"], scaled(m, "forward_speed_sd_m_s", 1.3)),
+        "side_slip_rms": (s["side_slip_rms_m_s"], scaled(m, "side_slip_rms_m_s", 1.3)),
+        "yaw_rate_gain": (diff("yaw_rate_gain"), 0.1),
+        "yaw_rate_delay_ms": (diff("yaw_rate_delay_ms"), 60.0),
     }
     out: dict[str, Any] = {}
     for name, (value, bound) in checks.items():
+        if value is None or bound is None:
+            out[name] = {"value": None, "bound": None, "ok": False}
+            continue
         if isinstance(bound, tuple):
             ok = bound[0] <= value <= bound[1]
         elif name.startswith("yaw"):
