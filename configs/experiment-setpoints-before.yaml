@@ -25,6 +25,8 @@ experiment:
 
   setpoints:            # the pre-issue-12 setpoint law: P + drag feed-forward, no integral, no estimate
     hover_thrust: 0.49
+    speed_p_gain_1_s: 1.0           # issue 23 made the default 2
+    lateral_speed_p_gain_1_s: 1.0   # issue 23 made the default 2
     drag_ff_1_s: 0.2
     speed_i_gain_1_s2: 0.0
     lateral_speed_i_gain_1_s2: 0.0

@@ -22,6 +22,7 @@ experiment:
 
   # setpoints: {...}    # vehicle.setpoints.SetpointConfig keys
   # dynamics: {...}     # vehicle.dynamics.QuadrotorParams keys
+  # estimate: {preset: px4_ekf2}  # fly on PX4 EKF2-like estimate errors (vehicle.estimate; default none)
 
   conditions: [raw, lpf, one_euro, px4_shaping, adaptive, adaptive_literal, prior_only]
   # your own conditions, usable in the list above:

@@ -65,6 +65,7 @@ from sim.pilot import PROFILES, PilotProfile, pilot_axes
 from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
 from sim.stats import paired_comparison
 from vehicle.dynamics import QuadrotorParams
+from vehicle.estimate import EstimateErrorParams
 from vehicle.setpoints import SetpointConfig
 
 _TOP_KEYS: dict[str, Spec] = {
@@ -74,7 +75,16 @@ _TOP_KEYS: dict[str, Spec] = {
     "timeout_factor": Spec(float, 1.1, 20.0),
     "latency_min_step": Spec(float, 0.01, 2.0, doc="intended-yaw step that counts (stick units)"),
 }
-_SECTIONS = ("path", "pilot", "engine", "setpoints", "dynamics", "conditions", "condition_defs")
+_SECTIONS = (
+    "path",
+    "pilot",
+    "engine",
+    "setpoints",
+    "dynamics",
+    "estimate",
+    "conditions",
+    "condition_defs",
+)
 _SWEEP_KEYS = (
     "lpf_weight",
     "one_euro_min_cutoff_hz",
@@ -109,6 +119,8 @@ class ExperimentConfig:
     engine: EngineConfig = field(default_factory=lambda: EngineConfig(**DEFAULT_ENGINE))
     setpoints: SetpointConfig = field(default_factory=SetpointConfig)
     dynamics: QuadrotorParams = field(default_factory=QuadrotorParams)
+    #: the autopilot estimator's errors the pilot and the setpoints see (default: the truth)
+    estimate: EstimateErrorParams = field(default_factory=EstimateErrorParams)
     conditions: tuple[Condition, ...] = field(
         default_factory=lambda: tuple(resolve_conditions(DEFAULT_ORDER))
     )
@@ -147,6 +159,8 @@ class ExperimentConfig:
             kwargs["setpoints"] = SetpointConfig.from_mapping(d["setpoints"])
         if d.get("dynamics"):
             kwargs["dynamics"] = QuadrotorParams.from_mapping(d["dynamics"])
+        if d.get("estimate"):
+            kwargs["estimate"] = EstimateErrorParams.from_mapping(d["estimate"])
         defs = d.get("condition_defs") or {}
         for name, spec in defs.items():
             condition_from_mapping(str(name), spec)
@@ -173,6 +187,7 @@ class ExperimentConfig:
             engine=self.engine,
             setpoint=self.setpoints,
             dynamics=self.dynamics,
+            estimate=self.estimate,
             altitude_m=self.altitude_m,
             timeout_factor=self.timeout_factor,
         )

@@ -34,7 +34,8 @@ is about 0.2 m/s and the position error about 0.15 m, as in the ULog.
 The errors run only in the air (``advance(..., airborne=False)`` decays them to zero: on the
 ground the estimator has zero-velocity fusion), and are deterministic given the seed.
 
-Public API: ``EstimateErrorParams`` (frozen, validated; ``none()``, ``px4_ekf2()``),
+Public API: ``EstimateErrorParams`` (frozen, validated; ``none()``, ``px4_ekf2()``,
+``from_mapping`` with a ``preset``),
 ``EstimateErrors(params, seed)`` with ``advance(yaw_rad, dt_s, airborne)``, ``apply(state)`` ->
 the reported ``VehicleState``, ``reset()``, ``attitude_error_rad``.
 """
@@ -42,11 +43,13 @@ the reported ``VehicleState``, ``reset()``, ``attitude_error_rad``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
-from vehicle.state import GRAVITY_M_S2, Range, VehicleState, validate_fields
+from vehicle.state import GRAVITY_M_S2, Range, VehicleState, check_mapping_keys, validate_fields
 
 _RANGES: dict[str, Range] = {
     "tilt_error_sd_rad": Range(0.0, 0.2),
@@ -93,6 +96,19 @@ class EstimateErrorParams:
             velocity_noise_m_s1_5=0.073,
         )
 
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> EstimateErrorParams:
+        """From a config mapping: ``preset`` (``none`` or ``px4_ekf2``) and any field over it;
+        unknown keys and bad values raise ValueError."""
+        values = dict(values)
+        preset = values.pop("preset", "none")
+        if preset not in PRESETS:
+            raise ValueError(
+                f"estimate.preset={preset!r} is not allowed: expected one of {sorted(PRESETS)}"
+            )
+        check_mapping_keys(values, _RANGES, "estimate.")
+        return replace(getattr(cls, PRESETS[preset])(), **values)
+
     @property
     def active(self) -> bool:
         """Whether any error is modelled at all."""
@@ -101,6 +117,10 @@ class EstimateErrorParams:
             or self.yaw_error_sd_rad > 0.0
             or self.velocity_noise_m_s1_5 > 0.0
         )
+
+
+#: ``preset`` names of ``EstimateErrorParams.from_mapping`` -> their constructors
+PRESETS = {"none": "none", "px4_ekf2": "px4_ekf2"}
 
 
 class EstimateErrors:
