@@ -37,12 +37,13 @@ setpoints:
   # speed; the speed is also capped by engine.speed_max_m_s.
   max_tilt_rad: 0.5
   max_speed_m_s: 3.0
-  # Speed loop: P (1/s), I (1/s^2), drag feed-forward (1/s; ArduCopter SITL's linear drag is
+  # Speed loop: P (1/s; 1 here, 2 on PX4 whose estimate errors need it: docs/vehicle-math.md),
+  # I (1/s^2), drag feed-forward (1/s; ArduCopter SITL's linear drag is
   # 0.18-0.35 per kg, a real airframe similar); the integral makes up what the feed-forward
   # misses, clamped to speed_integral_max_m_s2 and frozen while the tilt limit bites.
-  speed_p_gain_1_s: 2.0
+  speed_p_gain_1_s: 1.0
   speed_i_gain_1_s2: 1.0
-  lateral_speed_p_gain_1_s: 2.0
+  lateral_speed_p_gain_1_s: 1.0
   lateral_speed_i_gain_1_s2: 1.0
   drag_ff_1_s: 0.2
   speed_integral_max_m_s2: 3.0

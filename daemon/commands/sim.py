@@ -110,14 +110,18 @@ def resolve_config(args: argparse.Namespace) -> Any:
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
 ARDUCOPTER_SITL_DRAG_FF_1_S = 0.22
+#: ArduCopter's speed and side-slip P (1/s): its estimate is clean, so the 2/s that PX4's estimate
+#: errors call for (issue 23) only made the ArduPilot mock's side-slip cleaner than SITL's
+ARDUCOPTER_SPEED_P_1_S = 1.0
 
 
 def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
     """``setpoints`` with what depends on ``autopilot``, the mock and an external one alike.
 
     The thrust meaning: PX4 reads the thrust field as normalised collective thrust, ArduCopter
-    (GUID_OPTIONS 0) as a climb-rate demand, 0.5 holding the height. The drag feed-forward:
-    left at its default (the PX4 SIH airframe's), it becomes ArduCopter SITL's for ardupilot.
+    (GUID_OPTIONS 0) as a climb-rate demand, 0.5 holding the height. The drag feed-forward and
+    the speed and side-slip P, left at their defaults (the PX4 SIH airframe's), become ArduCopter
+    SITL's for ardupilot.
     """
     from vehicle.setpoints import SetpointConfig
 
@@ -127,6 +131,9 @@ def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
             changes.update(thrust_mode="climb_rate", hover_thrust=0.5)
         if setpoints.drag_ff_1_s == SetpointConfig().drag_ff_1_s:
             changes["drag_ff_1_s"] = ARDUCOPTER_SITL_DRAG_FF_1_S
+        for key in ("speed_p_gain_1_s", "lateral_speed_p_gain_1_s"):
+            if getattr(setpoints, key) == getattr(SetpointConfig(), key):
+                changes[key] = ARDUCOPTER_SPEED_P_1_S
         return dataclasses.replace(setpoints, **changes) if changes else setpoints
     if autopilot == "px4" and setpoints.thrust_mode != "collective":
         return dataclasses.replace(setpoints, thrust_mode="collective")

@@ -10,6 +10,7 @@ import pytest
 
 from daemon.commands.sim import (
     ARDUCOPTER_SITL_DRAG_FF_1_S,
+    ARDUCOPTER_SPEED_P_1_S,
     FlightTrace,
     configure,
     resolve_config,
@@ -34,9 +35,14 @@ def test_autopilot_flag_sets_the_thrust_meaning_with_the_mock_and_external(exter
     assert ardupilot.setpoints.thrust_mode == "climb_rate"
     assert ardupilot.setpoints.hover_thrust == 0.5
     assert ardupilot.setpoints.drag_ff_1_s == ARDUCOPTER_SITL_DRAG_FF_1_S
+    assert ardupilot.setpoints.speed_p_gain_1_s == ARDUCOPTER_SPEED_P_1_S
+    assert ardupilot.setpoints.lateral_speed_p_gain_1_s == ARDUCOPTER_SPEED_P_1_S
     px4 = resolve_config(sim_args("--autopilot", "px4", *external))
     assert px4.setpoints.thrust_mode == "collective"
     assert px4.setpoints.drag_ff_1_s == SetpointConfig().drag_ff_1_s
+    assert (
+        px4.setpoints.lateral_speed_p_gain_1_s == SetpointConfig().lateral_speed_p_gain_1_s == 2.0
+    )
 
 
 def test_sim_speed_levels_contain_the_simulated_pilots_speed():
