@@ -35,6 +35,8 @@ worker:
   seed: 0
 
 joystick:
+  # where the stick comes from: usb (a stick on this computer, through SDL) or mavlink (the ground station's MANUAL_CONTROL, forwarded by the autopilot; README 'The stick at the ground station'); one of 'usb', 'mavlink'
+  source: usb
   # which stick: SDL index, exact name, or SDL GUID; a joystick index (integer >= 0), a name or an SDL GUID string
   device: 0
   # auto: SDL GameController mapping if SDL knows the stick, else raw axes; one of 'auto', 'gamecontroller', 'raw'
@@ -66,7 +68,7 @@ joystick:
     deadzone: 0.05
     # PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic; a finite number in [0, 1]
     expo: 0.0
-  # hold to engage offboard, hold again to disengage (-1 none); an integer in [-1, 31]
+  # hold to engage offboard, hold again to disengage (-1 none); usb: the SDL button, mavlink: the bit of MANUAL_CONTROL buttons (0-15) and buttons2 (16-31); an integer in [-1, 31]
   engage_button: 0
   # press to toggle assistance on/off (-1 none); an integer in [-1, 31]
   assist_button: 1
@@ -78,6 +80,16 @@ joystick:
   arm_hold_s: 1.0
   # JSON file written by `teleopd joysticks --calibrate` (centre and range per axis); a non-empty string or null
   calibration_file: null
+  # source mavlink: the ground station whose MANUAL_CONTROL counts (MAVLink system id; QGroundControl's is 255); other senders are dropped and counted; an integer in [1, 255]
+  gcs_system_id: 255
+  # source mavlink: the ground station's component id (QGroundControl: 190); 0 = any component of gcs_system_id; an integer in [0, 255]
+  gcs_component_id: 190
+  # source mavlink: the latest MANUAL_CONTROL older than this is stale (counted; the last value is still flown, buttons read released); a finite number in [0.02, 5]
+  mavlink_stale_s: 0.25
+  # source mavlink: no MANUAL_CONTROL for this long is input loss (hover at once, offboard stopped after control.input_loss_s); more than mavlink_stale_s; a finite number in [0.04, 10]
+  mavlink_lost_s: 0.5
+  # source mavlink: the throttle (z) range: zero_to_1000 (centre 500: QGroundControl's full-range throttle, as PX4 and ArduCopter read it), symmetric (-1000..1000, centre 0), auto = zero_to_1000; one of 'auto', 'zero_to_1000', 'symmetric'
+  mavlink_z_range: auto
 
 log:
   # write a flight log (one gzip CSV per flight); true or false

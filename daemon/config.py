@@ -224,6 +224,14 @@ TABLE: dict[str, dict[str, Any]] = {
         ),
     },
     "joystick": {
+        "source": Key(
+            "choice",
+            "usb",
+            "where the stick comes from: usb (a stick on this computer, through SDL) or mavlink "
+            "(the ground station's MANUAL_CONTROL, forwarded by the autopilot; README 'The stick "
+            "at the ground station')",
+            choices=("usb", "mavlink"),
+        ),
         "device": Key("device", 0, "which stick: SDL index, exact name, or SDL GUID"),
         "mapping": Key(
             "choice",
@@ -235,7 +243,12 @@ TABLE: dict[str, dict[str, Any]] = {
         "yaw": _axis(0, False, 0.0),
         "climb": _axis(1, True, 0.0),
         "engage_button": Key(
-            "int", 0, "hold to engage offboard, hold again to disengage (-1 none)", -1, 31
+            "int",
+            0,
+            "hold to engage offboard, hold again to disengage (-1 none); usb: the SDL button, "
+            "mavlink: the bit of MANUAL_CONTROL buttons (0-15) and buttons2 (16-31)",
+            -1,
+            31,
         ),
         "assist_button": Key("int", 1, "press to toggle assistance on/off (-1 none)", -1, 31),
         "arm_button": Key("int", -1, "hold to arm/disarm (-1 = off, the default)", -1, 31),
@@ -246,6 +259,46 @@ TABLE: dict[str, dict[str, Any]] = {
             None,
             "JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)",
             nullable=True,
+        ),
+        "gcs_system_id": Key(
+            "int",
+            255,
+            "source mavlink: the ground station whose MANUAL_CONTROL counts (MAVLink system id; "
+            "QGroundControl's is 255); other senders are dropped and counted",
+            1,
+            255,
+        ),
+        "gcs_component_id": Key(
+            "int",
+            190,
+            "source mavlink: the ground station's component id (QGroundControl: 190); 0 = any "
+            "component of gcs_system_id",
+            0,
+            255,
+        ),
+        "mavlink_stale_s": Key(
+            "float",
+            0.25,
+            "source mavlink: the latest MANUAL_CONTROL older than this is stale (counted; the "
+            "last value is still flown, buttons read released)",
+            0.02,
+            5.0,
+        ),
+        "mavlink_lost_s": Key(
+            "float",
+            0.5,
+            "source mavlink: no MANUAL_CONTROL for this long is input loss (hover at once, "
+            "offboard stopped after control.input_loss_s); more than mavlink_stale_s",
+            0.04,
+            10.0,
+        ),
+        "mavlink_z_range": Key(
+            "choice",
+            "auto",
+            "source mavlink: the throttle (z) range: zero_to_1000 (centre 500: QGroundControl's "
+            "full-range throttle, as PX4 and ArduCopter read it), symmetric (-1000..1000, centre "
+            "0), auto = zero_to_1000",
+            choices=("auto", "zero_to_1000", "symmetric"),
         ),
     },
     "log": {
@@ -402,8 +455,10 @@ class AxisConfig:
 
 @dataclass(frozen=True)
 class JoystickConfig:
-    """Which stick, its axes (speed, yaw, climb) and its buttons."""
+    """Which stick (a USB one or the ground station's), its axes (speed, yaw, climb) and its
+    buttons."""
 
+    source: str
     device: int | str
     mapping: str
     speed: AxisConfig
@@ -415,6 +470,11 @@ class JoystickConfig:
     engage_hold_s: float
     arm_hold_s: float
     calibration_file: str | None
+    gcs_system_id: int = 255
+    gcs_component_id: int = 190
+    mavlink_stale_s: float = 0.25
+    mavlink_lost_s: float = 0.5
+    mavlink_z_range: str = "auto"
 
     @property
     def axes(self) -> tuple[AxisConfig, AxisConfig, AxisConfig]:
@@ -616,6 +676,12 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
         raise ConfigError(
             f"config key control.stall_ms: value {control.stall_ms!r} is not allowed; "
             f"expected more than one tick period ({1000.0 * control.period_s:g} ms)"
+        )
+    stick = values["joystick"]
+    if stick.mavlink_lost_s <= stick.mavlink_stale_s:
+        raise ConfigError(
+            f"config key joystick.mavlink_lost_s: value {stick.mavlink_lost_s!r} is not allowed; "
+            f"expected more than joystick.mavlink_stale_s ({stick.mavlink_stale_s:g} s)"
         )
     for section in FOREIGN_SECTIONS:
         raw = data[section]

@@ -37,7 +37,9 @@ class StickSample:
 
 
 @dataclass
-class _Button:
+class ButtonAction:
+    """One configured button turned into an action: on press, or once held ``hold_s``."""
+
     index: int
     hold_s: float
     action: str
@@ -66,6 +68,19 @@ class _Device:
     instance_id: int
     name: str
     guid: str
+
+
+def button_actions(cfg: JoystickConfig) -> list[ButtonAction]:
+    """The configured engage, assist and arm buttons (-1 = none) with their hold rules."""
+    return [
+        ButtonAction(i, h, name, on_press=op)
+        for i, h, name, op in (
+            (cfg.engage_button, cfg.engage_hold_s, "engage", False),
+            (cfg.assist_button, 0.0, "assist_toggle", True),
+            (cfg.arm_button, cfg.arm_hold_s, "arm", False),
+        )
+        if i >= 0
+    ]
 
 
 def describe_joysticks() -> list[dict[str, object]]:
@@ -113,7 +128,7 @@ class JoystickReader:
     _device: _Device | None = field(default=None, init=False)
     _needs_centre: bool = field(default=True, init=False)
     _shaping: tuple[AxisShaping, AxisShaping, AxisShaping] = field(init=False)
-    _buttons: list[_Button] = field(init=False)
+    _buttons: list[ButtonAction] = field(init=False)
 
     def __post_init__(self) -> None:
         calibration: dict[int, AxisCalibration] = {}
@@ -123,15 +138,7 @@ class JoystickReader:
             AxisShaping(calibration.get(a.axis, IDENTITY), a.invert, a.deadzone, a.expo)
             for a in self.cfg.axes
         )
-        self._buttons = [
-            _Button(i, h, name, on_press=op)
-            for i, h, name, op in (
-                (self.cfg.engage_button, self.cfg.engage_hold_s, "engage", False),
-                (self.cfg.assist_button, 0.0, "assist_toggle", True),
-                (self.cfg.arm_button, self.cfg.arm_hold_s, "arm", False),
-            )
-            if i >= 0
-        ]
+        self._buttons = button_actions(self.cfg)
         self._pg, self._controller = _pygame()
         self._pg.event.set_allowed(None)
         self._pg.event.set_blocked(

@@ -193,6 +193,7 @@ class VehicleLink:
         self._server_utility = None  # created at the first ground-station text
         self._system_id = -1
         self.source = AutopilotSource(-1)  # replaced on connect (vehicle.source_guard)
+        self._other_systems: list[Any] = []  # vehicle.ground_station watchers (ground stick)
         # blocking calls still inside MAVSDK's C library (close() must not destroy it under them),
         # and those inside the offboard plugin (release_offboard must not destroy that one)
         self._calls_in_flight = 0
@@ -295,6 +296,9 @@ class VehicleLink:
             plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
                 plugins.append(plugin)
+        for watcher in self._other_systems:
+            plugins.extend(watcher.plugins())
+        self._other_systems = []
         mavsdk, self._mavsdk = self._mavsdk, None
         self._system = None
         self._connected = False
@@ -479,6 +483,19 @@ class VehicleLink:
                 loop.call_soon_threadsafe(handler, fields)
 
         return on_message
+
+    def watch_other_systems(
+        self, message: str, handler: Callable[[int, int, dict | None, float], None]
+    ) -> None:
+        """Hand every ``message`` from a system other than the autopilot (a ground station) to
+        ``handler(system_id, component_id, fields, arrival_s)`` on the loop; the caller judges the
+        sender (``vehicle.ground_station``). Needs a connected link; ends with ``close``."""
+        from vehicle.ground_station import OtherSystemsWatcher
+
+        self._require()
+        watcher = OtherSystemsWatcher(self._mavsdk, self._system_id, message, handler, self._clock)
+        self._other_systems.append(watcher)
+        self._tasks.append(asyncio.create_task(watcher.run()))
 
     def _on_autopilot_heartbeat(self, f: dict) -> None:
         self._last_heartbeat_s = self._clock()

@@ -54,8 +54,19 @@ async def _serve(cfg, environ) -> int:
         print(f"teleopd: {message}", file=sys.stderr)
         return 1
     try:
-        stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
-        if not stick.connected:  # the service waits for it (hot-plug), but says what it sees
+        if cfg.joystick.source == "mavlink":
+            from daemon.ground_stick import ground_stick_on
+
+            stick = ground_stick_on(link, cfg.joystick, cfg.control.centre_tolerance)
+            print(
+                f"teleopd: stick from the ground station {stick.name.split()[-1]} "
+                "(MANUAL_CONTROL forwarded by the autopilot)",
+                file=sys.stderr,
+            )
+        else:
+            stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+        # the service waits for a USB stick (hot-plug), but says what it sees
+        if cfg.joystick.source == "usb" and not stick.connected:
             from daemon.firstrun import no_joystick_message
             from daemon.joystick import describe_joysticks
 
