@@ -79,6 +79,8 @@ class Stats:
     watchdog_trips: int = 0
     tick_errors: int = 0
     reengagements: int = 0
+    input_losses: int = 0  # the stick lost in offboard (hover)
+    input_loss_exits: int = 0  # ... for control.input_loss_s: offboard stopped
     gcs_texts: int = 0
     log_degraded: bool = False
     realtime: str = "off"  # what the kernel granted for control.realtime_priority
@@ -381,6 +383,7 @@ class Service:
         if mode.flying_pilot and not sample.connected:
             self._fire(Event.INPUT_LOST)
             self._input_lost_since = now_s
+            self.stats.input_losses += 1
         if not sample.connected and self._input_lost_since is None and mode.hovering:
             self._input_lost_since = now_s
         if sample.connected and sample.usable:
@@ -391,6 +394,7 @@ class Service:
             and now_s - self._input_lost_since >= cfg.input_loss_s
         ):
             self._fire(Event.INPUT_TIMEOUT)
+            self.stats.input_loss_exits += 1
 
     def _worker_step(self, now_s: float) -> None:
         for answer in self.worker.poll(now_s, self.deadline_s):

@@ -204,6 +204,19 @@ class JoystickReader:
         joy = dev.joystick
         return bool(joy.get_button(button)) if button < joy.get_numbuttons() else False
 
+    def pressed_buttons(self) -> int:
+        """The first 32 buttons of the open stick as bits (bit i = button i pressed; 0 if none),
+        as a ground station puts them into MANUAL_CONTROL."""
+        if self._device is None:
+            return 0
+        bits = 0
+        for i in range(32):
+            try:
+                bits |= int(self._read_button(i)) << i
+            except Exception:  # beyond what SDL's GameController knows: not pressed
+                break
+        return bits
+
     def read_raw_axes(self) -> tuple[float, ...]:
         """Unshaped readings of every raw axis of the open stick (for calibration)."""
         self._pg.event.pump()

@@ -3,8 +3,9 @@
 In-process, the mock's 250 Hz physics thread would share the daemon's GIL and show up as
 tick jitter that a real autopilot would never cause. ``MockProcess(autopilot)`` starts
 ``vehicle.mock.MockAutopilot`` in a child process on a free loopback endpoint, offers its
-MAVSDK ``client_url``, a ``setpoints()`` snapshot of what it received (with receive
-times on the system-wide monotonic clock) and ``stop()``.
+MAVSDK ``client_url`` (with ``gcs=True`` also a ground-station UDP port, ``gcs_port``, whose
+messages it forwards to the companion link), a ``setpoints()`` snapshot of what it received
+(with receive times on the system-wide monotonic clock) and ``stop()``.
 """
 
 from __future__ import annotations
@@ -24,12 +25,15 @@ def _url(autopilot: str) -> str:
     return "tcpin://127.0.0.1:0"
 
 
-def _serve(conn: Any, autopilot: str, url: str) -> None:
+def _serve(conn: Any, autopilot: str, url: str, gcs: bool = False) -> None:
     """Child process: run the mock and answer "snapshot" / "stop" requests."""
     from vehicle.mock import MockAutopilot, MockConfig
 
-    mock = MockAutopilot(MockConfig(autopilot=autopilot, url=url, ekf_ready_s=0.5)).start()
-    conn.send(("ready", mock.client_url))
+    config = MockConfig(
+        autopilot=autopilot, url=url, ekf_ready_s=0.5, gcs_port=0 if gcs else None
+    )
+    mock = MockAutopilot(config).start()
+    conn.send(("ready", mock.client_url, mock.gcs_port))
     try:
         while True:
             try:
@@ -47,12 +51,12 @@ def _serve(conn: Any, autopilot: str, url: str) -> None:
 class MockProcess:
     """A running mock autopilot in a child process."""
 
-    def __init__(self, autopilot: str = "px4") -> None:
+    def __init__(self, autopilot: str = "px4", gcs: bool = False) -> None:
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(
             target=_serve,
-            args=(child, autopilot, _url(autopilot)),
+            args=(child, autopilot, _url(autopilot), gcs),
             name="teleopd-mock",
             daemon=True,
         )
@@ -61,7 +65,8 @@ class MockProcess:
         if not self._conn.poll(STARTUP_TIMEOUT_S):
             self.stop()
             raise RuntimeError(f"mock autopilot did not start within {STARTUP_TIMEOUT_S:g} s")
-        _, self.client_url = self._conn.recv()
+        #: with ``gcs``: the UDP port a ground station sends to (the mock forwards it)
+        _, self.client_url, self.gcs_port = self._conn.recv()
 
     @property
     def pid(self) -> int | None:

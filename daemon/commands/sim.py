@@ -53,6 +53,29 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="fly with a real joystick instead of the simulated pilot",
     )
     parser.add_argument(
+        "--stick",
+        choices=("usb", "mavlink"),
+        default="usb",
+        help="usb: the pilot's stick is read on this computer (default); mavlink: a simulated "
+        "ground station sends it as MANUAL_CONTROL over UDP through a radio model to the "
+        "autopilot, which forwards it to the daemon (joystick.source: mavlink)",
+    )
+    parser.add_argument(
+        "--radio",
+        choices=("sik", "wifi", "ideal"),
+        default="sik",
+        help="with --stick mavlink: the radio model (sik: 57600 baud SiK, 25 Hz, 5 %% loss in "
+        "bursts, 40 ms jitter; wifi; ideal)",
+    )
+    parser.add_argument(
+        "--gcs-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="with --stick mavlink and --external: the autopilot's ground-station UDP port on "
+        "127.0.0.1 (PX4 SITL instance N: 18570+N)",
+    )
+    parser.add_argument(
         "--external",
         metavar="URL",
         default=None,
@@ -133,11 +156,12 @@ def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
     return setpoints
 
 
-def start_mock(autopilot: str) -> Any:
-    """Start the mock autopilot in its own process on a free loopback endpoint."""
+def start_mock(autopilot: str, gcs: bool = False) -> Any:
+    """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
+    ground-station port it forwards to the companion link)."""
     from daemon.mockproc import MockProcess
 
-    return MockProcess(autopilot)
+    return MockProcess(autopilot, gcs=gcs)
 
 
 @dataclasses.dataclass
@@ -342,7 +366,17 @@ async def fly(
                 loop_task.result()
                 break
             now = time.monotonic()
-            if simulated is not None and service.sm.mode.state is State.READY:
+            # behind a ground station the pilot also sees a hover or a release for a lost stick
+            # on its screen (FAILSAFE with the link up): it centres and engages again too
+            remote_pilot = simulated is not None and stick is not simulated
+            if simulated is not None and (
+                service.sm.mode.state is State.READY
+                or (
+                    remote_pilot
+                    and service.sm.mode.state is State.FAILSAFE
+                    and link.telemetry.connected
+                )
+            ):
                 # control was handed back (a failsafe); a pilot centres the stick and engages again
                 simulated.centre()
                 await asyncio.sleep(0.1)
@@ -398,15 +432,20 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     remove = install_signal_handlers(stop)
     mock = None
     try:
+        ground = args.stick == "mavlink"
+        gcs_port = args.gcs_port
         if args.external:
             url = args.external
         else:
-            mock = start_mock(cfg.sim.autopilot)
+            mock = start_mock(cfg.sim.autopilot, gcs=ground)
             url = mock.client_url
+            gcs_port = mock.gcs_port
         cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:
+            if ground:
+                return await _fly_ground_stick(cfg, args, link, gcs_port, trace, stop)
             if args.joystick:
                 from daemon.joystick import JoystickReader
 
@@ -445,6 +484,94 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
         remove()
         if mock is not None:
             mock.stop()
+
+
+def make_pilot(cfg: Any, path: Any) -> Any:
+    """The simulated pilot of ``cfg.sim`` on ``path``."""
+    from sim.pilot import PilotModel, profile
+
+    return PilotModel(
+        profile(cfg.sim.pilot_profile),
+        cfg.sim.seed,
+        path=path,
+        dt_s=cfg.control.period_s,
+        speed_max_m_s=cfg.engine.speed_max_m_s,
+        yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
+        climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
+    )
+
+
+async def _fly_ground_stick(
+    cfg: Any, args: argparse.Namespace, link: Any, gcs_port: int | None, trace: Any, stop: Any
+) -> dict[str, Any]:
+    """``--stick mavlink``: the pilot (simulated, or ``--joystick``) at a simulated ground
+    station; the daemon reads what the autopilot forwards (``daemon.ground_stick``)."""
+    import asyncio
+
+    from daemon.commands.status import status_dir
+    from daemon.ground_stick import ground_stick_on
+    from daemon.simgcs import PilotHand, SimulatedGroundStation, UsbHand
+    from daemon.simpilot import SimulatedPilotStick
+    from sim.radio import radio_preset
+
+    if gcs_port is None:
+        raise RuntimeError("--stick mavlink with --external needs --gcs-port (PX4 SITL: 18570+N)")
+    joystick = dataclasses.replace(cfg.joystick, source="mavlink")
+    cfg = dataclasses.replace(cfg, joystick=joystick)
+    reader = ground_stick_on(link, joystick, cfg.control.centre_tolerance)
+    simulated = None
+    if args.joystick:
+        hand = UsbHand(joystick, cfg.control.centre_tolerance)
+        if not hand.connected:
+            from daemon.firstrun import no_joystick_message
+            from daemon.joystick import describe_joysticks
+
+            raise RuntimeError(no_joystick_message(joystick.device, describe_joysticks()))
+    else:
+        simulated = SimulatedPilotStick(make_pilot(cfg, trace.path), lambda: link.telemetry)
+        hand = PilotHand(simulated, joystick)
+    radio = radio_preset(args.radio)
+    gcs = SimulatedGroundStation(
+        gcs_port,
+        link.source.system_id,
+        radio,
+        hand,
+        hand_rate_hz=cfg.control.rate_hz,
+        seed=cfg.sim.seed,
+        system_id=joystick.gcs_system_id,
+        component_id=joystick.gcs_component_id or 190,
+        z_range=reader.z_range,
+    )
+    gcs_task = asyncio.create_task(gcs.run(), name="simulated-ground-station")
+    try:
+        service = await fly(
+            cfg,
+            link,
+            reader,
+            simulated=simulated,
+            trace=trace,
+            stop=stop,
+            status=not args.quiet,
+            status_dir=status_dir(dict(os.environ)),
+        )
+    finally:
+        gcs_task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await gcs_task
+    out = summary(service.stats, trace, cfg.control.period_s)
+    channel = gcs.channel
+    out["ground_stick"] = {
+        "radio": radio.name,
+        "sent": channel.sent,
+        "lost": channel.lost,
+        "duplicated": channel.duplicated,
+        "reordered": channel.reordered,
+        **reader.counters.as_dict(),
+        "input_losses": service.stats.input_losses,
+        "input_loss_exits": service.stats.input_loss_exits,
+        "reengagements": service.stats.reengagements,
+    }
+    return out
 
 
 def run(args: argparse.Namespace) -> int:

@@ -88,8 +88,18 @@ class MockConfig:
     battery_cells: int = 4
     seed: int = 0
     faults: FaultConfig = field(default_factory=FaultConfig)
+    #: UDP port on 127.0.0.1 where the mock listens for a ground station (0: any free port,
+    #: None: no ground-station link). What it sends is forwarded to the companion link once the
+    #: companion has sent a heartbeat, as PX4 does with MAV_<n>_FORWARD on both instances.
+    gcs_port: int | None = None
 
     def __post_init__(self) -> None:
+        if self.gcs_port is not None and (
+            isinstance(self.gcs_port, bool)
+            or not isinstance(self.gcs_port, int)
+            or not 0 <= self.gcs_port <= 65535
+        ):
+            raise ValueError(f"gcs_port must be a UDP port 0-65535 or None, got {self.gcs_port!r}")
         if self.autopilot not in AUTOPILOTS:
             raise ValueError(f"autopilot must be one of {AUTOPILOTS}, got {self.autopilot!r}")
         if not isinstance(self.url, str):

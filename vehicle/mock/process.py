@@ -47,6 +47,8 @@ _READOUTS = frozenset(
         "overruns",
         "client_url",
         "running",
+        "gcs_port",
+        "gcs_forwarded",
     }
 )
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import queue
 import select
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -40,6 +41,40 @@ REBOOT_SILENCE_S = 2.0  # a rebooting autopilot says nothing while it boots
 MAX_CATCHUP_STEPS = 25  # physics steps per wake-up before the clock is declared overrun
 
 
+class GroundStationPort:
+    """The mock's ground-station link: a UDP socket on 127.0.0.1 whose MAVLink messages the
+    mock forwards, whole and unchanged, to the companion link."""
+
+    def __init__(self, port: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.setblocking(False)
+        self.local_port: int = self.sock.getsockname()[1]
+        self._parser = mavlink.MAVLink(None, 0, 0)
+        self._parser.robust_parsing = True
+        self.forwarded = 0
+
+    def sockets(self) -> list[socket.socket]:
+        """Sockets to wait on."""
+        return [self.sock]
+
+    def read_messages(self) -> list[bytes]:
+        """Every whole MAVLink message waiting now, as its own bytes (garbage dropped)."""
+        out: list[bytes] = []
+        while True:
+            try:
+                data = self.sock.recv(65536)
+            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+                return out
+            for msg in self._parser.parse_buffer(data) or ():
+                if msg.get_type() != "BAD_DATA":
+                    out.append(bytes(msg.get_msgbuf()))
+
+    def close(self) -> None:
+        """Release the socket."""
+        self.sock.close()
+
+
 class MockAutopilot:
     """A mock autopilot with its radio, stepped at `physics_hz` in a daemon thread."""
 
@@ -49,6 +84,7 @@ class MockAutopilot:
         self.setpoints_received = SetpointRecord()
         self._core: AutopilotCore | None = None
         self._endpoint = None
+        self._gcs_link: GroundStationPort | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._calls: queue.SimpleQueue = queue.SimpleQueue()
@@ -66,6 +102,8 @@ class MockAutopilot:
         if self._thread is not None:
             raise RuntimeError("mock already started")
         self._endpoint = open_endpoint(self.config.url)
+        if self.config.gcs_port is not None:
+            self._gcs_link = GroundStationPort(self.config.gcs_port)
         flavour = FLAVOURS[self.config.autopilot]
         self._core = flavour(self.config, self.faults, self.setpoints_received, time.monotonic())
         self._stop.clear()
@@ -84,6 +122,9 @@ class MockAutopilot:
         if self._endpoint is not None:
             self._endpoint.close()
             self._endpoint = None
+        if self._gcs_link is not None:
+            self._gcs_link.close()
+            self._gcs_link = None
 
     def __enter__(self) -> MockAutopilot:
         return self.start()
@@ -108,6 +149,16 @@ class MockAutopilot:
         if self._endpoint is None:
             raise RuntimeError("mock not started")
         return self._endpoint.local_port
+
+    @property
+    def gcs_port(self) -> int | None:
+        """The UDP port a ground station sends to (None without ``MockConfig.gcs_port``)."""
+        return self._gcs_link.local_port if self._gcs_link is not None else None
+
+    @property
+    def gcs_forwarded(self) -> int:
+        """Ground-station messages forwarded to the companion link so far."""
+        return self._gcs_link.forwarded if self._gcs_link is not None else 0
 
     @property
     def client_url(self) -> str:
@@ -286,8 +337,18 @@ class MockAutopilot:
                 if nr is not None and nr < deadline:
                     deadline = nr
             timeout = min(max(deadline - now, 0.0), 0.05)
-            readable, _, _ = select.select(endpoint.sockets(), [], [], timeout)
+            gcs = self._gcs_link
+            sockets = endpoint.sockets() + (gcs.sockets() if gcs is not None else [])
+            readable, _, _ = select.select(sockets, [], [], timeout)
             now = time.monotonic()
+            if gcs is not None and gcs.sock in readable:
+                # the autopilot forwards the ground station's link to the companion's (once the
+                # companion introduced itself); frozen or rebooting, it forwards nothing
+                forward = core.last_gcs_heartbeat_s is not None and not faults.is_frozen(now)
+                for packet in gcs.read_messages():
+                    if forward:
+                        endpoint.write(packet)
+                        gcs.forwarded += 1
             if readable:
                 frozen = faults.is_frozen(now)
                 for chunk in endpoint.read():

@@ -1,0 +1,188 @@
+"""A simulated ground station: a pilot's stick sent as MANUAL_CONTROL over UDP through a radio.
+
+What QGroundControl does with a joystick, for ``teleopd sim --stick mavlink`` and the tests: it
+samples the hand (``hand(now_s) -> ((speed, yaw, climb), buttons)``) at the control rate,
+sends the latest sample as MANUAL_CONTROL at the radio's ``rate_hz`` (QGC's joystick rate,
+25 Hz by default) to the autopilot's ground-station UDP port, each message delayed, lost,
+duplicated or reordered by ``sim.radio.RadioChannel``, and a HEARTBEAT (MAV_TYPE_GCS) once a
+second through the same radio (MAVSDK on the companion hears a system only after its first
+heartbeat). Axes in QGC's conventions (``vehicle.manual_control.qgc_axes``), from system
+``system_id`` / component ``component_id`` (255 / 190 by default, as QGC), addressed to
+``vehicle_system_id``.
+
+``sends`` records (send time, (x, y, z, r, buttons)) of every MANUAL_CONTROL for the
+stick-to-setpoint benchmark; ``channel`` holds the radio's counters and ``blackout``.
+
+Hands: ``PilotHand(simulated, cfg)`` (the simulated pilot of ``daemon.simpilot``, whose
+button presses become the configured bits held for the configured hold time) and
+``UsbHand(cfg)`` (a real stick on this computer, sent as QGC would: calibrated, unshaped).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import socket
+import time
+from collections.abc import Callable
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from daemon.config import JoystickConfig
+from sim.radio import RadioChannel, RadioModel
+from vehicle.manual_control import qgc_axes
+
+Hand = Callable[[float], tuple[tuple[float, float, float], int]]
+HEARTBEAT_PERIOD_S = 1.0
+BUTTON_MARGIN_S = 0.3  # a pilot holds a button a little longer than needed
+
+
+class SimulatedGroundStation:
+    """Sends ``hand``'s stick as MANUAL_CONTROL through ``radio`` to UDP ``port`` (module doc)."""
+
+    def __init__(
+        self,
+        port: int,
+        vehicle_system_id: int,
+        radio: RadioModel,
+        hand: Hand,
+        *,
+        hand_rate_hz: float = 50.0,
+        seed: int = 0,
+        system_id: int = 255,
+        component_id: int = 190,
+        z_range: str = "zero_to_1000",
+        host: str = "127.0.0.1",
+    ) -> None:
+        self.address = (host, int(port))
+        self.vehicle_system_id = int(vehicle_system_id)
+        self.radio = radio
+        self.hand = hand
+        self.hand_period_s = 1.0 / hand_rate_hz
+        self.channel = RadioChannel(radio, seed)
+        self.z_range = z_range
+        self._mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+        self.sends: list[tuple[float, tuple[int, int, int, int, int]]] = []
+        self.datagrams = 0
+        #: fault seam: (x, y, z, r, buttons) -> what is put on the wire instead
+        self.corrupt: Callable[[tuple[int, ...]], tuple[int, ...]] | None = None
+
+    def _transmit(self, packet: bytes, send_s: float) -> None:
+        loop = asyncio.get_running_loop()
+        offset = loop.time() - time.monotonic()
+        for arrival_s in self.channel.deliveries(send_s):
+            loop.call_at(arrival_s + offset, self._sendto, packet)
+
+    def _sendto(self, packet: bytes) -> None:
+        try:
+            self._sock.sendto(packet, self.address)
+            self.datagrams += 1
+        except OSError:  # nobody listening yet, buffer full: UDP loses it
+            pass
+
+    def manual_control(self, stick: tuple[float, float, float], buttons: int) -> bytes:
+        """One MANUAL_CONTROL as QGroundControl packs it (buttons2 for buttons 16-31)."""
+        x, y, z, r = qgc_axes(*stick, z_range=self.z_range)
+        values = (x, y, z, r, int(buttons))
+        if self.corrupt is not None:
+            values = tuple(self.corrupt(values))
+        x, y, z, r, buttons = values
+        self._last_values = (x, y, z, r, buttons)
+        msg = mavlink.MAVLink_manual_control_message(
+            self.vehicle_system_id, x, y, z, r, buttons & 0xFFFF, (buttons >> 16) & 0xFFFF, 0
+        )
+        return msg.pack(self._mav)
+
+    def heartbeat(self) -> bytes:
+        """A ground station's HEARTBEAT."""
+        msg = mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+        )
+        return msg.pack(self._mav)
+
+    async def run(self) -> None:
+        """Sample the hand at its rate, send at the radio's, until cancelled."""
+        now = time.monotonic()
+        next_hand, next_send, next_heartbeat = now, now, now
+        stick, buttons = (0.0, 0.0, 0.0), 0
+        try:
+            while True:
+                now = time.monotonic()
+                if now >= next_heartbeat:
+                    self._transmit(self.heartbeat(), now)
+                    next_heartbeat += HEARTBEAT_PERIOD_S
+                if now >= next_hand:
+                    stick, buttons = self.hand(now)
+                    next_hand += self.hand_period_s
+                    if next_hand < now:
+                        next_hand = now + self.hand_period_s
+                if now >= next_send:
+                    packet = self.manual_control(stick, buttons)
+                    self.sends.append((now, self._last_values))
+                    self._transmit(packet, now)
+                    next_send += self.radio.period_s
+                    if next_send < now:
+                        next_send = now + self.radio.period_s
+                await asyncio.sleep(max(0.0, min(next_hand, next_send) - time.monotonic()))
+        finally:
+            self._sock.close()
+
+
+class PilotHand:
+    """The simulated pilot's hand on a ground-station stick: its stick, and its button presses as
+    the configured bits held for the hold time (plus a margin)."""
+
+    def __init__(self, simulated: Any, cfg: JoystickConfig) -> None:
+        self.simulated = simulated
+        self.cfg = cfg
+        self._held_until: dict[int, float] = {}
+
+    def __call__(self, now_s: float) -> tuple[tuple[float, float, float], int]:
+        """(stick, buttons) at ``now_s``."""
+        sample = self.simulated.poll(now_s)
+        for event in sample.events:
+            bit, hold = {
+                "engage": (self.cfg.engage_button, self.cfg.engage_hold_s),
+                "assist_toggle": (self.cfg.assist_button, 0.0),
+                "arm": (self.cfg.arm_button, self.cfg.arm_hold_s),
+            }.get(event, (-1, 0.0))
+            if bit >= 0:
+                self._held_until[bit] = now_s + hold + BUTTON_MARGIN_S
+        buttons = 0
+        for bit, until in list(self._held_until.items()):
+            if now_s < until:
+                buttons |= 1 << bit
+            else:
+                del self._held_until[bit]
+        return sample.stick, buttons
+
+
+class UsbHand:
+    """A real stick on this computer sent as a ground station would: calibrated and inverted as
+    configured, no deadzone or expo (the daemon's reader applies those), buttons as bits."""
+
+    def __init__(self, cfg: JoystickConfig, centre_tolerance: float = 0.05) -> None:
+        from daemon.joystick import JoystickReader
+
+        unshaped = {
+            name: dataclasses.replace(getattr(cfg, name), deadzone=0.0, expo=0.0)
+            for name in ("speed", "yaw", "climb")
+        }
+        self.reader = JoystickReader(
+            dataclasses.replace(cfg, source="usb", **unshaped), centre_tolerance
+        )
+
+    @property
+    def connected(self) -> bool:
+        """Whether the stick is plugged in."""
+        return self.reader.connected
+
+    def __call__(self, now_s: float) -> tuple[tuple[float, float, float], int]:
+        """(stick, buttons) now; an unplugged stick sends centred, no buttons."""
+        sample = self.reader.poll(now_s)
+        if not sample.connected:
+            return (0.0, 0.0, 0.0), 0
+        return sample.stick, self.reader.pressed_buttons()
