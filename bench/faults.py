@@ -1,4 +1,4 @@
-"""`teleopd bench faults --json`: the thirteen fault scenarios, timed, on the real daemon and mock.
+"""`teleopd bench faults --json`: the seventeen fault scenarios, timed, on the real daemon and mock.
 
 Each scenario starts the PX4 mock (``vehicle.mock``) on loopback, connects the real
 ``VehicleLink`` (MAVSDK), takes off, runs the real ``daemon.app.Service`` with a stick
@@ -199,8 +199,13 @@ class Rig:
         notifier: Any = None,
         engage: bool = True,
         autopilot: str = "px4",
+        stick_factory: Callable[[Rig], Any] | None = None,
     ) -> None:
         self.overrides = overrides or {}
+        #: makes the stick once the link is up (the ground stick is fed by the link); the mock then
+        #: has a ground-station port (``bench.faults_gcs``)
+        self.stick_factory = stick_factory
+        self.side_tasks: list[asyncio.Task] = []  # e.g. a simulated ground station; cancelled last
         self.autopilot = autopilot
         # the mock's own name for offboard: ArduCopter flies the setpoints in GUIDED
         self.mock_offboard = "OFFBOARD" if autopilot == "px4" else "GUIDED"
@@ -224,7 +229,12 @@ class Rig:
         # PX4 sends UDP to the link as SITL does; ArduCopter is a TCP server as its SITL is
         url = f"udpout://127.0.0.1:{port}" if self.autopilot == "px4" else "tcpin://127.0.0.1:0"
         self.mock = MockAutopilot(
-            MockConfig(autopilot=self.autopilot, url=url, ekf_ready_s=0.5)
+            MockConfig(
+                autopilot=self.autopilot,
+                url=url,
+                ekf_ready_s=0.5,
+                gcs_port=0 if self.stick_factory is not None else None,
+            )
         ).start()
         self.modes = ModeWatcher(self.mock)
         m = base_mapping(str(self.log_dir))
@@ -248,6 +258,8 @@ class Rig:
             timeout_s=20.0,
             what="hover at 2 m",
         )
+        if self.stick_factory is not None:
+            self.stick = self.stick_factory(self)
         kwargs = {"notifier": self.notifier} if self.notifier is not None else {}
         self.service = Service(self.cfg, self.link, self.stick, **kwargs)
         self.service.listeners.append(self._on_row)
@@ -360,6 +372,10 @@ class Rig:
         with contextlib.suppress(Exception):
             self.stop.set()
             await asyncio.wait_for(self.task, 5.0)
+        for task in self.side_tasks:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
         with contextlib.suppress(Exception):
             await self.link.close()
         self.modes.stop()
@@ -1298,6 +1314,21 @@ SCENARIOS: dict[str, Callable[[], Awaitable[dict[str, Any]]]] = {
     "bad_configs": bad_configs,
     "foreign_component": foreign_component,
 }
+
+
+def _ground_stick_scenario(name: str) -> Callable[[], Awaitable[dict[str, Any]]]:
+    async def scenario() -> dict[str, Any]:
+        from bench import faults_gcs
+
+        return await getattr(faults_gcs, name)()
+
+    scenario.__name__ = name
+    return scenario
+
+
+# 14-17: the stick at the ground station (MANUAL_CONTROL through a radio; bench/faults_gcs.py)
+for _name in ("gcs_radio_loss", "gcs_heavy_jitter", "gcs_second_station", "gcs_malformed"):
+    SCENARIOS[_name] = _ground_stick_scenario(_name)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

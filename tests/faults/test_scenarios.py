@@ -6,7 +6,8 @@ Each test runs the scenario function of ``bench.faults`` (the same code
 record) and what the daemon decided (its per-tick rows, as the flight log gets them).
 Behaviour only: the time bounds (detection within 1.5 s, exit within 2 s, ...) are the
 benchmark's ``passed`` verdict, reported there with the measured milliseconds.
-Scenario 13 (a foreign component on the link) runs on both mock flavours.
+Scenario 13 (a foreign component on the link) runs on both mock flavours. Scenarios 14-17 fly
+the stick at the ground station (``joystick.source: mavlink``, ``bench/faults_gcs.py``).
 Scenarios 1 and 9 use an SDL virtual joystick through the real pygame path; for 9 the
 non-finite values are injected right below pygame (the reader's ``raw_filter`` seam), since SDL
 itself only carries int16. Scenario 12 (bad configs) is ``test_bad_configs.py``; its
@@ -234,3 +235,45 @@ async def test_13_foreign_component_changes_nothing_and_cannot_mask_a_dead_autop
     assert r["bad_setpoints"] == 0
     assert d["stream"]["ticks_without_setpoint"] == 0
     assert r["detect_ms"] is not None and r["recover_ms"] is not None  # FAILSAFE, then back
+
+
+# 14-17: the stick at the ground station (bench/faults_gcs.py): MANUAL_CONTROL through a radio
+# model to the mock's ground-station port, forwarded to the companion link
+async def test_14_radio_loss_burst_hovers_at_the_loss_threshold_and_needs_centre_and_engage():
+    result = await faults.SCENARIOS["gcs_radio_loss"]()
+    d = result["details"]
+    lost_ms = d["mavlink_lost_s"] * 1e3
+    for hover_ms in d["hover_after_last_message_ms"]:  # hover within one tick of the threshold
+        assert lost_ms - 5.0 <= hover_ms <= lost_ms + 1.5 * faults.TICK_MS
+    assert d["stale_before_hover"] and d["counters"]["stale_episodes"] >= 2
+    # 1 s burst: hovering in offboard until the pilot, centred, held engage again
+    assert d["state_before_engage"] == "FAILSAFE" and not d["left_offboard_in_1s_burst"]
+    # 2.5 s burst: offboard stopped input_loss_s after the hover; off-centre engage refused
+    assert 1000.0 <= d["offboard_stopped_after_hover_ms"] <= 1500.0
+    assert not d["resumed_off_centre"]
+    assert result["bad_setpoints"] == 0 and result["passed"], result
+
+
+async def test_15_heavy_jitter_flies_on_assisted_without_input_loss():
+    result = await faults.SCENARIOS["gcs_heavy_jitter"]()
+    d = result["details"]
+    assert d["states"] == ["OFFBOARD_ASSIST"] and d["stream"]["ok"]
+    assert d["counters"]["lost_episodes"] == 0 and d["reordered"] > 0
+    assert result["bad_setpoints"] == 0 and result["passed"], result
+
+
+async def test_16_a_second_ground_station_is_dropped_counted_and_never_flown():
+    result = await faults.SCENARIOS["gcs_second_station"]()
+    d = result["details"]
+    assert d["dropped"]["foreign_sender 254/190"] > 0
+    assert d["dropped"]["foreign_sender 255/191"] > 0
+    assert d["worst_stick_error"] <= 2e-3 and d["states"] == ["OFFBOARD_ASSIST"]
+    assert result["bad_setpoints"] == 0 and result["passed"], result
+
+
+async def test_17_invalid_and_out_of_range_values_never_a_bad_setpoint():
+    result = await faults.SCENARIOS["gcs_malformed"]()
+    d = result["details"]
+    assert d["invalid_axes_flown_centred"] and d["counters"]["invalid_axis_messages"] > 0
+    assert d["malformed_dropped"] > 0 and result["detect_ms"] is not None
+    assert result["bad_setpoints"] == 0 and result["passed"], result

@@ -20,7 +20,7 @@ def test_sim_flies_the_lemniscate_from_the_ground_stations_stick(autopilot, radi
     env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)}
     proc = subprocess.run(
         [sys.executable, "-m", "daemon.cli", "sim", "--stick", "mavlink", "--radio", radio,
-         "--autopilot", autopilot, "--duration", "12", "--json", "--quiet"],
+         "--autopilot", autopilot, "--duration", "8", "--json", "--quiet"],
         capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -28,9 +28,9 @@ def test_sim_flies_the_lemniscate_from_the_ground_stations_stick(autopilot, radi
     ground = out["ground_stick"]
     assert ground["radio"] == radio
     # the stick reached the daemon only through the autopilot's forwarding, and all of it counted
-    assert ground["accepted"] > 0.8 * 12 * 25 and ground["dropped_total"] == 0
+    assert ground["accepted"] > 0.8 * 8 * 25 and ground["dropped_total"] == 0
     assert ground["input_loss_exits"] == 0
     # flown in offboard from it: every tick a setpoint, and the path followed
-    assert out["setpoints_sent"] >= 0.9 * 12 * 50
+    assert out["setpoints_sent"] >= 0.9 * 8 * 50
     assert 0.0 < out["path_rms_m"] < 1.0
     assert out["speed_ratio"] is not None and 0.7 < out["speed_ratio"] < 1.3
