@@ -54,11 +54,30 @@ class OtherSystemsWatcher:
         self.systems_seen: list[int] = []
 
     async def run(self) -> None:
-        """Watch for systems until cancelled (subscribe the ones already there first)."""
+        """Watch for systems until cancelled.
+
+        MAVSDK's new-system notification is subscribed before the first look at the systems it
+        already knows, and every notification triggers a new look: a ground station whose first
+        heartbeat lands between the two is not missed (it was, once, against PX4 SITL).
+        """
         loop = asyncio.get_running_loop()
-        await self._subscribe_new(loop)
-        async for _ in self._mavsdk.on_new_system():
-            await self._subscribe_new(loop)
+        wake = asyncio.Event()
+
+        async def listen() -> None:
+            async for _ in self._mavsdk.on_new_system():
+                wake.set()
+
+        listener = asyncio.create_task(listen())
+        await asyncio.sleep(0)  # the listener runs up to its first wait: subscribed
+        try:
+            while True:
+                wake.clear()
+                await self._subscribe_new(loop)
+                await wake.wait()
+        finally:
+            listener.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await listener
 
     async def _subscribe_new(self, loop: asyncio.AbstractEventLoop) -> None:
         from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync

@@ -253,6 +253,13 @@ def not_ready_reason(cfg: Any, row: dict[str, Any], link: Any) -> str | None:
 
     if not row:
         return None
+    if not row.get("stick_connected") and cfg.joystick.source == "mavlink":
+        return (
+            f"no MANUAL_CONTROL from the ground station {cfg.joystick.gcs_system_id}/"
+            f"{cfg.joystick.gcs_component_id} reached the companion link: does the autopilot "
+            "forward the ground station's link (PX4: MAV_<n>_FORWARD on both instances) and does "
+            "the ground station send its heartbeat?"
+        )
     if not row.get("stick_connected"):
         from daemon.joystick import describe_joysticks
 
