@@ -289,6 +289,8 @@ link:
   reconnect_after_s: 3.0
   # a finite number in [0.5, 120]
   command_timeout_s: 10.0
+  # an integer in [1, 255]
+  system_id: 1
 
 sim:
   # length of `teleopd sim` in seconds; a finite number in [1, 86400]

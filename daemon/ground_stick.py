@@ -37,6 +37,7 @@ Buttons: ``engage_button``, ``assist_button`` and ``arm_button`` are bit numbers
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping
@@ -55,6 +56,8 @@ from vehicle.manual_control import (
     stick_axes,
     z_range_for,
 )
+
+log = logging.getLogger("teleopd")
 
 
 @dataclass
@@ -207,7 +210,21 @@ class GroundStickReader:
 
 
 def ground_stick_on(link: Any, cfg: JoystickConfig, centre_tolerance: float) -> GroundStickReader:
-    """A reader fed by ``link`` (connected): every MANUAL_CONTROL from another system."""
+    """A reader fed by ``link`` (connected): every MANUAL_CONTROL from another system.
+
+    Warns when the link speaks with another system id than the autopilot's: PX4 then never
+    forwards a MANUAL_CONTROL addressed to the vehicle to this link (only broadcast ones)."""
+    own = getattr(getattr(link, "config", None), "system_id", None)
+    if own is not None and own != link.source.system_id:
+        log.warning(
+            "link.system_id is %d but the autopilot is system %d: PX4 forwards the ground "
+            "station's MANUAL_CONTROL (addressed to system %d) only to a link where it heard "
+            "that system id; set link.system_id: %d",
+            own,
+            link.source.system_id,
+            link.source.system_id,
+            link.source.system_id,
+        )
     reader = GroundStickReader(cfg, centre_tolerance, link.source.system_id, link.autopilot)
     link.watch_other_systems("MANUAL_CONTROL", reader.offer)
     return reader

@@ -3,7 +3,8 @@
 What QGroundControl does with a joystick, for ``teleopd sim --stick mavlink`` and the tests: it
 samples the hand (``hand(now_s) -> ((speed, yaw, climb), buttons)``) at the control rate,
 sends the latest sample as MANUAL_CONTROL at the radio's ``rate_hz`` (QGC's joystick rate,
-25 Hz by default) to the autopilot's ground-station UDP port, each message delayed, lost,
+25 Hz by default) to the autopilot's ground-station link (``GroundLink``: UDP, or TCP for
+ArduCopter SITL's serial 0), each message delayed, lost,
 duplicated or reordered by ``sim.radio.RadioChannel``, and a HEARTBEAT (MAV_TYPE_GCS) once a
 second through the same radio (MAVSDK on the companion hears a system only after its first
 heartbeat). Axes in QGC's conventions (``vehicle.manual_control.qgc_axes``), from system
@@ -38,12 +39,61 @@ HEARTBEAT_PERIOD_S = 1.0
 BUTTON_MARGIN_S = 0.3  # a pilot holds a button a little longer than needed
 
 
+class GroundLink:
+    """Where the simulated ground station's datagrams go: ``udp://host:port`` (PX4's ground-station
+    port, the mock's) or ``tcp://host:port`` (ArduCopter SITL's serial 0, which waits for a
+    client before it boots: open this before the companion connects). A bare port is UDP on
+    127.0.0.1. Whatever a TCP peer sends back is read and dropped, so its buffer never fills."""
+
+    def __init__(self, url: str | int, connect_timeout_s: float = 30.0) -> None:
+        text = f"udp://127.0.0.1:{url}" if isinstance(url, int) else str(url)
+        scheme, _, rest = text.partition("://")
+        host, _, port = rest.rpartition(":")
+        if scheme not in ("udp", "tcp") or not host or not port.isdigit():
+            raise ValueError(
+                f"ground-station URL {text!r} is not allowed; expected udp://HOST:PORT or "
+                f"tcp://HOST:PORT"
+            )
+        self.url, self.scheme, self.address = text, scheme, (host, int(port))
+        if scheme == "udp":
+            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.sock.setblocking(False)
+        else:
+            self.sock = socket.create_connection(self.address, timeout=connect_timeout_s)
+            self.sock.setblocking(False)
+
+    def send(self, packet: bytes) -> bool:
+        """Put one message on the link; False if it could not go (UDP: nobody there yet)."""
+        try:
+            if self.scheme == "udp":
+                self.sock.sendto(packet, self.address)
+            else:
+                self._drain()
+                self.sock.send(packet)
+        except OSError:
+            return False
+        return True
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                if not self.sock.recv(65536):
+                    return
+            except (BlockingIOError, InterruptedError):
+                return
+
+    def close(self) -> None:
+        """Release the socket."""
+        self.sock.close()
+
+
 class SimulatedGroundStation:
-    """Sends ``hand``'s stick as MANUAL_CONTROL through ``radio`` to UDP ``port`` (module doc)."""
+    """Sends ``hand``'s stick as MANUAL_CONTROL through ``radio`` to ``link`` (a ``GroundLink``,
+    its URL, or a UDP port on 127.0.0.1; module doc)."""
 
     def __init__(
         self,
-        port: int,
+        link: GroundLink | str | int,
         vehicle_system_id: int,
         radio: RadioModel,
         hand: Hand,
@@ -53,9 +103,8 @@ class SimulatedGroundStation:
         system_id: int = 255,
         component_id: int = 190,
         z_range: str = "zero_to_1000",
-        host: str = "127.0.0.1",
     ) -> None:
-        self.address = (host, int(port))
+        self.link = link if isinstance(link, GroundLink) else GroundLink(link)
         self.vehicle_system_id = int(vehicle_system_id)
         self.radio = radio
         self.hand = hand
@@ -63,8 +112,6 @@ class SimulatedGroundStation:
         self.channel = RadioChannel(radio, seed)
         self.z_range = z_range
         self._mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.setblocking(False)
         self.sends: list[tuple[float, tuple[int, int, int, int, int]]] = []
         self.datagrams = 0
         #: fault seam: (x, y, z, r, buttons) -> what is put on the wire instead
@@ -77,11 +124,8 @@ class SimulatedGroundStation:
             loop.call_at(arrival_s + offset, self._sendto, packet)
 
     def _sendto(self, packet: bytes) -> None:
-        try:
-            self._sock.sendto(packet, self.address)
+        if self.link.send(packet):
             self.datagrams += 1
-        except OSError:  # nobody listening yet, buffer full: UDP loses it
-            pass
 
     def manual_control(self, stick: tuple[float, float, float], buttons: int) -> bytes:
         """One MANUAL_CONTROL as QGroundControl packs it (buttons2 for buttons 16-31)."""
@@ -128,7 +172,7 @@ class SimulatedGroundStation:
                         next_send = now + self.radio.period_s
                 await asyncio.sleep(max(0.0, min(next_hand, next_send) - time.monotonic()))
         finally:
-            self._sock.close()
+            self.link.close()
 
 
 class PilotHand:

@@ -67,6 +67,10 @@ _LINK_RANGES: dict[str, Range] = {
     "status_rate_hz": Range(0.2, 50.0),
     "reconnect_after_s": Range(0.5, 600.0),
     "command_timeout_s": Range(0.5, 120.0),
+    # this companion's own MAVLink system id: the vehicle's (PX4 MAV_SYS_ID, ArduPilot
+    # SYSID_THISMAV). PX4 forwards a message addressed to the vehicle (the ground station's
+    # MANUAL_CONTROL) onto a link only where it has heard that system id (README, field section)
+    "system_id": Range(1, 255, integer=True),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
@@ -95,6 +99,7 @@ class LinkConfig:
     status_rate_hz: float = 5.0
     reconnect_after_s: float = 3.0
     command_timeout_s: float = 10.0
+    system_id: int = 1
 
     def __post_init__(self) -> None:
         if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
@@ -141,12 +146,14 @@ class LinkTelemetry:
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 
 
-def _onboard_computer_configuration():
-    """MAVSDK's configuration for an onboard (companion) computer component."""
+def _onboard_computer_configuration(system_id: int = 1):
+    """MAVSDK's configuration for an onboard (companion) computer component of system
+    ``system_id`` (``link.system_id``: the vehicle's own)."""
     from mavsdk.asyncio import ComponentType, Configuration
 
     cfg = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
     cfg.component_id = MAV_COMP_ID_ONBOARD_COMPUTER
+    cfg.system_id = int(system_id)
     return cfg
 
 
@@ -237,7 +244,7 @@ class VehicleLink:
         """
         from mavsdk.asyncio import Mavsdk, MavsdkConnectionError
 
-        self._mavsdk = Mavsdk(_onboard_computer_configuration())
+        self._mavsdk = Mavsdk(_onboard_computer_configuration(self.config.system_id))
         try:
             self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
         except MavsdkConnectionError as exc:

@@ -68,12 +68,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "bursts, 40 ms jitter; wifi; ideal)",
     )
     parser.add_argument(
-        "--gcs-port",
-        type=int,
+        "--gcs-url",
         default=None,
-        metavar="PORT",
-        help="with --stick mavlink and --external: the autopilot's ground-station UDP port on "
-        "127.0.0.1 (PX4 SITL instance N: 18570+N)",
+        metavar="URL",
+        help="with --stick mavlink and --external: the autopilot's ground-station link, "
+        "udp://127.0.0.1:PORT (PX4 SITL instance N: 18570+N) or tcp://127.0.0.1:PORT "
+        "(ArduCopter SITL instance N: serial 0, 5760+10N, with the link on serial 1, 5762+10N)",
     )
     parser.add_argument(
         "--external",
@@ -440,19 +440,32 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     mock = None
     try:
         ground = args.stick == "mavlink"
-        gcs_port = args.gcs_port
+        gcs_link = None
         if args.external:
             url = args.external
+            if ground:
+                from daemon.simgcs import GroundLink
+
+                if args.gcs_url is None:
+                    raise RuntimeError(
+                        "--stick mavlink with --external needs --gcs-url (PX4 SITL instance N: "
+                        "udp://127.0.0.1:18570+N; ArduCopter: tcp://127.0.0.1:5760+10N)"
+                    )
+                # before the link: ArduCopter SITL boots only once its serial 0 has a client
+                gcs_link = GroundLink(args.gcs_url)
         else:
             mock = start_mock(cfg.sim.autopilot, gcs=ground)
             url = mock.client_url
-            gcs_port = mock.gcs_port
+            if ground:
+                from daemon.simgcs import GroundLink
+
+                gcs_link = GroundLink(mock.gcs_port)
         cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:
             if ground:
-                return await _fly_ground_stick(cfg, args, link, gcs_port, trace, stop)
+                return await _fly_ground_stick(cfg, args, link, gcs_link, trace, stop)
             if args.joystick:
                 from daemon.joystick import JoystickReader
 
@@ -509,7 +522,7 @@ def make_pilot(cfg: Any, path: Any) -> Any:
 
 
 async def _fly_ground_stick(
-    cfg: Any, args: argparse.Namespace, link: Any, gcs_port: int | None, trace: Any, stop: Any
+    cfg: Any, args: argparse.Namespace, link: Any, gcs_link: Any, trace: Any, stop: Any
 ) -> dict[str, Any]:
     """``--stick mavlink``: the pilot (simulated, or ``--joystick``) at a simulated ground
     station; the daemon reads what the autopilot forwards (``daemon.ground_stick``)."""
@@ -521,8 +534,6 @@ async def _fly_ground_stick(
     from daemon.simpilot import SimulatedPilotStick
     from sim.radio import radio_preset
 
-    if gcs_port is None:
-        raise RuntimeError("--stick mavlink with --external needs --gcs-port (PX4 SITL: 18570+N)")
     joystick = dataclasses.replace(cfg.joystick, source="mavlink")
     cfg = dataclasses.replace(cfg, joystick=joystick)
     reader = ground_stick_on(link, joystick, cfg.control.centre_tolerance)
@@ -539,7 +550,7 @@ async def _fly_ground_stick(
         hand = PilotHand(simulated, joystick)
     radio = radio_preset(args.radio)
     gcs = SimulatedGroundStation(
-        gcs_port,
+        gcs_link,
         link.source.system_id,
         radio,
         hand,

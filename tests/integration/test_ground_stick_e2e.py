@@ -19,9 +19,27 @@ pytestmark = pytest.mark.integration
 def test_sim_flies_the_lemniscate_from_the_ground_stations_stick(autopilot, radio, tmp_path):
     env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)}
     proc = subprocess.run(
-        [sys.executable, "-m", "daemon.cli", "sim", "--stick", "mavlink", "--radio", radio,
-         "--autopilot", autopilot, "--duration", "8", "--json", "--quiet"],
-        capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path,
+        [
+            sys.executable,
+            "-m",
+            "daemon.cli",
+            "sim",
+            "--stick",
+            "mavlink",
+            "--radio",
+            radio,
+            "--autopilot",
+            autopilot,
+            "--duration",
+            "8",
+            "--json",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+        cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -26,8 +26,14 @@ def wire_fields(mav2: bool = True, **values: int) -> dict:
     args.update(values)
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     msg = mavlink.MAVLink_manual_control_message(
-        args["target"], args["x"], args["y"], args["z"], args["r"], args["buttons"],
-        args["buttons2"], 0,
+        args["target"],
+        args["x"],
+        args["y"],
+        args["z"],
+        args["r"],
+        args["buttons"],
+        args["buttons2"],
+        0,
     )
     packed = msg.pack(mav)
     decoded = mavlink.MAVLink(None).parse_char(packed)
@@ -79,9 +85,17 @@ def test_invalid_axes_read_centred_and_are_named() -> None:
 
 @pytest.mark.parametrize(
     "change, field",
-    [({"x": 1001}, "x"), ({"r": -32768}, "r"), ({"z": 20000}, "z"), ({"x": 1.5}, "x"),
-     ({"y": None}, "y"), ({"buttons": -1}, "buttons"), ({"target": 300}, "target"),
-     ({"x": float("nan")}, "x"), ({"z": True}, "z")],
+    [
+        ({"x": 1001}, "x"),
+        ({"r": -32768}, "r"),
+        ({"z": 20000}, "z"),
+        ({"x": 1.5}, "x"),
+        ({"y": None}, "y"),
+        ({"buttons": -1}, "buttons"),
+        ({"target": 300}, "target"),
+        ({"x": float("nan")}, "x"),
+        ({"z": True}, "z"),
+    ],
 )
 def test_malformed_and_out_of_range_values_are_refused_naming_the_field(change, field) -> None:
     fields = {**wire_fields(), **change}

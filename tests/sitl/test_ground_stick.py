@@ -1,0 +1,166 @@
+"""The stick at the ground station against the real autopilots of ../shared/sitl (the `sitl` tier).
+
+A simulated ground station (system 255, component 190, as QGroundControl) sends the simulated
+pilot's stick as MANUAL_CONTROL to the autopilot's ground-station link; `teleopd sim` on the
+companion link flies the lemniscate from what the autopilot forwards:
+
+- PX4 v1.16 SITL instance N: ground-station UDP port 18570+N, companion link udpin 14540+N
+  (system N+1); PX4 forwards the ground station's messages once the companion has sent its
+  heartbeat (MAVSDK sends one from the start).
+- ArduCopter SITL instance N: the ground station on serial 0 (TCP 5760+10N, which must have a
+  client before the autopilot boots), the companion on serial 1 (TCP 5762+10N); ArduPilot's
+  MAVLink routing forwards MANUAL_CONTROL addressed to the vehicle or broadcast to the other
+  links (measured: every message arrived, fields intact).
+
+Runs only when the `sitl` marker is selected (``-m sitl``) and the SITL folder is there
+(``TELEOPD_SITL_DIR``, or ``../shared/sitl`` beside the repository); the instance numbers come
+from ``TELEOPD_SITL_INSTANCE`` (default 6). A minimal fixture of its own starts and stops the
+autopilot (its process group).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.sitl
+
+REPO = Path(__file__).resolve().parents[2]
+FLIGHT_S = 10
+
+
+def sitl_dir() -> Path | None:
+    """The folder holding start-sitl, if any."""
+    candidates = [
+        os.environ.get("TELEOPD_SITL_DIR"),
+        REPO.parent / "shared" / "sitl",
+        REPO.parent.parent / "shared" / "sitl",
+    ]
+    for c in candidates:
+        if c and (Path(c) / "start-sitl").exists():
+            return Path(c)
+    return None
+
+
+@pytest.fixture
+def sitl(request, tmp_path):
+    """Start ``start-sitl KIND INSTANCE`` (request.param = kind); yields the instance number."""
+    if "sitl" not in (request.config.option.markexpr or ""):
+        pytest.skip("sitl tier: select it with -m sitl")
+    folder = sitl_dir()
+    if folder is None:
+        pytest.skip("no ../shared/sitl (or TELEOPD_SITL_DIR) with start-sitl here")
+    kind, instance = request.param, int(os.environ.get("TELEOPD_SITL_INSTANCE", "6"))
+    out = open(tmp_path / f"{kind}.log", "w")  # noqa: SIM115 (closed below)
+    proc = subprocess.Popen(
+        [str(folder / "start-sitl"), kind, str(instance)],
+        stdout=out,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
+    )
+    try:
+        time.sleep(0.5)
+        if proc.poll() == 3:
+            pytest.skip((tmp_path / f"{kind}.log").read_text().strip())
+        if (
+            kind == "px4"
+        ):  # ready about 5 s after start; ArduCopter boots once serial 0 has a client
+            end = time.monotonic() + 60
+            while "Ready for takeoff" not in (tmp_path / f"{kind}.log").read_text():
+                assert proc.poll() is None and time.monotonic() < end, "PX4 SITL did not start"
+                time.sleep(0.2)
+        yield instance
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        out.close()
+
+
+def fly(tmp_path: Path, *argv: str) -> dict:
+    env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)}
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "daemon.cli",
+            "sim",
+            "--stick",
+            "mavlink",
+            "--radio",
+            "wifi",
+            "--duration",
+            str(FLIGHT_S),
+            "--json",
+            "--quiet",
+            *argv,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=400,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def assert_flown_from_the_ground_stick(out: dict) -> None:
+    ground = out["ground_stick"]
+    assert ground["accepted"] > 0.8 * FLIGHT_S * 25 and ground["dropped_total"] == 0
+    assert ground["input_loss_exits"] == 0
+    assert out["setpoints_sent"] >= 0.9 * FLIGHT_S * 50
+    assert 0.0 < out["path_rms_m"] < 3.0
+
+
+@pytest.mark.parametrize("sitl", ["px4"], indirect=True)
+def test_px4_forwards_the_ground_stick_and_teleopd_flies_from_it(sitl, tmp_path):
+    n = sitl
+    # the companion speaks as the vehicle's system (N + 1): PX4 forwards MANUAL_CONTROL addressed
+    # to the vehicle only onto a link where it heard that system id (measured: with MAVSDK's
+    # default system 1 against instance 6, system 7, not one message arrived; broadcast ones did)
+    config = tmp_path / "sim.yaml"
+    data = yaml.safe_load((REPO / "configs" / "sim.yaml").read_text())
+    data.setdefault("link", {})["system_id"] = n + 1
+    config.write_text(yaml.safe_dump(data))
+    out = fly(
+        tmp_path,
+        "--config",
+        str(config),
+        "--autopilot",
+        "px4",
+        "--external",
+        f"udpin://127.0.0.1:{14540 + n}",
+        "--gcs-url",
+        f"udp://127.0.0.1:{18570 + n}",
+    )
+    assert_flown_from_the_ground_stick(out)
+
+
+@pytest.mark.parametrize("sitl", ["ardupilot"], indirect=True)
+def test_arducopter_routes_the_ground_stick_and_teleopd_flies_from_it(sitl, tmp_path):
+    n = sitl
+    out = fly(
+        tmp_path,
+        "--autopilot",
+        "ardupilot",
+        "--external",
+        f"tcpout://127.0.0.1:{5762 + 10 * n}",
+        "--gcs-url",
+        f"tcp://127.0.0.1:{5760 + 10 * n}",
+    )
+    assert_flown_from_the_ground_stick(out)
