@@ -63,6 +63,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
         "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
     ),
     "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
+    "ground_stick": (
+        "bench.ground_stick",
+        "the stick at a simulated ground station: ground station to setpoint, radio model",
+    ),
     "soak": (
         "bench.soak",
         "long flight on a simulated clock: RSS, deadline misses, log size",

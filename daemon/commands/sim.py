@@ -431,7 +431,6 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     from daemon.commands.status import status_dir
     from daemon.simpilot import SimulatedPilotStick
     from sim.paths import make_path
-    from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
     route_mavsdk_logs()
@@ -465,7 +464,20 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:
             if ground:
-                return await _fly_ground_stick(cfg, args, link, gcs_link, trace, stop)
+                from daemon.commands.sim_ground import fly_ground_stick, ground_summary
+
+                flight = await fly_ground_stick(
+                    cfg,
+                    link,
+                    gcs_link,
+                    trace,
+                    radio=args.radio,
+                    use_joystick=args.joystick,
+                    stop=stop,
+                    status=not args.quiet,
+                    status_dir=status_dir(dict(os.environ)),
+                )
+                return ground_summary(flight, trace, cfg.control.period_s)
             if args.joystick:
                 from daemon.joystick import JoystickReader
 
@@ -479,15 +491,7 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                     )
                 simulated = None
             else:
-                pilot = PilotModel(
-                    profile(cfg.sim.pilot_profile),
-                    cfg.sim.seed,
-                    path=path,
-                    dt_s=cfg.control.period_s,
-                    speed_max_m_s=cfg.engine.speed_max_m_s,
-                    yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
-                    climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
-                )
+                pilot = make_pilot(cfg, path)
                 simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             service = await fly(
                 cfg,
@@ -519,77 +523,6 @@ def make_pilot(cfg: Any, path: Any) -> Any:
         yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
         climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
     )
-
-
-async def _fly_ground_stick(
-    cfg: Any, args: argparse.Namespace, link: Any, gcs_link: Any, trace: Any, stop: Any
-) -> dict[str, Any]:
-    """``--stick mavlink``: the pilot (simulated, or ``--joystick``) at a simulated ground
-    station; the daemon reads what the autopilot forwards (``daemon.ground_stick``)."""
-    import asyncio
-
-    from daemon.commands.status import status_dir
-    from daemon.ground_stick import ground_stick_on
-    from daemon.simgcs import PilotHand, SimulatedGroundStation, UsbHand
-    from daemon.simpilot import SimulatedPilotStick
-    from sim.radio import radio_preset
-
-    joystick = dataclasses.replace(cfg.joystick, source="mavlink")
-    cfg = dataclasses.replace(cfg, joystick=joystick)
-    reader = ground_stick_on(link, joystick, cfg.control.centre_tolerance)
-    simulated = None
-    if args.joystick:
-        hand = UsbHand(joystick, cfg.control.centre_tolerance)
-        if not hand.connected:
-            from daemon.firstrun import no_joystick_message
-            from daemon.joystick import describe_joysticks
-
-            raise RuntimeError(no_joystick_message(joystick.device, describe_joysticks()))
-    else:
-        simulated = SimulatedPilotStick(make_pilot(cfg, trace.path), lambda: link.telemetry)
-        hand = PilotHand(simulated, joystick)
-    radio = radio_preset(args.radio)
-    gcs = SimulatedGroundStation(
-        gcs_link,
-        link.source.system_id,
-        radio,
-        hand,
-        hand_rate_hz=cfg.control.rate_hz,
-        seed=cfg.sim.seed,
-        system_id=joystick.gcs_system_id,
-        component_id=joystick.gcs_component_id or 190,
-        z_range=reader.z_range,
-    )
-    gcs_task = asyncio.create_task(gcs.run(), name="simulated-ground-station")
-    try:
-        service = await fly(
-            cfg,
-            link,
-            reader,
-            simulated=simulated,
-            trace=trace,
-            stop=stop,
-            status=not args.quiet,
-            status_dir=status_dir(dict(os.environ)),
-        )
-    finally:
-        gcs_task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await gcs_task
-    out = summary(service.stats, trace, cfg.control.period_s)
-    channel = gcs.channel
-    out["ground_stick"] = {
-        "radio": radio.name,
-        "sent": channel.sent,
-        "lost": channel.lost,
-        "duplicated": channel.duplicated,
-        "reordered": channel.reordered,
-        **reader.counters.as_dict(),
-        "input_losses": service.stats.input_losses,
-        "input_loss_exits": service.stats.input_loss_exits,
-        "reengagements": service.stats.reengagements,
-    }
-    return out
 
 
 def run(args: argparse.Namespace) -> int:
