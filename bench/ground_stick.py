@@ -6,9 +6,11 @@ the companion link; the real daemon flies from it (``teleopd sim --stick mavlink
 
 - ``gcs_to_setpoint_ms`` (p50/p99/max): for each MANUAL_CONTROL the daemon flew, from the
   ground station's send to the mock receiving the first SET_ATTITUDE_TARGET computed from it
-  (the tick that first read it); ``radio_ms`` the same messages' send to arrival on the
-  companion (the radio's share); ``target_ms`` = 2 loop periods + the radio's p99, and
-  ``within_target``.
+  (the tick that first read it), split into ``companion_arrival_ms`` (send to the reader: the
+  radio model, the mock's forwarding, MAVSDK) and ``arrival_to_setpoint_ms`` (the wait for the
+  next tick, the tick, MAVSDK, the wire); ``target_ms`` = 2 loop periods + the radio model's
+  own worst latency (``radio_model_worst_ms``: latency + jitter + a reordering's extra period
+  weighted by its probability), and ``within_target`` (the p99 against it).
 - ``bad_setpoints`` (received non-finite or outside the envelope), ``input_losses`` and
   ``input_loss_exits`` (stick lost in offboard: hover; too long: offboard stopped), the
   reader's counters (stale ticks and episodes, lost episodes, drops) and the radio's.
@@ -153,15 +155,20 @@ async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
     summary = ground_summary(flight, trace, cfg.control.period_s)
     total, radio_ms = latencies(holder["first_use"].uses, flight.gcs.sends, received)
     radio_stats = _percentiles(radio_ms)
+    after_arrival = _percentiles([t - r for t, r in zip(total, radio_ms, strict=True)])
     period_ms = cfg.control.period_s * 1e3
-    target_ms = None if radio_stats["p99"] is None else round(2 * period_ms + radio_stats["p99"], 2)
+    model = flight.radio
+    radio_own_ms = (model.latency_s + model.jitter_s + model.reorder * model.period_s) * 1e3
+    target_ms = round(2 * period_ms + radio_own_ms, 2)
     total_stats = _percentiles(total)
     offboard = sum(states.values())
     return {
         "gcs_to_setpoint_ms": total_stats,
-        "radio_ms": radio_stats,
+        "companion_arrival_ms": radio_stats,
+        "arrival_to_setpoint_ms": after_arrival,
+        "radio_model_worst_ms": round(radio_own_ms, 2),
         "target_ms": target_ms,
-        "within_target": (None if target_ms is None else bool(total_stats["p99"] <= target_ms)),
+        "within_target": None if not total else bool(total_stats["p99"] <= target_ms),
         "bad_setpoints": sum(not in_envelope(r, cfg.setpoints) for r in received),
         "setpoints_received": len(received),
         "offboard_ticks": offboard,
