@@ -151,9 +151,45 @@ def test_px4_forwards_the_ground_stick_and_teleopd_flies_from_it(sitl, tmp_path)
     assert_flown_from_the_ground_stick(out)
 
 
+def ignore_mavlink_overrides(port: int, result: dict) -> None:
+    """As the README's field section says: RC_OPTIONS bit 1 (ignore MAVLink overrides), so that
+    ArduCopter does not fly the ground station's MANUAL_CONTROL as RC (its centred throttle
+    refused arming: 'Arm: Throttle too high'); set on serial 2 as soon as the autopilot boots."""
+    from pymavlink import mavutil
+
+    end = time.monotonic() + 90
+    while time.monotonic() < end:
+        try:
+            conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=254)
+            break
+        except OSError:
+            time.sleep(0.5)
+    else:
+        return
+    try:
+        if conn.wait_heartbeat(timeout=60) is None:
+            return
+        for _ in range(10):
+            conn.mav.param_set_send(1, 1, b"RC_OPTIONS", 2, mavutil.mavlink.MAV_PARAM_TYPE_INT32)
+            msg = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
+            if msg is not None and msg.param_id == "RC_OPTIONS":
+                result["RC_OPTIONS"] = int(msg.param_value)
+                if result["RC_OPTIONS"] & 2:
+                    return
+    finally:
+        conn.close()
+
+
 @pytest.mark.parametrize("sitl", ["ardupilot"], indirect=True)
 def test_arducopter_routes_the_ground_stick_and_teleopd_flies_from_it(sitl, tmp_path):
+    import threading
+
     n = sitl
+    param: dict = {}
+    setter = threading.Thread(
+        target=ignore_mavlink_overrides, args=(5763 + 10 * n, param), daemon=True
+    )
+    setter.start()
     out = fly(
         tmp_path,
         "--autopilot",
@@ -164,3 +200,5 @@ def test_arducopter_routes_the_ground_stick_and_teleopd_flies_from_it(sitl, tmp_
         f"tcp://127.0.0.1:{5760 + 10 * n}",
     )
     assert_flown_from_the_ground_stick(out)
+    setter.join(timeout=5)
+    assert param.get("RC_OPTIONS", 0) & 2  # and still routed to the companion (above)
