@@ -144,7 +144,14 @@ def test_missing_file_exits_2(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "name", ["default.yaml", "sim.yaml", "px4-x500.yaml", "ardupilot-copter.yaml"]
+    "name",
+    [
+        "default.yaml",
+        "sim.yaml",
+        "px4-x500.yaml",
+        "px4-x500-ground-stick.yaml",
+        "ardupilot-copter.yaml",
+    ],
 )
 def test_shipped_configs_load(name):
     cfg = load_config(REPO_CONFIGS / name)
