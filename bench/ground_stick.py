@@ -171,6 +171,8 @@ async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
         "within_target": None if not total else bool(total_stats["p99"] <= target_ms),
         "bad_setpoints": sum(not in_envelope(r, cfg.setpoints) for r in received),
         "setpoints_received": len(received),
+        "watchdog_trips": flight.service.stats.watchdog_trips,
+        "lagging_ticks": flight.service.stats.lagging_ticks,
         "offboard_ticks": offboard,
         "offboard_assist_fraction": round(states.get("OFFBOARD_ASSIST", 0) / offboard, 4)
         if offboard
