@@ -141,3 +141,34 @@ def test_the_config_refuses_a_loss_threshold_not_above_the_stale_age() -> None:
     data["joystick"].update(source="radio")
     with pytest.raises(ConfigError, match="joystick.source"):
         config_from_mapping(data)
+
+
+def test_a_real_local_stick_is_sent_as_qgc_would_unshaped_with_its_buttons_as_bits():
+    """`teleopd sim --stick mavlink --joystick`: the hand behind the simulated ground station is
+    an SDL stick (virtual here), calibrated and inverted as configured, no deadzone or expo (the
+    daemon's reader applies those once), its buttons as MANUAL_CONTROL bits."""
+    from daemon.simgcs import UsbHand
+    from tests.support.virtual_joystick import VirtualJoystick
+    from vehicle.manual_control import parse_manual_control
+
+    with VirtualJoystick(naxes=4, nbuttons=4, name="teleopd gcs stick") as pad:
+        cfg = build_section(
+            "joystick", {"source": "mavlink", "device": "teleopd gcs stick", "mapping": "raw"}
+        )
+        hand = UsbHand(cfg)
+        assert hand.connected
+        pad.set_axis(3, -0.5)  # SDL forward is negative: speed +0.5 after the configured invert
+        pad.set_axis(0, 0.04)  # inside the deadzone: still sent (the reader applies it)
+        pad.set_button(0, True)
+        pad.set_button(2, True)
+        stick, buttons = hand(0.0)
+        assert stick[0] == pytest.approx(0.5, abs=2e-3) and stick[1] == pytest.approx(
+            0.04, abs=2e-3
+        )
+        assert buttons == 0b101
+        clock = Clock()
+        reader = GroundStickReader(cfg, 0.05, 1, "px4", clock=clock)
+        reader.offer(255, 190, fields(*stick, buttons=buttons), clock.t)
+        flown = reader.poll(0.0).stick
+        assert flown[0] == pytest.approx((0.5 - 0.05) / 0.95, abs=3e-3) and flown[1] == 0.0
+        assert parse_manual_control(255, 190, fields(*stick, buttons=buttons)).pressed(2)
