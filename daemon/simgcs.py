@@ -22,8 +22,10 @@ button presses become the configured bits held for the configured hold time) and
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
 import socket
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -146,6 +148,33 @@ class SimulatedGroundStation:
             mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
         )
         return msg.pack(self._mav)
+
+    def start_thread(self) -> None:
+        """Run in a thread of its own (its own event loop), as a ground station is its own
+        computer: a stall of the daemon's loop must not silence the radio too."""
+        started = threading.Event()
+
+        def main() -> None:
+            loop = asyncio.new_event_loop()
+            self._thread_loop = loop
+            self._thread_task = loop.create_task(self.run())
+            started.set()
+            with contextlib.suppress(asyncio.CancelledError):
+                loop.run_until_complete(self._thread_task)
+            loop.close()
+
+        self._thread = threading.Thread(target=main, name="simulated-ground-station", daemon=True)
+        self._thread.start()
+        started.wait(5.0)
+
+    def stop_thread(self) -> None:
+        """End ``start_thread``'s thread."""
+        thread = getattr(self, "_thread", None)
+        if thread is None:
+            return
+        with contextlib.suppress(RuntimeError):
+            self._thread_loop.call_soon_threadsafe(self._thread_task.cancel)
+        thread.join(5.0)
 
     async def run(self) -> None:
         """Sample the hand at its rate, send at the radio's, until cancelled."""

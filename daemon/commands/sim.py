@@ -373,14 +373,15 @@ async def fly(
                 loop_task.result()
                 break
             now = time.monotonic()
-            # behind a ground station the pilot also sees a hover or a release for a lost stick
-            # on its screen (FAILSAFE with the link up): it centres and engages again too
+            # behind a ground station the pilot sees on its screen whenever the daemon is not
+            # flying its stick (a hover or a release for a lost stick, a state it passed through
+            # between two polls here): it centres and engages again then too
             remote_pilot = simulated is not None and stick is not simulated
             if simulated is not None and (
                 service.sm.mode.state is State.READY
                 or (
                     remote_pilot
-                    and service.sm.mode.state is State.FAILSAFE
+                    and not service.sm.mode.flying_pilot
                     and link.telemetry.connected
                 )
             ):

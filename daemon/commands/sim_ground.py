@@ -11,8 +11,6 @@ that the sim's summary and ``bench ground_stick`` read.
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
 import dataclasses
 from dataclasses import dataclass
 from typing import Any
@@ -77,7 +75,7 @@ async def fly_ground_stick(
         component_id=joystick.gcs_component_id or 190,
         z_range=reader.z_range,
     )
-    gcs_task = asyncio.create_task(gcs.run(), name="simulated-ground-station")
+    gcs.start_thread()  # its own thread: a stall of this loop must not silence the radio
     try:
         service = await fly(
             cfg,
@@ -91,9 +89,7 @@ async def fly_ground_stick(
             service_hook=service_hook,
         )
     finally:
-        gcs_task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await gcs_task
+        gcs.stop_thread()
     return GroundFlight(service, reader, gcs, model)
 
 
