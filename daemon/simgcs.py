@@ -41,6 +41,20 @@ HEARTBEAT_PERIOD_S = 1.0
 BUTTON_MARGIN_S = 0.3  # a pilot holds a button a little longer than needed
 
 
+def parse_ground_url(url: str | int) -> tuple[str, str, tuple[str, int]]:
+    """(url, scheme, (host, port)) of ``udp://HOST:PORT``, ``tcp://HOST:PORT`` or a bare port
+    (UDP on 127.0.0.1); ValueError naming the URL and the allowed forms otherwise."""
+    text = f"udp://127.0.0.1:{url}" if isinstance(url, int) else str(url)
+    scheme, _, rest = text.partition("://")
+    host, _, port = rest.rpartition(":")
+    if scheme not in ("udp", "tcp") or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(
+            f"ground-station URL {text!r} is not allowed; expected udp://HOST:PORT or "
+            f"tcp://HOST:PORT"
+        )
+    return text, scheme, (host, int(port))
+
+
 class GroundLink:
     """Where the simulated ground station's datagrams go: ``udp://host:port`` (PX4's ground-station
     port, the mock's) or ``tcp://host:port`` (ArduCopter SITL's serial 0, which waits for a
@@ -48,16 +62,8 @@ class GroundLink:
     127.0.0.1. Whatever a TCP peer sends back is read and dropped, so its buffer never fills."""
 
     def __init__(self, url: str | int, connect_timeout_s: float = 30.0) -> None:
-        text = f"udp://127.0.0.1:{url}" if isinstance(url, int) else str(url)
-        scheme, _, rest = text.partition("://")
-        host, _, port = rest.rpartition(":")
-        if scheme not in ("udp", "tcp") or not host or not port.isdigit():
-            raise ValueError(
-                f"ground-station URL {text!r} is not allowed; expected udp://HOST:PORT or "
-                f"tcp://HOST:PORT"
-            )
-        self.url, self.scheme, self.address = text, scheme, (host, int(port))
-        if scheme == "udp":
+        self.url, self.scheme, self.address = parse_ground_url(url)
+        if self.scheme == "udp":
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self.sock.setblocking(False)
         else:

@@ -123,6 +123,15 @@ def resolve_config(args: argparse.Namespace) -> Any:
         sim = dataclasses.replace(sim, duration_s=float(args.duration))
     if args.autopilot:
         sim = dataclasses.replace(sim, autopilot=args.autopilot)
+    gcs_url = getattr(args, "gcs_url", None)
+    if gcs_url is not None:
+        from daemon.config import ConfigError
+        from daemon.simgcs import parse_ground_url
+
+        try:
+            parse_ground_url(gcs_url)
+        except ValueError as exc:
+            raise ConfigError(f"--gcs-url: {exc}") from None
     control = cfg.control
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)

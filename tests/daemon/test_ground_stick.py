@@ -172,3 +172,15 @@ def test_a_real_local_stick_is_sent_as_qgc_would_unshaped_with_its_buttons_as_bi
         flown = reader.poll(0.0).stick
         assert flown[0] == pytest.approx((0.5 - 0.05) / 0.95, abs=3e-3) and flown[1] == 0.0
         assert parse_manual_control(255, 190, fields(*stick, buttons=buttons)).pressed(2)
+
+
+def test_a_bad_ground_station_url_is_a_usage_error_naming_the_forms():
+    from daemon.commands.sim import resolve_config
+    from daemon.config import ConfigError
+    from daemon.simgcs import parse_ground_url
+    from tests.daemon.test_sim_command import sim_args
+
+    assert parse_ground_url(18576) == ("udp://127.0.0.1:18576", "udp", ("127.0.0.1", 18576))
+    assert parse_ground_url("tcp://127.0.0.1:5820")[1] == "tcp"
+    with pytest.raises(ConfigError, match="--gcs-url: ground-station URL 'serial:/dev/x'"):
+        resolve_config(sim_args("--stick", "mavlink", "--gcs-url", "serial:/dev/x"))
