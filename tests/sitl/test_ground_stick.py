@@ -54,7 +54,8 @@ def sitl_dir() -> Path | None:
 @pytest.fixture
 def sitl(request, tmp_path):
     """Start ``start-sitl KIND INSTANCE`` (request.param = kind); yields the instance number."""
-    if "sitl" not in (request.config.option.markexpr or ""):
+    expr = request.config.option.markexpr or ""
+    if "sitl" not in expr or "not sitl" in expr:
         pytest.skip("sitl tier: select it with -m sitl")
     folder = sitl_dir()
     if folder is None:
