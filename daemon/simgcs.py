@@ -24,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import logging
 import socket
 import threading
 import time
@@ -36,6 +37,7 @@ from daemon.config import JoystickConfig
 from sim.radio import RadioChannel, RadioModel
 from vehicle.manual_control import qgc_axes
 
+log = logging.getLogger("teleopd")
 Hand = Callable[[float], tuple[tuple[float, float, float], int]]
 HEARTBEAT_PERIOD_S = 1.0
 BUTTON_MARGIN_S = 0.3  # a pilot holds a button a little longer than needed
@@ -121,6 +123,7 @@ class SimulatedGroundStation:
         self.z_range = z_range
         self._mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.sends: list[tuple[float, tuple[int, int, int, int, int]]] = []
+        self.hand_errors = 0
         self.datagrams = 0
         #: fault seam: (x, y, z, r, buttons) -> what is put on the wire instead
         self.corrupt: Callable[[tuple[int, ...]], tuple[int, ...]] | None = None
@@ -194,7 +197,12 @@ class SimulatedGroundStation:
                     self._transmit(self.heartbeat(), now)
                     next_heartbeat += HEARTBEAT_PERIOD_S
                 if now >= next_hand:
-                    stick, buttons = self.hand(now)
+                    try:
+                        stick, buttons = self.hand(now)
+                    except Exception as exc:  # a ground station keeps sending: the last stick
+                        self.hand_errors += 1
+                        if self.hand_errors <= 3:
+                            log.warning("simulated ground station: hand failed: %r", exc)
                     next_hand += self.hand_period_s
                     if next_hand < now:
                         next_hand = now + self.hand_period_s

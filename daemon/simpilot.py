@@ -54,13 +54,14 @@ class SimulatedPilotStick:
         """Press a button action ("engage", "assist_toggle") at the next poll."""
         self._pending.append(action)
 
-    def relative_state(self, state: Any) -> Any:
+    def relative_state(self, state: Any, origin_ned_m: np.ndarray | None = None) -> Any:
         """The vehicle state with the position relative to the path origin.
 
         A copy with only ``pos_ned_m`` replaced: ``dataclasses.replace`` would re-check and
         re-copy every field (a dozen small numpy calls per tick on the loop's cold cache).
         """
-        pos = np.asarray(state.pos_ned_m, dtype=float) - self.origin_ned_m
+        origin = self.origin_ned_m if origin_ned_m is None else origin_ned_m
+        pos = np.asarray(state.pos_ned_m, dtype=float) - origin
         pos.flags.writeable = False
         relative = copy.copy(state)
         object.__setattr__(relative, "pos_ned_m", pos)
@@ -69,12 +70,14 @@ class SimulatedPilotStick:
     def poll(self, now_s: float) -> StickSample:
         """One stick reading: centred, or the pilot's command for the current telemetry."""
         events, self._pending = tuple(self._pending), []
-        if self.origin_ned_m is None:
+        origin = self.origin_ned_m  # read once: behind a ground station this runs on its thread
+        if origin is None:
             stick = (0.0, 0.0, 0.0)
         else:
             if self._t0_s is None:
                 self._t0_s = now_s
-            u = self.pilot.stick(self.relative_state(self.telemetry().state), now_s - self._t0_s)
+            state = self.relative_state(self.telemetry().state, origin)
+            u = self.pilot.stick(state, now_s - self._t0_s)
             stick = (float(u[0]), float(u[1]), float(u[2]))
         self.last_stick = stick
         centred = all(abs(v) <= 0.05 for v in stick)

@@ -109,5 +109,6 @@ def ground_summary(flight: GroundFlight, trace: Any, period_s: float) -> dict[st
         "input_losses": stats.input_losses,
         "input_loss_exits": stats.input_loss_exits,
         "reengagements": stats.reengagements,
+        "hand_errors": flight.gcs.hand_errors,
     }
     return out
