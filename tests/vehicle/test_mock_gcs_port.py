@@ -15,11 +15,12 @@ def manual_control(mav: mavlink.MAVLink, x: int) -> bytes:
     return mavlink.MAVLink_manual_control_message(1, x, 0, 500, 0, 0, 0, 0).pack(mav)
 
 
-def received_manual_controls(sock: socket.socket, seconds: float) -> list:
+def received_manual_controls(sock: socket.socket, seconds: float, until_any: bool = False) -> list:
+    """MANUAL_CONTROLs arriving within ``seconds`` (or up to the first ones, ``until_any``)."""
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
     out, end = [], time.monotonic() + seconds
-    while time.monotonic() < end:
+    while time.monotonic() < end and not (until_any and out):
         try:
             data = sock.recv(65536)
         except TimeoutError:
@@ -45,9 +46,11 @@ def test_forwarded_to_the_companion_only_after_its_heartbeat_and_unchanged():
             mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3).pack(me),
             ("127.0.0.1", mock.local_port),
         )
-        time.sleep(0.2)
+        end = time.monotonic() + 10.0  # the mock has heard the companion (no timing asserted)
+        while not mock.peer_heartbeats and time.monotonic() < end:
+            time.sleep(0.01)
         gcs.sendto(manual_control(mav, 222), ("127.0.0.1", mock.gcs_port))
-        got = received_manual_controls(companion, 0.5)
+        got = received_manual_controls(companion, 10.0, until_any=True)
         assert [(m.get_srcSystem(), m.get_srcComponent(), m.x) for m in got] == [(255, 190, 222)]
         assert mock.gcs_forwarded == 1
     gcs.close()
