@@ -68,6 +68,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
         "messages a second the autopilot sends the link, per link.streams, and after close",
     ),
     "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
+    "ground_stick": (
+        "bench.ground_stick",
+        "the stick at a simulated ground station: ground station to setpoint, radio model",
+    ),
     "soak": (
         "bench.soak",
         "long flight on a simulated clock: RSS, deadline misses, log size",

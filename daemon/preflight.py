@@ -69,7 +69,7 @@ def _calibration_problems(cfg: DaemonConfig) -> list[str]:
     GameController mapping (whose axes are numbered and scaled by SDL's mapping instead)."""
     stick = cfg.joystick
     path = stick.calibration_file
-    if not path:
+    if not path or stick.source == "mavlink":  # the ground station calibrates its own stick
         return []
     key = "joystick.calibration_file"
     rewrite = (

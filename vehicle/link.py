@@ -75,6 +75,10 @@ _LINK_RANGES: dict[str, Range] = {
     "reconnect_after_s": Range(0.5, 600.0),
     "command_timeout_s": Range(0.5, 120.0),
     "streams": Range(choices=STREAM_CHOICES),
+    # this companion's own MAVLink system id: the vehicle's (PX4 MAV_SYS_ID, ArduPilot
+    # SYSID_THISMAV). PX4 forwards a message addressed to the vehicle (the ground station's
+    # MANUAL_CONTROL) onto a link only where it has heard that system id (README, field section)
+    "system_id": Range(1, 255, integer=True),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
@@ -115,6 +119,7 @@ class LinkConfig:
     #: "daemon": only the streams the daemon reads, at its rates, the rest off, all restored on
     #: close (vehicle/stream_rates.py); "mavsdk": MAVSDK's rate requests, nothing restored
     streams: str = "daemon"
+    system_id: int = 1
 
     def __post_init__(self) -> None:
         if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
@@ -161,12 +166,14 @@ class LinkTelemetry:
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 
 
-def _onboard_computer_configuration():
-    """MAVSDK's configuration for an onboard (companion) computer component."""
+def _onboard_computer_configuration(system_id: int = 1):
+    """MAVSDK's configuration for an onboard (companion) computer component of system
+    ``system_id`` (``link.system_id``: the vehicle's own)."""
     from mavsdk.asyncio import ComponentType, Configuration
 
     cfg = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
     cfg.component_id = MAV_COMP_ID_ONBOARD_COMPUTER
+    cfg.system_id = int(system_id)
     return cfg
 
 
@@ -246,6 +253,7 @@ class VehicleLink:
         self._server_utility = None  # created at the first ground-station text
         self._system_id = -1
         self.source = AutopilotSource(-1)  # replaced on connect (vehicle.source_guard)
+        self._other_systems: list[Any] = []  # vehicle.ground_station watchers (ground stick)
         # blocking calls still inside MAVSDK's C library (close() must not destroy it under them),
         # and those inside the offboard plugin (release_offboard must not destroy that one)
         self._calls_in_flight = 0
@@ -290,7 +298,7 @@ class VehicleLink:
         from mavsdk.asyncio import Mavsdk, MavsdkConnectionError
 
         self._loop = asyncio.get_running_loop()
-        self._mavsdk = Mavsdk(_onboard_computer_configuration())
+        self._mavsdk = Mavsdk(_onboard_computer_configuration(self.config.system_id))
         try:
             self._connection_handle = await self._mavsdk.add_any_connection(self.config.url)
         except MavsdkConnectionError as exc:
@@ -351,6 +359,9 @@ class VehicleLink:
             plugin, self.__dict__[name] = self.__dict__.get(name), None
             if plugin is not None and hasattr(plugin, "destroy"):
                 plugins.append(plugin)
+        for watcher in self._other_systems:
+            plugins.extend(watcher.plugins())
+        self._other_systems = []
         mavsdk, self._mavsdk = self._mavsdk, None
         self._system = None
         self._connected = False
@@ -615,6 +626,19 @@ class VehicleLink:
                 loop.call_soon_threadsafe(handler, fields)
 
         return on_message
+
+    def watch_other_systems(
+        self, message: str, handler: Callable[[int, int, dict | None, float], None]
+    ) -> None:
+        """Hand every ``message`` from a system other than the autopilot (a ground station) to
+        ``handler(system_id, component_id, fields, arrival_s)`` on the loop; the caller judges the
+        sender (``vehicle.ground_station``). Needs a connected link; ends with ``close``."""
+        from vehicle.ground_station import OtherSystemsWatcher
+
+        self._require()
+        watcher = OtherSystemsWatcher(self._mavsdk, self._system_id, message, handler, self._clock)
+        self._other_systems.append(watcher)
+        self._tasks.append(asyncio.create_task(watcher.run()))
 
     def _on_autopilot_heartbeat(self, f: dict) -> None:
         self._last_heartbeat_s = self._clock()

@@ -56,6 +56,29 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="fly with a real joystick instead of the simulated pilot",
     )
     parser.add_argument(
+        "--stick",
+        choices=("usb", "mavlink"),
+        default="usb",
+        help="usb: the pilot's stick is read on this computer (default); mavlink: a simulated "
+        "ground station sends it as MANUAL_CONTROL over UDP through a radio model to the "
+        "autopilot, which forwards it to the daemon (joystick.source: mavlink)",
+    )
+    parser.add_argument(
+        "--radio",
+        choices=("sik", "wifi", "ideal"),
+        default="sik",
+        help="with --stick mavlink: the radio model (sik: 57600 baud SiK, 25 Hz, 5 %% loss in "
+        "bursts, 40 ms jitter; wifi; ideal)",
+    )
+    parser.add_argument(
+        "--gcs-url",
+        default=None,
+        metavar="URL",
+        help="with --stick mavlink and --external: the autopilot's ground-station link, "
+        "udp://127.0.0.1:PORT (PX4 SITL instance N: 18570+N) or tcp://127.0.0.1:PORT "
+        "(ArduCopter SITL instance N: serial 0, 5760+10N, with the link on serial 1, 5762+10N)",
+    )
+    parser.add_argument(
         "--external",
         metavar="URL",
         default=None,
@@ -103,6 +126,15 @@ def resolve_config(args: argparse.Namespace) -> Any:
         sim = dataclasses.replace(sim, duration_s=float(args.duration))
     if args.autopilot:
         sim = dataclasses.replace(sim, autopilot=args.autopilot)
+    gcs_url = getattr(args, "gcs_url", None)
+    if gcs_url is not None:
+        from daemon.config import ConfigError
+        from daemon.simgcs import parse_ground_url
+
+        try:
+            parse_ground_url(gcs_url)
+        except ValueError as exc:
+            raise ConfigError(f"--gcs-url: {exc}") from None
     control = cfg.control
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)
@@ -143,11 +175,12 @@ def thrust_meaning_for(autopilot: str, setpoints: Any) -> Any:
     return setpoints
 
 
-def start_mock(autopilot: str) -> Any:
-    """Start the mock autopilot in its own process on a free loopback endpoint."""
+def start_mock(autopilot: str, gcs: bool = False) -> Any:
+    """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
+    ground-station port it forwards to the companion link)."""
     from daemon.mockproc import MockProcess
 
-    return MockProcess(autopilot)
+    return MockProcess(autopilot, gcs=gcs)
 
 
 @dataclasses.dataclass
@@ -246,6 +279,13 @@ def not_ready_reason(cfg: Any, row: dict[str, Any], link: Any) -> str | None:
 
     if not row:
         return None
+    if not row.get("stick_connected") and cfg.joystick.source == "mavlink":
+        return (
+            f"no MANUAL_CONTROL from the ground station {cfg.joystick.gcs_system_id}/"
+            f"{cfg.joystick.gcs_component_id} reached the companion link: does the autopilot "
+            "forward the ground station's link (PX4: MAV_<n>_FORWARD on both instances) and does "
+            "the ground station send its heartbeat?"
+        )
     if not row.get("stick_connected"):
         from daemon.joystick import describe_joysticks
 
@@ -359,7 +399,18 @@ async def fly(
                 loop_task.result()
                 break
             now = time.monotonic()
-            if simulated is not None and service.sm.mode.state is State.READY:
+            # behind a ground station the pilot sees on its screen whenever the daemon is not
+            # flying its stick (a hover or a release for a lost stick, a state it passed through
+            # between two polls here): it centres and engages again then too
+            remote_pilot = simulated is not None and stick is not simulated
+            if simulated is not None and (
+                service.sm.mode.state is State.READY
+                or (
+                    remote_pilot
+                    and not service.sm.mode.flying_pilot
+                    and link.telemetry.connected
+                )
+            ):
                 # control was handed back (a failsafe); a pilot centres the stick and engages again
                 simulated.centre()
                 await asyncio.sleep(0.1)
@@ -407,7 +458,6 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     from daemon.commands.status import status_dir
     from daemon.simpilot import SimulatedPilotStick
     from sim.paths import make_path
-    from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
     route_mavsdk_logs()
@@ -415,15 +465,46 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     remove = install_signal_handlers(stop)
     mock = None
     try:
+        ground = args.stick == "mavlink"
+        gcs_link = None
         if args.external:
             url = args.external
+            if ground:
+                from daemon.simgcs import GroundLink
+
+                if args.gcs_url is None:
+                    raise RuntimeError(
+                        "--stick mavlink with --external needs --gcs-url (PX4 SITL instance N: "
+                        "udp://127.0.0.1:18570+N; ArduCopter: tcp://127.0.0.1:5760+10N)"
+                    )
+                # before the link: ArduCopter SITL boots only once its serial 0 has a client
+                gcs_link = GroundLink(args.gcs_url)
         else:
-            mock = start_mock(cfg.sim.autopilot)
+            mock = start_mock(cfg.sim.autopilot, gcs=ground)
             url = mock.client_url
+            if ground:
+                from daemon.simgcs import GroundLink
+
+                gcs_link = GroundLink(mock.gcs_port)
         cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:
+            if ground:
+                from daemon.commands.sim_ground import fly_ground_stick, ground_summary
+
+                flight = await fly_ground_stick(
+                    cfg,
+                    link,
+                    gcs_link,
+                    trace,
+                    radio=args.radio,
+                    use_joystick=args.joystick,
+                    stop=stop,
+                    status=not args.quiet,
+                    status_dir=status_dir(dict(os.environ)),
+                )
+                return ground_summary(flight, trace, cfg.control.period_s)
             if args.joystick:
                 from daemon.joystick import JoystickReader
 
@@ -437,15 +518,7 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                     )
                 simulated = None
             else:
-                pilot = PilotModel(
-                    profile(cfg.sim.pilot_profile),
-                    cfg.sim.seed,
-                    path=path,
-                    dt_s=cfg.control.period_s,
-                    speed_max_m_s=cfg.engine.speed_max_m_s,
-                    yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
-                    climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
-                )
+                pilot = make_pilot(cfg, path)
                 simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
             service = await fly(
                 cfg,
@@ -462,6 +535,21 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
         remove()
         if mock is not None:
             mock.stop()
+
+
+def make_pilot(cfg: Any, path: Any) -> Any:
+    """The simulated pilot of ``cfg.sim`` on ``path``."""
+    from sim.pilot import PilotModel, profile
+
+    return PilotModel(
+        profile(cfg.sim.pilot_profile),
+        cfg.sim.seed,
+        path=path,
+        dt_s=cfg.control.period_s,
+        speed_max_m_s=cfg.engine.speed_max_m_s,
+        yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
+        climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
