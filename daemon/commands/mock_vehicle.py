@@ -39,6 +39,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--estimate-errors",
+        choices=("none", "px4_ekf2"),
+        default="none",
+        help="stream the truth (none) or the truth with PX4 EKF2's estimate errors on SIH "
+        "(px4_ekf2; fly it with `teleopd sim --external`)",
+    )
+    parser.add_argument(
         "--fault",
         action="append",
         default=[],
@@ -96,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
             url=args.url,
             physics_hz=args.physics_hz,
             ekf_ready_s=args.ekf_ready_s,
+            estimate_errors=args.estimate_errors,
             seed=args.seed,
             faults=FaultConfig(**flags),
         )

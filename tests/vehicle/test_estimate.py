@@ -115,15 +115,22 @@ def test_from_mapping():
         EstimateErrorParams.from_mapping({"preset": "ekf3"})
     with pytest.raises(ValueError, match="estimate.tilt_error_sd_rad"):
         EstimateErrorParams(tilt_error_sd_rad=-1.0)
+    with pytest.raises(ValueError, match="estimate_errors must be one of"):
+        MockConfig(estimate_errors="ekf3")
 
 
-@pytest.mark.parametrize("autopilot, errors", [("px4", True), ("ardupilot", False)])
-def test_mock_streams_its_estimate_in_the_air(autopilot, errors):
+@pytest.mark.parametrize(
+    "autopilot, preset, errors",
+    [("px4", "px4_ekf2", True), ("px4", "none", False), ("ardupilot", "none", False)],
+)
+def test_mock_streams_its_estimate_in_the_air(autopilot, preset, errors):
+    """The mock streams the truth unless asked for PX4's estimate errors."""
     from vehicle.mock.faults import FaultState
     from vehicle.mock.record import SetpointRecord
     from vehicle.mock.runner import FLAVOURS
 
-    cfg = MockConfig(autopilot=autopilot)
+    cfg = MockConfig(autopilot=autopilot, estimate_errors=preset)
+    assert MockConfig(autopilot=autopilot).estimate_errors == "none"
     core = FLAVOURS[autopilot](cfg, FaultState(cfg.faults), SetpointRecord(), 0.0)
     core.step(0.004, 0.004)
     assert np.array_equal(core.state.vel_ned_m_s, core.true_state.vel_ned_m_s)  # on the ground

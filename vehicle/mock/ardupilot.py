@@ -19,7 +19,6 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicle.dynamics import QuadrotorParams
-from vehicle.estimate import EstimateErrorParams
 from vehicle.mock import controller as nav
 from vehicle.mock.core import (
     ACCEPTED,
@@ -85,10 +84,6 @@ class ArduCopterAutopilot(AutopilotCore):
         return dataclasses.replace(
             QuadrotorParams.arducopter_sitl(), physics_hz=max(self.config.physics_hz, 200.0)
         )
-
-    def estimate_params(self) -> EstimateErrorParams:
-        """The truth: ArduCopter SITL flies as the error-free mock does (issue 23)."""
-        return EstimateErrorParams.none()
 
     def _build_generators(self):
         gens = super()._build_generators()

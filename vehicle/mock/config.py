@@ -85,6 +85,10 @@ class MockConfig:
     home_lon_deg: float = 8.5455957
     home_alt_m: float = 489.33
     ekf_ready_s: float = 1.0
+    #: what the streamed state estimate carries beside the truth (``vehicle.estimate.PRESETS``):
+    #: ``none`` (the truth, the default, as the closed-loop experiments fly) or ``px4_ekf2``
+    #: (PX4 v1.16 EKF2's errors on SIH, as its ULog shows them; issue 23)
+    estimate_errors: str = "none"
     battery_cells: int = 4
     seed: int = 0
     faults: FaultConfig = field(default_factory=FaultConfig)
@@ -100,6 +104,12 @@ class MockConfig:
             or not 0 <= self.gcs_port <= 65535
         ):
             raise ValueError(f"gcs_port must be a UDP port 0-65535 or None, got {self.gcs_port!r}")
+        from vehicle.estimate import PRESETS
+
+        if self.estimate_errors not in PRESETS:
+            raise ValueError(
+                f"estimate_errors must be one of {sorted(PRESETS)}, got {self.estimate_errors!r}"
+            )
         if self.autopilot not in AUTOPILOTS:
             raise ValueError(f"autopilot must be one of {AUTOPILOTS}, got {self.autopilot!r}")
         if not isinstance(self.url, str):

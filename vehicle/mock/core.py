@@ -122,8 +122,9 @@ class AutopilotCore:
         return QuadrotorParams(physics_hz=max(self.config.physics_hz, 200.0))
 
     def estimate_params(self) -> EstimateErrorParams:
-        """How far the streamed estimate strays from the truth (PX4: EKF2 on SIH, issue 23)."""
-        return EstimateErrorParams.px4_ekf2()
+        """How far the streamed estimate strays from the truth: ``config.estimate_errors``
+        (the truth by default; ``px4_ekf2`` streams what PX4's EKF2 on SIH reports, issue 23)."""
+        return EstimateErrorParams.from_mapping({"preset": self.config.estimate_errors})
 
     # ------------------------------------------------------------------ lifecycle
     def boot(self, now_s: float) -> None:
