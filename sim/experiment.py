@@ -60,9 +60,10 @@ from sim.conditions import (
 )
 from sim.diagnose import format_diagnostic, horizon_ticks, prediction_errors
 from sim.fronts import judge_against_sweeps, pareto_front
+from sim.parallel import Task, fly_tasks
 from sim.paths import make_path
 from sim.pilot import PROFILES, PilotProfile, pilot_axes
-from sim.runner import TrialResult, TrialSetup, check_feasible, run_trial
+from sim.runner import TrialResult, TrialSetup, check_feasible
 from sim.stats import paired_comparison
 from vehicle.dynamics import QuadrotorParams
 from vehicle.setpoints import SetpointConfig
@@ -281,8 +282,12 @@ def run_experiment(
     sweep: bool = False,
     diagnose: bool = False,
     progress: ProgressFn | None = None,
+    jobs: int = 1,
 ) -> Experiment:
     """Fly every condition (and the sweeps), score them with one shared alpha, and summarise.
+
+    ``jobs`` processes fly the trials (``sim.parallel``); the summary is the same for any
+    ``jobs``, because every trial's seed is its own (``seed + i``), not its worker's.
 
     With ``diagnose`` the summary's ``diagnostic`` holds, for ``raw`` and every engine
     condition, the prediction errors of ``sim.diagnose`` (next tick and 150 ms ahead).
@@ -292,23 +297,20 @@ def run_experiment(
     if not any(c.name == "raw" for c in conditions):
         conditions.insert(0, resolve_conditions(["raw"])[0])  # the JSE baseline is always flown
     sweep_sets = cfg.sweep_conditions() if sweep else {}
-    total = cfg.trials * (len(conditions) + sum(len(v) for v in sweep_sets.values()))
-    done = 0
-
-    def fly(cond: Condition) -> list[TrialResult]:
-        nonlocal done
-        out = []
-        for i in range(cfg.trials):
-            if progress is not None:
-                progress(done, total, f"{cond.name} trial {i + 1}/{cfg.trials}")
-            out.append(run_trial(setup, cond, cfg.seed + i))
-            done += 1
-        return out
-
-    results = {c.name: fly(c) for c in conditions}
-    sweep_results = {fam: [(c, fly(c)) for c in conds] for fam, conds in sweep_sets.items()}
+    flown = conditions + [c for conds in sweep_sets.values() for c in conds]
+    tasks = [
+        Task(0, cond, cfg.seed + i, f"{cond.name} trial {i + 1}/{cfg.trials}")
+        for cond in flown
+        for i in range(cfg.trials)
+    ]
+    flat = fly_tasks([setup], tasks, jobs, progress)
     if progress is not None:
-        progress(done, total, "done")
+        progress(len(tasks), len(tasks), "done")
+    flown_trials = iter(flat[k * cfg.trials : (k + 1) * cfg.trials] for k in range(len(flown)))
+    results = {c.name: next(flown_trials) for c in conditions}
+    sweep_results = {
+        fam: [(c, next(flown_trials)) for c in conds] for fam, conds in sweep_sets.items()
+    }
 
     dt_s = setup.dt_s
     alpha_cmd = jse_alpha([r.cmd_yaw_rate_rad_s for r in results["raw"]], dt_s)

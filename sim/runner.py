@@ -38,7 +38,7 @@ import numpy as np
 
 from intent.config import YAW, EngineConfig
 from intent.metrics import lap_time_s
-from sim.conditions import Condition
+from sim.conditions import Condition, ConditionStepper
 from sim.paths import Path
 from sim.pilot import PilotModel, PilotProfile, pilot_axes
 from vehicle.dynamics import Quadrotor, QuadrotorParams
@@ -142,8 +142,14 @@ def _belief_mode(prepared, dim: int) -> float:
     return float(prepared.values[i][int(np.argmax(prepared.log_belief[i]))])
 
 
-def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult:
-    """Fly one trial of ``condition`` with pilot and engine seeded by ``seed``."""
+def run_trial(
+    setup: TrialSetup, condition: Condition, seed: int, stepper: ConditionStepper | None = None
+) -> TrialResult:
+    """Fly one trial of ``condition`` with pilot and engine seeded by ``seed``.
+
+    ``stepper`` carries a condition's state in from an earlier trial (a session,
+    ``sim.parallel.Task.session_trials``); without it the condition starts fresh, seeded by
+    ``seed``. The vehicle and the pilot start fresh either way."""
     check_feasible(setup)
     dt_s = setup.dt_s
     path = setup.path
@@ -167,7 +173,12 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         yaw_rad=start_yaw,
         vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
     )
-    stepper = condition.start(setup.engine, seed)
+    if stepper is None:
+        stepper = condition.start(setup.engine, seed)
+    elif stepper.condition != condition:
+        raise ValueError(
+            f"stepper of condition {stepper.condition.name!r} cannot fly {condition.name!r}"
+        )
     n = setup.max_ticks
     stick = np.zeros((n, 3))
     intended = np.zeros(n)

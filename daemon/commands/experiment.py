@@ -3,6 +3,10 @@
     teleopd experiment lemniscate --trials 10 --json [--plot DIR] [--config FILE]
                        [--sweep] [--diagnose] [--profile expert|novice|fatigued] [--path NAME]
                        [--conditions raw,adaptive,...] [--seed N] [--adapt yaw|all]
+                       [--jobs N]
+
+``--jobs N`` flies the trials on N processes (default: the cores this process may use;
+``sim.parallel``); every trial keeps its own seed, so the output is the same for any N.
 
 ``--adapt all`` sets ``engine.adapt: all`` (speed, yaw rate and climb each adapted; the
 filters then act on all three too); on a 3-D course (``climbing_lemniscate``,
@@ -62,6 +66,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=("yaw", "all"),
         default=None,
         help="engine.adapt: the adapted dimensions (yaw rate only, or speed, yaw and climb)",
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes flying trials in parallel (default: the cores this process may use); "
+        "the output is the same for every N",
     )
     parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
     parser.add_argument(
@@ -129,17 +141,19 @@ def _load(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; JSON on stdout, human text on stderr."""
     from sim.experiment import format_table, run_experiment
+    from sim.parallel import check_jobs, default_jobs
 
     try:
         cfg = _load(args)
         cfg.trial_setup()  # feasibility: a clear message before any trial
+        jobs = check_jobs(default_jobs() if args.jobs is None else args.jobs)
     except (ValueError, OSError) as exc:
         print(f"teleopd experiment: {exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
         started = time.monotonic()
         experiment = run_experiment(
-            cfg, sweep=args.sweep, diagnose=args.diagnose, progress=_Progress()
+            cfg, sweep=args.sweep, diagnose=args.diagnose, progress=_Progress(), jobs=jobs
         )
         elapsed = time.monotonic() - started
         summary = experiment.summary
