@@ -74,6 +74,9 @@ _TOP_KEYS: dict[str, Spec] = {
     "altitude_m": Spec(float, 0.5, 100.0),
     "timeout_factor": Spec(float, 1.1, 20.0),
     "latency_min_step": Spec(float, 0.01, 2.0, doc="intended-yaw step that counts (stick units)"),
+    # sessions (issue 22): laps of a closed course per trial, and one engine through every trial
+    "laps": Spec(int, 1, 100, doc="laps of a closed path flown in one trial"),
+    "carry_state": Spec(bool, doc="each condition's state carried from trial to trial"),
 }
 _SECTIONS = ("path", "pilot", "engine", "setpoints", "dynamics", "conditions", "condition_defs")
 _SWEEP_KEYS = (
@@ -118,6 +121,8 @@ class ExperimentConfig:
     altitude_m: float = 2.0
     timeout_factor: float = 3.0
     latency_min_step: float = 0.1
+    laps: int = 1
+    carry_state: bool = False
     sweep: Mapping[str, tuple[float, ...]] = field(default_factory=lambda: dict(DEFAULT_SWEEP))
 
     @classmethod
@@ -176,6 +181,7 @@ class ExperimentConfig:
             dynamics=self.dynamics,
             altitude_m=self.altitude_m,
             timeout_factor=self.timeout_factor,
+            laps=self.laps,
         )
         check_feasible(setup)
         return setup
@@ -212,6 +218,51 @@ def _trial_metrics(
         "lap_s": _finite_or_none(r.lap_s),
         **axis_trial_metrics(r, alpha_axes),  # speed and climb too (sim.axes)
     }
+
+
+#: the per-trial figures of sessions (``laps`` > 1 or ``carry_state``): the session's first
+#: lap apart from its later laps
+LAP_SPLIT_KEYS = (
+    "jse_cmd_first_lap",
+    "path_rms_m_first_lap",
+    "jse_cmd_later_laps",
+    "path_rms_m_later_laps",
+)
+
+
+def lap_split_metrics(
+    r: TrialResult, alpha_cmd: float, *, first_of_session: bool
+) -> dict[str, float | None]:
+    """JSE and path RMS of a trial's ticks on the session's first lap and on its later laps
+    (None where the trial has none: a carried trial after the first is all later laps)."""
+    first = r.lap_index == 0 if first_of_session else np.zeros(r.n_ticks, dtype=bool)
+    out: dict[str, float | None] = {}
+    for part, mask in (("first_lap", first), ("later_laps", ~first)):
+        enough = int(mask.sum()) >= 10  # a few ticks past a lap's end are not a lap
+        cmd = r.cmd_yaw_rate_rad_s[mask]
+        out[f"jse_cmd_{part}"] = steering_entropy(cmd, r.dt_s, alpha_cmd) if enough else None
+        out[f"path_rms_m_{part}"] = path_rms_m(r.distance_m[mask]) if enough else None
+    return out
+
+
+def _lap_split_row(ms: list[dict[str, Any]]) -> dict[str, float | None]:
+    """A sweep row's means and medians of the trials' lap-split figures (when flown)."""
+    out: dict[str, float | None] = {}
+    for key in LAP_SPLIT_KEYS:
+        if key in ms[0]:
+            out[key] = _mean_of_present(m[key] for m in ms)
+            out[f"{key}_median"] = _median_of_present(m[key] for m in ms)
+    return out
+
+
+def _median_of_present(values) -> float | None:
+    present = [v for v in values if v is not None]
+    return float(np.median(present)) if present else None
+
+
+def _mean_of_present(values) -> float | None:
+    present = [v for v in values if v is not None]
+    return float(np.mean(present)) if present else None
 
 
 def _latency(results: list[TrialResult], min_step: float) -> dict[str, Any]:
@@ -276,6 +327,44 @@ def _targets(summary: dict[str, Any], name: str = "adaptive") -> dict[str, Any] 
     }
 
 
+@dataclass(frozen=True)
+class Plan:
+    """What one experiment flies: its setup, its conditions (``raw`` always among them) and
+    the sweeps' filter settings, in the order their trials are flown and reported."""
+
+    setup: TrialSetup
+    conditions: tuple[Condition, ...]
+    sweep_sets: Mapping[str, tuple[Condition, ...]]
+
+    @property
+    def flown(self) -> list[Condition]:
+        """Every condition flown: the named ones, then each sweep family's settings."""
+        return [*self.conditions, *(c for conds in self.sweep_sets.values() for c in conds)]
+
+    def tasks(self, cfg: ExperimentConfig, setup_index: int = 0, label: str = "") -> list[Task]:
+        """The trials as tasks: one per trial, or one session per condition (``carry_state``);
+        the trials' results come back in the same order either way (condition, then trial)."""
+        if cfg.carry_state:
+            return [
+                Task(setup_index, c, cfg.seed, f"{label}{c.name} session", cfg.trials)
+                for c in self.flown
+            ]
+        return [
+            Task(setup_index, c, cfg.seed + i, f"{label}{c.name} trial {i + 1}/{cfg.trials}")
+            for c in self.flown
+            for i in range(cfg.trials)
+        ]
+
+
+def plan_experiment(cfg: ExperimentConfig, sweep: bool = False) -> Plan:
+    """The experiment's plan (the setup built and checked, ``raw`` added when not named)."""
+    conditions = list(cfg.conditions)
+    if not any(c.name == "raw" for c in conditions):
+        conditions.insert(0, resolve_conditions(["raw"])[0])  # the JSE baseline is always flown
+    sweep_sets = cfg.sweep_conditions() if sweep else {}
+    return Plan(cfg.trial_setup(), tuple(conditions), {f: tuple(c) for f, c in sweep_sets.items()})
+
+
 def run_experiment(
     cfg: ExperimentConfig,
     *,
@@ -292,24 +381,25 @@ def run_experiment(
     With ``diagnose`` the summary's ``diagnostic`` holds, for ``raw`` and every engine
     condition, the prediction errors of ``sim.diagnose`` (next tick and 150 ms ahead).
     """
-    setup = cfg.trial_setup()
-    conditions = list(cfg.conditions)
-    if not any(c.name == "raw" for c in conditions):
-        conditions.insert(0, resolve_conditions(["raw"])[0])  # the JSE baseline is always flown
-    sweep_sets = cfg.sweep_conditions() if sweep else {}
-    flown = conditions + [c for conds in sweep_sets.values() for c in conds]
-    tasks = [
-        Task(0, cond, cfg.seed + i, f"{cond.name} trial {i + 1}/{cfg.trials}")
-        for cond in flown
-        for i in range(cfg.trials)
-    ]
-    flat = fly_tasks([setup], tasks, jobs, progress)
+    plan = plan_experiment(cfg, sweep)
+    tasks = plan.tasks(cfg)
+    flat = fly_tasks([plan.setup], tasks, jobs, progress)
     if progress is not None:
         progress(len(tasks), len(tasks), "done")
-    flown_trials = iter(flat[k * cfg.trials : (k + 1) * cfg.trials] for k in range(len(flown)))
+    return summarise_experiment(cfg, plan, flat, diagnose=diagnose)
+
+
+def summarise_experiment(
+    cfg: ExperimentConfig, plan: Plan, flat: list[TrialResult], *, diagnose: bool = False
+) -> Experiment:
+    """The summary of a plan's flown trials (``flat``: condition by condition, trial by trial)."""
+    setup = plan.setup
+    conditions = list(plan.conditions)
+    sweep = bool(plan.sweep_sets)
+    flown_trials = iter(flat[k * cfg.trials : (k + 1) * cfg.trials] for k in range(len(plan.flown)))
     results = {c.name: next(flown_trials) for c in conditions}
     sweep_results = {
-        fam: [(c, next(flown_trials)) for c in conds] for fam, conds in sweep_sets.items()
+        fam: [(c, next(flown_trials)) for c in conds] for fam, conds in plan.sweep_sets.items()
     }
 
     dt_s = setup.dt_s
@@ -318,8 +408,19 @@ def run_experiment(
     alpha_axes = axis_alphas(results["raw"], dt_s)
     summary: dict[str, Any] = {"conditions": {}, "intent_change_latency_ticks": {}}
     summary["intent_change_latency_axes"] = {}
-    for name, rs in results.items():
+    sessions = cfg.laps > 1 or cfg.carry_state
+
+    def metrics(rs: list[TrialResult]) -> list[dict[str, Any]]:
         rows = [_trial_metrics(r, alpha_cmd, alpha_stick, alpha_axes) for r in rs]
+        if sessions:
+            for i, (row, r) in enumerate(zip(rows, rs, strict=True)):
+                row.update(
+                    lap_split_metrics(r, alpha_cmd, first_of_session=i == 0 or not cfg.carry_state)
+                )
+        return rows
+
+    for name, rs in results.items():
+        rows = metrics(rs)
         summary["conditions"][name] = {k: [row[k] for row in rows] for k in rows[0]}
         summary["conditions"][name]["completed"] = sum(r.completed for r in rs)
         summary["intent_change_latency_ticks"][name] = _latency(rs, cfg.latency_min_step)
@@ -329,7 +430,7 @@ def run_experiment(
         for fam, pairs in sweep_results.items():
             rows = []
             for cond, rs in pairs:
-                ms = [_trial_metrics(r, alpha_cmd, alpha_stick, alpha_axes) for r in rs]
+                ms = metrics(rs)
                 laps = [m["lap_s"] for m in ms if m["lap_s"] is not None]
                 lat = _latency(rs, cfg.latency_min_step)
                 rows.append(
@@ -338,9 +439,12 @@ def run_experiment(
                         "jse_cmd": float(np.mean([m["jse_cmd"] for m in ms])),
                         "jse_stick": float(np.mean([m["jse_stick"] for m in ms])),
                         "path_rms_m": float(np.mean([m["path_rms_m"] for m in ms])),
+                        "jse_cmd_median": float(np.median([m["jse_cmd"] for m in ms])),
+                        "path_rms_m_median": float(np.median([m["path_rms_m"] for m in ms])),
                         "lap_s": float(np.mean(laps)) if laps else None,
                         "latency_ticks": lat["median"],
                         **{key: float(np.mean([m[key] for m in ms])) for key in _AXIS_SWEEP_KEYS},
+                        **_lap_split_row(ms),
                     }
                 )
             summary["sweeps"][fam] = rows
@@ -368,6 +472,8 @@ def run_experiment(
         "rate_hz": cfg.engine.rate_hz,
         "yaw_rate_max_rad_s": cfg.engine.yaw_rate_max_rad_s,
         "adapt": cfg.engine.adapt,
+        "laps": cfg.laps,
+        "carry_state": cfg.carry_state,
         "pilot_axes": pilot_axes(cfg.pilot, setup.path),
         "conditions": {c.name: c.describe() for c in conditions},
     }
@@ -405,6 +511,20 @@ def format_table(summary: dict[str, Any]) -> str:
             fam, r = union[i]
             params = ", ".join(f"{k}={v:g}" for k, v in r["params"].items())
             lines.append(f"   {fam:<10} {params:<24} {r['path_rms_m']:.3f} m  {r['jse_cmd']:.3f}")
+    if summary["setup"].get("laps", 1) > 1 or summary["setup"].get("carry_state"):
+        lines.append(
+            "-- sessions: the first lap apart from the later laps (mean JSE cmd, path RMS m) --"
+        )
+        for name, c in summary["conditions"].items():
+            cells = []
+            for part in ("first_lap", "later_laps"):
+                jse = _mean_of_present(c[f"jse_cmd_{part}"])
+                rms = _mean_of_present(c[f"path_rms_m_{part}"])
+                cells.append(
+                    f"{part.replace('_', ' ')} "
+                    + ("-" if jse is None else f"{jse:.3f} / {rms:.3f} m")
+                )
+            lines.append(f"   {name:<20} " + "; ".join(cells))
     for pair, by_key in (summary.get("paired") or {}).items():
         cells = []
         for key, p in by_key.items():

@@ -12,6 +12,12 @@ Shapes (``make_path(name, **params)``):
 - ``rounded_square``: side ``side_m`` with corner arcs of ``corner_radius_m``.
 - ``slalom``: an open sinusoidal weave of ``n_gates`` half-waves, ``amplitude_m``
   either side over ``length_m``.
+- ``random_course``: an open course drawn from ``seed``, smooth and never repeating, whose
+  tightest turn has curvature ``curvature_1_m`` exactly: the curvature along the arc is
+  white noise smoothed by a Gaussian of ``turn_length_m`` (so turns of about that length,
+  left and right at random), scaled to that peak, and eased in from straight over the first
+  ``turn_length_m`` (the vehicle starts moving along the start tangent). Where no memory
+  of earlier laps can help: the population's check that an engine does no harm.
 
 3-D courses (issue 14) add a height profile ``height_m`` (m above the trial's altitude, up
 positive) over the same horizontal arc length ``s`` (the 2-D paths above keep height 0):
@@ -330,6 +336,36 @@ def gate_slalom(
     return _from_curve("gate_slalom", np.column_stack([x, y]), closed=False, height_fn=height)
 
 
+def _smoothed_noise(rng: np.random.Generator, n: int, sigma_samples: float) -> np.ndarray:
+    """White noise of ``n`` samples smoothed by a Gaussian of ``sigma_samples`` (circular
+    convolution over a padded length, so both ends are as smooth as the middle)."""
+    pad = int(math.ceil(4.0 * sigma_samples))
+    white = rng.standard_normal(n + 2 * pad)
+    freq = np.fft.rfftfreq(white.size)
+    gain = np.exp(-2.0 * (math.pi * freq * sigma_samples) ** 2)  # a Gaussian's transform
+    return np.fft.irfft(np.fft.rfft(white) * gain, white.size)[pad : pad + n]
+
+
+def random_course(
+    seed: int = 0, length_m: float = 8.0, curvature_1_m: float = 2.0, turn_length_m: float = 0.6
+) -> Path:
+    """An open course from ``seed``: curvature a smoothed random signal of peak
+    ``curvature_1_m`` over ``length_m``, turns about ``turn_length_m`` long, straight at the
+    start (see the module docstring)."""
+    step_m = 0.001
+    n = int(round(length_m / step_m)) + 1
+    s = np.linspace(0.0, length_m, n)
+    rng = np.random.default_rng([int(seed), 22])
+    shape = _smoothed_noise(rng, n, turn_length_m / step_m / 2.0)
+    ease = np.clip(s / turn_length_m, 0.0, 1.0)
+    shape *= 0.5 - 0.5 * np.cos(math.pi * ease)  # from straight into the first turn, smoothly
+    kappa = curvature_1_m * shape / np.max(np.abs(shape))
+    heading = np.r_[0.0, np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * step_m)]
+    north = np.r_[0.0, np.cumsum(0.5 * (np.cos(heading[1:]) + np.cos(heading[:-1])) * step_m)]
+    east = np.r_[0.0, np.cumsum(0.5 * (np.sin(heading[1:]) + np.sin(heading[:-1])) * step_m)]
+    return _from_curve("random_course", np.column_stack([north, east]), closed=False)
+
+
 _SHAPES = {
     "lemniscate": (lemniscate, {"a_m": Spec(float, 0.1, 50.0, doc="half-width")}),
     "circle": (circle, {"radius_m": Spec(float, 0.1, 50.0)}),
@@ -343,6 +379,15 @@ _SHAPES = {
             "length_m": Spec(float, 0.5, 200.0),
             "amplitude_m": Spec(float, 0.0, 20.0, lo_open=True),
             "n_gates": Spec(int, 1, 50),
+        },
+    ),
+    "random_course": (
+        random_course,
+        {
+            "seed": Spec(int, 0, 2**31 - 1, doc="the course's own random stream"),
+            "length_m": Spec(float, 1.0, 500.0),
+            "curvature_1_m": Spec(float, 0.0, 20.0, lo_open=True, doc="tightest turn, 1/m"),
+            "turn_length_m": Spec(float, 0.1, 20.0, doc="about how long a turn is"),
         },
     ),
     # 3-D courses (issue 14)

@@ -51,7 +51,8 @@ noise and tremor, the shared neuromuscular lag and quantization):
 ``axes: auto`` (the default) is ``all`` on a 3-D course (a path with a height profile) and
 ``yaw`` on the 2-D paths, whose trials therefore stay exactly as before (a 2-D path keeps
 its height, and its speed stick stays constant); ``axes: all`` on a 2-D path gives a pilot
-who slows into its corners. Profiles ``expert``, ``novice``, ``fatigued``; every field can
+who slows into its corners. Profiles ``expert``, ``novice``, ``fatigued`` and, for the
+populations (issue 22), ``shaky``, ``hurried``, ``cautious``, ``lapsing``; every field can
 be set from YAML (``PilotProfile.from_mapping``). Seeded and deterministic; pure numpy.
 
 API: ``PilotModel(profile, seed, path=..., speed_max_m_s=..., yaw_rate_max_rad_s=...)``,
@@ -185,6 +186,68 @@ PROFILES: dict[str, PilotProfile] = {
         sdn_gain=0.15,
         tremor_rms=0.025,
         tremor_hz=9.0,
+        stick_resolution=2.0 / 256.0,
+    ),
+    # issue 22: more pilots for the populations, each a point of the same model's parameters
+    # within the ranges its sources give (set before any engine was judged on them):
+    # a novice with a strong, slower tremor (essential tremor, 4-8 Hz; Elble 2000, Neurology
+    # 54:S2), everything else the novice's
+    "shaky": PilotProfile(
+        reaction_delay_s=0.25,
+        neuromuscular_lag_s=0.12,
+        preview_s=0.9,
+        refractory_s=0.3,
+        revise_threshold=0.06,
+        correction_gain_sd=0.3,
+        noise_floor=0.015,
+        sdn_gain=0.12,
+        tremor_rms=0.04,
+        tremor_hz=6.0,
+        stick_resolution=2.0 / 256.0,
+    ),
+    # faster than is comfortable: speed bought with accuracy (Fitts 1954), so shorter
+    # preview and refractory period, larger over/under-corrections and more
+    # signal-dependent noise (Harris & Wolpert 1998)
+    "hurried": PilotProfile(
+        speed_m_s=0.6,
+        reaction_delay_s=0.2,
+        neuromuscular_lag_s=0.1,
+        preview_s=0.8,
+        refractory_s=0.2,
+        revise_threshold=0.05,
+        correction_gain_sd=0.35,
+        noise_floor=0.012,
+        sdn_gain=0.15,
+        tremor_rms=0.01,
+        stick_resolution=2.0 / 256.0,
+    ),
+    # slow and careful: long preview, small and frequent corrections, a modest stick
+    "cautious": PilotProfile(
+        speed_m_s=0.35,
+        reaction_delay_s=0.22,
+        neuromuscular_lag_s=0.1,
+        preview_s=1.3,
+        refractory_s=0.25,
+        revise_threshold=0.03,
+        correction_gain_sd=0.2,
+        noise_floor=0.012,
+        sdn_gain=0.1,
+        tremor_rms=0.008,
+        stick_resolution=2.0 / 256.0,
+    ),
+    # inattentive: a long delay and long holds between revisions (lapses of attention;
+    # the upper end of McRuer & Jex's delays), then coarse corrections
+    "lapsing": PilotProfile(
+        reaction_delay_s=0.35,
+        neuromuscular_lag_s=0.12,
+        preview_s=0.9,
+        refractory_s=0.5,
+        revise_threshold=0.1,
+        max_hold_s=1.2,
+        correction_gain_sd=0.3,
+        noise_floor=0.015,
+        sdn_gain=0.12,
+        tremor_rms=0.012,
         stick_resolution=2.0 / 256.0,
     ),
 }

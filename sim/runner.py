@@ -59,6 +59,7 @@ class TrialSetup:
     dynamics: QuadrotorParams = field(default_factory=QuadrotorParams)
     altitude_m: float = 2.0
     timeout_factor: float = 3.0
+    laps: int = 1  # laps of a closed path flown in one trial (a session's laps)
 
     @property
     def dt_s(self) -> float:
@@ -68,12 +69,18 @@ class TrialSetup:
     @property
     def max_ticks(self) -> int:
         """Ticks after which an unfinished trial stops."""
-        nominal_s = self.path.length_m / self.pilot.speed_m_s
+        nominal_s = self.laps * self.path.length_m / self.pilot.speed_m_s
         return int(math.ceil(self.timeout_factor * nominal_s / self.dt_s))
 
 
 def check_feasible(setup: TrialSetup) -> None:
     """Raise ValueError, with the numbers, when the path cannot be flown in the stick's range."""
+    if setup.laps != 1 and not setup.path.closed:
+        raise ValueError(
+            f"laps={setup.laps} needs a closed path: {setup.path.name!r} is open (laps: 1)"
+        )
+    if setup.laps < 1:
+        raise ValueError(f"laps={setup.laps} is not allowed: expected a whole number >= 1")
     speed = setup.pilot.speed_m_s
     if speed > setup.engine.speed_max_m_s:
         raise ValueError(
@@ -119,11 +126,18 @@ class TrialResult:
     belief_axes: np.ndarray | None = None  # (n, 3, 3) [tick, axis, (mean, lower, upper)]
     distance_3d_m: np.ndarray | None = None  # (n,) 3-D distance to the path
     height_error_m: np.ndarray | None = None  # (n,) height minus the path's height
+    laps: int = 1  # laps the trial flies (``TrialSetup.laps``)
 
     @property
     def lap_s(self) -> float:
-        """Time to complete the lap (inf when the trial timed out)."""
-        return lap_time_s(self.progress_m, self.dt_s, self.path_length_m - 1e-6)
+        """Time to complete the lap, or every lap of a multi-lap trial (inf on a timeout)."""
+        return lap_time_s(self.progress_m, self.dt_s, self.laps * self.path_length_m - 1e-6)
+
+    @property
+    def lap_index(self) -> np.ndarray:
+        """(n,) the lap (0 for the first) each tick flies, from the progress along the path."""
+        lap = np.floor(self.progress_m / self.path_length_m).astype(int)
+        return np.clip(lap, 0, self.laps - 1)
 
     @property
     def completed(self) -> bool:
@@ -241,7 +255,7 @@ def run_trial(
             raise RuntimeError(
                 f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
             )
-        if s_true >= path.length_m - 1e-6:
+        if s_true >= setup.laps * path.length_m - 1e-6:
             ticks = k + 1
             break
     sl = slice(0, ticks)
@@ -267,6 +281,7 @@ def run_trial(
         belief_axes=belief_axes[sl],
         distance_3d_m=np.asarray(path.distance_3d_to(_north_east_height(pos[sl], setup))),
         height_error_m=height_error[sl],
+        laps=setup.laps,
     )
 
 

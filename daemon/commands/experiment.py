@@ -4,9 +4,14 @@
                        [--sweep] [--diagnose] [--profile expert|novice|fatigued] [--path NAME]
                        [--conditions raw,adaptive,...] [--seed N] [--adapt yaw|all]
                        [--jobs N]
+    teleopd experiment --population configs/population.yaml [--jobs N] [--json]
 
 ``--jobs N`` flies the trials on N processes (default: the cores this process may use;
 ``sim.parallel``); every trial keeps its own seed, so the output is the same for any N.
+``--population FILE`` flies a population of sets (courses x pilots x seed streams, each
+with the filters' sweeps, ``sim.population``) and reports per set the union front, the
+settings that dominate each engine condition and its JSE excess over the front, and over
+the population the geometric means as ratios to raw, medians beside means.
 
 ``--adapt all`` sets ``engine.adapt: all`` (speed, yaw rate and climb each adapted; the
 filters then act on all three too); on a 3-D course (``climbing_lemniscate``,
@@ -48,7 +53,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed", type=int, default=None, help="seed of trial 1 (trial i: seed+i-1)"
     )
-    parser.add_argument("--profile", default=None, help="pilot profile: expert, novice, fatigued")
+    parser.add_argument(
+        "--profile",
+        default=None,
+        help="pilot profile: expert, novice, fatigued, shaky, hurried, cautious, lapsing",
+    )
     parser.add_argument(
         "--conditions", default=None, help="comma-separated condition names (default: all built-in)"
     )
@@ -74,6 +83,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="processes flying trials in parallel (default: the cores this process may use); "
         "the output is the same for every N",
+    )
+    parser.add_argument(
+        "--population",
+        type=FsPath,
+        default=None,
+        metavar="FILE",
+        help="fly a population file's courses x pilots x seed streams, each with the sweeps, "
+        "and judge the engine conditions against the filters' fronts (configs/population.yaml)",
     )
     parser.add_argument("--json", action="store_true", help="print the summary JSON on stdout")
     parser.add_argument(
@@ -138,10 +155,73 @@ def _load(args: argparse.Namespace):
     return ExperimentConfig.from_mapping(data)
 
 
+#: the arguments that shape one experiment, which a population file replaces
+_SET_ARGS = ("path_name", "path_flag", "trials", "seed", "profile", "conditions", "config", "adapt")
+
+
+def _run_population(args: argparse.Namespace, jobs: int) -> int:
+    """``--population FILE``: every set flown on ``jobs`` processes; JSON and table."""
+    import yaml
+
+    from sim.population import PopulationConfig, format_population_table, run_population
+
+    given = [f"--{a.split('_')[0]}" for a in _SET_ARGS if getattr(args, a) not in (None, False)]
+    if given or args.sweep or args.diagnose or args.plot is not None:
+        extra = given + [
+            f
+            for f, v in (
+                ("--sweep", args.sweep),
+                ("--diagnose", args.diagnose),
+                ("--plot", args.plot),
+            )
+            if v
+        ]
+        print(
+            f"teleopd experiment: --population takes its sets from the file; {extra[0]} is not "
+            "allowed with it (allowed: --jobs, --json)",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
+    try:
+        with open(args.population, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{args.population}: expected a mapping at the top level")
+        cfg = PopulationConfig.from_mapping(dict(data.get("population", data)))
+    except (ValueError, OSError, yaml.YAMLError) as exc:
+        print(f"teleopd experiment: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        started = time.monotonic()
+        population = run_population(cfg, jobs=jobs, progress=_Progress())
+        elapsed = time.monotonic() - started
+        summary = population.summary
+        summary["setup"]["wall_s"] = elapsed
+        print(format_population_table(summary), file=sys.stderr)
+        print(f"wall time {elapsed:.1f} s ({len(cfg.sets)} sets, --jobs {jobs})", file=sys.stderr)
+        if args.json:
+            json.dump(summary, sys.stdout, indent=1, allow_nan=False)
+            sys.stdout.write("\n")
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except (RuntimeError, ValueError) as exc:
+        print(f"teleopd experiment: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; JSON on stdout, human text on stderr."""
     from sim.experiment import format_table, run_experiment
     from sim.parallel import check_jobs, default_jobs
+
+    if args.population is not None:
+        try:
+            jobs = check_jobs(default_jobs() if args.jobs is None else args.jobs)
+        except ValueError as exc:
+            print(f"teleopd experiment: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        return _run_population(args, jobs)
 
     try:
         cfg = _load(args)

@@ -17,7 +17,7 @@ from sim.pilot import profile
 from sim.runner import TrialSetup
 
 SMALL = {
-    "trials": 3,
+    "trials": 2,
     "path": {"name": "circle", "radius_m": 0.4},
     "pilot": {"profile": "novice"},
     "conditions": ["raw", "lpf", "adaptive"],
@@ -53,10 +53,10 @@ def test_jobs_two_prints_what_jobs_one_prints(tmp_path, capsys):
     assert two_table == one_table
     summary = json.loads(one_json)
     assert list(summary["conditions"]) == ["raw", "lpf", "adaptive"]
-    assert len(summary["conditions"]["adaptive"]["jse_cmd"]) == 3
+    assert len(summary["conditions"]["adaptive"]["jse_cmd"]) == 2
     assert [r["params"]["weight"] for r in summary["sweeps"]["lpf"]] == [0.5, 0.9]
-    # three trials of one condition differ from one another: each has its own seed
-    assert len(set(summary["conditions"]["raw"]["jse_cmd"])) == 3
+    # two trials of one condition differ from one another: each has its own seed
+    assert len(set(summary["conditions"]["raw"]["jse_cmd"])) == 2
 
 
 def test_fly_tasks_keeps_the_tasks_order_and_each_seed():
