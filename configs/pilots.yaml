@@ -21,3 +21,39 @@ novice:
   tremor_hz: 10.0
   stick_resolution: 0.0078125  # 8-bit stick
   altitude_gain_1_m: 1.0
+# More pilots for the populations (issue 22; configs/population.yaml), built in too (the
+# sources are in sim/pilot.py's PROFILES). Each is written as the novice plus what differs.
+shaky:        # a strong, slower tremor (essential tremor, 4-8 Hz)
+  profile: novice
+  tremor_rms: 0.04
+  tremor_hz: 6.0
+hurried:      # speed bought with accuracy (Fitts 1954; Harris & Wolpert 1998)
+  profile: novice
+  speed_m_s: 0.6
+  reaction_delay_s: 0.2
+  neuromuscular_lag_s: 0.1
+  preview_s: 0.8
+  refractory_s: 0.2
+  revise_threshold: 0.05
+  correction_gain_sd: 0.35
+  noise_floor: 0.012
+  sdn_gain: 0.15
+cautious:     # slow and careful: long preview, small and frequent corrections
+  profile: novice
+  speed_m_s: 0.35
+  reaction_delay_s: 0.22
+  neuromuscular_lag_s: 0.1
+  preview_s: 1.3
+  refractory_s: 0.25
+  revise_threshold: 0.03
+  correction_gain_sd: 0.2
+  noise_floor: 0.012
+  sdn_gain: 0.1
+  tremor_rms: 0.008
+lapsing:      # lapses of attention: a long delay, long holds, coarse corrections
+  profile: novice
+  reaction_delay_s: 0.35
+  refractory_s: 0.5
+  revise_threshold: 0.1
+  max_hold_s: 1.2
+  tremor_rms: 0.012

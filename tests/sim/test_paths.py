@@ -81,3 +81,33 @@ def test_bad_path_parameters_are_named():
         make_path("circle", radius_m=-1.0)
     with pytest.raises(ValueError, match="path='spiral'"):
         make_path("spiral")
+
+
+def test_random_course_is_seeded_smooth_open_and_of_the_set_curvature():
+    a = make_path("random_course", seed=7, length_m=8.0, curvature_1_m=2.5)
+    b = make_path("random_course", seed=7, length_m=8.0, curvature_1_m=2.5)
+    c = make_path("random_course", seed=8, length_m=8.0, curvature_1_m=2.5)
+    np.testing.assert_array_equal(a.points_m, b.points_m)  # the seed is the course
+    assert not np.allclose(a.points_m[-1], c.points_m[-1], atol=0.1)
+    assert not a.closed and a.length_m == pytest.approx(8.0, rel=1e-3)
+    assert a.max_abs_curvature_1_m == pytest.approx(2.5, rel=0.02)  # the set curvature
+    assert a.start_pose()[1] == pytest.approx(0.0, abs=1e-3)  # starts heading north
+    assert abs(float(a.curvature_at(0.05))) < 0.05  # eased in from straight
+    # smooth: the curvature changes by no more than its peak over a turn length (0.6 m)
+    ds = float(a.s_m[1])
+    assert np.max(np.abs(np.diff(a.curvature_1_m))) / ds < 2.5 / 0.6 * 2.0
+    # never repeating: no lag of the curvature signal beyond two turn lengths matches it
+    k = a.curvature_1_m - a.curvature_1_m.mean()
+    for lag_m in (1.2, 2.0, 3.0, 4.0):
+        lag = int(round(lag_m / ds))
+        r = np.corrcoef(k[:-lag], k[lag:])[0, 1]
+        assert r < 0.8, (lag_m, r)
+    # turns both ways
+    assert a.curvature_1_m.max() > 0.3 and a.curvature_1_m.min() < -0.3
+
+
+def test_random_course_rejects_bad_parameters_by_name():
+    with pytest.raises(ValueError, match="curvature_1_m"):
+        make_path("random_course", curvature_1_m=0.0)
+    with pytest.raises(ValueError, match="turn_length_m"):
+        make_path("random_course", turn_length_m=50.0)

@@ -110,3 +110,15 @@ def test_profiles_from_yaml_mappings():
         PilotProfile.from_mapping({"delay": 0.2})
     with pytest.raises(ValueError, match="profile='pro'"):
         profile("pro")
+
+
+def test_every_pilot_of_configs_pilots_yaml_is_its_built_in_profile():
+    from pathlib import Path
+
+    import yaml
+
+    text = (Path(__file__).resolve().parents[2] / "configs" / "pilots.yaml").read_text()
+    pilots = yaml.safe_load(text)
+    assert set(pilots) == {"novice", "shaky", "hurried", "cautious", "lapsing"}
+    for name, section in pilots.items():
+        assert PilotProfile.from_mapping(section) == profile(name), name

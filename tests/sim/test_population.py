@@ -184,3 +184,9 @@ def test_judge_set_counts_a_setting_as_dominating_only_below_in_both():
     assert a["front_jse_at_path_rms"] == 0.2
     assert math.isclose(a["jse_excess_over_front"], 0.5)
     assert [f["params"]["weight"] for f in judged["union_front"]] == [0.1, 0.5, 0.9]
+
+
+def test_laps_need_a_closed_path():
+    cfg = ExperimentConfig.from_mapping({"laps": 2, "path": {"name": "slalom"}})
+    with pytest.raises(ValueError, match="laps=2 needs a closed path"):
+        cfg.trial_setup()
