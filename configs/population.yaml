@@ -1,10 +1,11 @@
 # teleopd experiment --population: courses x pilots x seed streams, each set with the sweeps
 # (sim/population.py). Every (course, pilot, stream) is one set: the experiment of
-# configs/experiment.yaml flown with --sweep. Run (about 15 min of CPU; --jobs spreads it):
+# configs/experiment.yaml flown with --sweep: 45 conditions x 2 trials x 32 sets = 2880 trials,
+# about 8 min of CPU on this machine when idle; --jobs spreads it over the cores. Run:
 #   nice -n 10 teleopd experiment --population configs/population.yaml --json > pop.json
 # None of these courses or pilots was chosen by looking at how any engine does on them.
 population:
-  trials: 4               # per set; trial i of a stream s uses seed s + i (pilot and engine)
+  trials: 2               # per set; trial i of a stream s uses seed s + i (pilot and engine)
   seed_streams: [0, 1000] # two independent streams of every course and pilot
   # laps: 1               # laps per trial (closed courses; open ones fly one)
   # carry_state: false    # one engine (and filter) carried through a set's trials
