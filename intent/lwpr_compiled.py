@@ -1,6 +1,6 @@
 """The LWPR bank's backends: the compiled kernel (numba, default) or the numpy reference.
 
-``make_bank(cfg, n_models, track_input_stats, backend)`` gives a :class:`intent.lwpr.Bank`
+``make_bank(cfg, n_models, track_input_stats, backend)`` gives a :class:`intent.lwpr_bank.Bank`
 (numpy) or a :class:`CompiledBank` (the same arrays, every sample step and prediction in
 :mod:`intent.lwpr_kernel`). Both hold identical state, so ``to_dict``/``from_dict``, copies and
 the golden fixture are shared; the two agree to rounding (no fastmath, the same summation order;
@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from intent.lwpr import Bank, LWPRConfig
+from intent.lwpr_bank import Bank, LWPRConfig
 
 BACKENDS = ("numba", "numpy")
 DEFAULT_BACKEND = "numba"
@@ -78,11 +78,11 @@ def resolve_backend(name: str) -> str:
 
 
 def _check_layout(kernel: ModuleType) -> None:
-    from intent.lwpr import Layout
+    from intent.lwpr_bank import Layout
 
     names = tuple(name for name, _ in Layout.FIELDS)
     if names != kernel.FIELD_NAMES:
-        raise RuntimeError("intent.lwpr.Layout.FIELDS and the kernel's field order differ")
+        raise RuntimeError("intent.lwpr_bank.Layout.FIELDS and the kernel's field order differ")
 
 
 def make_bank(cfg: LWPRConfig, n_models: int, track_input_stats: bool, backend: str) -> Bank:
@@ -93,7 +93,7 @@ def make_bank(cfg: LWPRConfig, n_models: int, track_input_stats: bool, backend: 
 
 
 class CompiledBank(Bank):
-    """A :class:`intent.lwpr.Bank` whose learning and prediction run in the compiled kernel, on
+    """A :class:`intent.lwpr_bank.Bank` whose learning and prediction run in the compiled kernel, on
     the same arrays (rows, counts, validity), plus its own scratch buffers."""
 
     compiled = True
