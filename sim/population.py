@@ -416,7 +416,7 @@ def format_population_table(summary: dict[str, Any]) -> str:
     lines = []
     for view in summary["setup"]["views"]:
         lines.append(f"== view: {view} (JSE cmd, path RMS; excess over the union front) ==")
-        head = f"{'set':<36}" + "".join(f" {n[:22]:>24}" for n in engine)
+        head = f"{'set':<36}" + "".join(f"{n[:24]:>25}" for n in engine)
         lines.append(head + "   (dominated by n settings, excess on means | on medians)")
         for entry in summary["sets"]:
             cells = []
@@ -424,11 +424,12 @@ def format_population_table(summary: dict[str, Any]) -> str:
                 mean = (entry[view]["mean"] or {}).get("conditions", {}).get(name)
                 med = (entry[view]["median"] or {}).get("conditions", {}).get(name)
                 if mean is None:
-                    cells.append(f" {'-':>24}")
+                    cells.append(f"{'-':>25}")
                     continue
                 m_ex = mean["jse_excess_over_front"]
                 d_ex = None if med is None else med["jse_excess_over_front"]
-                cells.append(f" {len(mean['dominated_by']):>3} {_pct(m_ex)} | {_pct(d_ex)}  ")
+                cell = f"{len(mean['dominated_by'])} {_pct(m_ex)} | {_pct(d_ex)}"
+                cells.append(f"{cell:>25}")
             set_name = f"{entry['course']}/{entry['pilot']}/s{entry['stream']}"
             lines.append(f"{set_name:<36}" + "".join(cells))
         pop = summary["population"][view]

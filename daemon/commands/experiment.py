@@ -3,11 +3,14 @@
     teleopd experiment lemniscate --trials 10 --json [--plot DIR] [--config FILE]
                        [--sweep] [--diagnose] [--profile expert|novice|fatigued] [--path NAME]
                        [--conditions raw,adaptive,...] [--seed N] [--adapt yaw|all]
-                       [--jobs N]
+                       [--jobs N] [--laps N] [--carry-state]
     teleopd experiment --population configs/population.yaml [--jobs N] [--json]
 
 ``--jobs N`` flies the trials on N processes (default: the cores this process may use;
 ``sim.parallel``); every trial keeps its own seed, so the output is the same for any N.
+``--laps N`` flies N laps of a closed path per trial and ``--carry-state`` carries each
+condition's state from trial to trial (a session, as the paper's operator flew); with
+either, the table and JSON give the session's first lap apart from its later laps.
 ``--population FILE`` flies a population of sets (courses x pilots x seed streams, each
 with the filters' sweeps, ``sim.population``) and reports per set the union front, the
 settings that dominate each engine condition and its JSE excess over the front, and over
@@ -85,6 +88,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "the output is the same for every N",
     )
     parser.add_argument(
+        "--laps", type=int, default=None, help="laps of a closed path per trial (default 1)"
+    )
+    parser.add_argument(
+        "--carry-state",
+        action="store_true",
+        default=None,
+        help="a session: each condition's state (the engine's models) carried trial to trial",
+    )
+    parser.add_argument(
         "--population",
         type=FsPath,
         default=None,
@@ -150,13 +162,31 @@ def _load(args: argparse.Namespace):
         data["seed"] = args.seed
     if args.adapt is not None:
         data["engine"] = {**(data.get("engine") or {}), "adapt": args.adapt}
+    if args.laps is not None:
+        data["laps"] = args.laps
+    if args.carry_state:
+        data["carry_state"] = True
     if args.conditions:
         data["conditions"] = [c.strip() for c in args.conditions.split(",") if c.strip()]
     return ExperimentConfig.from_mapping(data)
 
 
 #: the arguments that shape one experiment, which a population file replaces
-_SET_ARGS = ("path_name", "path_flag", "trials", "seed", "profile", "conditions", "config", "adapt")
+_SET_ARGS = (
+    "path_name",
+    "path_flag",
+    "trials",
+    "seed",
+    "profile",
+    "conditions",
+    "config",
+    "adapt",
+    "laps",
+    "carry_state",
+    "sweep",
+    "diagnose",
+    "plot",
+)
 
 
 def _run_population(args: argparse.Namespace, jobs: int) -> int:
@@ -165,19 +195,14 @@ def _run_population(args: argparse.Namespace, jobs: int) -> int:
 
     from sim.population import PopulationConfig, format_population_table, run_population
 
-    given = [f"--{a.split('_')[0]}" for a in _SET_ARGS if getattr(args, a) not in (None, False)]
-    if given or args.sweep or args.diagnose or args.plot is not None:
-        extra = given + [
-            f
-            for f, v in (
-                ("--sweep", args.sweep),
-                ("--diagnose", args.diagnose),
-                ("--plot", args.plot),
-            )
-            if v
-        ]
+    given = [
+        {"path_name": "PATH", "path_flag": "--path"}.get(a, "--" + a.replace("_", "-"))
+        for a in _SET_ARGS
+        if getattr(args, a) not in (None, False)
+    ]
+    if given:
         print(
-            f"teleopd experiment: --population takes its sets from the file; {extra[0]} is not "
+            f"teleopd experiment: --population takes its sets from the file; {given[0]} is not "
             "allowed with it (allowed: --jobs, --json)",
             file=sys.stderr,
         )

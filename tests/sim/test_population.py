@@ -186,7 +186,9 @@ def test_judge_set_counts_a_setting_as_dominating_only_below_in_both():
     assert [f["params"]["weight"] for f in judged["union_front"]] == [0.1, 0.5, 0.9]
 
 
-def test_laps_need_a_closed_path():
+def test_laps_need_a_closed_path(capsys):
     cfg = ExperimentConfig.from_mapping({"laps": 2, "path": {"name": "slalom"}})
     with pytest.raises(ValueError, match="laps=2 needs a closed path"):
         cfg.trial_setup()
+    assert main(["experiment", "slalom", "--laps", "2", "--carry-state"]) == 2
+    assert "laps=2 needs a closed path" in capsys.readouterr().err
