@@ -308,9 +308,16 @@ def population_means(summaries: list[dict[str, Any]], view: str) -> dict[str, An
 
 
 def verdict(
-    judged: list[dict[str, Any] | None], means: dict[str, Any], name: str
+    judged: list[dict[str, Any] | None], means: dict[str, Any], name: str, stat: str = "mean"
 ) -> dict[str, Any]:
-    """One engine condition over the population (one view, the sets' means)."""
+    """One engine condition over the population, on one view and statistic: the per-set
+    judgements of ``judged`` counted, and the population geometric means of the ``stat``
+    (``mean``: of the sets' means; ``median``: of the sets' medians) compared."""
+    jse_key, rms_key = (
+        ("geomean_jse_cmd", "geomean_path_rms_m")
+        if stat == "mean"
+        else ("geomean_of_medians_jse_cmd", "geomean_of_medians_path_rms_m")
+    )
     rows = [j["conditions"][name] for j in judged if j and name in j["conditions"]]
     excess = [r["jse_excess_over_front"] for r in rows if r["jse_excess_over_front"] is not None]
     mine = means.get(name)
@@ -323,35 +330,31 @@ def verdict(
         "median_jse_excess_over_front": float(np.median(excess)) if excess else None,
         "mean_jse_excess_over_front": float(np.mean(excess)) if excess else None,
         "geomean": None
-        if mine is None
-        else {"jse_cmd": mine["geomean_jse_cmd"], "path_rms_m": mine["geomean_path_rms_m"]},
+        if mine is None or mine[jse_key] is None
+        else {"jse_cmd": mine[jse_key], "path_rms_m": mine[rms_key]},
         "settings_better_in_both_geomeans": [],
         "best_per_family": {},
     }
-    if mine is None:
+    if out["geomean"] is None:
         return out
-    jse, rms = mine["geomean_jse_cmd"], mine["geomean_path_rms_m"]
-    settings = {n: m for n, m in means.items() if "(" in n}
+    jse, rms = out["geomean"]["jse_cmd"], out["geomean"]["path_rms_m"]
+    settings = {n: m for n, m in means.items() if "(" in n and m[jse_key] is not None}
     out["settings_better_in_both_geomeans"] = [
-        {"setting": n, "jse_cmd": m["geomean_jse_cmd"], "path_rms_m": m["geomean_path_rms_m"]}
+        {"setting": n, "jse_cmd": m[jse_key], "path_rms_m": m[rms_key]}
         for n, m in settings.items()
-        if m["geomean_jse_cmd"] < jse and m["geomean_path_rms_m"] < rms
+        if m[jse_key] < jse and m[rms_key] < rms
     ]
     for family in ("lpf", "one_euro", "alpha_beta"):
         fits = [
-            (m["geomean_jse_cmd"], n, m)
+            (m[jse_key], n, m)
             for n, m in settings.items()
-            if n.startswith(family + "(") and m["geomean_path_rms_m"] <= rms
+            if n.startswith(family + "(") and m[rms_key] <= rms
         ]
         best = min(fits, key=lambda f: f[0]) if fits else None
         out["best_per_family"][family] = (
             None
             if best is None
-            else {
-                "setting": best[1],
-                "jse_cmd": best[2]["geomean_jse_cmd"],
-                "path_rms_m": best[2]["geomean_path_rms_m"],
-            }
+            else {"setting": best[1], "jse_cmd": best[2][jse_key], "path_rms_m": best[2][rms_key]}
         )
     return out
 
@@ -384,7 +387,8 @@ def summarise_population(cfg: PopulationConfig, experiments: list[Experiment]) -
         population[v] = {
             "means": means,
             "verdict": {
-                name: {st: verdict(judged[(v, st)], means, name) for st in STATS} for name in engine
+                name: {st: verdict(judged[(v, st)], means, name, st) for st in STATS}
+                for name in engine
             },
         }
     first = cfg.sets[0].config
