@@ -118,7 +118,9 @@ ENGINE_SPECS: dict[str, Spec] = {
         float, 0.0, 10.0, lo_open=True, doc="cap on the predicted reward's confidence (std)"
     ),
     # belief and available set (section 5)
-    "beta": Spec(float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"),
+    "beta": Spec(
+        float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"
+    ),
     "prior": Spec(
         "choice", choices=("gaussian", "uniform"), doc="motion prior around the last selection"
     ),
