@@ -21,6 +21,13 @@ Summary (``Experiment.summary``)::
                                                 "ci95": [lo, hi]}, "path_rms_m": {...}}, ...},
      "targets": {...}, "alpha": {"cmd": .., "stick": ..}, "setup": {...}}
 
+Sweep rows also give ``jse_cmd_median`` and ``path_rms_m_median`` (over the trials).
+Sessions (``laps`` > 1 laps of a closed path per trial, ``carry_state``: each condition's
+state carried from trial to trial) add per trial ``jse_cmd_first_lap``,
+``path_rms_m_first_lap``, ``jse_cmd_later_laps``, ``path_rms_m_later_laps`` (null where the
+trial has none), and to sweep rows their means and medians. ``run_experiment(..., jobs=N)``
+flies the trials on N processes (``sim.parallel``) with the same summary for every N.
+
 ``lap_s`` is null for a trial that timed out. Pure computation on a simulated
 clock (no I/O); the CLI lives in ``daemon.commands.experiment``.
 """
