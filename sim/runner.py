@@ -40,7 +40,7 @@ import numpy as np
 
 from intent.config import YAW, EngineConfig
 from intent.metrics import lap_time_s
-from sim.conditions import Condition
+from sim.conditions import Condition, ConditionStepper
 from sim.paths import Path
 from sim.pilot import PilotModel, PilotProfile, pilot_axes
 from vehicle.dynamics import Quadrotor, QuadrotorParams
@@ -64,6 +64,7 @@ class TrialSetup:
     estimate: EstimateErrorParams = field(default_factory=EstimateErrorParams)
     altitude_m: float = 2.0
     timeout_factor: float = 3.0
+    laps: int = 1  # laps of a closed path flown in one trial (a session's laps)
 
     @property
     def dt_s(self) -> float:
@@ -73,12 +74,18 @@ class TrialSetup:
     @property
     def max_ticks(self) -> int:
         """Ticks after which an unfinished trial stops."""
-        nominal_s = self.path.length_m / self.pilot.speed_m_s
+        nominal_s = self.laps * self.path.length_m / self.pilot.speed_m_s
         return int(math.ceil(self.timeout_factor * nominal_s / self.dt_s))
 
 
 def check_feasible(setup: TrialSetup) -> None:
     """Raise ValueError, with the numbers, when the path cannot be flown in the stick's range."""
+    if setup.laps != 1 and not setup.path.closed:
+        raise ValueError(
+            f"laps={setup.laps} needs a closed path: {setup.path.name!r} is open (laps: 1)"
+        )
+    if setup.laps < 1:
+        raise ValueError(f"laps={setup.laps} is not allowed: expected a whole number >= 1")
     speed = setup.pilot.speed_m_s
     if speed > setup.engine.speed_max_m_s:
         raise ValueError(
@@ -124,11 +131,18 @@ class TrialResult:
     belief_axes: np.ndarray | None = None  # (n, 3, 3) [tick, axis, (mean, lower, upper)]
     distance_3d_m: np.ndarray | None = None  # (n,) 3-D distance to the path
     height_error_m: np.ndarray | None = None  # (n,) height minus the path's height
+    laps: int = 1  # laps the trial flies (``TrialSetup.laps``)
 
     @property
     def lap_s(self) -> float:
-        """Time to complete the lap (inf when the trial timed out)."""
-        return lap_time_s(self.progress_m, self.dt_s, self.path_length_m - 1e-6)
+        """Time to complete the lap, or every lap of a multi-lap trial (inf on a timeout)."""
+        return lap_time_s(self.progress_m, self.dt_s, self.laps * self.path_length_m - 1e-6)
+
+    @property
+    def lap_index(self) -> np.ndarray:
+        """(n,) the lap (0 for the first) each tick flies, from the progress along the path."""
+        lap = np.floor(self.progress_m / self.path_length_m).astype(int)
+        return np.clip(lap, 0, self.laps - 1)
 
     @property
     def completed(self) -> bool:
@@ -147,8 +161,14 @@ def _belief_mode(prepared, dim: int) -> float:
     return float(prepared.values[i][int(np.argmax(prepared.log_belief[i]))])
 
 
-def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult:
-    """Fly one trial of ``condition`` with pilot and engine seeded by ``seed``."""
+def run_trial(
+    setup: TrialSetup, condition: Condition, seed: int, stepper: ConditionStepper | None = None
+) -> TrialResult:
+    """Fly one trial of ``condition`` with pilot and engine seeded by ``seed``.
+
+    ``stepper`` carries a condition's state in from an earlier trial (a session,
+    ``sim.parallel.Task.session_trials``); without it the condition starts fresh, seeded by
+    ``seed``. The vehicle and the pilot start fresh either way."""
     check_feasible(setup)
     dt_s = setup.dt_s
     path = setup.path
@@ -173,7 +193,12 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
     )
     estimate = EstimateErrors(setup.estimate, seed=seed)
-    stepper = condition.start(setup.engine, seed)
+    if stepper is None:
+        stepper = condition.start(setup.engine, seed)
+    elif stepper.condition != condition:
+        raise ValueError(
+            f"stepper of condition {stepper.condition.name!r} cannot fly {condition.name!r}"
+        )
     n = setup.max_ticks
     stick = np.zeros((n, 3))
     intended = np.zeros(n)
@@ -238,7 +263,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
             raise RuntimeError(
                 f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
             )
-        if s_true >= path.length_m - 1e-6:
+        if s_true >= setup.laps * path.length_m - 1e-6:
             ticks = k + 1
             break
     sl = slice(0, ticks)
@@ -264,6 +289,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
         belief_axes=belief_axes[sl],
         distance_3d_m=np.asarray(path.distance_3d_to(_north_east_height(pos[sl], setup))),
         height_error_m=height_error[sl],
+        laps=setup.laps,
     )
 
 
