@@ -41,6 +41,7 @@ import numpy as np
 
 from daemon.config import DaemonConfig
 from daemon.control import KIND_NONE, PreparedTracker, control_step
+from daemon.engage import EngageSettle
 from daemon.flightlog import ENGINE_PREFIX, FlightLog, selection_columns, setpoint_columns
 from daemon.gcstext import GcsAnnouncer
 from daemon.joystick import StickSample
@@ -152,6 +153,7 @@ class Service:
         self._other_mode_since: float | None = None
         self._offboard_started_s = 0.0
         self._auto_engaged = False
+        self.settle = EngageSettle(cfg.control)
         self._actions: set[asyncio.Task] = set()
         self._edge_busy = 0  # a start/stop offboard is in flight: MAVSDK holds its offboard lock
         self._tick_events: list[str] = []
@@ -353,6 +355,7 @@ class Service:
                     self._fire(
                         Event.OFFBOARD_LOST, gcs_reason=f"released: autopilot in {tel.flight_mode}"
                     )
+        settled = self.settle.observe(tel.state, now_s)
         for ev in sample.events:
             self._tick_events.append(ev)
             self.gcs.stick_event(now_s, ev, self.sm.mode)
@@ -360,11 +363,12 @@ class Service:
                 if self.sm.mode.flying_pilot:
                     self._fire(Event.DISENGAGE)
                 elif sample.usable and sample.centred:
-                    self._fire(Event.ENGAGE)
+                    self.settle.request(now_s)
             elif ev == "assist_toggle":
                 self._fire(Event.ASSIST_TOGGLE)
             elif ev == "arm":
                 self._spawn(self._toggle_arm())
+        self._pending_engage(sample, settled, now_s)
         # auto-engage (sim): once, when the vehicle hovers in the air after its take-off
         if (
             cfg.auto_engage
@@ -372,6 +376,7 @@ class Service:
             and self.sm.mode.state is State.READY
             and sample.usable
             and sample.centred
+            and settled
             and tel.in_air
             and str(tel.flight_mode).upper() not in ("TAKEOFF", "LAND", "UNKNOWN")
         ):
@@ -391,6 +396,31 @@ class Service:
             and now_s - self._input_lost_since >= cfg.input_loss_s
         ):
             self._fire(Event.INPUT_TIMEOUT)
+
+    def _pending_engage(self, sample: StickSample, settled: bool, now_s: float) -> None:
+        """A pilot's engage press waits for a settled vehicle (``EngageSettle``): engage once it
+        is, drop it if the stick leaves the centre or the daemon leaves READY, refuse it (said to
+        the ground station) after ``engage_wait_s``."""
+        if not self.settle.pending:
+            return
+        if self.sm.mode.state is not State.READY or not (sample.usable and sample.centred):
+            self.settle.cancel()
+            self._tick_events.append("engage_dropped")
+            return
+        if settled:
+            self.settle.cancel()
+            self._fire(Event.ENGAGE)
+            return
+        if self.settle.waited_s(now_s) > self.cfg.control.engage_wait_s:
+            reason = self.settle.reason or "not settled"
+            self.settle.cancel()
+            self._tick_events.append("engage_refused_unsettled")
+            log.warning("engage refused: the vehicle did not settle (%s)", reason)
+            self.gcs.offer(now_s, "engage", "warning", f"engage refused: {reason}")
+        elif not self.settle.announced:
+            self.settle.announced = True
+            self._tick_events.append("engage_waiting_to_settle")
+            self.gcs.offer(now_s, "engage", "info", f"engage waits: {self.settle.reason}")
 
     def _worker_step(self, now_s: float) -> None:
         for answer in self.worker.poll(now_s, self.deadline_s):

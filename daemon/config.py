@@ -190,6 +190,36 @@ TABLE: dict[str, dict[str, Any]] = {
             False,
             "engage offboard without a button press once READY and centred (sim only)",
         ),
+        "engage_max_speed_m_s": Key(
+            "float",
+            0.15,
+            "offboard engages only on a settled vehicle: ground speed at most this (a press on a "
+            "drifting vehicle waits for it, up to engage_wait_s)",
+            0.0,
+            10.0,
+        ),
+        "engage_max_rate_rad_s": Key(
+            "float",
+            0.15,
+            "offboard engages only on a settled vehicle: every body rate at most this",
+            0.0,
+            10.0,
+        ),
+        "engage_settle_s": Key(
+            "float",
+            0.5,
+            "the vehicle must stay within the engage limits this long before offboard engages",
+            0.0,
+            30.0,
+        ),
+        "engage_wait_s": Key(
+            "float",
+            15.0,
+            "an engage press on an unsettled vehicle waits this long for it to settle, then is "
+            "refused (press again)",
+            0.0,
+            120.0,
+        ),
         "lag_warn_ms": Key(
             "float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0
         ),
@@ -371,6 +401,10 @@ class ControlConfig:
     link_loss_s: float
     centre_tolerance: float
     auto_engage: bool
+    engage_max_speed_m_s: float
+    engage_max_rate_rad_s: float
+    engage_settle_s: float
+    engage_wait_s: float
     lag_warn_ms: float
     realtime_priority: int
 

@@ -242,6 +242,176 @@ def not_ready_reason(cfg: Any, row: dict[str, Any], link: Any) -> str | None:
     return None
 
 
+class _Flight:
+    """One sim flight's running Service and its helpers: wait for a condition, say a status line.
+
+    ``fly`` reads as its steps (take off, wait for READY, engage, fly, disengage and land), each
+    a method here.
+    """
+
+    def __init__(self, cfg: Any, link: Any, service: Any, stop: Any, status: bool) -> None:
+        import asyncio
+
+        self.cfg = cfg
+        self.link = link
+        self.service = service
+        self.stop = stop
+        self.status = status
+        self.last_row: dict[str, Any] = {}
+        service.listeners.append(self.last_row.update)  # for saying why READY does not come
+        self.loop_task = asyncio.create_task(service.run(stop), name="service")
+
+    async def until(self, pred: Any, timeout_s: float, what: str) -> None:
+        """Wait (polling every 50 ms) for ``pred()``; RuntimeError naming ``what`` on timeout or
+        if the service stopped."""
+        import asyncio
+
+        end = time.monotonic() + timeout_s
+        while not pred():
+            if self.loop_task.done():
+                self.loop_task.result()
+                raise RuntimeError(f"service stopped while waiting for {what}")
+            if self.stop.is_set():
+                raise asyncio.CancelledError
+            if time.monotonic() > end:
+                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
+            await asyncio.sleep(0.05)
+
+    def line(self, text: str) -> None:
+        """A status line on stderr (rewritten in place on a terminal)."""
+        if self.status:
+            print(
+                f"\r\x1b[K{text}" if sys.stderr.isatty() else text,
+                file=sys.stderr,
+                end="" if sys.stderr.isatty() else "\n",
+                flush=True,
+            )
+
+    async def take_off(self) -> None:
+        """Wait for a healthy autopilot, arm, take off and wait for the hover at altitude."""
+        link, alt = self.link, self.cfg.sim.takeoff_alt_m
+        await link.wait_healthy(timeout_s=60.0)
+        self.line("autopilot healthy: arming and taking off")
+        from daemon.firstrun import arm_or_explain
+
+        await arm_or_explain(link)
+        await link.takeoff(alt)
+        await link.wait_for(
+            lambda t: (
+                t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF"
+            ),
+            timeout_s=60.0,
+            what=f"hover at {alt} m",
+        )
+
+    async def wait_ready(self) -> None:
+        """Wait for the daemon's READY; the error says why it did not come."""
+        from daemon.statemachine import State
+
+        sm = self.service.sm
+        try:
+            await self.until(
+                lambda: sm.mode.state is State.READY or sm.mode.flying_pilot, 10.0, "READY"
+            )
+        except RuntimeError as exc:
+            reason = not_ready_reason(self.cfg, self.last_row, self.link)
+            raise RuntimeError(reason or str(exc)) from exc
+
+    async def engage(self, simulated: Any) -> None:
+        """The pilot engages (the simulated one presses; a real one is asked to); waits until
+        offboard runs. The daemon engages once the vehicle has settled (``daemon.engage``)."""
+        from daemon.statemachine import OFFBOARD_STATES
+
+        service = self.service
+        engaged = lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started  # noqa: E731
+        if simulated is None:
+            if not self.cfg.control.auto_engage:
+                self.line("ready: hold the engage button to start offboard")
+            await self.until(engaged, 120.0, "offboard")
+            return
+        end = time.monotonic() + 120.0
+        while not engaged():
+            simulated.press("engage")
+            # a press the daemon refused (the vehicle did not settle in engage_wait_s): again
+            await self.until(
+                lambda: engaged() or self.refused_engage(), end - time.monotonic(), "offboard"
+            )
+
+    def refused_engage(self) -> bool:
+        """Whether the daemon's last tick refused a waiting engage press."""
+        return "engage_refused_unsettled" in str(self.last_row.get("events", ""))
+
+    async def reengage(self, simulated: Any) -> None:
+        """Control was handed back (a failsafe): the simulated pilot centres and engages again."""
+        import asyncio
+
+        service = self.service
+        simulated.centre()
+        await asyncio.sleep(0.1)
+        simulated.press("engage")
+        with contextlib.suppress(RuntimeError):
+            await self.until(lambda: service.sm.mode.flying_pilot, 3.0, "re-engage")
+        if service.sm.mode.flying_pilot:
+            simulated.resume()
+            service.stats.reengagements += 1
+            self.line(f"re-engaged after a failsafe ({service.stats.reengagements})")
+
+    def status_line(self, t_end: float, now: float) -> None:
+        """The live line: flight time, state, ticks, setpoints, misses, position."""
+        st, duration = self.service.stats, self.cfg.sim.duration_s
+        pos = self.link.telemetry.state.pos_ned_m
+        self.line(
+            f"t={duration - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} "
+            f"sent={st.setpoints_sent} "
+            f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
+        )
+
+    async def fly_offboard(self, simulated: Any) -> None:
+        """``sim.duration_s`` of offboard flight (re-engaging after a failsafe), status lines."""
+        import asyncio
+
+        from daemon.statemachine import State
+
+        t_end = time.monotonic() + self.cfg.sim.duration_s
+        next_status = 0.0
+        while time.monotonic() < t_end and not self.stop.is_set():
+            if self.loop_task.done():
+                self.loop_task.result()
+                break
+            now = time.monotonic()
+            if simulated is not None and self.service.sm.mode.state is State.READY:
+                await self.reengage(simulated)
+                continue
+            if now >= next_status:
+                self.status_line(t_end, now)
+                next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
+            await asyncio.sleep(0.05)
+        if self.status and sys.stderr.isatty():
+            print(file=sys.stderr)
+
+    async def disengage_and_land(self, simulated: Any) -> None:
+        """The simulated pilot centres and disengages; then the vehicle lands."""
+        import asyncio
+
+        sm = self.service.sm
+        if simulated is not None:
+            simulated.centre()
+            await asyncio.sleep(0.1)
+            if sm.mode.flying_pilot:
+                simulated.press("engage")
+                await self.until(lambda: not sm.mode.offboard, 5.0, "disengage")
+        await asyncio.sleep(0.2)
+        if self.link.telemetry.in_air and self.link.telemetry.connected:
+            await self.link.land()
+
+    async def finish(self) -> None:
+        """Stop the service and wait for its loop to end."""
+        import asyncio
+
+        self.stop.set()
+        await asyncio.wait_for(self.loop_task, 10.0)
+
+
 async def fly(
     cfg: Any,
     link: Any,
@@ -264,122 +434,32 @@ async def fly(
     import asyncio
 
     from daemon.app import Service
-    from daemon.firstrun import arm_or_explain
-    from daemon.statemachine import OFFBOARD_STATES, State
 
     stop = stop or asyncio.Event()
     service = Service(cfg, link, stick, status_dir=status_dir)
-    last_row: dict[str, Any] = {}
-    service.listeners.append(last_row.update)  # for saying why READY does not come
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
         service_hook(service)
-    loop_task = asyncio.create_task(service.run(stop), name="service")
-
-    async def until(pred, timeout_s: float, what: str) -> None:
-        end = time.monotonic() + timeout_s
-        while not pred():
-            if loop_task.done():
-                loop_task.result()
-                raise RuntimeError(f"service stopped while waiting for {what}")
-            if stop.is_set():
-                raise asyncio.CancelledError
-            if time.monotonic() > end:
-                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
-            await asyncio.sleep(0.05)
-
-    def line(text: str) -> None:
-        if status:
-            print(
-                f"\r\x1b[K{text}" if sys.stderr.isatty() else text,
-                file=sys.stderr,
-                end="" if sys.stderr.isatty() else "\n",
-                flush=True,
-            )
-
+    flight = _Flight(cfg, link, service, stop, status)
     try:
-        await link.wait_healthy(timeout_s=60.0)
-        line("autopilot healthy: arming and taking off")
-        await arm_or_explain(link)
-        await link.takeoff(cfg.sim.takeoff_alt_m)
-        alt = cfg.sim.takeoff_alt_m
-        await link.wait_for(
-            lambda t: (
-                t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF"
-            ),
-            timeout_s=60.0,
-            what=f"hover at {alt} m",
-        )
-        try:
-            await until(
-                lambda: service.sm.mode.state is State.READY or service.sm.mode.flying_pilot,
-                10.0,
-                "READY",
-            )
-        except RuntimeError as exc:
-            raise RuntimeError(not_ready_reason(cfg, last_row, link) or str(exc)) from exc
-        origin = link.telemetry.state.pos_ned_m.copy()
+        await flight.take_off()
+        await flight.wait_ready()
         if hovering is not None:
             hovering.set()
-        if simulated is not None:
-            simulated.press("engage")
-        elif not cfg.control.auto_engage:
-            line("ready: hold the engage button to start offboard")
-        await until(
-            lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started,
-            120.0,
-            "offboard",
-        )
+        await flight.engage(simulated)
+        # the course starts where offboard did (the vehicle may have drifted before it settled)
+        origin = link.telemetry.state.pos_ned_m.copy()
         if simulated is not None:
             simulated.fly_from(origin)
         if trace is not None:
             trace.origin = origin
-        t_end = time.monotonic() + cfg.sim.duration_s
-        next_status = 0.0
-        while time.monotonic() < t_end and not stop.is_set():
-            if loop_task.done():
-                loop_task.result()
-                break
-            now = time.monotonic()
-            if simulated is not None and service.sm.mode.state is State.READY:
-                # control was handed back (a failsafe); a pilot centres the stick and engages again
-                simulated.centre()
-                await asyncio.sleep(0.1)
-                simulated.press("engage")
-                with contextlib.suppress(RuntimeError):
-                    await until(lambda: service.sm.mode.flying_pilot, 3.0, "re-engage")
-                if service.sm.mode.flying_pilot:
-                    simulated.resume()
-                    service.stats.reengagements += 1
-                    line(f"re-engaged after a failsafe ({service.stats.reengagements})")
-                continue
-            if now >= next_status:
-                st = service.stats
-                pos = link.telemetry.state.pos_ned_m
-                line(
-                    f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} "
-                    f"sent={st.setpoints_sent} "
-                    f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
-                )
-                next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
-            await asyncio.sleep(0.05)
-        if status and sys.stderr.isatty():
-            print(file=sys.stderr)
+        await flight.fly_offboard(simulated)
         if trace is not None:
             trace.origin = None
-        if simulated is not None:
-            simulated.centre()
-            await asyncio.sleep(0.1)
-            if service.sm.mode.flying_pilot:
-                simulated.press("engage")
-                await until(lambda: not service.sm.mode.offboard, 5.0, "disengage")
-        await asyncio.sleep(0.2)
-        if link.telemetry.in_air and link.telemetry.connected:
-            await link.land()
+        await flight.disengage_and_land(simulated)
     finally:
-        stop.set()
-        await asyncio.wait_for(loop_task, 10.0)
+        await flight.finish()
     return service
 
 

@@ -1,0 +1,311 @@
+"""Real autopilots in software-in-the-loop (``../shared/sitl``): find, start, watch, stop.
+
+``SitlAutopilot(kind, instance)`` runs ``start-sitl px4|ardupilot INSTANCE`` in its own
+process group and its own temporary folder, and watches the autopilot on a second MAVLink
+port of its own with pymavlink (PX4: the ground-station port UDP 18570 + N; ArduCopter:
+SERIAL0, TCP 5760 + 10 N, whose client also starts its boot), so a test sees the autopilot's
+own flight mode and armed state whatever the daemon under test believes or does. The daemon
+flies through ``client_url`` (PX4: ``udpin://127.0.0.1:14540+N``; ArduCopter: its second
+serial port, ``tcpout://127.0.0.1:5762+10N``). ``flight_mode`` uses the mock's names
+(``vehicle.mock``: PX4 as MAVSDK names them, ``OFFBOARD``, ``HOLD``...; ArduCopter its own,
+``GUIDED``, ``BRAKE``...), so the fault rig (``bench.faults.Rig``) flies either.
+
+Where the folder is: ``$TELEOPD_SITL_DIR``, else ``../shared/sitl`` beside the repository.
+``SitlUnavailable`` says why it cannot run here (no folder; ``start-sitl`` exit status 3: not
+an x86_64 Linux), which a test tier turns into a skip; an autopilot that is there but does
+not start or answer raises ``SitlError``, which is a failure.
+
+``teleopd bench sitl --json``: ``teleopd sim`` flown against the mock and against each SITL,
+one after the other in one run, and their summaries side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+SITL_DIR_ENV = "TELEOPD_SITL_DIR"
+#: ``start-sitl``'s exit status for "these builds cannot run on this machine"
+NOT_THIS_MACHINE_STATUS = 3
+KINDS = ("px4", "ardupilot")
+#: how long a started autopilot may take to speak on its watch port
+FIRST_HEARTBEAT_S = 30.0
+STOP_GRACE_S = 10.0
+WATCHER_SYSTEM_ID = 245  # a ground-station id of its own, not the daemon's (MAVSDK: 245 too?)
+_ARDUCOPTER_MODES = {
+    0: "STABILIZE",
+    2: "ALT_HOLD",
+    3: "AUTO",
+    4: "GUIDED",
+    5: "LOITER",
+    6: "RTL",
+    9: "LAND",
+    16: "POSHOLD",
+    17: "BRAKE",
+}
+
+
+class SitlUnavailable(RuntimeError):
+    """The real autopilots cannot run here (a reason to skip, not a failure)."""
+
+
+class SitlError(RuntimeError):
+    """The SITL folder is there but the autopilot did not start or answer (a failure)."""
+
+
+def find_sitl_dir(environ: dict[str, str] | None = None) -> Path:
+    """The folder holding ``start-sitl``; SitlUnavailable (naming where it looked) if none."""
+    env = os.environ if environ is None else environ
+    given = env.get(SITL_DIR_ENV)
+    candidates = [Path(given)] if given else [REPO.parent / "shared" / "sitl"]
+    for folder in candidates:
+        if (folder / "start-sitl").is_file():
+            return folder.resolve()
+    where = f"${SITL_DIR_ENV}={given}" if given else f"{candidates[0]} (or set ${SITL_DIR_ENV})"
+    raise SitlUnavailable(f"no real autopilots: no start-sitl in {where}")
+
+
+def ports(kind: str, instance: int) -> dict[str, Any]:
+    """The daemon's link URL and the watcher's endpoint of one SITL instance."""
+    if kind == "px4":
+        return {
+            "client_url": f"udpin://127.0.0.1:{14540 + instance}",
+            "watch": f"udpout:127.0.0.1:{18570 + instance}",
+            "system_id": instance + 1,
+        }
+    if kind == "ardupilot":
+        return {
+            "client_url": f"tcpout://127.0.0.1:{5762 + 10 * instance}",
+            "watch": f"tcp:127.0.0.1:{5760 + 10 * instance}",
+            "system_id": 1,
+        }
+    raise ValueError(f"autopilot {kind!r} is not allowed; expected one of {', '.join(KINDS)}")
+
+
+class SitlAutopilot:
+    """One running SITL autopilot, watched over MAVLink; ``stop()`` leaves nothing behind."""
+
+    def __init__(self, kind: str, instance: int, folder: Path | None = None) -> None:
+        endpoints = ports(kind, instance)
+        self.kind = kind
+        self.instance = int(instance)
+        self.folder = folder or find_sitl_dir()
+        self.client_url: str = endpoints["client_url"]
+        self.system_id: int = endpoints["system_id"]
+        self._watch_url: str = endpoints["watch"]
+        self.tmp = Path(tempfile.mkdtemp(prefix=f"teleopd-sitl-{kind}-{instance}-"))
+        self.output_path = self.tmp / "start-sitl.log"
+        self.proc: subprocess.Popen | None = None
+        self.watcher: MavlinkWatcher | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> SitlAutopilot:
+        """Start ``start-sitl`` (its own session and TMPDIR) and the watcher; returns at once.
+
+        SitlUnavailable on exit status 3 (with its message); SitlError if it exits otherwise.
+        """
+        env = dict(os.environ, TMPDIR=str(self.tmp))
+        with open(self.output_path, "wb") as out:
+            self.proc = subprocess.Popen(
+                [str(self.folder / "start-sitl"), self.kind, str(self.instance)],
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env=env,
+                start_new_session=True,  # its own process group: stop() ends all of it
+            )
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.proc.wait(0.3)  # the machine check comes before anything starts
+        self._check_running()
+        self.watcher = MavlinkWatcher(self.kind, self._watch_url).start()
+        return self
+
+    def _check_running(self) -> None:
+        if self.proc is None or self.proc.poll() is None:
+            return
+        said = self.output().strip()
+        if self.proc.returncode == NOT_THIS_MACHINE_STATUS:
+            raise SitlUnavailable(said or "start-sitl: not this machine (exit status 3)")
+        raise SitlError(
+            f"start-sitl {self.kind} {self.instance} exited with status {self.proc.returncode}: "
+            f"{said[-600:] or '(no output)'}"
+        )
+
+    def output(self) -> str:
+        """What start-sitl and the autopilot printed so far."""
+        try:
+            return self.output_path.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def wait_heartbeat(self, timeout_s: float = FIRST_HEARTBEAT_S) -> None:
+        """Block until the watcher has heard the autopilot; SitlError (with its output) if not."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self._check_running()
+            if self.watcher is not None and self.watcher.heartbeats:
+                return
+            time.sleep(0.1)
+        raise SitlError(
+            f"{self.kind} SITL {self.instance} sent no heartbeat on {self._watch_url} within "
+            f"{timeout_s:g} s; its output ends: {self.output()[-600:]!r}"
+        )
+
+    @property
+    def running(self) -> bool:
+        """Whether start-sitl is still running."""
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self) -> int | None:
+        """SIGTERM the process group (start-sitl then stops the autopilot and removes its copy),
+        SIGKILL what is left after STOP_GRACE_S, remove the temp folder. Returns the exit code."""
+        if self.watcher is not None:
+            self.watcher.stop()
+        code = None
+        if self.proc is not None:
+            code = stop_process_group(self.proc, STOP_GRACE_S)
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        return code
+
+    def __enter__(self) -> SitlAutopilot:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # ------------------------------------------------------------------ read-outs
+    @property
+    def flight_mode(self) -> str:
+        """The autopilot's own latest mode (the mock's names), "UNKNOWN" before a heartbeat."""
+        return self.watcher.mode if self.watcher is not None else "UNKNOWN"
+
+    @property
+    def armed(self) -> bool:
+        """The autopilot's own armed flag."""
+        return self.watcher is not None and self.watcher.armed
+
+
+def stop_process_group(proc: subprocess.Popen, grace_s: float) -> int | None:
+    """SIGTERM ``proc``'s process group, wait ``grace_s``, SIGKILL whatever remains of it."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        pass
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)  # a stray autopilot the script did not reap
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(5.0)
+    return proc.returncode
+
+
+def process_group_alive(pgid: int) -> bool:
+    """Whether any process of the group is left."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class MavlinkWatcher:
+    """Reads one autopilot's HEARTBEATs on a MAVLink port of its own (its own thread, pymavlink).
+
+    Records every mode change as (monotonic time, mode) in ``changes``, the armed flag, and the
+    heartbeats' sender system id. Sends a ground-station heartbeat each second (PX4 answers a
+    ground-station port's sender; ArduCopter needs none, and ignores it).
+    """
+
+    def __init__(self, kind: str, url: str) -> None:
+        self.kind = kind
+        self.url = url
+        self.mode = "UNKNOWN"
+        self.armed = False
+        self.system_id: int | None = None
+        self.heartbeats = 0
+        self.changes: list[tuple[float, str]] = []
+        self.error: str | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"sitl-watch-{kind}", daemon=True)
+
+    def start(self) -> MavlinkWatcher:
+        self._thread.start()
+        return self
+
+    def _connect(self) -> Any:
+        from pymavlink import mavutil
+
+        while not self._stop.is_set():
+            try:
+                return mavutil.mavlink_connection(
+                    self.url, source_system=WATCHER_SYSTEM_ID, source_component=190, autoreconnect=True
+                )
+            except OSError:  # ArduCopter's TCP server is not listening yet
+                self._stop.wait(0.2)
+        return None
+
+    def _run(self) -> None:
+        from pymavlink import mavutil
+
+        try:
+            conn = self._connect()
+            if conn is None:
+                return
+            next_beat = 0.0
+            while not self._stop.is_set():
+                now = time.monotonic()
+                if now >= next_beat:
+                    with contextlib.suppress(OSError):
+                        conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, 8, 0, 0, 0)
+                    next_beat = now + 1.0
+                msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
+                if msg is None or msg.get_srcComponent() != 1:
+                    continue
+                if msg.type == mavutil.mavlink.MAV_TYPE_GCS:
+                    continue
+                self._on_heartbeat(msg)
+            conn.close()
+        except Exception as exc:  # reported by the tests that read it, never silent
+            self.error = f"{type(exc).__name__}: {exc}"
+
+    def _on_heartbeat(self, msg: Any) -> None:
+        from vehicle.flight_modes import heartbeat_armed, heartbeat_mode
+
+        self.heartbeats += 1
+        self.system_id = msg.get_srcSystem()
+        self.armed = heartbeat_armed(msg.base_mode)
+        if self.kind == "ardupilot":
+            mode = _ARDUCOPTER_MODES.get(int(msg.custom_mode), f"MODE{int(msg.custom_mode)}")
+        else:
+            mode = heartbeat_mode(msg.autopilot, msg.base_mode, msg.custom_mode) or self.mode
+        if mode != self.mode:
+            self.changes.append((time.monotonic(), mode))
+            self.mode = mode
+
+    def modes_since(self, t_s: float) -> list[str]:
+        """The modes the autopilot was in from ``t_s`` on (the one it was in at ``t_s`` first)."""
+        before = [m for t, m in self.changes if t <= t_s]
+        return ([before[-1]] if before else []) + [m for t, m in self.changes if t > t_s]
+
+    def first_change_after(self, t_s: float, away_from: str) -> float | None:
+        """When the mode first was other than ``away_from`` after ``t_s``."""
+        return next((t for t, m in self.changes if t > t_s and m != away_from), None)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
