@@ -189,7 +189,15 @@ class ModeWatcher:
 
 
 class Rig:
-    """Mock + link + Service, flying in offboard with a stick source; rows and receipts recorded."""
+    """Mock + link + Service, flying in offboard with a stick source; rows and receipts recorded.
+
+    ``external``: an autopilot already running (``bench.sitl.SitlAutopilot``: PX4 or
+    ArduCopter SITL) instead of a mock of its own. ``rig.mock`` then names that autopilot: its
+    ``client_url`` and ``flight_mode`` (the autopilot's own, watched on a port of its own) serve
+    as the mock's do; it has no setpoint record (``received`` and ``bad_setpoints`` need the
+    mock). A real autopilot boots slower (ArduCopter's EKF wants GPS, ~40 s), so the waits for
+    health and the take-off are longer.
+    """
 
     def __init__(
         self,
@@ -199,9 +207,11 @@ class Rig:
         notifier: Any = None,
         engage: bool = True,
         autopilot: str = "px4",
+        external: Any = None,
     ) -> None:
         self.overrides = overrides or {}
-        self.autopilot = autopilot
+        self.external = external
+        self.autopilot = external.kind if external is not None else autopilot
         # the mock's own name for offboard: ArduCopter flies the setpoints in GUIDED
         self.mock_offboard = "OFFBOARD" if autopilot == "px4" else "GUIDED"
         self.stick_control = stick_control or (stick if stick is not None else ScriptedStick())
@@ -213,20 +223,23 @@ class Rig:
         self.log_dir = Path(self._tmp.name) / "logs"
 
     async def __aenter__(self) -> Rig:
-        from daemon.app import Service
         from daemon.config import config_from_mapping
         from vehicle.link import VehicleLink
         from vehicle.mock import MockAutopilot, MockConfig
 
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        # PX4 sends UDP to the link as SITL does; ArduCopter is a TCP server as its SITL is
-        url = f"udpout://127.0.0.1:{port}" if self.autopilot == "px4" else "tcpin://127.0.0.1:0"
-        self.mock = MockAutopilot(
-            MockConfig(autopilot=self.autopilot, url=url, ekf_ready_s=0.5)
-        ).start()
+        if self.external is not None:
+            self.mock = self.external
+        else:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+            # PX4 sends UDP to the link as SITL does; ArduCopter is a TCP server as its SITL is
+            url = f"udpout://127.0.0.1:{port}" if self.autopilot == "px4" else "tcpin://127.0.0.1:0"
+            self.mock = MockAutopilot(
+                MockConfig(autopilot=self.autopilot, url=url, ekf_ready_s=0.5)
+            ).start()
         self.modes = ModeWatcher(self.mock)
+        slow = 6.0 if self.external is not None else 1.0
         m = base_mapping(str(self.log_dir))
         m["link"] = {"url": self.mock.client_url, "connect_timeout_s": 10.0}
         if self.autopilot == "ardupilot":  # as `teleopd sim --autopilot ardupilot` flies it
@@ -235,9 +248,36 @@ class Rig:
             m.setdefault(section, {}).update(values)
         self.cfg = config_from_mapping(m, "<fault scenario>")
         self.link = VehicleLink(self.cfg.link)
+        self.task = None
+        try:
+            await self._take_off(slow)
+        except BaseException:
+            await self.__aexit__()  # a link left open would outlive its MAVSDK (an abort at GC)
+            raise
+        return self
+
+    async def _arm(self, attempts: int) -> None:
+        """Arm, with the autopilot's reason on a refusal; a real autopilot just landed may refuse
+        for a moment (ArduCopter after LAND), so it is asked up to ``attempts`` times."""
+        from daemon.firstrun import arm_or_explain
+        from vehicle.link import VehicleError
+
+        for attempt in range(attempts):
+            try:
+                await arm_or_explain(self.link)
+                return
+            except VehicleError:
+                if attempt == attempts - 1:
+                    raise
+                await asyncio.sleep(2.0)
+
+    async def _take_off(self, slow: float) -> None:
+        """Connect, arm, take off to 2 m, start the Service, engage (unless told not to)."""
+        from daemon.app import Service
+
         await self.link.connect()
-        await self.link.wait_healthy(timeout_s=15.0)
-        await self.link.arm()
+        await self.link.wait_healthy(timeout_s=15.0 * slow)
+        await self._arm(3 if self.external is not None else 1)
         await self.link.takeoff(2.0)
         await self.link.wait_for(
             lambda t: (
@@ -245,7 +285,7 @@ class Rig:
                 and abs(t.relative_altitude_m - 2.0) < 0.3
                 and t.flight_mode == ("HOLD" if self.autopilot == "px4" else "OFFBOARD")
             ),
-            timeout_s=20.0,
+            timeout_s=20.0 * slow,
             what="hover at 2 m",
         )
         kwargs = {"notifier": self.notifier} if self.notifier is not None else {}
@@ -256,7 +296,6 @@ class Rig:
         await self.until(lambda: self.state == "READY", 10.0, "READY")
         if self.engage_on_start:
             await self.engage()
-        return self
 
     async def engage(self, timeout_s: float = 10.0) -> None:
         """Press engage and wait for offboard on both sides, the daemon's confirmation of it from
@@ -264,19 +303,30 @@ class Rig:
         assistance once the worker is up.
 
         If the daemon drops out of offboard meanwhile (a stall watchdog trip on a loaded box),
-        the pilot presses again, up to three times.
+        or refuses the press because the vehicle did not settle in ``control.engage_wait_s`` (a
+        real autopilot's hold can drift for a while), the pilot presses again, up to three times.
         """
+        # the daemon holds a press until the vehicle has settled (daemon.engage)
+        timeout_s += self.cfg.control.engage_wait_s if self.external is not None else 0.0
         for attempt in range(3):
             await self.until(lambda: self.state == "READY", 10.0, "READY before engaging")
+            refusals = self.service.stats.engage_refusals
             self.stick_control.press("engage")
             await self.until(
-                lambda: (
-                    self.state.startswith("OFFBOARD")
-                    and self.mock.flight_mode == self.mock_offboard
+                lambda r=refusals: (
+                    (
+                        self.state.startswith("OFFBOARD")
+                        and self.mock.flight_mode == self.mock_offboard
+                    )
+                    or self.service.stats.engage_refusals > r
                 ),
                 timeout_s,
                 "offboard",
             )
+            if self.service.stats.engage_refusals > refusals:
+                if attempt == 2:
+                    raise RuntimeError("engage refused three times: the vehicle did not settle")
+                continue
             with contextlib.suppress(RuntimeError):  # the daemon saw the autopilot in offboard
                 await self.until(
                     lambda: (
@@ -357,13 +407,15 @@ class Rig:
         return [r for r in self.rows if t_from <= r["mono_s"] <= t_to]
 
     async def __aexit__(self, *exc: object) -> None:
-        with contextlib.suppress(Exception):
-            self.stop.set()
-            await asyncio.wait_for(self.task, 5.0)
+        if self.task is not None:
+            with contextlib.suppress(Exception):
+                self.stop.set()
+                await asyncio.wait_for(self.task, 5.0)
         with contextlib.suppress(Exception):
             await self.link.close()
         self.modes.stop()
-        self.mock.stop()
+        if self.external is None:
+            self.mock.stop()
         self._tmp.cleanup()
 
 
@@ -929,7 +981,11 @@ def _teleopd() -> list[str]:
     return [sys.executable, "-m", "daemon.cli"]
 
 
-async def _sim_child(mock: Any, log_dir: Path, duration_s: float = 60.0) -> subprocess.Popen:
+async def _sim_child(
+    mock: Any, log_dir: Path, duration_s: float = 60.0, autopilot: str = "px4"
+) -> subprocess.Popen:
+    """`teleopd sim --external` flying ``mock`` (anything with a ``client_url``: the mock, a
+    SITL) as a child process, its log in ``log_dir``, its stderr beside it in stderr.txt."""
     import yaml
 
     from daemon.config import SIM_CONFIG_PATH
@@ -949,6 +1005,8 @@ async def _sim_child(mock: Any, log_dir: Path, duration_s: float = 60.0) -> subp
                 str(cfg_path),
                 "--external",
                 mock.client_url,
+                "--autopilot",
+                autopilot,
                 "--duration",
                 str(duration_s),
                 "--quiet",

@@ -43,7 +43,9 @@ KINDS = ("px4", "ardupilot")
 #: how long a started autopilot may take to speak on its watch port
 FIRST_HEARTBEAT_S = 30.0
 STOP_GRACE_S = 10.0
-WATCHER_SYSTEM_ID = 245  # a ground-station id of its own, not the daemon's (MAVSDK: 245 too?)
+#: the watcher's own MAVLink system id (a ground station's; the daemon's MAVSDK is an onboard
+#: computer of the autopilot's system)
+WATCHER_SYSTEM_ID = 245
 _ARDUCOPTER_MODES = {
     0: "STABILIZE",
     2: "ALT_HOLD",
@@ -253,7 +255,10 @@ class MavlinkWatcher:
         while not self._stop.is_set():
             try:
                 return mavutil.mavlink_connection(
-                    self.url, source_system=WATCHER_SYSTEM_ID, source_component=190, autoreconnect=True
+                    self.url,
+                    source_system=WATCHER_SYSTEM_ID,
+                    source_component=190,
+                    autoreconnect=True,
                 )
             except OSError:  # ArduCopter's TCP server is not listening yet
                 self._stop.wait(0.2)
@@ -309,3 +314,83 @@ class MavlinkWatcher:
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
+
+
+# ---------------------------------------------------------------------------- teleopd bench sitl
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Options of `teleopd bench sitl`."""
+    parser.add_argument(
+        "--duration", type=float, default=30.0, help="seconds of offboard flight each (30)"
+    )
+    parser.add_argument(
+        "--instance",
+        type=int,
+        default=0,
+        help="SITL instance number (ports; default 0): pick one nobody else on the machine uses",
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        choices=KINDS,
+        default=[],
+        help="only this autopilot, mock and SITL (repeatable)",
+    )
+    parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def _sim(argv: list[str], timeout_s: float) -> dict[str, Any]:
+    """One `teleopd sim` child: its summary (the last stdout line) and wall time, or the error."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "sim", "--json", "--quiet", *argv],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+    wall_s = round(time.monotonic() - t0, 1)
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip()[-600:], "exit_code": proc.returncode, "wall_s": wall_s}
+    return {**json.loads(proc.stdout.strip().splitlines()[-1]), "wall_s": wall_s}
+
+
+def compare(kinds: list[str], duration_s: float, instance: int) -> dict[str, Any]:
+    """Fly the embedded sim against the mock and the SITL of each kind, one after the other.
+
+    Every SITL boots first, all at once (ArduCopter's EKF takes ~40 s to take GPS: it settles
+    while the others fly); then per kind the mock's flight and the SITL's.
+    """
+    timeout_s = duration_s + 240.0
+    flights: dict[str, Any] = {}
+    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
+    try:
+        for ap in started:
+            ap.wait_heartbeat()
+        for ap in started:
+            common = ["--autopilot", ap.kind, "--duration", str(duration_s)]
+            flights[f"mock-{ap.kind}"] = _sim(common, timeout_s)
+            flights[f"sitl-{ap.kind}"] = _sim([*common, "--external", ap.client_url], timeout_s)
+    finally:
+        for ap in started:
+            ap.stop()
+    return flights
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the summaries side by side (JSON with --json); 1 if no SITL can run here."""
+    try:
+        find_sitl_dir()
+        flights = compare(args.only or list(KINDS), args.duration, args.instance)
+    except (SitlUnavailable, SitlError) as exc:
+        print(f"teleopd bench sitl: {exc}", file=sys.stderr)
+        return 1
+    result = {
+        "benchmark": "sitl",
+        "duration_s": args.duration,
+        "flights": flights,
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0

@@ -20,13 +20,13 @@ control:
   # engage offboard without a button press once READY and centred (sim only); true or false
   auto_engage: false
   # offboard engages only on a settled vehicle: ground speed at most this (a press on a drifting vehicle waits for it, up to engage_wait_s); a finite number in [0, 10]
-  engage_max_speed_m_s: 0.15
+  engage_max_speed_m_s: 0.2
   # offboard engages only on a settled vehicle: every body rate at most this; a finite number in [0, 10]
-  engage_max_rate_rad_s: 0.15
+  engage_max_rate_rad_s: 0.2
   # the vehicle must stay within the engage limits this long before offboard engages; a finite number in [0, 30]
   engage_settle_s: 0.5
   # an engage press on an unsettled vehicle waits this long for it to settle, then is refused (press again); a finite number in [0, 120]
-  engage_wait_s: 15.0
+  engage_wait_s: 20.0
   # a tick starting this late is counted as lagging and logged; a finite number in [0.1, 1000]
   lag_warn_ms: 5.0
   # SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone); an integer in [0, 99]

@@ -80,6 +80,11 @@ class Stats:
     watchdog_trips: int = 0
     tick_errors: int = 0
     reengagements: int = 0
+    #: engage presses held for a settled vehicle, and how many of those were refused at last
+    engage_waits: int = 0
+    engage_refusals: int = 0
+    #: seconds the last served press waited for the vehicle to settle
+    engage_wait_s: float = 0.0
     gcs_texts: int = 0
     log_degraded: bool = False
     realtime: str = "off"  # what the kernel granted for control.realtime_priority
@@ -408,17 +413,20 @@ class Service:
             self._tick_events.append("engage_dropped")
             return
         if settled:
+            self.stats.engage_wait_s = self.settle.waited_s(now_s)
             self.settle.cancel()
             self._fire(Event.ENGAGE)
             return
         if self.settle.waited_s(now_s) > self.cfg.control.engage_wait_s:
             reason = self.settle.reason or "not settled"
             self.settle.cancel()
+            self.stats.engage_refusals += 1
             self._tick_events.append("engage_refused_unsettled")
             log.warning("engage refused: the vehicle did not settle (%s)", reason)
             self.gcs.offer(now_s, "engage", "warning", f"engage refused: {reason}")
         elif not self.settle.announced:
             self.settle.announced = True
+            self.stats.engage_waits += 1
             self._tick_events.append("engage_waiting_to_settle")
             self.gcs.offer(now_s, "engage", "info", f"engage waits: {self.settle.reason}")
 

@@ -67,6 +67,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
         "bench.soak",
         "long flight on a simulated clock: RSS, deadline misses, log size",
     ),
+    "sitl": (
+        "bench.sitl",
+        "teleopd sim against the mock and against PX4 and ArduCopter SITL: the summaries",
+    ),
 }
 
 

@@ -192,7 +192,7 @@ TABLE: dict[str, dict[str, Any]] = {
         ),
         "engage_max_speed_m_s": Key(
             "float",
-            0.15,
+            0.2,
             "offboard engages only on a settled vehicle: ground speed at most this (a press on a "
             "drifting vehicle waits for it, up to engage_wait_s)",
             0.0,
@@ -200,7 +200,7 @@ TABLE: dict[str, dict[str, Any]] = {
         ),
         "engage_max_rate_rad_s": Key(
             "float",
-            0.15,
+            0.2,
             "offboard engages only on a settled vehicle: every body rate at most this",
             0.0,
             10.0,
@@ -214,7 +214,7 @@ TABLE: dict[str, dict[str, Any]] = {
         ),
         "engage_wait_s": Key(
             "float",
-            15.0,
+            20.0,
             "an engage press on an unsettled vehicle waits this long for it to settle, then is "
             "refused (press again)",
             0.0,

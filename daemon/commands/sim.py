@@ -11,8 +11,10 @@ button, or ``--auto-engage``). A live status line goes to stderr; the closing su
 (ticks, setpoints sent, deadline misses, path error, JSE, and how well the vehicle held the
 selected speed, height and yaw rate) too, and ``--json`` prints it as the last stdout line:
 ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse", "speed_ratio",
-"height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms"}`` (the last four from the offboard pilot
-ticks, ``sim.flight_metrics``; null when a flight gives no value, e.g. no turn).
+"height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms", "engage_wait_s"}`` (``SUMMARY_KEYS``;
+speed ratio to yaw-rate delay from the offboard pilot ticks, ``sim.flight_metrics``, null when
+a flight gives no value, e.g. no turn; the last how long the engage press waited for the vehicle
+to settle, ``daemon.engage``), the same against the mock and an external autopilot.
 
 ``--autopilot`` (or ``sim.autopilot``) sets what depends on the flavour: the thrust meaning
 of the setpoints is ``collective`` for PX4 and ``climb_rate`` for ArduCopter (GUID_OPTIONS 0,
@@ -104,7 +106,15 @@ def resolve_config(args: argparse.Namespace) -> Any:
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)
     setpoints = thrust_meaning_for(sim.autopilot, cfg.setpoints)
-    return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
+    link = cfg.link
+    if args.external is not None:
+        from daemon.config import ConfigError
+
+        try:
+            link = dataclasses.replace(cfg.link, url=args.external)
+        except ValueError as exc:  # LinkConfig names the schemes MAVSDK takes
+            raise ConfigError(f"--external: {exc}") from None
+    return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
 
 
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
@@ -202,6 +212,21 @@ class FlightTrace:
         return np.array([float(self.path.distance_to(np.array(p))) for p in self.positions_ne_m])
 
 
+#: the closing summary's keys, in order (the same against the mock and an external autopilot)
+SUMMARY_KEYS = (
+    "ticks",
+    "setpoints_sent",
+    "deadline_misses",
+    "path_rms_m",
+    "jse",
+    "speed_ratio",
+    "height_std_m",
+    "yaw_rate_gain",
+    "yaw_rate_delay_ms",
+    "engage_wait_s",
+)
+
+
 def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
     """The closing summary: ticks, setpoints sent, deadline misses, path RMS error, JSE."""
     import numpy as np
@@ -220,6 +245,7 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
         "path_rms_m": round(path_rms_m(trace.distances_m()), 4),
         "jse": round(float(jse), 4),
         **trace.tracking_figures(period_s),
+        "engage_wait_s": round(stats.engage_wait_s, 2),
     }
 
 
@@ -330,16 +356,16 @@ class _Flight:
             await self.until(engaged, 120.0, "offboard")
             return
         end = time.monotonic() + 120.0
+        stats = service.stats
         while not engaged():
+            refusals = stats.engage_refusals
             simulated.press("engage")
             # a press the daemon refused (the vehicle did not settle in engage_wait_s): again
             await self.until(
-                lambda: engaged() or self.refused_engage(), end - time.monotonic(), "offboard"
+                lambda r=refusals: engaged() or stats.engage_refusals > r,
+                end - time.monotonic(),
+                "offboard",
             )
-
-    def refused_engage(self) -> bool:
-        """Whether the daemon's last tick refused a waiting engage press."""
-        return "engage_refused_unsettled" in str(self.last_row.get("events", ""))
 
     async def reengage(self, simulated: Any) -> None:
         """Control was handed back (a failsafe): the simulated pilot centres and engages again."""
@@ -478,12 +504,9 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     remove = install_signal_handlers(stop)
     mock = None
     try:
-        if args.external:
-            url = args.external
-        else:
+        if args.external is None:  # else resolve_config has set (and checked) the link's URL
             mock = start_mock(cfg.sim.autopilot)
-            url = mock.client_url
-        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
+            cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:

@@ -39,6 +39,15 @@ def test_autopilot_flag_sets_the_thrust_meaning_with_the_mock_and_external(exter
     assert px4.setpoints.drag_ff_1_s == SetpointConfig().drag_ff_1_s
 
 
+def test_external_url_becomes_the_link_url_and_a_bad_one_is_a_config_error():
+    from daemon.config import ConfigError
+
+    cfg = resolve_config(sim_args("--external", "udpin://127.0.0.1:14541"))
+    assert cfg.link.url == "udpin://127.0.0.1:14541"
+    with pytest.raises(ConfigError, match=r"--external: link.url='127.0.0.1:14540'.*udpin://"):
+        resolve_config(sim_args("--external", "127.0.0.1:14540"))
+
+
 def test_sim_speed_levels_contain_the_simulated_pilots_speed():
     cfg = resolve_config(sim_args())
     pilot_speed = profile(cfg.sim.pilot_profile).speed_m_s
@@ -97,3 +106,11 @@ def test_flight_trace_keeps_only_offboard_pilot_ticks_and_summarises_them():
     figures = trace.tracking_figures(0.02)
     assert figures["speed_ratio"] == 1.0 and figures["height_std_m"] == 0.0
     assert figures["yaw_rate_gain"] is None  # no turn: no figure, JSON null
+
+
+def test_summary_has_the_documented_keys_in_order():
+    from daemon.app import Stats
+    from daemon.commands.sim import SUMMARY_KEYS, summary
+
+    trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
+    assert tuple(summary(Stats(), trace, 0.02)) == SUMMARY_KEYS
