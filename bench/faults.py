@@ -213,7 +213,7 @@ class Rig:
         self.external = external
         self.autopilot = external.kind if external is not None else autopilot
         # the mock's own name for offboard: ArduCopter flies the setpoints in GUIDED
-        self.mock_offboard = "OFFBOARD" if autopilot == "px4" else "GUIDED"
+        self.mock_offboard = "OFFBOARD" if self.autopilot == "px4" else "GUIDED"
         self.stick_control = stick_control or (stick if stick is not None else ScriptedStick())
         self.stick = stick if stick is not None else self.stick_control
         self.notifier = notifier

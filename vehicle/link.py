@@ -820,11 +820,26 @@ class VehicleLink:
 
         ArduCopter refuses to arm in LAND and BRAKE, and MAVSDK, seeing LAND, would switch to
         BRAKE first; so after a landing the link puts ArduCopter back in GUIDED before arming.
+        MAVSDK's own idea of the mode can lag the link's by a heartbeat (seen on ArduCopter SITL:
+        GUIDED set, then MAVSDK's arm switched to BRAKE and was refused), so a refusal that left
+        ArduCopter in such a mode is tried once more, from GUIDED again.
         """
-        if self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE:
-            await self._ardupilot_set_mode(_ARDUPILOT_GUIDED)
-            await self.wait_for(lambda t: t.flight_mode == "OFFBOARD", 3.0, "GUIDED before arming")
-        await self._do("arm", lambda: self._action._plugin.arm())
+        for attempt in (1, 2):
+            if self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE:
+                await self._ardupilot_set_mode(_ARDUPILOT_GUIDED)
+                await self.wait_for(
+                    lambda t: t.flight_mode == "OFFBOARD", 3.0, "GUIDED before arming"
+                )
+                await asyncio.sleep(1.2 if attempt == 2 else 0.0)  # one heartbeat for MAVSDK
+            try:
+                await self._do("arm", lambda: self._action._plugin.arm())
+                return
+            except VehicleError:
+                retry = (
+                    self.autopilot == "ardupilot" and self._flight_mode in _ARDUPILOT_NOT_ARMABLE
+                )
+                if attempt == 2 or not retry:
+                    raise
 
     async def _ardupilot_set_mode(self, custom_mode: int) -> None:
         """DO_SET_MODE with an ArduCopter custom mode, through MAVSDK's MAVLink-direct plugin."""

@@ -5,8 +5,9 @@ Each xdist worker flies its own SITL instances: instance = ``$TELEOPD_SITL_INSTA
 (default 0, so developers sharing a machine can move off each other's ports) + the worker's
 index. The tests of one autopilot share one xdist group, so one worker boots PX4 while the
 other boots ArduCopter (whose EKF needs ~40 s to take GPS), and each autopilot is booted once
-per session and flown by every test of its group; after each test the autopilot is landed and
-disarmed again (or, if it will not, restarted), so the next test starts from the ground.
+per session and flown by every test of its group (ArduCopter; after each test it is landed and
+disarmed again or, if it will not, restarted) or booted afresh for each (PX4, ~5 s), so every
+test starts from the ground.
 
 No folder (a clone elsewhere) or ``start-sitl`` exit status 3 (not an x86_64 Linux): skip, with
 the reason. The folder is there but an autopilot does not start or answer: the test fails.
@@ -21,9 +22,12 @@ from collections.abc import Iterator
 
 import pytest
 
-from bench.sitl import KINDS, SitlAutopilot, SitlUnavailable, find_sitl_dir
+from bench.sitl import KINDS, SitlAutopilot, SitlError, SitlUnavailable, find_sitl_dir
 
 INSTANCE_BASE_ENV = "TELEOPD_SITL_INSTANCE_BASE"
+#: autopilots booted afresh for every test: PX4 boots in ~5 s, and a flight that went wrong
+#: (a vehicle on its side after a bad landing is never "armable" again) cannot spill over
+FRESH_PER_TEST = frozenset({"px4"})
 #: how long a landing (or the disarm after it) may take before the autopilot is restarted
 LAND_TIMEOUT_S = 40.0
 
@@ -70,6 +74,7 @@ class AutopilotPool:
             pytest.skip(self.unavailable)
         ap = self.running.get(kind)
         if ap is not None and ap.running:
+            ap.wait_heartbeat()
             return ap
         try:
             ap = SitlAutopilot(kind, self.instance, find_sitl_dir()).start()
@@ -79,6 +84,14 @@ class AutopilotPool:
         self.running[kind] = ap
         ap.wait_heartbeat()  # SitlError (a failure) if it does not answer
         return ap
+
+    def prestart(self, kind: str) -> None:
+        """Start the autopilot of ``kind`` now, without waiting for it (``get`` then does)."""
+        if self.unavailable is None and kind not in self.running:
+            try:
+                self.running[kind] = SitlAutopilot(kind, self.instance, find_sitl_dir()).start()
+            except (SitlUnavailable, SitlError):
+                pass  # the next get says why
 
     def restart(self, kind: str) -> None:
         """Stop the autopilot of ``kind``; the next ``get`` boots a fresh one."""
@@ -108,11 +121,14 @@ def kind(request: pytest.FixtureRequest) -> str:
 
 @pytest.fixture
 def autopilot(sitl_pool: AutopilotPool, kind: str) -> Iterator[SitlAutopilot]:
-    """A running SITL autopilot on the ground; landed and disarmed again after the test."""
+    """A running SITL autopilot on the ground, fresh from its boot (PX4, ~5 s) or landed and
+    disarmed after the test before (ArduCopter, whose boot takes ~40 s to GPS)."""
     ap = sitl_pool.get(kind)
     yield ap
-    if not ap.running or not land_and_disarm(ap):
+    if kind in FRESH_PER_TEST or not ap.running or not land_and_disarm(ap):
         sitl_pool.restart(kind)
+        if kind in FRESH_PER_TEST:
+            sitl_pool.prestart(kind)  # it boots while the next test is set up
 
 
 def land_and_disarm(ap: SitlAutopilot) -> bool:
