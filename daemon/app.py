@@ -736,7 +736,12 @@ def finite(x: float) -> float:
 
 # MAVSDK errors that say nothing the link does not report better: as an onboard computer MAVSDK
 # heartbeats from the start, and on a TCP link that is still connecting the first send fails
-_MAVSDK_NOISE = frozenset({"Sending message failed"})
+#: MAVSDK lines that are not news: a send to a link that is going away, and its UDP receive
+#: thread finding the socket closed under it when the link closes (against PX4 SITL, which keeps
+#: sending, every `teleopd sim --external` ended with it, where the mock's ended quietly)
+_MAVSDK_NOISE = frozenset(
+    {"Sending message failed", "Error from async_receive_from: Bad file descriptor"}
+)
 
 
 def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:
