@@ -171,7 +171,7 @@ def test_embedded_sim_engages_flies_the_lemniscate_disengages_and_lands(
     assert summary["deadline_misses"] <= 0.1 * summary["ticks"]
     assert summary["speed_ratio"] > 0.5  # it flew forward...
     assert summary["yaw_rate_gain"] is not None  # ...and turned (the lemniscate's loops)
-    assert math.isfinite(summary["path_rms_m"]) and summary["jse"] > 0
+    assert math.isfinite(summary["path_rms_m"]) and summary["jse_stick"] > 0
 
     rows = log_rows(tmp_path / "logs")
     states = states_in_order(rows)
