@@ -405,7 +405,8 @@ class Service:
     def _pending_engage(self, sample: StickSample, settled: bool, now_s: float) -> None:
         """A pilot's engage press waits for a settled vehicle (``EngageSettle``): engage once it
         is, drop it if the stick leaves the centre or the daemon leaves READY, refuse it (said to
-        the ground station) after ``engage_wait_s``."""
+        the ground station) after ``engage_wait_s``. Its texts are a condition of their own
+        ("settle"), so they never hold back or replace the state change's "engaged" text."""
         if not self.settle.pending:
             return
         if self.sm.mode.state is not State.READY or not (sample.usable and sample.centred):
@@ -423,12 +424,12 @@ class Service:
             self.stats.engage_refusals += 1
             self._tick_events.append("engage_refused_unsettled")
             log.warning("engage refused: the vehicle did not settle (%s)", reason)
-            self.gcs.offer(now_s, "engage", "warning", f"engage refused: {reason}")
+            self.gcs.offer(now_s, "settle", "warning", f"engage refused: {reason}")
         elif not self.settle.announced:
             self.settle.announced = True
             self.stats.engage_waits += 1
             self._tick_events.append("engage_waiting_to_settle")
-            self.gcs.offer(now_s, "engage", "info", f"engage waits: {self.settle.reason}")
+            self.gcs.offer(now_s, "settle", "info", f"engage waits: {self.settle.reason}")
 
     def _worker_step(self, now_s: float) -> None:
         for answer in self.worker.poll(now_s, self.deadline_s):

@@ -54,6 +54,7 @@ CONDITION_WORDS = {
     "fallback": ("teleopd: assist late", "teleopd: assist on time again"),
     "stick": ("teleopd: stick",),
     "watchdog": ("teleopd: loop stalled",),
+    "settle": ("teleopd: engage waits", "teleopd: engage refused"),
 }
 
 
