@@ -42,7 +42,7 @@ NOT_THIS_MACHINE_STATUS = 3
 KINDS = ("px4", "ardupilot")
 #: how long a started autopilot may take to speak on its watch port
 FIRST_HEARTBEAT_S = 30.0
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 10.0  # start-sitl stops its autopilot on SIGTERM in well under this
 #: the watcher's own MAVLink system id (a ground station's; the daemon's MAVSDK is an onboard
 #: computer of the autopilot's system)
 WATCHER_SYSTEM_ID = 245
