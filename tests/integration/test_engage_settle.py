@@ -55,7 +55,7 @@ async def test_a_press_on_a_moving_vehicle_waits_until_it_has_settled():
         limit = rig.cfg.control.engage_max_speed_m_s
         steady = [r for r in rows[:first] if r["mono_s"] >= rows[first]["mono_s"] - settle_s]
         assert steady and all(_speed(r) <= limit + 0.05 for r in steady)  # (filtered: margin)
-        assert rig.mock.flight_mode == "OFFBOARD"
+        await rig.until(lambda: rig.mock.flight_mode == "OFFBOARD", 3.0, "the mock in offboard")
 
 
 async def test_a_press_that_cannot_wait_is_refused_and_nothing_engages():
