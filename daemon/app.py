@@ -41,6 +41,7 @@ import numpy as np
 
 from daemon.config import DaemonConfig
 from daemon.control import KIND_NONE, PreparedTracker, control_step
+from daemon.engage import EngageSettle
 from daemon.flightlog import ENGINE_PREFIX, FlightLog, selection_columns, setpoint_columns
 from daemon.gcstext import GcsAnnouncer
 from daemon.joystick import StickSample
@@ -82,6 +83,11 @@ class Stats:
     reengagements: int = 0
     input_losses: int = 0  # the stick lost in offboard (hover)
     input_loss_exits: int = 0  # ... for control.input_loss_s: offboard stopped
+    #: engage presses held for a settled vehicle, and how many of those were refused at last
+    engage_waits: int = 0
+    engage_refusals: int = 0
+    #: seconds the last served press waited for the vehicle to settle
+    engage_wait_s: float = 0.0
     gcs_texts: int = 0
     log_degraded: bool = False
     realtime: str = "off"  # what the kernel granted for control.realtime_priority
@@ -155,6 +161,7 @@ class Service:
         self._other_mode_since: float | None = None
         self._offboard_started_s = 0.0
         self._auto_engaged = False
+        self.settle = EngageSettle(cfg.control)
         self._actions: set[asyncio.Task] = set()
         self._edge_busy = 0  # a start/stop offboard is in flight: MAVSDK holds its offboard lock
         self._tick_events: list[str] = []
@@ -358,6 +365,7 @@ class Service:
                     self._fire(
                         Event.OFFBOARD_LOST, gcs_reason=f"released: autopilot in {tel.flight_mode}"
                     )
+        settled = self.settle.observe(tel.state, now_s)
         for ev in sample.events:
             self._tick_events.append(ev)
             self.gcs.stick_event(now_s, ev, self.sm.mode)
@@ -365,11 +373,12 @@ class Service:
                 if self.sm.mode.flying_pilot:
                     self._fire(Event.DISENGAGE)
                 elif sample.usable and sample.centred:
-                    self._fire(Event.ENGAGE)
+                    self.settle.request(now_s)
             elif ev == "assist_toggle":
                 self._fire(Event.ASSIST_TOGGLE)
             elif ev == "arm":
                 self._spawn(self._toggle_arm())
+        self._pending_engage(sample, settled, now_s)
         # auto-engage (sim): once, when the vehicle hovers in the air after its take-off
         if (
             cfg.auto_engage
@@ -377,6 +386,7 @@ class Service:
             and self.sm.mode.state is State.READY
             and sample.usable
             and sample.centred
+            and settled
             and tel.in_air
             and str(tel.flight_mode).upper() not in ("TAKEOFF", "LAND", "UNKNOWN")
         ):
@@ -398,6 +408,35 @@ class Service:
         ):
             self._fire(Event.INPUT_TIMEOUT)
             self.stats.input_loss_exits += 1
+
+    def _pending_engage(self, sample: StickSample, settled: bool, now_s: float) -> None:
+        """A pilot's engage press waits for a settled vehicle (``EngageSettle``): engage once it
+        is, drop it if the stick leaves the centre or the daemon leaves READY, refuse it (said to
+        the ground station) after ``engage_wait_s``. Its texts are a condition of their own
+        ("settle"), so they never hold back or replace the state change's "engaged" text."""
+        if not self.settle.pending:
+            return
+        if self.sm.mode.state is not State.READY or not (sample.usable and sample.centred):
+            self.settle.cancel()
+            self._tick_events.append("engage_dropped")
+            return
+        if settled:
+            self.stats.engage_wait_s = self.settle.waited_s(now_s)
+            self.settle.cancel()
+            self._fire(Event.ENGAGE)
+            return
+        if self.settle.waited_s(now_s) > self.cfg.control.engage_wait_s:
+            reason = self.settle.reason or "not settled"
+            self.settle.cancel()
+            self.stats.engage_refusals += 1
+            self._tick_events.append("engage_refused_unsettled")
+            log.warning("engage refused: the vehicle did not settle (%s)", reason)
+            self.gcs.offer(now_s, "settle", "warning", f"engage refused: {reason}")
+        elif not self.settle.announced:
+            self.settle.announced = True
+            self.stats.engage_waits += 1
+            self._tick_events.append("engage_waiting_to_settle")
+            self.gcs.offer(now_s, "settle", "info", f"engage waits: {self.settle.reason}")
 
     def _worker_step(self, now_s: float) -> None:
         for answer in self.worker.poll(now_s, self.deadline_s):
@@ -718,7 +757,12 @@ def finite(x: float) -> float:
 
 # MAVSDK errors that say nothing the link does not report better: as an onboard computer MAVSDK
 # heartbeats from the start, and on a TCP link that is still connecting the first send fails
-_MAVSDK_NOISE = frozenset({"Sending message failed"})
+#: MAVSDK lines that are not news: a send to a link that is going away, and its UDP receive
+#: thread finding the socket closed under it when the link closes (against PX4 SITL, which keeps
+#: sending, every `teleopd sim --external` ended with it, where the mock's ended quietly)
+_MAVSDK_NOISE = frozenset(
+    {"Sending message failed", "Error from async_receive_from: Bad file descriptor"}
+)
 
 
 def route_mavsdk_logs(min_level: int = logging.WARNING) -> None:

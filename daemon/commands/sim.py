@@ -10,11 +10,13 @@ simulated one (``sim.pilot``) or, with ``--joystick``, a real stick (engage with
 button, or ``--auto-engage``). A live status line goes to stderr; the closing summary
 (ticks, setpoints sent, deadline misses, path error, the JSE of the stick and of the command
 flown on the stick's alpha, as the flight report gives them, so the summary shows what the
-assistance did, and how well the vehicle held the selected speed, height and yaw rate) too,
-and ``--json`` prints it as the last stdout line: ``{"ticks", "setpoints_sent",
-"deadline_misses", "path_rms_m", "jse_stick", "jse_command", "speed_ratio",
-"height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms"}`` (the last four from the offboard pilot
-ticks, ``sim.flight_metrics``; null when a flight gives no value, e.g. no turn).
+assistance did, how well the vehicle held the selected speed, height and yaw rate, and how long
+the engage press waited for a settled vehicle) too, and ``--json`` prints it as the last stdout
+line: ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse_stick",
+"jse_command", "speed_ratio", "height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms",
+"engage_wait_s"}`` (``SUMMARY_KEYS``; speed ratio to yaw-rate delay from the offboard pilot
+ticks, ``sim.flight_metrics``, null when a flight gives no value, e.g. no turn; the wait from
+``daemon.engage``), the same against the mock and an external autopilot.
 
 ``--autopilot`` (or ``sim.autopilot``) sets what depends on the flavour: the thrust meaning
 of the setpoints is ``collective`` for PX4 and ``climb_rate`` for ArduCopter (GUID_OPTIONS 0,
@@ -139,7 +141,15 @@ def resolve_config(args: argparse.Namespace) -> Any:
     if args.auto_engage:
         control = dataclasses.replace(control, auto_engage=True)
     setpoints = thrust_meaning_for(sim.autopilot, cfg.setpoints)
-    return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints)
+    link = cfg.link
+    if args.external is not None:
+        from daemon.config import ConfigError
+
+        try:
+            link = dataclasses.replace(cfg.link, url=args.external)
+        except ValueError as exc:  # LinkConfig names the schemes MAVSDK takes
+            raise ConfigError(f"--external: {exc}") from None
+    return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
 
 
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
@@ -248,6 +258,22 @@ class FlightTrace:
         return np.array([float(self.path.distance_to(np.array(p))) for p in self.positions_ne_m])
 
 
+#: the closing summary's keys, in order (the same against the mock and an external autopilot)
+SUMMARY_KEYS = (
+    "ticks",
+    "setpoints_sent",
+    "deadline_misses",
+    "path_rms_m",
+    "jse_stick",
+    "jse_command",
+    "speed_ratio",
+    "height_std_m",
+    "yaw_rate_gain",
+    "yaw_rate_delay_ms",
+    "engage_wait_s",
+)
+
+
 def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
     """The closing summary: ticks, setpoints sent, deadline misses, path RMS error, the stick's
     and the command's JSE (on the stick's alpha)."""
@@ -256,9 +282,7 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
     from intent.metrics import path_rms_m, stick_and_command_jse
 
     jse_stick, jse_command = (
-        stick_and_command_jse(
-            np.asarray(trace.yaw_stick), np.asarray(trace.yaw_command), period_s
-        )
+        stick_and_command_jse(np.asarray(trace.yaw_stick), np.asarray(trace.yaw_command), period_s)
         if len(trace.yaw_stick) > 10
         else (0.0, 0.0)
     )
@@ -270,6 +294,7 @@ def summary(stats: Any, trace: FlightTrace, period_s: float) -> dict[str, Any]:
         "jse_stick": round(float(jse_stick), 4),
         "jse_command": round(float(jse_command), 4),
         **trace.tracking_figures(period_s),
+        "engage_wait_s": round(stats.engage_wait_s, 2),
     }
 
 
@@ -299,6 +324,191 @@ def not_ready_reason(cfg: Any, row: dict[str, Any], link: Any) -> str | None:
     return None
 
 
+class _Flight:
+    """One sim flight's running Service and its helpers: wait for a condition, say a status line.
+
+    ``fly`` reads as its steps (take off, wait for READY, engage, fly, disengage and land), each
+    a method here.
+    """
+
+    def __init__(
+        self, cfg: Any, link: Any, service: Any, stop: Any, status: bool, remote_pilot: bool
+    ) -> None:
+        import asyncio
+
+        #: the simulated pilot flies behind a ground station (its stick is not the daemon's)
+        self.remote_pilot = remote_pilot
+        self.cfg = cfg
+        self.link = link
+        self.service = service
+        self.stop = stop
+        self.status = status
+        self.last_row: dict[str, Any] = {}
+        service.listeners.append(self.last_row.update)  # for saying why READY does not come
+        self.loop_task = asyncio.create_task(service.run(stop), name="service")
+
+    async def until(self, pred: Any, timeout_s: float, what: str) -> None:
+        """Wait (polling every 50 ms) for ``pred()``; RuntimeError naming ``what`` on timeout or
+        if the service stopped."""
+        import asyncio
+
+        end = time.monotonic() + timeout_s
+        while not pred():
+            if self.loop_task.done():
+                self.loop_task.result()
+                raise RuntimeError(f"service stopped while waiting for {what}")
+            if self.stop.is_set():
+                raise asyncio.CancelledError
+            if time.monotonic() > end:
+                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
+            await asyncio.sleep(0.05)
+
+    def line(self, text: str) -> None:
+        """A status line on stderr (rewritten in place on a terminal)."""
+        if self.status:
+            print(
+                f"\r\x1b[K{text}" if sys.stderr.isatty() else text,
+                file=sys.stderr,
+                end="" if sys.stderr.isatty() else "\n",
+                flush=True,
+            )
+
+    async def take_off(self) -> None:
+        """Wait for a healthy autopilot, arm, take off and wait for the hover at altitude."""
+        link, alt = self.link, self.cfg.sim.takeoff_alt_m
+        await link.wait_healthy(timeout_s=60.0)
+        self.line("autopilot healthy: arming and taking off")
+        from daemon.firstrun import arm_or_explain
+
+        await arm_or_explain(link)
+        await link.takeoff(alt)
+        await link.wait_for(
+            lambda t: (
+                t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF"
+            ),
+            timeout_s=60.0,
+            what=f"hover at {alt} m",
+        )
+
+    async def wait_ready(self) -> None:
+        """Wait for the daemon's READY; the error says why it did not come."""
+        from daemon.statemachine import State
+
+        sm = self.service.sm
+        try:
+            await self.until(
+                lambda: sm.mode.state is State.READY or sm.mode.flying_pilot, 10.0, "READY"
+            )
+        except RuntimeError as exc:
+            reason = not_ready_reason(self.cfg, self.last_row, self.link)
+            raise RuntimeError(reason or str(exc)) from exc
+
+    async def engage(self, simulated: Any) -> None:
+        """The pilot engages (the simulated one presses; a real one is asked to); waits until
+        offboard runs. The daemon engages once the vehicle has settled (``daemon.engage``)."""
+        from daemon.statemachine import OFFBOARD_STATES
+
+        service = self.service
+        engaged = lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started  # noqa: E731
+        if simulated is None:
+            if not self.cfg.control.auto_engage:
+                self.line("ready: hold the engage button to start offboard")
+            await self.until(engaged, 120.0, "offboard")
+            return
+        end = time.monotonic() + 120.0
+        stats = service.stats
+        while not engaged():
+            refusals = stats.engage_refusals
+            simulated.press("engage")
+            # a press the daemon refused (the vehicle did not settle in engage_wait_s): again
+            await self.until(
+                lambda r=refusals: engaged() or stats.engage_refusals > r,
+                end - time.monotonic(),
+                "offboard",
+            )
+
+    def handed_back(self) -> bool:
+        """Whether the pilot must centre and engage again: control was handed back (READY), or,
+        behind a ground station, the daemon is not flying the pilot's stick while the link is up
+        (a hover or a release for a lost stick, which the pilot sees on its screen; a state it
+        may pass through between two polls here)."""
+        from daemon.statemachine import State
+
+        mode = self.service.sm.mode
+        if mode.state is State.READY:
+            return True
+        return self.remote_pilot and not mode.flying_pilot and self.link.telemetry.connected
+
+    async def reengage(self, simulated: Any) -> None:
+        """Control was handed back (a failsafe): the simulated pilot centres and engages again."""
+        import asyncio
+
+        service = self.service
+        simulated.centre()
+        await asyncio.sleep(0.1)
+        simulated.press("engage")
+        with contextlib.suppress(RuntimeError):
+            await self.until(lambda: service.sm.mode.flying_pilot, 3.0, "re-engage")
+        if service.sm.mode.flying_pilot:
+            simulated.resume()
+            service.stats.reengagements += 1
+            self.line(f"re-engaged after a failsafe ({service.stats.reengagements})")
+
+    def status_line(self, t_end: float, now: float) -> None:
+        """The live line: flight time, state, ticks, setpoints, misses, position."""
+        st, duration = self.service.stats, self.cfg.sim.duration_s
+        pos = self.link.telemetry.state.pos_ned_m
+        self.line(
+            f"t={duration - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} "
+            f"sent={st.setpoints_sent} "
+            f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
+        )
+
+    async def fly_offboard(self, simulated: Any) -> None:
+        """``sim.duration_s`` of offboard flight (re-engaging after a failsafe), status lines."""
+        import asyncio
+
+
+        t_end = time.monotonic() + self.cfg.sim.duration_s
+        next_status = 0.0
+        while time.monotonic() < t_end and not self.stop.is_set():
+            if self.loop_task.done():
+                self.loop_task.result()
+                break
+            now = time.monotonic()
+            if simulated is not None and self.handed_back():
+                await self.reengage(simulated)
+                continue
+            if now >= next_status:
+                self.status_line(t_end, now)
+                next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
+            await asyncio.sleep(0.05)
+        if self.status and sys.stderr.isatty():
+            print(file=sys.stderr)
+
+    async def disengage_and_land(self, simulated: Any) -> None:
+        """The simulated pilot centres and disengages; then the vehicle lands."""
+        import asyncio
+
+        sm = self.service.sm
+        if simulated is not None:
+            simulated.centre()
+            await asyncio.sleep(0.1)
+            if sm.mode.flying_pilot:
+                simulated.press("engage")
+                await self.until(lambda: not sm.mode.offboard, 5.0, "disengage")
+        await asyncio.sleep(0.2)
+        if self.link.telemetry.in_air and self.link.telemetry.connected:
+            await self.link.land()
+
+    async def finish(self) -> None:
+        """Stop the service and wait for its loop to end."""
+        import asyncio
+
+        self.stop.set()
+        await asyncio.wait_for(self.loop_task, 10.0)
+
+
 async def fly(
     cfg: Any,
     link: Any,
@@ -321,133 +531,33 @@ async def fly(
     import asyncio
 
     from daemon.app import Service
-    from daemon.firstrun import arm_or_explain
-    from daemon.statemachine import OFFBOARD_STATES, State
 
     stop = stop or asyncio.Event()
     service = Service(cfg, link, stick, status_dir=status_dir)
-    last_row: dict[str, Any] = {}
-    service.listeners.append(last_row.update)  # for saying why READY does not come
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
         service_hook(service)
-    loop_task = asyncio.create_task(service.run(stop), name="service")
-
-    async def until(pred, timeout_s: float, what: str) -> None:
-        end = time.monotonic() + timeout_s
-        while not pred():
-            if loop_task.done():
-                loop_task.result()
-                raise RuntimeError(f"service stopped while waiting for {what}")
-            if stop.is_set():
-                raise asyncio.CancelledError
-            if time.monotonic() > end:
-                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
-            await asyncio.sleep(0.05)
-
-    def line(text: str) -> None:
-        if status:
-            print(
-                f"\r\x1b[K{text}" if sys.stderr.isatty() else text,
-                file=sys.stderr,
-                end="" if sys.stderr.isatty() else "\n",
-                flush=True,
-            )
-
+    remote_pilot = simulated is not None and stick is not simulated
+    flight = _Flight(cfg, link, service, stop, status, remote_pilot)
     try:
-        await link.wait_healthy(timeout_s=60.0)
-        line("autopilot healthy: arming and taking off")
-        await arm_or_explain(link)
-        await link.takeoff(cfg.sim.takeoff_alt_m)
-        alt = cfg.sim.takeoff_alt_m
-        await link.wait_for(
-            lambda t: (
-                t.in_air and abs(t.relative_altitude_m - alt) < 0.3 and t.flight_mode != "TAKEOFF"
-            ),
-            timeout_s=60.0,
-            what=f"hover at {alt} m",
-        )
-        try:
-            await until(
-                lambda: service.sm.mode.state is State.READY or service.sm.mode.flying_pilot,
-                10.0,
-                "READY",
-            )
-        except RuntimeError as exc:
-            raise RuntimeError(not_ready_reason(cfg, last_row, link) or str(exc)) from exc
-        origin = link.telemetry.state.pos_ned_m.copy()
+        await flight.take_off()
+        await flight.wait_ready()
         if hovering is not None:
             hovering.set()
-        if simulated is not None:
-            simulated.press("engage")
-        elif not cfg.control.auto_engage:
-            line("ready: hold the engage button to start offboard")
-        await until(
-            lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started,
-            120.0,
-            "offboard",
-        )
+        await flight.engage(simulated)
+        # the course starts where offboard did (the vehicle may have drifted before it settled)
+        origin = link.telemetry.state.pos_ned_m.copy()
         if simulated is not None:
             simulated.fly_from(origin)
         if trace is not None:
             trace.origin = origin
-        t_end = time.monotonic() + cfg.sim.duration_s
-        next_status = 0.0
-        while time.monotonic() < t_end and not stop.is_set():
-            if loop_task.done():
-                loop_task.result()
-                break
-            now = time.monotonic()
-            # behind a ground station the pilot sees on its screen whenever the daemon is not
-            # flying its stick (a hover or a release for a lost stick, a state it passed through
-            # between two polls here): it centres and engages again then too
-            remote_pilot = simulated is not None and stick is not simulated
-            if simulated is not None and (
-                service.sm.mode.state is State.READY
-                or (
-                    remote_pilot
-                    and not service.sm.mode.flying_pilot
-                    and link.telemetry.connected
-                )
-            ):
-                # control was handed back (a failsafe); a pilot centres the stick and engages again
-                simulated.centre()
-                await asyncio.sleep(0.1)
-                simulated.press("engage")
-                with contextlib.suppress(RuntimeError):
-                    await until(lambda: service.sm.mode.flying_pilot, 3.0, "re-engage")
-                if service.sm.mode.flying_pilot:
-                    simulated.resume()
-                    service.stats.reengagements += 1
-                    line(f"re-engaged after a failsafe ({service.stats.reengagements})")
-                continue
-            if now >= next_status:
-                st = service.stats
-                pos = link.telemetry.state.pos_ned_m
-                line(
-                    f"t={cfg.sim.duration_s - (t_end - now):5.1f}s {st.state:<15} ticks={st.ticks} "
-                    f"sent={st.setpoints_sent} "
-                    f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
-                )
-                next_status = now + (0.5 if sys.stderr.isatty() else 5.0)
-            await asyncio.sleep(0.05)
-        if status and sys.stderr.isatty():
-            print(file=sys.stderr)
+        await flight.fly_offboard(simulated)
         if trace is not None:
             trace.origin = None
-        if simulated is not None:
-            simulated.centre()
-            await asyncio.sleep(0.1)
-            if service.sm.mode.flying_pilot:
-                simulated.press("engage")
-                await until(lambda: not service.sm.mode.offboard, 5.0, "disengage")
-        await asyncio.sleep(0.2)
-        if link.telemetry.in_air and link.telemetry.connected:
-            await link.land()
+        await flight.disengage_and_land(simulated)
     finally:
-        stop.set()
-        await asyncio.wait_for(loop_task, 10.0)
+        await flight.finish()
     return service
 
 
@@ -467,8 +577,7 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
     try:
         ground = args.stick == "mavlink"
         gcs_link = None
-        if args.external:
-            url = args.external
+        if args.external is not None:  # resolve_config has set (and checked) the link's URL
             if ground:
                 from daemon.simgcs import GroundLink
 
@@ -481,12 +590,11 @@ async def _main(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
                 gcs_link = GroundLink(args.gcs_url)
         else:
             mock = start_mock(cfg.sim.autopilot, gcs=ground)
-            url = mock.client_url
+            cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
             if ground:
                 from daemon.simgcs import GroundLink
 
                 gcs_link = GroundLink(mock.gcs_port)
-        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=url))
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:

@@ -45,6 +45,15 @@ def test_autopilot_flag_sets_the_thrust_meaning_with_the_mock_and_external(exter
     )
 
 
+def test_external_url_becomes_the_link_url_and_a_bad_one_is_a_config_error():
+    from daemon.config import ConfigError
+
+    cfg = resolve_config(sim_args("--external", "udpin://127.0.0.1:14541"))
+    assert cfg.link.url == "udpin://127.0.0.1:14541"
+    with pytest.raises(ConfigError, match=r"--external: link.url='127.0.0.1:14540'.*udpin://"):
+        resolve_config(sim_args("--external", "127.0.0.1:14540"))
+
+
 def test_sim_speed_levels_contain_the_simulated_pilots_speed():
     cfg = resolve_config(sim_args())
     pilot_speed = profile(cfg.sim.pilot_profile).speed_m_s
@@ -105,6 +114,14 @@ def test_flight_trace_keeps_only_offboard_pilot_ticks_and_summarises_them():
     assert figures["yaw_rate_gain"] is None  # no turn: no figure, JSON null
 
 
+def test_summary_has_the_documented_keys_in_order():
+    from daemon.app import Stats
+    from daemon.commands.sim import SUMMARY_KEYS, summary
+
+    trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
+    assert tuple(summary(Stats(), trace, 0.02)) == SUMMARY_KEYS
+
+
 def test_summary_gives_the_sticks_and_the_commands_jse_on_the_sticks_alpha():
     """A smoothed command reads lower than the noisy stick it came from; a tick that flew raw
     (no selection, NaN) counts as the stick itself."""
@@ -122,7 +139,9 @@ def test_summary_gives_the_sticks_and_the_commands_jse_on_the_sticks_alpha():
         trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
         for s, c in zip(stick, commands, strict=True):
             trace.listener({**base, "stick_yaw": s, "sel_yaw": c})
-        stats = SimpleNamespace(ticks=t.size, setpoints_sent=t.size, deadline_misses=0)
+        stats = SimpleNamespace(
+            ticks=t.size, setpoints_sent=t.size, deadline_misses=0, engage_wait_s=0.0
+        )
         return summary(stats, trace, 0.02)
 
     assisted = flown(intended)
