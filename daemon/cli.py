@@ -48,6 +48,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "status": ("daemon.commands.status", "what the running service is doing (--json, --watch)"),
     "report": ("daemon.commands.report", "a flight log as one self-contained HTML page"),
+    "study": (
+        "daemon.commands.study",
+        "fly the paper's experiment with a person at the stick (blind trials, a window, a "
+        "report)",
+    ),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {

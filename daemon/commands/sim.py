@@ -254,12 +254,16 @@ async def fly(
     service_hook: Any = None,
     hovering: Any = None,
     status_dir: str | None = None,
+    finished: Any = None,
+    engage_timeout_s: float = 120.0,
 ) -> Any:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
 
     ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
-    the daemon is READY: the moment a pilot may engage.
+    the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
+    offboard flight early once it returns True (`teleopd study`: the laps are flown), and
+    ``engage_timeout_s`` is how long a pilot may take to engage.
     """
     import asyncio
 
@@ -328,7 +332,7 @@ async def fly(
             line("ready: hold the engage button to start offboard")
         await until(
             lambda: service.sm.mode.state in OFFBOARD_STATES and service._offboard_started,
-            120.0,
+            engage_timeout_s,
             "offboard",
         )
         if simulated is not None:
@@ -338,6 +342,8 @@ async def fly(
         t_end = time.monotonic() + cfg.sim.duration_s
         next_status = 0.0
         while time.monotonic() < t_end and not stop.is_set():
+            if finished is not None and finished():
+                break
             if loop_task.done():
                 loop_task.result()
                 break
