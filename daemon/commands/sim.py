@@ -256,6 +256,7 @@ async def fly(
     status_dir: str | None = None,
     finished: Any = None,
     engage_timeout_s: float = 120.0,
+    worker: Any = None,
 ) -> Any:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -263,7 +264,8 @@ async def fly(
     ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
     the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
     offboard flight early once it returns True (`teleopd study`: the laps are flown), and
-    ``engage_timeout_s`` is how long a pilot may take to engage.
+    ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
+    worker already started (it loads its kernels while the vehicle takes off).
     """
     import asyncio
 
@@ -272,7 +274,7 @@ async def fly(
     from daemon.statemachine import OFFBOARD_STATES, State
 
     stop = stop or asyncio.Event()
-    service = Service(cfg, link, stick, status_dir=status_dir)
+    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker)
     last_row: dict[str, Any] = {}
     service.listeners.append(last_row.update)  # for saying why READY does not come
     if trace is not None:

@@ -109,11 +109,12 @@ class StudyFolder:
         if manifest.get("format") != FORMAT or not isinstance(manifest.get("trials"), list):
             raise StudyFolderError(f"{root / MANIFEST}: not a study manifest of format {FORMAT}")
         folder = cls(root, manifest)
-        for trial in folder.trials:
-            if trial["status"] == RUNNING:
-                trial["status"] = INCOMPLETE
-                trial["reason"] = "the study stopped during the trial (crash or kill)"
-        folder.save()
+        crashed = [t for t in folder.trials if t["status"] == RUNNING]
+        for trial in crashed:
+            trial["status"] = INCOMPLETE
+            trial["reason"] = "the study stopped during the trial (crash or kill)"
+        if crashed:
+            folder.save()
         return folder
 
     @property

@@ -111,6 +111,11 @@ class StudySession:
             return f"practice {practice.index(trial) + 1} of {len(practice)}"
         return f"trial {counted.index(trial) + 1} of {len(counted)}"
 
+    def stop_by(self, why: str) -> None:
+        """Interrupt the sitting (the operator closed the window or pressed Escape)."""
+        self.say(f"stopping: {why}")
+        self.interrupt.set()
+
     # ------------------------------------------------------------ set-up
     def open_stick(self) -> Any:
         """The stick: the simulated pilot's virtual joystick, a real one, or the keyboard."""
@@ -188,8 +193,9 @@ class StudySession:
             await asyncio.sleep(0.1)
             if self.channel is None or self._rating_active:
                 continue
-            if any(p in ("quit", "escape") for p in self.channel.take_presses()):
-                self.interrupt.set()
+            presses = self.channel.take_presses()
+            if any(p in ("quit", "escape") for p in presses):
+                self.stop_by(f"the window said {presses!r}")
 
     _rating_active = False
 
@@ -239,12 +245,24 @@ class StudySession:
         assist = condition.kind == "engine"
         trial_stop = asyncio.Event()
         relay = asyncio.create_task(self._relay_interrupt(trial_stop))
-        banner = asyncio.create_task(self._engage_banner(hovering, trace, trial_stop))
+        gate: list[Any] = []
+        banner = asyncio.create_task(self._engage_banner(hovering, trace, trial_stop, gate))
 
         def hook(service: Any) -> None:
             if not assist:  # raw and filter conditions: the daemon flies the (filtered) stick raw
                 service.sm.mode = dataclasses.replace(service.sm.mode, assist=False)
+            # every condition waits for the inference worker (blind: the same wait for all), so
+            # an assisted trial never starts on the raw fallback of a worker still loading
+            ready = lambda: service.worker.ready  # noqa: E731
+            stick.gate = ready
+            gate.append(ready)
+            if self.options.pilot == "sim":
+                self.stick.press_gate = ready
 
+        from daemon.worker import InferenceWorker
+
+        worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s)
+        worker.start()  # it loads its kernels while the vehicle takes off
         try:
             service = await fly(
                 cfg,
@@ -258,6 +276,7 @@ class StudySession:
                 hovering=hovering,
                 finished=trace.finished,
                 engage_timeout_s=3600.0,
+                worker=worker,
             )
         except BaseException as exc:
             reason = "interrupted" if self.interrupt.is_set() else f"failed: {exc}"
@@ -266,6 +285,7 @@ class StudySession:
         finally:
             relay.cancel()
             banner.cancel()
+            worker.stop()  # (the service stopped it already unless fly failed before it ran)
         self.flown += 1
         write_sticks(trial_dir / STICKS_FILE, trace.sticks)
         if self.interrupt.is_set():
@@ -317,8 +337,13 @@ class StudySession:
         await self.interrupt.wait()
         trial_stop.set()
 
-    async def _engage_banner(self, hovering: asyncio.Event, trace: Any, stop: Any) -> None:
+    async def _engage_banner(
+        self, hovering: asyncio.Event, trace: Any, stop: Any, gate: list[Any]
+    ) -> None:
         await hovering.wait()
+        while gate and not gate[0]() and not stop.is_set():
+            self.hud(banner="preparing...", sub_banner="")
+            await asyncio.sleep(0.1)
         self.hud(
             banner="ready: hold the engage button to start",
             sub_banner="(keyboard: hold space)  fly the course, start at the green line",
@@ -353,7 +378,7 @@ class StudySession:
                 if self.channel is not None:
                     for key in self.channel.take_presses():
                         if key in ("quit", "escape"):
-                            self.interrupt.set()
+                            self.stop_by(f"the window said {key!r}")
                         prompt.on_key(key)
                     self.channel.publish(
                         {

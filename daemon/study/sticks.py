@@ -47,12 +47,18 @@ class ConditionStick:
             else None
         )
         self.last_raw: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        #: engaging waits for this (the inference worker ready: no condition starts raw)
+        self.gate: Any = None
 
     def poll(self, now_s: float) -> StickSample:
-        """The inner stick's sample, filtered for a filter condition, without assist toggles."""
+        """The inner stick's sample, filtered for a filter condition, without assist toggles
+        (and without an engage before ``gate`` allows it)."""
         sample = self.inner.poll(now_s)
         self.last_raw = sample.stick
-        events = tuple(e for e in sample.events if e != "assist_toggle")
+        closed = self.gate is not None and not self.gate()
+        events = tuple(
+            e for e in sample.events if e != "assist_toggle" and not (closed and e == "engage")
+        )
         stick = sample.stick
         if self.filter is not None and sample.connected:
             shaped = np.array(stick, dtype=float)
@@ -146,6 +152,8 @@ class VirtualPilotStick:
         self.override: tuple[float, float, float] | None = None
         self._release_engage_s: float | None = None
         self._press_pending = False
+        #: a press waits for this (``ConditionStick.gate``)
+        self.press_gate: Any = None
 
     def new_pilot(self, pilot: Any) -> None:
         """A fresh pilot model (``sim.pilot.PilotModel``) for the next trial."""
@@ -179,7 +187,7 @@ class VirtualPilotStick:
             self.virtual.set_axis(spec.axis, raw)
 
     def _buttons(self, now_s: float) -> None:
-        if self._press_pending:
+        if self._press_pending and (self.press_gate is None or self.press_gate()):
             self._press_pending = False
             self._release_engage_s = now_s + self.cfg.engage_hold_s + 0.15
             self.virtual.set_button(self.cfg.engage_button, True)

@@ -35,6 +35,7 @@ class TrialTrace(FlightTrace):
         self.lap_time_s: float | None = None
         self.sticks: list[tuple[float, int, float, float, float]] = []
         self.ended_by: str | None = None
+        self.course_origin: list[float] | None = None
 
     @property
     def laps_done(self) -> int:
@@ -42,7 +43,7 @@ class TrialTrace(FlightTrace):
         length = self.path.length_m
         if not self.path.closed:
             return int(self.progress_m >= length - 0.02)
-        return int(self.progress_m // length)
+        return max(0, int(self.progress_m // length))
 
     def finished(self) -> bool:
         """Whether the trial's laps are flown (``fly``'s end condition; the time limit is
@@ -59,6 +60,7 @@ class TrialTrace(FlightTrace):
             super().listener(row)
             if self.offboard_t0_s is None:
                 self.offboard_t0_s = row["t_s"]
+                self.course_origin = [float(self.origin[0]), float(self.origin[1])]
             rel = np.array([row["veh_n_m"] - self.origin[0], row["veh_e_m"] - self.origin[1]])
             self.progress_m = self.path.project(rel, self.progress_m)
             raw = self.stick.last_raw
@@ -100,6 +102,7 @@ class TrialTrace(FlightTrace):
         jse = steering_entropy(raw_yaw, period_s) if raw_yaw.size > 10 else None
         return {
             "ended_by": self.ended_by or "time_limit",
+            "course_origin_ne_m": self.course_origin,
             "laps_done": self.laps_done,
             "lap_time_s": None if self.lap_time_s is None else round(self.lap_time_s, 3),
             "progress_m": round(self.progress_m, 3),
