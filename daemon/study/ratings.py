@@ -20,6 +20,7 @@ QUESTIONS = {
 }
 STEP_AT = 0.6
 REARM_AT = 0.3
+RETRY_TICKS = 75  # 1.5 s at the prompt's 50 Hz
 HINT = "stick left/right, hold engage to confirm  |  keys 1-7 or arrows, Enter"
 
 
@@ -90,6 +91,7 @@ class SimulatedRater:
         self.rng = np.random.default_rng([seed, 7])
         self.targets: dict[int, int] = {}
         self._pressed_for: int | None = None
+        self._pressed_tick = 0
         self._tick = 0
 
     def act(self, prompt: RatingPrompt) -> None:
@@ -101,8 +103,10 @@ class SimulatedRater:
         self._tick += 1
         if prompt.cursor == target:
             self.stick.override = (0.0, 0.0, 0.0)
-            if self._pressed_for != prompt.index:
+            # press, and press again if the prompt did not take it (as a person would)
+            if self._pressed_for != prompt.index or self._tick - self._pressed_tick > RETRY_TICKS:
                 self._pressed_for = prompt.index
+                self._pressed_tick = self._tick
                 self.stick.press("engage")
             return
         direction = 1.0 if prompt.cursor < target else -1.0

@@ -286,6 +286,8 @@ class StudySession:
             relay.cancel()
             banner.cancel()
             worker.stop()  # (the service stopped it already unless fly failed before it ran)
+            if self.options.pilot == "sim":
+                self.stick.press_gate = None  # the ratings' presses wait for nothing
         self.flown += 1
         write_sticks(trial_dir / STICKS_FILE, trace.sticks)
         if self.interrupt.is_set():

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -186,7 +187,10 @@ class VirtualPilotStick:
             raw = inverse_shaping(value, spec.invert, spec.deadzone, spec.expo)
             self.virtual.set_axis(spec.axis, raw)
 
-    def _buttons(self, now_s: float) -> None:
+    def _buttons(self) -> None:
+        # on the process's own clock: callers poll on different time bases (a trial's service,
+        # the rating prompt), and a press must end on time whichever polls next
+        now_s = time.monotonic()
         if self._press_pending and (self.press_gate is None or self.press_gate()):
             self._press_pending = False
             self._release_engage_s = now_s + self.cfg.engage_hold_s + 0.15
@@ -203,7 +207,7 @@ class VirtualPilotStick:
             self.set_stick(self.pilot.poll(now_s).stick)
         else:
             self.set_stick((0.0, 0.0, 0.0))
-        self._buttons(now_s)
+        self._buttons()
         return self.reader.poll(now_s)
 
     def close(self) -> None:

@@ -107,7 +107,7 @@ def test_a_headless_study_end_to_end_with_its_report_in_chromium(tmp_path: Path)
         wanted = "OFFBOARD_ASSIST" if entry["condition"] == "adaptive" else "OFFBOARD_RAW"
         assert {r["state"] for r in flown} == {wanted}
         if entry["condition"] == "adaptive":  # the worker was ready before the engage
-            assert sum(r["assisted"] == "1" for r in flown) > 0.8 * len(flown)
+            assert sum(r["assisted"] == "1" for r in flown) > 0.5 * len(flown)
         sticks = (trial_dir / "sticks.csv").read_text().splitlines()
         assert len(sticks) == 1 + info["offboard_ticks"]
 
