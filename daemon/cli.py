@@ -68,6 +68,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
         "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
     ),
     "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
+    "study": (
+        "bench.study",
+        "the study window's cost to the control loop (--view, alternating) and the report's time",
+    ),
     "soak": (
         "bench.soak",
         "long flight on a simulated clock: RSS, deadline misses, log size",

@@ -18,9 +18,11 @@ daemon's flight log (``daemon.report.load_flight``), the raw stick (sticks.csv) 
 - lap time (the first lap, live), laps done, ratings (1-7) per question.
 - ``paired``: each condition against the baseline with ``sim.stats.paired_comparison``, pairs
   being (participant, repetition): trial i of every condition shares its seed.
-- ``replay``: each counted trial's raw stick through the study's conditions and the filter
-  sweeps of ``sim.experiment.DEFAULT_SWEEP`` (``sim.replay.replay_log``), averaged per
-  participant (``sim.replay.aggregate``): the person's own front in (deviation, JSE).
+- ``replay``: the raw stick of each of the baseline's trials (``raw``: what the person did
+  unassisted; every trial if no raw condition was flown) through the study's conditions and
+  the filter sweeps of ``sim.experiment.DEFAULT_SWEEP`` (``sim.replay.replay_log``, one trial
+  per process over the cores), averaged per participant (``sim.replay.aggregate``): the
+  person's own front in (deviation, JSE).
 
 ``render_html`` draws the figures (matplotlib, optional: without it the page has the tables and
 says so) and embeds them, so the page fetches nothing and runs no script.
@@ -245,30 +247,54 @@ def summarize(
     return summary
 
 
-def replay_sticks(trials: list[TrialData], study: Any, dt_s: float) -> dict[str, Any]:
-    """Each participant's raw sticks, open loop through the conditions and the filter sweeps."""
+def _replay_one(job: tuple[str, list[Any], float, int]) -> dict[str, Any]:
+    """One trial's sticks through the conditions and the sweeps (a process pool's job)."""
     from intent.config import EngineConfig
     from sim.experiment import DEFAULT_SWEEP
-    from sim.replay import aggregate, replay_log
+    from sim.replay import replay_log
 
+    sticks, conditions, dt_s, seed = job
     engine = EngineConfig(rate_hz=1.0 / dt_s)
+    return replay_log(
+        sticks, conditions, engine, column="raw_yaw", seed=seed, sweep=DEFAULT_SWEEP
+    ).summary
+
+
+def replay_sticks(trials: list[TrialData], study: Any, dt_s: float) -> dict[str, Any]:
+    """Each participant's raw sticks of the baseline's trials (what the person did unassisted;
+    every trial if the study has no raw condition), open loop through the conditions and the
+    filter sweeps, one trial per job over the machine's cores."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from sim.replay import aggregate
+
     conditions = study.resolved_conditions()
-    out = {}
+    base = _baseline(list(study.conditions))
+    jobs: dict[str, list[tuple[str, list[Any], float, int]]] = {}
     for person in sorted({t.participant for t in trials}):
-        summaries = []
-        for t in (t for t in trials if t.participant == person):
-            if t.raw.shape[0] < 20:
-                continue
-            summaries.append(
-                replay_log(
-                    t.sticks_path, conditions, engine, column="raw_yaw", seed=t.number,
-                    sweep=DEFAULT_SWEEP,
-                ).summary
-            )  # fmt: skip
+        own = [t for t in trials if t.participant == person and t.raw.shape[0] >= 20]
+        chosen = [t for t in own if t.condition == base] if base == "raw" else own
+        jobs[person] = [(str(t.sticks_path), conditions, dt_s, t.number) for t in chosen or own]
+    flat = [job for person_jobs in jobs.values() for job in person_jobs]
+    workers = max(1, min(len(flat), os.cpu_count() or 1))
+    if workers > 1:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            results = list(pool.map(_replay_one, flat))
+    else:
+        results = [_replay_one(job) for job in flat]
+    out = {}
+    k = 0
+    for person, person_jobs in jobs.items():
+        summaries = results[k : k + len(person_jobs)]
+        k += len(person_jobs)
         if summaries:
             agg = aggregate(summaries)
+            agg["sticks_of"] = base if base == "raw" else "every condition"
             agg["per_trial"] = [
-                {k: s[k] for k in ("log", "alpha", "jse_input")}
+                {k2: s[k2] for k2 in ("log", "alpha", "jse_input")}
                 | {"conditions": s["conditions"], "sweeps": s["sweeps"]}
                 for s in summaries
             ]
