@@ -40,6 +40,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON (always printed)")
 
 
+def _cpu_s() -> float:
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -252,9 +260,11 @@ def bench_report(trials_per_condition: int) -> dict[str, Any]:
         root = write_study_folder(Path(tmp), trials_per_condition)
         written_s = time.perf_counter() - t0
         before = _load()
+        cpu0 = _cpu_s()
         t1 = time.perf_counter()
         summary, note = build_report([root], Path(tmp) / "report.html")
         build_s = time.perf_counter() - t1
+        cpu_s = _cpu_s() - cpu0
         ticks = sum(1 for _ in Path(tmp).rglob("sticks.csv"))
         return {
             "benchmark": "study --report",
@@ -264,6 +274,7 @@ def bench_report(trials_per_condition: int) -> dict[str, Any]:
             "trial_folders": ticks,
             "folder_written_s": round(written_s, 2),
             "report_build_s": round(build_s, 2),
+            "report_cpu_s": round(cpu_s, 2),  # this process and its replay workers
             "note": note,
             "load_before": before,
             "load_after": _load(),

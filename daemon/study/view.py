@@ -13,6 +13,7 @@ name, unless the operator started the study with ``--show-condition``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -23,6 +24,8 @@ from typing import Any
 import numpy as np
 
 MAX_FPS = 60
+#: the window's process runs this much nicer than the loop's
+VIEW_NICE = 10
 TRAIL_POINTS = 400
 BACKGROUND = (18, 22, 28)
 PATH_COLOUR = (70, 150, 235)
@@ -262,6 +265,8 @@ def run_view(channel: Any, size_px: tuple[int, int], title: str) -> None:
     """The window's process: draw at the display's rate from the shared state until told to
     quit (or the parent goes away)."""
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    with contextlib.suppress(OSError):
+        os.nice(VIEW_NICE)  # the window yields the CPU to the control loop, never the reverse
     import queue
 
     import pygame
