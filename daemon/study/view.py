@@ -158,17 +158,36 @@ def vehicle_polygon(scene: Scene, frame: Frame, size_px: float = 14.0) -> list[t
     return [(int(round(a)), int(round(b))) for a, b in (nose, left, right)]
 
 
+_course_cache: dict[int, tuple[Scene, Any]] = {}
+
+
+def _course_surface(scene: Scene, like: Any) -> Any:
+    """The still part of every frame (background, course, gates, start line), drawn once per
+    scene: redrawing a thick polyline of hundreds of points each frame is most of a frame's
+    cost in software rendering, CPU taken from the control loop on a small computer."""
+    import pygame
+
+    cached = _course_cache.get(id(scene))
+    if cached is not None and cached[0] is scene and cached[1].get_size() == like.get_size():
+        return cached[1]
+    surf = pygame.Surface(like.get_size())
+    surf.fill(BACKGROUND)
+    pts = [scene.to_screen(n, e) for n, e in scene.points_ne_m]
+    if len(pts) > 1:
+        pygame.draw.lines(surf, PATH_COLOUR, scene.closed, pts, 3)
+    for k, (a, b) in enumerate(scene.gates_ne_m):
+        colour = START_COLOUR if k == 0 else GATE_COLOUR
+        pygame.draw.line(surf, colour, scene.to_screen(*a), scene.to_screen(*b), 4 if k else 5)
+    _course_cache.clear()
+    _course_cache[id(scene)] = (scene, surf)
+    return surf
+
+
 def draw_frame(surface: Any, scene: Scene, frame: Frame) -> None:
     """Draw one frame: course, gates, start line, trail, vehicle, HUD."""
     import pygame
 
-    surface.fill(BACKGROUND)
-    pts = [scene.to_screen(n, e) for n, e in scene.points_ne_m]
-    if len(pts) > 1:
-        pygame.draw.lines(surface, PATH_COLOUR, scene.closed, pts, 3)
-    for k, (a, b) in enumerate(scene.gates_ne_m):
-        colour = START_COLOUR if k == 0 else GATE_COLOUR
-        pygame.draw.line(surface, colour, scene.to_screen(*a), scene.to_screen(*b), 4 if k else 5)
+    surface.blit(_course_surface(scene, surface), (0, 0))
     trail = [scene.to_screen(n, e) for n, e in frame.trail_ne_m]
     if len(trail) > 1:
         pygame.draw.lines(surface, TRAIL_COLOUR, False, trail, 1)
