@@ -167,3 +167,23 @@ def test_inverse_shaping_reads_back(value: float) -> None:
         raw = inverse_shaping(value, invert, dz, expo)
         shaped, _ = AxisShaping(invert=invert, deadzone=dz, expo=expo).apply(raw)
         assert shaped == pytest.approx(value, abs=1e-6)
+
+
+def test_the_keyboard_stick_slews_and_holds_space_to_engage() -> None:
+    from daemon.study.sticks import KEY_ENGAGE, KEY_LEFT, KEY_UP, KeyboardStick
+
+    keys = [0] * 7
+    stick = KeyboardStick(keys, engage_hold_s=0.5)
+    assert stick.poll(0.0).usable  # centred at rest: usable at once
+    keys[KEY_UP] = keys[KEY_LEFT] = 1
+    speeds = [stick.poll(0.02 * k).stick for k in range(1, 40)]
+    assert speeds[0][0] == pytest.approx(0.04) and speeds[0][1] == pytest.approx(-0.04)
+    assert speeds[12][0] == pytest.approx(0.52)  # 2 per second: no jump to full stick
+    assert speeds[-1][0] == 1.0 and speeds[-1][1] == -1.0
+    keys[KEY_UP] = keys[KEY_LEFT] = 0
+    back = [stick.poll(0.78 + 0.02 * k).stick for k in range(1, 15)]
+    assert back[4][0] == pytest.approx(0.6) and back[-1] == (0.0, 0.0, 0.0)  # 4 per second
+    keys[KEY_ENGAGE] = 1
+    events = [stick.poll(1.2 + 0.02 * k).events for k in range(40)]
+    fired = [k for k, e in enumerate(events) if "engage" in e]
+    assert fired == [25]  # once, after the 0.5 s hold
