@@ -49,6 +49,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "status": ("daemon.commands.status", "what the running service is doing (--json, --watch)"),
     "report": ("daemon.commands.report", "a flight log as one self-contained HTML page"),
+    "study": (
+        "daemon.commands.study",
+        "fly the paper's experiment with a person at the stick (blind trials, a window, a "
+        "report)",
+    ),
 }
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
@@ -71,6 +76,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "ground_stick": (
         "bench.ground_stick",
         "the stick at a simulated ground station: ground station to setpoint, radio model",
+    ),
+    "study": (
+        "bench.study",
+        "the study window's cost to the control loop (--view, alternating) and the report's time",
     ),
     "soak": (
         "bench.soak",

@@ -403,9 +403,10 @@ class _Flight:
             reason = not_ready_reason(self.cfg, self.last_row, self.link)
             raise RuntimeError(reason or str(exc)) from exc
 
-    async def engage(self, simulated: Any) -> None:
-        """The pilot engages (the simulated one presses; a real one is asked to); waits until
-        offboard runs. The daemon engages once the vehicle has settled (``daemon.engage``)."""
+    async def engage(self, simulated: Any, timeout_s: float = 120.0) -> None:
+        """The pilot engages (the simulated one presses; a real one is asked to); waits (at most
+        ``timeout_s``) until offboard runs. The daemon engages once the vehicle has settled
+        (``daemon.engage``)."""
         from daemon.statemachine import OFFBOARD_STATES
 
         service = self.service
@@ -413,9 +414,9 @@ class _Flight:
         if simulated is None:
             if not self.cfg.control.auto_engage:
                 self.line("ready: hold the engage button to start offboard")
-            await self.until(engaged, 120.0, "offboard")
+            await self.until(engaged, timeout_s, "offboard")
             return
-        end = time.monotonic() + 120.0
+        end = time.monotonic() + timeout_s
         stats = service.stats
         while not engaged():
             refusals = stats.engage_refusals
@@ -464,14 +465,17 @@ class _Flight:
             f"misses={st.deadline_misses} pos=({pos[0]:+.2f},{pos[1]:+.2f},{pos[2]:+.2f})"
         )
 
-    async def fly_offboard(self, simulated: Any) -> None:
-        """``sim.duration_s`` of offboard flight (re-engaging after a failsafe), status lines."""
+    async def fly_offboard(self, simulated: Any, finished: Any = None) -> None:
+        """``sim.duration_s`` of offboard flight (re-engaging after a failsafe), status lines;
+        it ends early once ``finished()`` (a callable, optional) returns True."""
         import asyncio
 
 
         t_end = time.monotonic() + self.cfg.sim.duration_s
         next_status = 0.0
         while time.monotonic() < t_end and not self.stop.is_set():
+            if finished is not None and finished():
+                break
             if self.loop_task.done():
                 self.loop_task.result()
                 break
@@ -521,19 +525,25 @@ async def fly(
     service_hook: Any = None,
     hovering: Any = None,
     status_dir: str | None = None,
+    finished: Any = None,
+    engage_timeout_s: float = 120.0,
+    worker: Any = None,
 ) -> Any:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
 
     ``hovering`` (an ``asyncio.Event``) is set once the vehicle hovers at take-off altitude and
-    the daemon is READY: the moment a pilot may engage.
+    the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
+    offboard flight early once it returns True (`teleopd study`: the laps are flown), and
+    ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
+    worker already started (it loads its kernels while the vehicle takes off).
     """
     import asyncio
 
     from daemon.app import Service
 
     stop = stop or asyncio.Event()
-    service = Service(cfg, link, stick, status_dir=status_dir)
+    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker)
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
@@ -545,14 +555,14 @@ async def fly(
         await flight.wait_ready()
         if hovering is not None:
             hovering.set()
-        await flight.engage(simulated)
+        await flight.engage(simulated, engage_timeout_s)
         # the course starts where offboard did (the vehicle may have drifted before it settled)
         origin = link.telemetry.state.pos_ned_m.copy()
         if simulated is not None:
             simulated.fly_from(origin)
         if trace is not None:
             trace.origin = origin
-        await flight.fly_offboard(simulated)
+        await flight.fly_offboard(simulated, finished)
         if trace is not None:
             trace.origin = None
         await flight.disengage_and_land(simulated)
