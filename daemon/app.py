@@ -51,6 +51,7 @@ from daemon.sdnotify import SdNotifier
 from daemon.statemachine import Event, State, StateMachine
 from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
+from intent.context import VehicleContext
 from vehicle.link import VehicleError
 from vehicle.setpoints import hover_setpoint
 
@@ -486,7 +487,8 @@ class Service:
                 self._tick_events.append(f"send_error:{type(exc).__name__}")
         sent_s = self.clock()
         if mode.flying_pilot and out.selection is not None:
-            if self.worker.submit(tick, out.raw, out.selection, sent_s):
+            context = VehicleContext.from_state(state)  # what the engine may learn from
+            if self.worker.submit(tick, out.raw, out.selection, sent_s, context):
                 self._submitted_tick = tick
         st = self.stats
         st.ticks += 1
@@ -547,6 +549,9 @@ class Service:
             "veh_vn_m_s": vn,
             "veh_ve_m_s": ve,
             "veh_vd_m_s": vd,
+            "veh_p_rad_s": state.roll_rate_rad_s,
+            "veh_q_rad_s": state.pitch_rate_rad_s,
+            "veh_r_rad_s": state.yaw_rate_rad_s,
         }
         if sel is not None:
             row.update(selection_columns(sel))

@@ -6,7 +6,7 @@ nor a crash there touches the loop), ``thread``, or ``inline`` (computed inside
 ``submit``; for tests and benchmarks). The loop calls, once per tick:
 
 - ``poll(now_s) -> list[Answer]`` (never blocks) to collect answers and run health checks,
-- ``submit(tick, raw, selection, now_s)`` to hand over the tick it just flew (dropped,
+- ``submit(tick, raw, selection, now_s, context)`` to hand over the tick it just flew (dropped,
   returning False, while an earlier job is still in flight or the worker is starting).
 
 An answer is *on time* when it was computed within ``deadline_s`` of its submission
@@ -45,6 +45,7 @@ import numpy as np
 
 from daemon.config import FaultsConfig, WorkerConfig
 from daemon.realtime import below_the_loop
+from intent.context import VehicleContext
 from intent.selector import PreparedSet, Selection
 
 log = logging.getLogger("teleopd.worker")
@@ -78,7 +79,8 @@ class Answer:
 
 
 def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) -> tuple:
-    tick, raw, selection, submit_s = job
+    tick, raw, selection, submit_s = job[:4]
+    context = job[4] if len(job) > 4 else None  # the fault rig's poisoned jobs have none
     t0 = time.perf_counter()
     try:
         delay_s = faults.worker_delay_s(tick)
@@ -90,7 +92,7 @@ def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) ->
             os._exit(17)
         if 0 <= faults.worker_crash_at_tick <= tick:
             raise RuntimeError(f"injected worker crash at tick {tick}")
-        record = engine.observe_and_prepare(raw, selection)
+        record = engine.observe_and_prepare(raw, selection, context)
         return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
     except Exception as exc:  # reported to the loop, which restarts the worker
         return (
@@ -138,11 +140,12 @@ class RemoteRecord:
 
 
 def job_to_wire(job: tuple) -> tuple:
-    """``(tick, raw, selection, submit_s)`` as plain Python values for the pipe, tagged "job";
-    anything else (the fault rig's poisoned jobs) crosses as it is, for the worker to fail on."""
-    tick, raw, selection, submit_s = job
-    if type(raw) is not np.ndarray or not isinstance(selection, Selection):
+    """``(tick, raw, selection, submit_s, context)`` as plain Python values for the pipe, tagged
+    "job"; anything else (the fault rig's poisoned jobs) crosses as it is, for the worker to fail
+    on. ``context`` is the vehicle's ``VehicleContext`` at the tick, or None."""
+    if len(job) != 5 or type(job[1]) is not np.ndarray or not isinstance(job[2], Selection):
         return job
+    tick, raw, selection, submit_s, context = job
     sel = (
         tuple(selection.stick.tolist()),
         tuple(selection.action.tolist()),
@@ -151,18 +154,19 @@ def job_to_wire(job: tuple) -> tuple:
         selection.prepared_tick,
         selection.held,
     )
-    return ("job", tick, tuple(raw.tolist()), sel, submit_s)
+    ctx = None if context is None else context.to_wire()
+    return ("job", tick, tuple(raw.tolist()), sel, submit_s, ctx)
 
 
 def job_from_wire(wire: tuple) -> tuple:
     """The job ``job_to_wire`` encoded, with its arrays and ``Selection`` rebuilt."""
-    if len(wire) != 5 or wire[0] != "job":
+    if len(wire) != 6 or wire[0] != "job":
         return wire
-    _, tick, raw, (stick, action, assisted, authority, prepared_tick, held), submit_s = wire
+    _, tick, raw, (stick, action, assisted, authority, prepared_tick, held), submit_s, ctx = wire
     selection = Selection(
         np.array(stick), np.array(action), assisted, authority, prepared_tick, held
     )
-    return (tick, np.array(raw), selection, submit_s)
+    return (tick, np.array(raw), selection, submit_s, VehicleContext.from_wire(ctx))
 
 
 def prepared_to_wire(prepared: PreparedSet) -> tuple:
@@ -409,15 +413,23 @@ class InferenceWorker:
         """Whether a job is waiting for its answer."""
         return self._in_flight is not None
 
-    def submit(self, tick: int, raw: np.ndarray, selection: Any, now_s: float) -> bool:
-        """Hand over the tick just flown; False (dropped) if the worker is busy or restarting."""
+    def submit(
+        self,
+        tick: int,
+        raw: np.ndarray,
+        selection: Any,
+        now_s: float,
+        context: VehicleContext | None = None,
+    ) -> bool:
+        """Hand over the tick just flown (with the vehicle's state at it, when known); False
+        (dropped) if the worker is busy or restarting."""
         if self._backend is None or self._in_flight is not None or not self.ready:
             self.dropped_submissions += 1
             return False
         self._in_flight = (tick, now_s)
         self._max_submitted_tick = max(self._max_submitted_tick, tick)
         try:
-            self._backend.send((tick, raw, selection, now_s))
+            self._backend.send((tick, raw, selection, now_s, context))
         except (OSError, ValueError, BrokenPipeError) as exc:
             self._fault(f"send failed: {exc}", now_s)
             return False

@@ -5,6 +5,7 @@ Public API (contract 2)::
     engine = IntentEngine(EngineConfig(), seed=1)
     sel = engine.select(raw)                  # raw: (3,) stick units (speed, yaw, climb)
     rec = engine.observe_and_prepare(raw, sel)  # learn, prepare the next available set
+    rec = engine.observe_and_prepare(raw, sel, ctx)  # ctx: the VehicleContext at the tick
     rec.prepared                              # PreparedSet for the next tick (picklable)
     rec.as_flat_dict(compute_us=...)          # one flight-log row
     Selector(cfg).select(rec.prepared, raw)   # the same selection in another process
@@ -46,6 +47,7 @@ from intent.belief import (
 )
 from intent.centre import CentreModel
 from intent.config import DIMENSIONS, EngineConfig
+from intent.context import VehicleContext
 from intent.predictive import NoiseModel, log_predictive_belief, prior_width
 from intent.reward import RewardModel, merge_dimension_states
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
@@ -213,15 +215,26 @@ class IntentEngine:
         """Cheap half: the selector over the prepared set (the code of ``Selector.select``)."""
         return self.selector.select(self._prepared, raw_action)
 
-    def observe_and_prepare(self, raw_action: np.ndarray, selection: Selection) -> TickRecord:
+    def observe_and_prepare(
+        self,
+        raw_action: np.ndarray,
+        selection: Selection,
+        context: VehicleContext | None = None,
+    ) -> TickRecord:
         """Expensive half: learn from this tick's raw action and selection, prepare the next set.
 
+        ``context`` is the vehicle's state at this tick (``intent.context``), or None when it is
+        not known; None gives exactly the engine without context.
         Raises ValueError, with no state changed, for a non-finite or misshaped
-        raw action or selection.
+        raw action or selection, or a context that is not a ``VehicleContext``.
         """
         u = checked_raw(raw_action)
         if not isinstance(selection, Selection):
             raise ValueError(f"selection must be a Selection, got {type(selection).__name__}")
+        if context is not None and not isinstance(context, VehicleContext):
+            raise ValueError(
+                f"context must be a VehicleContext or None, got {type(context).__name__}"
+            )
         sel = np.array(selection.stick, dtype=float)
         if sel.shape != (3,) or not np.isfinite(sel).all():
             raise ValueError(

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from intent.config import EngineConfig
+from intent.context import VehicleContext
 from intent.filters import FILTER_DEFAULTS, FILTER_PARAMS, make_filter
 from intent.params import validate
 from intent.selector import Selection, Selector
@@ -109,11 +110,15 @@ class ConditionStepper:
                 condition.filter_kind, 1.0 / self.config.rate_hz, **condition.params
             )
 
-    def step(self, raw_stick: np.ndarray) -> tuple[Selection, Any]:
-        """One tick: the selected primitive for ``raw_stick`` and the engine's record (or None)."""
+    def step(
+        self, raw_stick: np.ndarray, context: VehicleContext | None = None
+    ) -> tuple[Selection, Any]:
+        """One tick: the selected primitive for ``raw_stick`` and the engine's record (or None).
+
+        ``context`` (the vehicle's state at the tick) goes to the engine; filters ignore it."""
         if self.engine is not None:
             selection = self.engine.select(raw_stick)
-            record = self.engine.observe_and_prepare(raw_stick, selection)
+            record = self.engine.observe_and_prepare(raw_stick, selection, context)
             return selection, record
         if self.filter is not None:
             shaped = np.array(raw_stick, dtype=float)

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from intent.config import YAW, EngineConfig
+from intent.context import VehicleContext
 from intent.metrics import jse_alpha, steering_entropy
 from sim.conditions import Condition, sweep_conditions
 
@@ -121,6 +122,77 @@ def resample(t_s: np.ndarray, values: np.ndarray, dt_s: float) -> tuple[np.ndarr
     return grid, np.clip(np.interp(grid, t, v), -1.0, 1.0)
 
 
+#: the daemon's flight-log columns of the vehicle state (daemon/flightlog.py); rates optional
+_FLIGHTLOG_STATE = ("veh_n_m", "veh_e_m", "veh_d_m", "veh_vn_m_s", "veh_ve_m_s", "veh_vd_m_s")
+_FLIGHTLOG_RATES = ("veh_p_rad_s", "veh_q_rad_s", "veh_r_rad_s")
+#: a pilot log's sibling ``<name>__state.csv`` (attitude in degrees, rates, NED velocity, altitude)
+_STATE_FILE_COLUMNS = ("yaw_deg", "p_rads", "q_rads", "r_rads", "vn_ms", "ve_ms", "vd_ms", "alt_m")
+
+
+def state_file_for(path: str | FsPath) -> FsPath:
+    """The sibling vehicle-state file of a pilot log: ``X.csv`` -> ``X__state.csv``."""
+    path = FsPath(path)
+    name = path.name
+    for suffix in (".csv.gz", ".csv"):
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+            break
+    return path.with_name(f"{name}__state.csv")
+
+
+def _on_grid(t_s: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Linear interpolation onto ``grid`` (held at the ends); NaN samples dropped (0 if none)."""
+    ok = np.isfinite(values)
+    if ok.sum() < 1:
+        return np.zeros(grid.size)
+    return np.interp(grid, t_s[ok], values[ok])
+
+
+def read_context(
+    path: str | FsPath, columns: dict[str, np.ndarray], grid: np.ndarray
+) -> list[VehicleContext] | None:
+    """The vehicle's state on the replay's tick grid, or None when the log has none.
+
+    From the daemon's own ``veh_*`` columns, else from a pilot log's sibling
+    ``__state.csv`` (position north/east integrated from the velocity, down = -altitude)."""
+    if all(c in columns for c in _FLIGHTLOG_STATE) and "veh_yaw_rad" in columns:
+        t = columns["t_s"]
+        pos = np.column_stack([_on_grid(t, columns[c], grid) for c in _FLIGHTLOG_STATE[:3]])
+        vel = np.column_stack([_on_grid(t, columns[c], grid) for c in _FLIGHTLOG_STATE[3:]])
+        yaw = _on_grid(t, np.unwrap(np.nan_to_num(columns["veh_yaw_rad"])), grid)
+        rates = np.column_stack(
+            [
+                _on_grid(t, columns[c], grid) if c in columns else np.zeros(grid.size)
+                for c in _FLIGHTLOG_RATES
+            ]
+        )
+    else:
+        state_path = state_file_for(path)
+        if not state_path.is_file():
+            return None
+        state = read_stick_log(state_path)
+        missing = [c for c in _STATE_FILE_COLUMNS if c not in state]
+        if missing:
+            raise ValueError(
+                f"{state_path}: no {missing[0]} column (a vehicle-state file needs "
+                f"{', '.join(_STATE_FILE_COLUMNS)})"
+            )
+        t = state["t_s"]
+        vel = np.column_stack([_on_grid(t, state[c], grid) for c in ("vn_ms", "ve_ms", "vd_ms")])
+        dt = np.diff(grid, prepend=grid[0])
+        north_east = np.cumsum(vel[:, :2] * dt[:, None], axis=0)
+        pos = np.column_stack([north_east, -_on_grid(t, state["alt_m"], grid)])
+        yaw = _on_grid(t, np.unwrap(np.radians(np.nan_to_num(state["yaw_deg"]))), grid)
+        rates = np.column_stack(
+            [_on_grid(t, state[c], grid) for c in ("p_rads", "q_rads", "r_rads")]
+        )
+    yaw = np.angle(np.exp(1j * yaw))  # back into (-pi, pi]
+    return [
+        VehicleContext(tuple(p), tuple(v), float(y), tuple(r))
+        for p, v, y, r in zip(pos.tolist(), vel.tolist(), yaw.tolist(), rates.tolist(), strict=True)
+    ]
+
+
 @dataclass
 class Replay:
     """Per-tick input and outputs of one replayed log, and its summary."""
@@ -143,9 +215,11 @@ def replay_log(
     max_seconds: float | None = None,
     progress: Callable[[str], None] | None = None,
     sweep: Mapping[str, tuple[float, ...]] | None = None,
+    use_context: bool = True,
 ) -> Replay:
     """Replay one log through ``conditions`` (``raw`` is added as the JSE baseline if missing)
-    and, with ``sweep``, through every filter setting of that grid."""
+    and, with ``sweep``, through every filter setting of that grid. With ``use_context`` the
+    engine gets the vehicle's state per tick where the log has it (``read_context``)."""
     columns = read_stick_log(path)
     name = pick_column(columns, column)
     dt_s = 1.0 / engine.rate_hz
@@ -158,6 +232,7 @@ def replay_log(
     for dim, other in ((0, "stick_speed"), (2, "stick_climb")):
         if other in columns and other != name:
             actions[:, dim] = resample(columns["t_s"], columns[other], dt_s)[1][: t.size]
+    contexts = read_context(path, columns, t) if use_context else None
     if not any(c.name == "raw" for c in conditions):
         from sim.conditions import BUILTIN_CONDITIONS
 
@@ -167,13 +242,14 @@ def replay_log(
     for cond in conditions:
         if progress is not None:
             progress(cond.name)
-        out, beliefs = _run(cond, engine, seed, actions)
+        out, beliefs = _run(cond, engine, seed, actions, contexts)
         outputs[cond.name] = out
         if beliefs is not None:
             belief[cond.name] = beliefs
     alpha = jse_alpha(outputs["raw"], dt_s)
     summary: dict[str, Any] = {
         "log": str(path),
+        "context": contexts is not None,
         "column": name,
         "ticks": int(t.size),
         "duration_s": float(t[-1] - t[0]),
@@ -197,7 +273,7 @@ def replay_log(
         for fam, conds in sweep_conditions(sweep).items():
             rows = []
             for cond in conds:
-                out = _run(cond, engine, seed, actions)[0]
+                out = _run(cond, engine, seed, actions, contexts)[0]
                 dev = out - yaw
                 rows.append(
                     {
@@ -211,16 +287,20 @@ def replay_log(
 
 
 def _run(
-    cond: Condition, engine: EngineConfig, seed: int, actions: np.ndarray
+    cond: Condition,
+    engine: EngineConfig,
+    seed: int,
+    actions: np.ndarray,
+    contexts: list[VehicleContext] | None = None,
 ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
-    """One condition open loop over ``actions`` (n, 3): its yaw output and, for an engine,
-    the belief's (lower, upper, mean)."""
+    """One condition open loop over ``actions`` (n, 3), with the vehicle's state per tick
+    when known: its yaw output and, for an engine, the belief's (lower, upper, mean)."""
     n = actions.shape[0]
     stepper = cond.start(engine, seed)
     out = np.empty(n)
     lo, hi, mean = np.empty(n), np.empty(n), np.empty(n)
     for k in range(n):
-        selection, record = stepper.step(actions[k])
+        selection, record = stepper.step(actions[k], None if contexts is None else contexts[k])
         out[k] = selection.stick[YAW]
         if record is not None:
             lo[k] = record.belief_lower[YAW]

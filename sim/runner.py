@@ -8,7 +8,8 @@ One tick at ``engine.rate_hz``:
    the model) and holds the three stick axes; the sticks are already
    calibrated, so the daemon's deadzone/expo shaping is the identity here;
 2. the condition (``sim.conditions``: raw, a filter, or the daemon's own
-   ``IntentEngine``) turns the raw stick into the selected primitive;
+   ``IntentEngine``) turns the raw stick into the selected primitive; the engine also gets
+   the vehicle's state at the tick (``intent.context.VehicleContext``), as the daemon's does;
 3. ``vehicle.setpoints.arc_to_setpoint`` (the daemon's conversion) turns the
    primitive's action into a body-rate + thrust setpoint from the state;
 4. ``vehicle.dynamics.Quadrotor`` (the mock autopilot's physics) flies it for
@@ -37,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from intent.config import YAW, EngineConfig
+from intent.context import VehicleContext
 from intent.metrics import lap_time_s
 from sim.conditions import Condition
 from sim.paths import Path
@@ -189,7 +191,7 @@ def run_trial(setup: TrialSetup, condition: Condition, seed: int) -> TrialResult
     ticks = n
     for k in range(n):
         u = pilot.stick(state, k * dt_s)
-        selection, record = stepper.step(u)
+        selection, record = stepper.step(u, VehicleContext.from_state(state))
         result = arc_to_setpoint(selection.action, state, setup.setpoint, memory, dt_s)
         memory = result.memory
         for event in result.events:

@@ -214,6 +214,7 @@ def test_process_wire_format_carries_jobs_and_prepared_sets_exactly():
         prepared_from_wire,
         prepared_to_wire,
     )
+    from intent.context import VehicleContext
     from intent.engine import IntentEngine
     from intent.selector import PreparedSet, Selection
 
@@ -223,12 +224,15 @@ def test_process_wire_format_carries_jobs_and_prepared_sets_exactly():
     selection = selector.raw(np.zeros(3))
     for tick in range(40):
         raw = np.clip(rng.normal(0.0, 0.4, 3), -1.0, 1.0)
-        job = (tick, raw, selection, 12.5 + tick)
+        context = (
+            None if tick % 2 else VehicleContext((tick, 1.0, -2.0), (0.5, 0, 0), 0.1, (0, 0, 0.2))
+        )
+        job = (tick, raw, selection, 12.5 + tick, context)
         back = job_from_wire(job_to_wire(job))
-        assert back[0] == tick and back[3] == job[3]
+        assert back[0] == tick and back[3] == job[3] and back[4] == context
         assert back[1].dtype == np.float64 and back[1].tobytes() == raw.tobytes()
         assert isinstance(back[2], Selection) and back[2] == selection
-        record = engine.observe_and_prepare(raw, selection)
+        record = engine.observe_and_prepare(raw, selection, back[4])
         prepared = prepared_from_wire(prepared_to_wire(record.prepared))
         assert isinstance(prepared, PreparedSet) and prepared == record.prepared
         assert prepared.rule == record.prepared.rule

@@ -118,3 +118,63 @@ def test_cli_rejects_a_missing_column(tmp_path, capsys):
         bad = tmp_path / "bad.csv"
         bad.write_text("time,yaw\n0,0\n1,0\n")
         read_stick_log(bad)
+
+
+def _state_csv(path, seconds: float = 6.0, hz: float = 25.0) -> None:
+    """A pilot log's sibling vehicle-state file: flying north-east at 1 m/s, turning slowly."""
+    t = 100.0 + np.arange(0.0, seconds, 1.0 / hz)
+    lines = ["t_s,roll_deg,pitch_deg,yaw_deg,p_rads,q_rads,r_rads,vn_ms,ve_ms,vd_ms,alt_m"]
+    for a in t:
+        yaw_deg = (170.0 + 10.0 * (a - 100.0) + 180.0) % 360.0 - 180.0  # wraps through 180
+        lines.append(f"{a:.4f},1.0,-2.0,{yaw_deg:.3f},0.01,0.02,0.1745,0.6,0.8,0.0,3.0")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_replay_reads_a_pilot_logs_state_file_as_the_engines_context(tmp_path):
+    from sim.replay import read_context, read_stick_log, state_file_for
+
+    log = tmp_path / "pilot.csv"
+    _pilot_csv(log)
+    assert state_file_for(log) == tmp_path / "pilot__state.csv"
+    grid = np.arange(100.0, 105.0, 0.02)
+    assert read_context(log, read_stick_log(log), grid) is None  # no state file: no context
+    _state_csv(tmp_path / "pilot__state.csv")
+    ctx = read_context(log, read_stick_log(log), grid)
+    assert len(ctx) == grid.size
+    last = ctx[-1]
+    # north/east integrated from the velocity, down from the altitude
+    assert last.pos_ned_m[0] == pytest.approx(0.6 * (grid[-1] - grid[0]), rel=1e-6)
+    assert last.pos_ned_m[1] == pytest.approx(0.8 * (grid[-1] - grid[0]), rel=1e-6)
+    assert last.pos_ned_m[2] == pytest.approx(-3.0)
+    assert last.body_rates_rad_s == pytest.approx((0.01, 0.02, 0.1745))
+    yaw = np.unwrap([c.yaw_rad for c in ctx])  # the wrap through 180 degrees interpolates right
+    np.testing.assert_allclose(np.diff(yaw), math.radians(10.0) * 0.02, atol=1e-6)
+    assert all(-math.pi <= c.yaw_rad <= math.pi for c in ctx)
+    replay = replay_log(log, resolve_conditions(["adaptive"]), EngineConfig(), column="roll")
+    assert replay.summary["context"] is True
+    off = replay_log(
+        log, resolve_conditions(["adaptive"]), EngineConfig(), column="roll", use_context=False
+    )
+    assert off.summary["context"] is False
+
+
+def test_replay_reads_the_flight_logs_vehicle_columns_as_the_context(tmp_path):
+    from sim.replay import read_context
+
+    t = np.arange(0.0, 2.0, 0.02)
+    columns = {
+        "t_s": t,
+        "stick_yaw": np.zeros(t.size),
+        "veh_n_m": 2.0 * t,
+        "veh_e_m": -t,
+        "veh_d_m": np.full(t.size, -2.0),
+        "veh_vn_m_s": np.full(t.size, 2.0),
+        "veh_ve_m_s": np.full(t.size, -1.0),
+        "veh_vd_m_s": np.zeros(t.size),
+        "veh_yaw_rad": np.full(t.size, 0.5),
+        "veh_r_rad_s": np.full(t.size, 0.25),
+    }
+    ctx = read_context(tmp_path / "flight.csv.gz", columns, t)
+    assert ctx[50].pos_ned_m == pytest.approx((2.0 * t[50], -t[50], -2.0))
+    assert ctx[50].vel_ned_m_s == (2.0, -1.0, 0.0) and ctx[50].yaw_rad == 0.5
+    assert ctx[50].body_rates_rad_s == (0.0, 0.0, 0.25)  # the rates absent from old logs read 0
