@@ -207,6 +207,20 @@ engine:
   centre_width: error
   # prior std per learned error std (centre_width error, ratio); a finite number in (0, 100]
   centre_width_scale: 0.5
+  # assist_strength sets the prior width and the extrapolation's gain together (False: predict_std and centre_width_scale, the engine before issue 22); true or false
+  strength_knob: false
+  # how much assistance: 0 = raw input, 1 = the heaviest smoothing; a finite number in [0, 1]
+  assist_strength: 0.5
+  # |stick| below which the knob's gain ramps to 1 before the centre; a finite number in [0, 1]
+  knob_centre_ramp: 0.1
+  # learn this pilot's strength online under the knob (intent.strength); true or false
+  strength_adapt: false
+  # forgetting of the strength bank's errors per tick; a finite number in [0.9, 1)
+  strength_forgetting: 0.998
+  # hindsight labels before the learned strength replaces the knob's; an integer in [0, 100000]
+  strength_warmup: 100
+  # time constant with which the strength follows its choice [s]; a finite number in [0, 100]
+  strength_tau_s: 2.0
 
 setpoints:
   # one of 'collective', 'climb_rate'

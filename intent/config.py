@@ -118,9 +118,7 @@ ENGINE_SPECS: dict[str, Spec] = {
         float, 0.0, 10.0, lo_open=True, doc="cap on the predicted reward's confidence (std)"
     ),
     # belief and available set (section 5)
-    "beta": Spec(
-        float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"
-    ),
+    "beta": Spec(float, 0.0, 1000.0, doc="Boltzmann rationality; 0 = prior only (nothing learned)"),
     "prior": Spec(
         "choice", choices=("gaussian", "uniform"), doc="motion prior around the last selection"
     ),
@@ -195,6 +193,30 @@ ENGINE_SPECS: dict[str, Spec] = {
         lo_open=True,
         doc="prior std per learned error std (centre_width error, ratio)",
     ),
+    # the one "how much assistance" knob (issue 22; docs/evaluation.md, "The strength knob")
+    "strength_knob": Spec(
+        bool,
+        doc="assist_strength sets the prior width and the extrapolation's gain together "
+        "(False: predict_std and centre_width_scale, the engine before issue 22)",
+    ),
+    "assist_strength": Spec(
+        float, 0.0, 1.0, doc="how much assistance: 0 = raw input, 1 = the heaviest smoothing"
+    ),
+    "knob_centre_ramp": Spec(
+        float, 0.0, 1.0, doc="|stick| below which the knob's gain ramps to 1 before the centre"
+    ),
+    "strength_adapt": Spec(
+        bool, doc="learn this pilot's strength online under the knob (intent.strength)"
+    ),
+    "strength_forgetting": Spec(
+        float, 0.9, 1.0, hi_open=True, doc="forgetting of the strength bank's errors per tick"
+    ),
+    "strength_warmup": Spec(
+        int, 0, 100000, doc="hindsight labels before the learned strength replaces the knob's"
+    ),
+    "strength_tau_s": Spec(
+        float, 0.0, 100.0, doc="time constant with which the strength follows its choice [s]"
+    ),
 }
 
 
@@ -260,6 +282,13 @@ class EngineConfig:
     centre_smoothness: float = 1000.0
     centre_width: str = "error"
     centre_width_scale: float = 0.5
+    strength_knob: bool = False
+    assist_strength: float = 0.5
+    knob_centre_ramp: float = 0.1
+    strength_adapt: bool = False
+    strength_forgetting: float = 0.998
+    strength_warmup: int = 100
+    strength_tau_s: float = 2.0
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")

@@ -48,9 +48,18 @@ from intent.belief import (
 from intent.centre import CentreModel
 from intent.config import DIMENSIONS, EngineConfig
 from intent.context import VehicleContext
-from intent.predictive import NoiseModel, log_predictive_belief, prior_width
+from intent.predictive import (
+    NoiseModel,
+    centre_ramp_width,
+    knob_gain,
+    knob_rate_gain,
+    knob_width,
+    log_predictive_belief,
+    prior_width,
+)
 from intent.reward import RewardModel, merge_dimension_states
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
+from intent.strength import STRENGTHS, StrengthEstimator
 
 #: 3: one grouped reward state ("reward"); 2 (still loaded): one per adapted dimension ("rewards")
 STATE_VERSION = 3
@@ -154,7 +163,46 @@ class IntentEngine:
         self._rate = [0.0] * len(self._dims)
         self._width = [self.config.predict_std] * len(self._dims)
         self._centre_models = self._new_centre_models()
+        self._strength_models = self._new_strength_models()
+        self._strength = [cfg.assist_strength] * len(self._dims)
         self._prepared = self._cold_set()
+
+    def _new_strength_models(self) -> list[StrengthEstimator]:
+        cfg = self.config
+        gains = tuple(knob_gain(s, cfg.sigma_sel) for s in STRENGTHS)
+        return [
+            StrengthEstimator(
+                gains,
+                tuple(min(cfg.predict_rate_gain, knob_rate_gain(g)) for g in gains),
+                1.0 / cfg.rate_hz,
+                cfg.centre_label_sigma,
+                cfg.strength_forgetting,
+                cfg.strength_warmup,
+            )
+            for _ in self._dims
+        ]
+
+    @property
+    def strength(self) -> tuple[float, ...]:
+        """The strength each adapted dimension flies with now (the knob's, or the learned one)."""
+        return tuple(self._strength)
+
+    def _knob_width(self, i: int, stick: float) -> float:
+        """Under the knob: learn this tick's stick into the strength bank (with
+        ``strength_adapt``), move the dimension's strength towards the bank's choice, and
+        return the prior width of that strength."""
+        cfg = self.config
+        if cfg.strength_adapt:
+            model = self._strength_models[i]
+            model.observe(stick)
+            target = model.strength(cfg.assist_strength)
+            rate = (
+                1.0
+                if cfg.strength_tau_s == 0.0
+                else min(1.0, 1.0 / (cfg.rate_hz * cfg.strength_tau_s))
+            )
+            self._strength[i] += rate * (target - self._strength[i])
+        return knob_width(self._strength[i])
 
     def _new_centre_models(self) -> list[CentreModel]:
         return [CentreModel.from_config(self.config) for _ in self._dims]
@@ -361,7 +409,12 @@ class IntentEngine:
         dt_s = 1.0 / cfg.rate_hz
         learned = self._learned_centre
         # the noise queue only learns when it sizes the prior (not under the error width)
-        noise_used = cfg.beta > 0.0 and not (learned and cfg.centre_width == "error")
+        noise_used = (
+            cfg.beta > 0.0
+            and not cfg.strength_knob
+            and not (learned and cfg.centre_width == "error")
+        )
+
         if noise_used:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
@@ -369,6 +422,12 @@ class IntentEngine:
         for i, d in enumerate(self._dims):
             dense = self._dense[i]
             centre = self._centre[i]
+            knob_w = self._knob_width(i, float(u[d])) if cfg.strength_knob else 0.0
+            base_w2 = knob_w * knob_w  # the rate gain follows the knob, not the centre ramp
+            if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
+                knob_w = centre_ramp_width(
+                    knob_w, float(u[d]), cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
+                )
             # the authority rule decided this dimension (not merely another one: with adapt all a
             # centred climb stick must not reset the yaw belief to the selection every tick)
             forced = authority and self.selector.authority_value(d, float(u[d])) is not None
@@ -380,9 +439,17 @@ class IntentEngine:
                 # Under a learned centre this recurrence runs with the fixed gain and its
                 # extrapolation is the base that the learned correction moves
                 residual = float(u[d]) - centre
-                w2 = (cfg.predict_std if learned else self._width[i]) ** 2
+                if cfg.strength_knob:
+                    w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
+                else:
+                    w2 = (cfg.predict_std if learned else self._width[i]) ** 2
                 estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
-                self._rate[i] += cfg.predict_rate_gain * residual / dt_s
+                if cfg.strength_knob:
+                    alpha = base_w2 / (base_w2 + cfg.sigma_sel**2)
+                    rate_gain = min(cfg.predict_rate_gain, knob_rate_gain(alpha))
+                    self._rate[i] += rate_gain * residual / dt_s
+                else:
+                    self._rate[i] += cfg.predict_rate_gain * residual / dt_s
             nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
             self._centre[i] = nxt
             if learned:
@@ -390,7 +457,10 @@ class IntentEngine:
                 model = self._centre_models[i]
                 nxt = min(1.0, max(-1.0, model.observe(float(u[d]), nxt)))
             noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
-            if learned and cfg.centre_width != "noise" and model.n_labelled > 0:
+            if cfg.strength_knob:
+                self._noise_now.append((None, 0))
+                width = knob_w
+            elif learned and cfg.centre_width != "noise" and model.n_labelled > 0:
                 error = model.error_std
                 self._noise_now.append((error, 0))
                 width = cfg.centre_width_scale * error
@@ -401,7 +471,7 @@ class IntentEngine:
                 self._noise_now.append((noise, n_rfs))
                 width = prior_width(cfg, noise)
             self._width[i] = width
-            if cfg.prior == "uniform":
+            if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
                 log_w = np.zeros(dense.shape[0])
             else:
                 log_w = log_predictive_belief(dense, nxt, width, cfg.predict_tail)
@@ -457,6 +527,8 @@ class IntentEngine:
                     "width": list(self._width),
                     "noise": self._noise.state_dict(),
                     "centre_models": [m.state_dict() for m in self._centre_models],
+                    "strength_models": [m.state_dict() for m in self._strength_models],
+                    "strength": list(self._strength),
                 },
                 "prepared": {
                     "tick": p.tick,
@@ -508,6 +580,18 @@ class IntentEngine:
         ):
             model.load_state_dict(saved)
         self._centre_models = centre_models
+        strength_models = self._new_strength_models()
+        for model, saved in zip(
+            strength_models, (predictive or {}).get("strength_models", ()), strict=False
+        ):
+            model.load_state_dict(saved)
+        self._strength_models = strength_models
+        self._strength = [
+            float(v)
+            for v in (predictive or {}).get(
+                "strength", [self.config.assist_strength] * len(self._dims)
+            )
+        ]
         if predictive is None:
             self._centre = [None] * len(self._dims)
             self._rate = [0.0] * len(self._dims)

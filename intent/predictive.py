@@ -148,3 +148,51 @@ def log_predictive_belief(
     step = float(candidates[1] - candidates[0]) if n > 1 else 1.0
     peak = (1.0 - tail) * step / (width * math.sqrt(2.0 * math.pi))
     return np.logaddexp(math.log(peak) + gauss, math.log(tail / n))
+
+
+#: the prior width at assist_strength 0+ and 1 [stick]: the posterior gain w^2 / (w^2 + s^2)
+#: runs from 0.94 (nearly raw) to 0.04 (a time constant of about half a second at 50 Hz)
+KNOB_WIDTH_MAX = 0.2
+KNOB_WIDTH_MIN = 0.03
+
+
+def knob_width(strength: float) -> float:
+    """The prior std of ``assist_strength``: geometric from ``KNOB_WIDTH_MAX`` at 0 to
+    ``KNOB_WIDTH_MIN`` at 1, so equal steps of the knob are equal ratios of the width."""
+    return KNOB_WIDTH_MAX * (KNOB_WIDTH_MIN / KNOB_WIDTH_MAX) ** strength
+
+
+def knob_gain(strength: float, sigma_sel: float) -> float:
+    """The posterior gain ``w^2 / (w^2 + sigma_sel^2)`` of ``knob_width(strength)`` (1 at 0:
+    the raw stick)."""
+    if strength <= 0.0:
+        return 1.0
+    w2 = knob_width(strength) ** 2
+    return w2 / (w2 + sigma_sel * sigma_sel)
+
+
+def knob_rate_gain(gain: float) -> float:
+    """The rate gain that keeps the alpha-beta recurrence of position gain ``gain`` damped:
+    Benedict-Bordner, ``beta = alpha^2 / (2 - alpha)``. A fixed rate gain under a falling
+    position gain leaves the recurrence underdamped (damping ~ alpha / (2 sqrt(beta))): it
+    rings, and the command grows rougher as the knob asks for more smoothing."""
+    return gain * gain / (2.0 - gain)
+
+
+def centre_ramp_width(
+    width: float, stick: float, ramp: float, sigma_sel: float, cap: float
+) -> float:
+    """The prior width near the centre: as ``|stick|`` falls below ``ramp`` the posterior gain
+    rises from that of ``width`` to 1 (``g + (1 - g)(1 - |u| / ramp)^2``), so the command has
+    caught up with the stick by the time the full-authority rule makes a centred stick select
+    zero (a lagging command would otherwise snap to zero there: the knob's heavy end rougher
+    than its middle). Capped at ``cap``."""
+    a = abs(stick)
+    if a >= ramp:
+        return width
+    s2 = sigma_sel * sigma_sel
+    g = width * width / (width * width + s2)
+    g += (1.0 - g) * (1.0 - a / ramp) ** 2
+    if g >= 1.0:
+        return cap
+    return min(cap, math.sqrt(g * s2 / (1.0 - g)))
