@@ -202,6 +202,9 @@ ENGINE_SPECS: dict[str, Spec] = {
     "assist_strength": Spec(
         float, 0.0, 1.0, doc="how much assistance: 0 = raw input, 1 = the heaviest smoothing"
     ),
+    "knob_rate_gain": Spec(
+        float, 0.0, 2.0, doc="largest rate gain under the knob; 0 = no extrapolation (an LPF)"
+    ),
     "knob_centre_ramp": Spec(
         float, 0.0, 1.0, doc="|stick| below which the knob's gain ramps to 1 before the centre"
     ),
@@ -284,6 +287,7 @@ class EngineConfig:
     centre_width_scale: float = 0.5
     strength_knob: bool = False
     assist_strength: float = 0.5
+    knob_rate_gain: float = 0.01
     knob_centre_ramp: float = 0.1
     strength_adapt: bool = False
     strength_forgetting: float = 0.998

@@ -173,7 +173,7 @@ class IntentEngine:
         return [
             StrengthEstimator(
                 gains,
-                tuple(min(cfg.predict_rate_gain, knob_rate_gain(g)) for g in gains),
+                tuple(min(cfg.knob_rate_gain, knob_rate_gain(g)) for g in gains),
                 1.0 / cfg.rate_hz,
                 cfg.centre_label_sigma,
                 cfg.strength_forgetting,
@@ -446,7 +446,7 @@ class IntentEngine:
                 estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
                 if cfg.strength_knob:
                     alpha = base_w2 / (base_w2 + cfg.sigma_sel**2)
-                    rate_gain = min(cfg.predict_rate_gain, knob_rate_gain(alpha))
+                    rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
                     self._rate[i] += rate_gain * residual / dt_s
                 else:
                     self._rate[i] += cfg.predict_rate_gain * residual / dt_s
