@@ -51,6 +51,7 @@ from intent.context import VehicleContext
 from intent.predictive import (
     NoiseModel,
     centre_ramp_width,
+    knob_correction_weight,
     knob_gain,
     knob_rate_gain,
     knob_width,
@@ -455,7 +456,14 @@ class IntentEngine:
             if learned:
                 # the learned correction of the extrapolation (the extrapolation while cold)
                 model = self._centre_models[i]
-                nxt = min(1.0, max(-1.0, model.observe(float(u[d]), nxt)))
+                learned_nxt = model.observe(float(u[d]), nxt)
+                if cfg.strength_knob:
+                    # the heavy end fades the learned correction out: it is trained to undo lag,
+                    # so under heavy smoothing it would make the command rougher again
+                    learned_nxt = nxt + knob_correction_weight(self._strength[i]) * (
+                        learned_nxt - nxt
+                    )
+                nxt = min(1.0, max(-1.0, learned_nxt))
             noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
             if cfg.strength_knob:
                 self._noise_now.append((None, 0))

@@ -153,7 +153,9 @@ def log_predictive_belief(
 #: the prior width at assist_strength 0+ and 1 [stick]: the posterior gain w^2 / (w^2 + s^2)
 #: runs from 0.94 (nearly raw) to 0.04 (a time constant of about half a second at 50 Hz)
 KNOB_WIDTH_MAX = 0.2
-KNOB_WIDTH_MIN = 0.03
+KNOB_WIDTH_MIN = 0.016
+#: strength from which the learned centre's correction fades out, reaching 0 at strength 1
+KNOB_FADE_FROM = 0.5
 
 
 def knob_width(strength: float) -> float:
@@ -196,3 +198,11 @@ def centre_ramp_width(
     if g >= 1.0:
         return cap
     return min(cap, math.sqrt(g * s2 / (1.0 - g)))
+
+
+def knob_correction_weight(strength: float) -> float:
+    """The share of the learned centre's correction kept at ``strength``: 1 up to
+    ``KNOB_FADE_FROM``, then linearly down to 0 at 1 (the heavy end is the plain recurrence)."""
+    if strength <= KNOB_FADE_FROM:
+        return 1.0
+    return max(0.0, (1.0 - strength) / (1.0 - KNOB_FADE_FROM))
