@@ -211,6 +211,8 @@ engine:
   strength_knob: false
   # how much assistance: 0 = raw input, 1 = the heaviest smoothing; a finite number in [0, 1]
   assist_strength: 0.5
+  # largest rate gain under the knob; 0 = no extrapolation (an LPF); a finite number in [0, 2]
+  knob_rate_gain: 0.0
   # |stick| below which the knob's gain ramps to 1 before the centre; a finite number in [0, 1]
   knob_centre_ramp: 0.1
   # learn this pilot's strength online under the knob (intent.strength); true or false

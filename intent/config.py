@@ -287,7 +287,7 @@ class EngineConfig:
     centre_width_scale: float = 0.5
     strength_knob: bool = False
     assist_strength: float = 0.5
-    knob_rate_gain: float = 0.01
+    knob_rate_gain: float = 0.0
     knob_centre_ramp: float = 0.1
     strength_adapt: bool = False
     strength_forgetting: float = 0.998
