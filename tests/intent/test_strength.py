@@ -1,9 +1,12 @@
 """The strength knob and the per-pilot strength learned under it (intent.strength)."""
 
+import math
 import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from intent.config import EngineConfig
 from intent.engine import IntentEngine
@@ -109,3 +112,25 @@ def test_the_adapting_engine_continues_bit_identically_from_its_state():
         rb = b.observe_and_prepare(u, b.select(u))
         assert ra == rb
     assert a.strength == b.strength
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=5, max_size=120),
+    st.floats(0.0, 1.0),
+)
+def test_full_authority_holds_under_the_knob_and_the_learned_strength(yaws, strength):
+    """Whatever the strength and the learned state, a full stick selects the extreme and a
+    centred one zero, and every selection is finite and inside the grid."""
+    cfg = EngineConfig(strength_knob=True, strength_adapt=True, assist_strength=strength)
+    engine = IntentEngine(cfg, 5)
+    half = engine.library.half_step(1)
+    for y in yaws:
+        for u in (np.array([0.4, y, 0.0]), np.array([0.4, 1.0, 0.0]), np.array([0.4, 0.0, 0.0])):
+            s = engine.select(u)
+            assert np.isfinite(s.stick).all() and np.abs(s.stick).max() <= 1.0
+            if abs(u[1]) >= 1.0 - half:
+                assert s.stick[1] == math.copysign(1.0, u[1])
+            elif abs(u[1]) < half:
+                assert s.stick[1] == 0.0
+            engine.observe_and_prepare(u, s)
