@@ -53,6 +53,7 @@ from daemon.statemachine import Event, State, StateMachine
 from daemon.tickprofile import NULL_PROFILE
 from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
+from intent.context import VehicleContext
 from vehicle.link import VehicleError
 from vehicle.setpoints import hover_setpoint
 
@@ -541,7 +542,8 @@ class Service:
         sent_s = self.clock()
         prof.mark("setpoint_send")
         if mode.flying_pilot and out.selection is not None:
-            if self.worker.submit(tick, out.raw, out.selection, sent_s):
+            context = VehicleContext.from_state(state)  # what the engine may learn from
+            if self.worker.submit(tick, out.raw, out.selection, sent_s, context):
                 self._submitted_tick = tick
         prof.mark("worker_round_trip")
         st = self.stats
@@ -606,6 +608,9 @@ class Service:
             "veh_vn_m_s": vn,
             "veh_ve_m_s": ve,
             "veh_vd_m_s": vd,
+            "veh_p_rad_s": state.roll_rate_rad_s,
+            "veh_q_rad_s": state.pitch_rate_rad_s,
+            "veh_r_rad_s": state.yaw_rate_rad_s,
         }
         if sel is not None:
             row.update(selection_columns(sel))

@@ -5,6 +5,7 @@ Public API (contract 2)::
     engine = IntentEngine(EngineConfig(), seed=1)
     sel = engine.select(raw)                  # raw: (3,) stick units (speed, yaw, climb)
     rec = engine.observe_and_prepare(raw, sel)  # learn, prepare the next available set
+    rec = engine.observe_and_prepare(raw, sel, ctx)  # ctx: the VehicleContext at the tick
     rec.prepared                              # PreparedSet for the next tick (picklable)
     rec.as_flat_dict(compute_us=...)          # one flight-log row
     Selector(cfg).select(rec.prepared, raw)   # the same selection in another process
@@ -46,9 +47,20 @@ from intent.belief import (
 )
 from intent.centre import CentreModel
 from intent.config import DIMENSIONS, EngineConfig
-from intent.predictive import NoiseModel, log_predictive_belief, prior_width
+from intent.context import VehicleContext
+from intent.predictive import (
+    NoiseModel,
+    centre_ramp_width,
+    knob_correction_weight,
+    knob_gain,
+    knob_rate_gain,
+    knob_width,
+    log_predictive_belief,
+    prior_width,
+)
 from intent.reward import RewardModel, merge_dimension_states
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
+from intent.strength import STRENGTHS, StrengthEstimator
 
 #: 3: one grouped reward state ("reward"); 2 (still loaded): one per adapted dimension ("rewards")
 STATE_VERSION = 3
@@ -152,7 +164,46 @@ class IntentEngine:
         self._rate = [0.0] * len(self._dims)
         self._width = [self.config.predict_std] * len(self._dims)
         self._centre_models = self._new_centre_models()
+        self._strength_models = self._new_strength_models()
+        self._strength = [cfg.assist_strength] * len(self._dims)
         self._prepared = self._cold_set()
+
+    def _new_strength_models(self) -> list[StrengthEstimator]:
+        cfg = self.config
+        gains = tuple(knob_gain(s, cfg.sigma_sel) for s in STRENGTHS)
+        return [
+            StrengthEstimator(
+                gains,
+                tuple(min(cfg.knob_rate_gain, knob_rate_gain(g)) for g in gains),
+                1.0 / cfg.rate_hz,
+                cfg.centre_label_sigma,
+                cfg.strength_forgetting,
+                cfg.strength_warmup,
+            )
+            for _ in self._dims
+        ]
+
+    @property
+    def strength(self) -> tuple[float, ...]:
+        """The strength each adapted dimension flies with now (the knob's, or the learned one)."""
+        return tuple(self._strength)
+
+    def _knob_width(self, i: int, stick: float) -> float:
+        """Under the knob: learn this tick's stick into the strength bank (with
+        ``strength_adapt``), move the dimension's strength towards the bank's choice, and
+        return the prior width of that strength."""
+        cfg = self.config
+        if cfg.strength_adapt:
+            model = self._strength_models[i]
+            model.observe(stick)
+            target = model.strength(cfg.assist_strength)
+            rate = (
+                1.0
+                if cfg.strength_tau_s == 0.0
+                else min(1.0, 1.0 / (cfg.rate_hz * cfg.strength_tau_s))
+            )
+            self._strength[i] += rate * (target - self._strength[i])
+        return knob_width(self._strength[i])
 
     def _new_centre_models(self) -> list[CentreModel]:
         return [CentreModel.from_config(self.config) for _ in self._dims]
@@ -213,15 +264,26 @@ class IntentEngine:
         """Cheap half: the selector over the prepared set (the code of ``Selector.select``)."""
         return self.selector.select(self._prepared, raw_action)
 
-    def observe_and_prepare(self, raw_action: np.ndarray, selection: Selection) -> TickRecord:
+    def observe_and_prepare(
+        self,
+        raw_action: np.ndarray,
+        selection: Selection,
+        context: VehicleContext | None = None,
+    ) -> TickRecord:
         """Expensive half: learn from this tick's raw action and selection, prepare the next set.
 
+        ``context`` is the vehicle's state at this tick (``intent.context``), or None when it is
+        not known; None gives exactly the engine without context.
         Raises ValueError, with no state changed, for a non-finite or misshaped
-        raw action or selection.
+        raw action or selection, or a context that is not a ``VehicleContext``.
         """
         u = checked_raw(raw_action)
         if not isinstance(selection, Selection):
             raise ValueError(f"selection must be a Selection, got {type(selection).__name__}")
+        if context is not None and not isinstance(context, VehicleContext):
+            raise ValueError(
+                f"context must be a VehicleContext or None, got {type(context).__name__}"
+            )
         sel = np.array(selection.stick, dtype=float)
         if sel.shape != (3,) or not np.isfinite(sel).all():
             raise ValueError(
@@ -348,7 +410,12 @@ class IntentEngine:
         dt_s = 1.0 / cfg.rate_hz
         learned = self._learned_centre
         # the noise queue only learns when it sizes the prior (not under the error width)
-        noise_used = cfg.beta > 0.0 and not (learned and cfg.centre_width == "error")
+        noise_used = (
+            cfg.beta > 0.0
+            and not cfg.strength_knob
+            and not (learned and cfg.centre_width == "error")
+        )
+
         if noise_used:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
@@ -356,6 +423,12 @@ class IntentEngine:
         for i, d in enumerate(self._dims):
             dense = self._dense[i]
             centre = self._centre[i]
+            knob_w = self._knob_width(i, float(u[d])) if cfg.strength_knob else 0.0
+            base_w2 = knob_w * knob_w  # the rate gain follows the knob, not the centre ramp
+            if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
+                knob_w = centre_ramp_width(
+                    knob_w, float(u[d]), cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
+                )
             # the authority rule decided this dimension (not merely another one: with adapt all a
             # centred climb stick must not reset the yaw belief to the selection every tick)
             forced = authority and self.selector.authority_value(d, float(u[d])) is not None
@@ -367,17 +440,35 @@ class IntentEngine:
                 # Under a learned centre this recurrence runs with the fixed gain and its
                 # extrapolation is the base that the learned correction moves
                 residual = float(u[d]) - centre
-                w2 = (cfg.predict_std if learned else self._width[i]) ** 2
+                if cfg.strength_knob:
+                    w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
+                else:
+                    w2 = (cfg.predict_std if learned else self._width[i]) ** 2
                 estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
-                self._rate[i] += cfg.predict_rate_gain * residual / dt_s
+                if cfg.strength_knob:
+                    alpha = base_w2 / (base_w2 + cfg.sigma_sel**2)
+                    rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
+                    self._rate[i] += rate_gain * residual / dt_s
+                else:
+                    self._rate[i] += cfg.predict_rate_gain * residual / dt_s
             nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
             self._centre[i] = nxt
             if learned:
                 # the learned correction of the extrapolation (the extrapolation while cold)
                 model = self._centre_models[i]
-                nxt = min(1.0, max(-1.0, model.observe(float(u[d]), nxt)))
+                learned_nxt = model.observe(float(u[d]), nxt)
+                if cfg.strength_knob:
+                    # the heavy end fades the learned correction out: it is trained to undo lag,
+                    # so under heavy smoothing it would make the command rougher again
+                    learned_nxt = nxt + knob_correction_weight(self._strength[i]) * (
+                        learned_nxt - nxt
+                    )
+                nxt = min(1.0, max(-1.0, learned_nxt))
             noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
-            if learned and cfg.centre_width != "noise" and model.n_labelled > 0:
+            if cfg.strength_knob:
+                self._noise_now.append((None, 0))
+                width = knob_w
+            elif learned and cfg.centre_width != "noise" and model.n_labelled > 0:
                 error = model.error_std
                 self._noise_now.append((error, 0))
                 width = cfg.centre_width_scale * error
@@ -388,7 +479,7 @@ class IntentEngine:
                 self._noise_now.append((noise, n_rfs))
                 width = prior_width(cfg, noise)
             self._width[i] = width
-            if cfg.prior == "uniform":
+            if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
                 log_w = np.zeros(dense.shape[0])
             else:
                 log_w = log_predictive_belief(dense, nxt, width, cfg.predict_tail)
@@ -444,6 +535,8 @@ class IntentEngine:
                     "width": list(self._width),
                     "noise": self._noise.state_dict(),
                     "centre_models": [m.state_dict() for m in self._centre_models],
+                    "strength_models": [m.state_dict() for m in self._strength_models],
+                    "strength": list(self._strength),
                 },
                 "prepared": {
                     "tick": p.tick,
@@ -495,6 +588,18 @@ class IntentEngine:
         ):
             model.load_state_dict(saved)
         self._centre_models = centre_models
+        strength_models = self._new_strength_models()
+        for model, saved in zip(
+            strength_models, (predictive or {}).get("strength_models", ()), strict=False
+        ):
+            model.load_state_dict(saved)
+        self._strength_models = strength_models
+        self._strength = [
+            float(v)
+            for v in (predictive or {}).get(
+                "strength", [self.config.assist_strength] * len(self._dims)
+            )
+        ]
         if predictive is None:
             self._centre = [None] * len(self._dims)
             self._rate = [0.0] * len(self._dims)
