@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.joystick import JoystickReader, StickSample, _Button
+from daemon.joystick import ButtonAction, JoystickReader, StickSample
 
 #: keyboard stick slew: full deflection in 0.5 s, back to centre in 0.25 s
 KEY_SLEW_PER_S = 2.0
@@ -84,7 +84,7 @@ class KeyboardStick:
         self.keys = keys
         self.centre_tolerance = centre_tolerance
         self.stick = [0.0, 0.0, 0.0]
-        self._engage = _Button(KEY_ENGAGE, engage_hold_s, "engage")
+        self._engage = ButtonAction(KEY_ENGAGE, engage_hold_s, "engage")
         self._last_s: float | None = None
         self._seen_centred = False
 
