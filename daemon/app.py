@@ -373,8 +373,13 @@ class Service:
             if ev == "engage":
                 if self.sm.mode.flying_pilot:
                     self._fire(Event.DISENGAGE)
-                elif sample.usable and sample.centred:
+                elif sample.usable and sample.centred and self.sm.mode.state is State.READY:
+                    # entering offboard: the press waits for a settled vehicle
                     self.settle.request(now_s)
+                elif sample.usable and sample.centred:
+                    # resuming the pilot's stick from the daemon's own hover (a lost stick back):
+                    # the vehicle is already in offboard, held by the daemon, nothing to wait for
+                    self._fire(Event.ENGAGE)
             elif ev == "assist_toggle":
                 self._fire(Event.ASSIST_TOGGLE)
             elif ev == "arm":

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -99,7 +100,11 @@ def _fly(task: Task) -> list[TrialResult]:
 
 
 def _context() -> multiprocessing.context.BaseContext:
-    if "fork" in multiprocessing.get_all_start_methods():
+    """``fork`` where it is safe: a single-threaded parent (the `teleopd experiment` command).
+    A parent with other threads (a test runner's, a library's) may hold a lock one of them took
+    at the instant of the fork, which the child then waits on forever (seen: a pool of forked
+    workers hung under pytest-xdist's threads): there the workers are spawned."""
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
         return multiprocessing.get_context("fork")
     return multiprocessing.get_context("spawn")
 
