@@ -147,6 +147,20 @@ class PilotProfile:
         return replace(start, **checked)
 
 
+# beginner: shorter preview, slower, larger over/under-corrections, more noise, coarser stick
+_NOVICE = PilotProfile(
+    reaction_delay_s=0.25,
+    neuromuscular_lag_s=0.12,
+    preview_s=0.9,
+    refractory_s=0.3,
+    revise_threshold=0.06,
+    correction_gain_sd=0.3,
+    noise_floor=0.015,
+    sdn_gain=0.12,
+    tremor_rms=0.01,
+    stick_resolution=2.0 / 256.0,
+)
+
 PROFILES: dict[str, PilotProfile] = {
     # practised operator: short delay, long preview, small, rare corrections
     "expert": PilotProfile(
@@ -160,19 +174,7 @@ PROFILES: dict[str, PilotProfile] = {
         sdn_gain=0.05,
         tremor_rms=0.005,
     ),
-    # beginner: shorter preview, slower, larger over/under-corrections, more noise, coarser stick
-    "novice": PilotProfile(
-        reaction_delay_s=0.25,
-        neuromuscular_lag_s=0.12,
-        preview_s=0.9,
-        refractory_s=0.3,
-        revise_threshold=0.06,
-        correction_gain_sd=0.3,
-        noise_floor=0.015,
-        sdn_gain=0.12,
-        tremor_rms=0.01,
-        stick_resolution=2.0 / 256.0,
-    ),
+    "novice": _NOVICE,
     # tired operator: longer delay and refractory period, more tremor and noise
     "fatigued": PilotProfile(
         reaction_delay_s=0.3,
@@ -192,19 +194,7 @@ PROFILES: dict[str, PilotProfile] = {
     # within the ranges its sources give (set before any engine was judged on them):
     # a novice with a strong, slower tremor (essential tremor, 4-8 Hz; Elble 2000, Neurology
     # 54:S2), everything else the novice's
-    "shaky": PilotProfile(
-        reaction_delay_s=0.25,
-        neuromuscular_lag_s=0.12,
-        preview_s=0.9,
-        refractory_s=0.3,
-        revise_threshold=0.06,
-        correction_gain_sd=0.3,
-        noise_floor=0.015,
-        sdn_gain=0.12,
-        tremor_rms=0.04,
-        tremor_hz=6.0,
-        stick_resolution=2.0 / 256.0,
-    ),
+    "shaky": replace(_NOVICE, tremor_rms=0.04, tremor_hz=6.0),
     # faster than is comfortable: speed bought with accuracy (Fitts 1954), so shorter
     # preview and refractory period, larger over/under-corrections and more
     # signal-dependent noise (Harris & Wolpert 1998)
