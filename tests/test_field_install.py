@@ -14,7 +14,7 @@ import pytest
 from tests.support.synthetic_flight import write_synthetic_flight
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("field_install")]
+pytestmark = [pytest.mark.field_install, pytest.mark.xdist_group("field_install")]
 
 
 def _base_python() -> str:

@@ -209,9 +209,14 @@ class StudySession:
             await asyncio.sleep(min(0.25, left))
 
     async def wait_landed(self) -> None:
-        """Until the vehicle is on the ground (and disarmed or about to be)."""
+        """Until the vehicle is on the ground and the autopilot has disarmed it (PX4 after
+        COM_DISARM_LAND, ArduCopter on touchdown). Arming the next trial inside that window
+        raced the autopilot's own disarm, which then cut the next take-off short (seen: the
+        fourth trial of a study never reached its hover)."""
         end = time.monotonic() + LAND_TIMEOUT_S
-        while self.link.telemetry.in_air and time.monotonic() < end:
+        while (
+            self.link.telemetry.in_air or self.link.telemetry.armed
+        ) and time.monotonic() < end:
             await asyncio.sleep(0.1)
 
     async def fly_trial(self, trial: dict[str, Any]) -> None:

@@ -12,7 +12,9 @@ import sys
 
 import pytest
 
-pytestmark = pytest.mark.integration
+# their assertions (files, order, counts, what was flown) hold beside another test's load: they
+# run on the general worker, off the real-time one's critical path (tests/conftest.py)
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 
 
 @pytest.mark.parametrize("autopilot, radio", [("px4", "sik"), ("ardupilot", "wifi")])

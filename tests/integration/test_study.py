@@ -22,7 +22,9 @@ from daemon.study.order import trial_plan
 from daemon.study.studyfile import load_study
 from tests.daemon.test_report import _CHECKER, CHROMIUM, _chromium, _console
 
-pytestmark = pytest.mark.integration
+# their assertions (files, order, counts, what was flown) hold beside another test's load: they
+# run on the general worker, off the real-time one's critical path (tests/conftest.py)
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 REPO = Path(__file__).resolve().parents[2]
 
 STUDY = """\
