@@ -40,7 +40,10 @@ def test_short_experiment_writes_json_and_figures(tmp_path, capsys):
     config = tmp_path / "exp.yaml"
     config.write_text(yaml.safe_dump({"experiment": SHORT}))
     plots = tmp_path / "fig"
-    code = main(["experiment", "--config", str(config), "--sweep", "--json", "--plot", str(plots)])
+    code = main(
+        ["experiment", "--config", str(config), "--sweep", "--json", "--plot", str(plots),
+         "--jobs", "1"]
+    )  # fmt: skip
     out, err = capsys.readouterr()
     assert code == 0, err
     summary = json.loads(out)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,11 +34,20 @@ SMALL = {
 }
 
 
+REPO = Path(__file__).resolve().parents[2]
+
+
 def _run_cli(tmp_path, capsys, jobs: int) -> tuple[str, list[str]]:
     config = tmp_path / "small.yaml"
     config.write_text(yaml.safe_dump({"experiment": SMALL}))
-    code = main(["experiment", "--config", str(config), "--sweep", "--json", "--jobs", str(jobs)])
-    out, err = capsys.readouterr()
+    # a process of its own, as a user runs it: a pool forked from this test runner's process
+    # (its threads, the native threads earlier tests left) is not what the command does
+    done = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "experiment", "--config", str(config), "--sweep",
+         "--json", "--jobs", str(jobs)],
+        cwd=REPO, capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    code, out, err = done.returncode, done.stdout, done.stderr
     assert code == 0, err
     summary = json.loads(out)
     wall_s = summary["setup"].pop("wall_s")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,9 +33,15 @@ def _load(path: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_small_population_through_the_cli(capsys):
-    code = main(["experiment", "--population", str(SMALL), "--json", "--jobs", "2"])
-    out, err = capsys.readouterr()
+def test_small_population_through_the_cli():
+    # a process of its own, as a user runs it (a pool forked from the test runner's process, with
+    # the native threads earlier tests left in it, once hung in CI)
+    done = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "experiment", "--population", str(SMALL), "--json",
+         "--jobs", "2"],
+        cwd=SMALL.parents[1], capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    code, out, err = done.returncode, done.stdout, done.stderr
     assert code == 0, err
     summary = json.loads(out)
     sets = summary["sets"]
