@@ -30,11 +30,17 @@ def received_manual_controls(sock: socket.socket, seconds: float, until_any: boo
 
 
 def test_forwarded_to_the_companion_only_after_its_heartbeat_and_unchanged():
-    companion = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    with (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as companion,
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs,
+    ):
+        _forwarded_after_heartbeat(companion, gcs)
+
+
+def _forwarded_after_heartbeat(companion: socket.socket, gcs: socket.socket) -> None:
     companion.bind(("127.0.0.1", 0))
     companion.settimeout(0.05)
     port = companion.getsockname()[1]
-    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     with running_mock("px4", url=f"udpout://127.0.0.1:{port}", gcs_port=0) as mock:
         assert mock.gcs_port and mock.gcs_forwarded == 0
@@ -52,6 +58,9 @@ def test_forwarded_to_the_companion_only_after_its_heartbeat_and_unchanged():
         gcs.sendto(manual_control(mav, 222), ("127.0.0.1", mock.gcs_port))
         got = received_manual_controls(companion, 10.0, until_any=True)
         assert [(m.get_srcSystem(), m.get_srcComponent(), m.x) for m in got] == [(255, 190, 222)]
+        # the mock's thread counts the datagram after sending it: wait for the count (no timing
+        # asserted), it arrived before the count could be read
+        end = time.monotonic() + 5.0
+        while mock.gcs_forwarded < 1 and time.monotonic() < end:
+            time.sleep(0.01)
         assert mock.gcs_forwarded == 1
-    gcs.close()
-    companion.close()
