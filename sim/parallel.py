@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import threading
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -103,8 +103,12 @@ def _context() -> multiprocessing.context.BaseContext:
     """``fork`` where it is safe: a single-threaded parent (the `teleopd experiment` command).
     A parent with other threads (a test runner's, a library's) may hold a lock one of them took
     at the instant of the fork, which the child then waits on forever (seen: a pool of forked
-    workers hung under pytest-xdist's threads): there the workers are spawned."""
-    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+    workers hung under pytest-xdist's threads): there the workers are spawned. Every thread that
+    runs Python counts, the ones ``threading`` never saw too (``_thread.start_new_thread``, as
+    pytest-xdist's execnet starts its receiver), so they are counted by their frames; threads
+    with no Python frame (OpenBLAS's pool) are fork-safe and do not count."""
+    python_threads = len(sys._current_frames())
+    if "fork" in multiprocessing.get_all_start_methods() and python_threads == 1:
         return multiprocessing.get_context("fork")
     return multiprocessing.get_context("spawn")
 
