@@ -18,14 +18,17 @@ venv: $(STAMP)
 sim: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(VENV)/bin/teleopd sim
 
+# extra pytest options for every tier, e.g. `make test PYTEST_ARGS=--durations=15` (.ci/run)
+PYTEST_ARGS ?=
+
 # two workers (pytest-xdist); the real-time tests share one of them (tests/conftest.py)
 test: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install"
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install" $(PYTEST_ARGS)
 
 # the real autopilots (PX4 and ArduCopter SITL from ../shared/sitl or $$TELEOPD_SITL_DIR; skips
 # without them): one worker per autopilot, each on its own SITL instance (tests/sitl/conftest.py)
 test-sitl: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m sitl tests/sitl
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m sitl tests/sitl $(PYTEST_ARGS)
 
 # the README's field install made in a fresh venv (pip from the registry, about a minute), and
 # the commands the README names run there (tests/test_field_install.py)
