@@ -1,6 +1,6 @@
-# configs/experiment.yaml on the physics and setpoint law from before issue 12 (the mock's old
-# parameter set and the P + drag feed-forward speed loop without integral, height hold or
-# hover estimate): the baseline of docs/evaluation.md's "Recalibrated physics" section.
+# configs/experiment.yaml on the physics and setpoint law from before the PX4 SIH refit (the
+# mock's old parameter set and the P + drag feed-forward speed loop without integral, height
+# hold or hover estimate): the baseline of docs/history.md's "the physics refit" entry.
 # teleopd experiment: the paper's closed-loop lemniscate experiment (sim/experiment.py).
 # Every key is optional; unknown keys are errors. Run:
 #   teleopd experiment --config configs/experiment.yaml --json --plot out/ [--sweep]
@@ -23,17 +23,17 @@ experiment:
     speed_max_m_s: 1.25 # so that 0.5 m/s is one of the 11 speed levels (stick 0.4)
     yaw_rate_max_rad_s: 2.0
 
-  setpoints:            # the pre-issue-12 setpoint law: P + drag feed-forward, no integral, no estimate
+  setpoints:            # the setpoint law before the refit: P + drag feed-forward, no integral, no estimate
     hover_thrust: 0.49
-    speed_p_gain_1_s: 1.0           # issue 23 made the default 2
-    lateral_speed_p_gain_1_s: 1.0   # issue 23 made the default 2
+    speed_p_gain_1_s: 1.0           # the default is 2 since the PX4-fidelity change
+    lateral_speed_p_gain_1_s: 1.0   # the default is 2 since the PX4-fidelity change
     drag_ff_1_s: 0.2
     speed_i_gain_1_s2: 0.0
     lateral_speed_i_gain_1_s2: 0.0
     height_p_gain_1_s: 0.0
     climb_i_gain_1_s2: 0.0
     hover_estimate_tau_s: 0.0
-  dynamics:             # the pre-issue-12 mock physics (yaw first-order 0.37 s ~ damping 5, tau 0.037)
+  dynamics:             # the mock physics before the refit (yaw first-order 0.37 s ~ damping 5, tau 0.037)
     max_thrust_n: 20.0
     drag_n_per_m_s: 0.2
     vertical_drag_n_per_m_s: 0.2

@@ -1,6 +1,6 @@
 # configs/experiment.yaml on the refitted physics (the default, PX4 SIH) with the setpoint law
-# from before issue 12: what the refit alone does to the closed loop (docs/evaluation.md,
-# "Recalibrated physics").
+# from before the refit: what the refit alone does to the closed loop (docs/history.md,
+# "the physics refit").
 # teleopd experiment: the paper's closed-loop lemniscate experiment (sim/experiment.py).
 # Every key is optional; unknown keys are errors. Run:
 #   teleopd experiment --config configs/experiment.yaml --json --plot out/ [--sweep]
@@ -23,10 +23,10 @@ experiment:
     speed_max_m_s: 1.25 # so that 0.5 m/s is one of the 11 speed levels (stick 0.4)
     yaw_rate_max_rad_s: 2.0
 
-  setpoints:            # the pre-issue-12 setpoint law: P + drag feed-forward, no integral, no estimate
+  setpoints:            # the setpoint law before the refit: P + drag feed-forward, no integral, no estimate
     hover_thrust: 0.49
-    speed_p_gain_1_s: 1.0           # issue 23 made the default 2
-    lateral_speed_p_gain_1_s: 1.0   # issue 23 made the default 2
+    speed_p_gain_1_s: 1.0           # the default is 2 since the PX4-fidelity change
+    lateral_speed_p_gain_1_s: 1.0   # the default is 2 since the PX4-fidelity change
     drag_ff_1_s: 0.2
     speed_i_gain_1_s2: 0.0
     lateral_speed_i_gain_1_s2: 0.0

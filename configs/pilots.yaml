@@ -21,7 +21,7 @@ novice:
   tremor_hz: 10.0
   stick_resolution: 0.0078125  # 8-bit stick
   altitude_gain_1_m: 1.0
-# More pilots for the populations (issue 22; configs/population.yaml), built in too (the
+# More pilots for the populations (configs/population.yaml), built in too (the
 # sources are in sim/pilot.py's PROFILES). Each is written as the novice plus what differs.
 shaky:        # a strong, slower tremor (essential tremor, 4-8 Hz)
   profile: novice

@@ -1,7 +1,7 @@
 # Field deployment with the stick at the ground station: a PX4 X500-class quadrotor, companion
 # computer on TELEM2, the pilot's joystick on QGroundControl, which sends it as MANUAL_CONTROL
-# over the telemetry radio; PX4 forwards it to the companion (README, "The stick at the ground
-# station": MAV_<n>_FORWARD = 1 on the radio's and the companion's MAVLink instances,
+# over the telemetry radio; PX4 forwards it to the companion (docs/ground-stick.md:
+# MAV_<n>_FORWARD = 1 on the radio's and the companion's MAVLink instances,
 # COM_RC_IN_MODE = 0 so that PX4 itself ignores the joystick, QGC throttle mode "full range").
 # Run as `teleopd run --config /etc/teleopd/teleopd.yaml` (see systemd/teleopd.service).
 control:

@@ -1,5 +1,5 @@
 # `teleopd sim --config configs/sim-adapt-all.yaml`: the embedded sim (configs/sim.yaml) with the
-# engine adapting all three axes (issue 14): speed, yaw rate and climb each with its own dense
+# engine adapting all three axes: speed, yaw rate and climb each with its own dense
 # set, queue and belief. The simulated pilot flies the 3-D climbing figure-eight, so it carries
 # intent on speed (slowing into the tips) and on height (the lobes' height sine) as well as yaw.
 # Every key is documented in configs/default.yaml; keys left out take those defaults.
