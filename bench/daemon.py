@@ -25,6 +25,11 @@ from dataclasses import dataclass
 LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
 
+#: `teleopd bench daemon` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "the daemon in sim mode: tick jitter, deadline misses, latency, CPU"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of the benchmark."""
     parser.add_argument(
@@ -175,9 +180,10 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
 
     from bench import daemon_profile
     from daemon.app import jitter_ms, percentile, route_mavsdk_logs
-    from daemon.commands.sim import FlightTrace, fly, start_mock
-    from daemon.simpilot import SimulatedPilotStick
     from daemon.tickprofile import TickProfile
+    from lab.flight import fly, start_mock
+    from lab.flight_trace import FlightTrace
+    from lab.simpilot import SimulatedPilotStick
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink

@@ -27,6 +27,11 @@ TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # issue 11 (compiled LWPR kernel
 TARGET_RSS_GROWTH_MB = 2.0
 
 
+#: `teleopd bench engine` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "the intent engine's select and observe_and_prepare, per tick"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Workload options: library size, queue length, window, adapted dimensions, ticks, seed."""
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -1389,6 +1389,11 @@ for _name in ("gcs_radio_loss", "gcs_heavy_jitter", "gcs_second_station", "gcs_m
     SCENARIOS[_name] = _ground_stick_scenario(_name)
 
 
+#: `teleopd bench faults` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "run the fault scenarios and report detection and recovery"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Options: which scenarios, output."""
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -1,7 +1,7 @@
 """Fault scenarios 14-17: the stick at the ground station (``joystick.source: mavlink``).
 
 The fault rig (``bench.faults.Rig``) with the mock's ground-station port: a simulated ground
-station (``daemon.simgcs``) sends the rig's scripted stick as MANUAL_CONTROL through a radio
+station (``lab.simgcs``) sends the rig's scripted stick as MANUAL_CONTROL through a radio
 model (``sim.radio``) to the mock, which forwards it to the companion link; the real daemon
 reads it (``daemon.ground_stick``) and flies. Each scenario reports as the others do
 (``passed``, ``detect_ms``, ``recover_ms``, ``max_gap_ms``, ``bad_setpoints``, ``details``):
@@ -39,7 +39,7 @@ def ground_station_stick(radio: RadioModel, seed: int = 0) -> Any:
     """A ``Rig`` stick factory: the ground stick on the rig's link, fed by a simulated ground
     station holding the rig's scripted stick (``rig.gcs``, ``rig.reader``, ``rig.arrivals``)."""
     from daemon.ground_stick import ground_stick_on
-    from daemon.simgcs import PilotHand, SimulatedGroundStation
+    from lab.simgcs import PilotHand, SimulatedGroundStation
 
     def make(rig: Rig) -> Any:
         reader = ground_stick_on(rig.link, rig.cfg.joystick, rig.cfg.control.centre_tolerance)
@@ -180,7 +180,7 @@ async def gcs_heavy_jitter() -> dict[str, Any]:
 async def gcs_second_station() -> dict[str, Any]:
     """16: see the module doc."""
     from daemon.ground_stick import axis_shaping
-    from daemon.simgcs import SimulatedGroundStation
+    from lab.simgcs import SimulatedGroundStation
 
     async with Rig(GROUND, stick_factory=ground_station_stick(radio_preset("wifi"))) as rig:
         legit = (0.3, 0.2, 0.0)

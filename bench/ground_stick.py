@@ -29,6 +29,10 @@ import sys
 import time
 from typing import Any
 
+#: `teleopd bench ground_stick` in one line, for the command line's help (this module joins
+#: the command line through the plugin table: pyproject's entry points)
+HELP = "the stick at a simulated ground station: ground station to setpoint, radio model"
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Options: radio model, duration, output."""
@@ -110,9 +114,10 @@ def latencies(uses: list, sends: list, received: list) -> tuple[list[float], lis
 async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
     from bench.faults import in_envelope
     from daemon.app import route_mavsdk_logs
-    from daemon.commands.sim import FlightTrace, start_mock
-    from daemon.commands.sim_ground import fly_ground_stick, ground_summary
-    from daemon.simgcs import GroundLink
+    from lab.commands.sim_ground import fly_ground_stick, ground_summary
+    from lab.flight import start_mock
+    from lab.flight_trace import FlightTrace
+    from lab.simgcs import GroundLink
     from sim.paths import make_path
     from vehicle.link import VehicleLink
 
@@ -183,7 +188,7 @@ async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Fly, measure, print the JSON."""
-    from daemon.commands.sim import resolve_config
+    from lab.flight import resolve_config
 
     ns = argparse.Namespace(
         config=None, duration=args.duration, autopilot=args.autopilot, auto_engage=False

@@ -34,6 +34,11 @@ TARGET_MOCK_CPU = 0.15
 _INDEX_BASE = 1000
 
 
+#: `teleopd bench link` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "setpoint transport latency from the MAVSDK link to the mock"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Duration, send rate, physics rate, injected faults."""
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -143,6 +143,11 @@ def run_case(name: str, seed: int, variant: str, backend: str = "numba") -> dict
     }
 
 
+#: `teleopd bench lwpr` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "LWPR accuracy and speed on the reference library's test cases"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Case, seed(s) and variant."""
     parser.add_argument("--case", choices=sorted(REFERENCE), default="cross", help="test case")

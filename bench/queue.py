@@ -114,6 +114,11 @@ def _load_average() -> list[float]:
         return []
 
 
+#: `teleopd bench queue` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "the batched LWPR model queue, per tick"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Workload size and seed."""
     parser.add_argument("--k", type=int, default=10, help="LWPR models in the queue")

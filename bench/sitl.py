@@ -317,6 +317,11 @@ class MavlinkWatcher:
 
 
 # ---------------------------------------------------------------------------- teleopd bench sitl
+#: `teleopd bench sitl` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "teleopd sim against the mock and against PX4 and ArduCopter SITL: the summaries"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Options of `teleopd bench sitl`."""
     parser.add_argument(

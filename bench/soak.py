@@ -47,6 +47,11 @@ GCS_SYSTEM, GCS_COMPONENT = 245, 190
 IGNORE_ATTITUDE = 128
 
 
+#: `teleopd bench soak` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "long flight on a simulated clock: RSS, deadline misses, log size"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Options: simulated duration, config, log rotation, seed, output."""
     parser.add_argument(

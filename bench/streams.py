@@ -21,6 +21,10 @@ import os
 import sys
 from typing import Any
 
+#: `teleopd bench streams` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "messages a second the autopilot sends the link, per link.streams, and after close"
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Where the autopilot is and how long to count."""
@@ -124,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     mock = None
     url = args.external
     if url is None:
-        from daemon.commands.sim import start_mock
+        from lab.flight import start_mock
 
         mock = start_mock(args.autopilot)
         url = mock.client_url

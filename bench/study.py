@@ -30,6 +30,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+#: `teleopd bench study` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "the study window's cost to the control loop (--view, alternating) and the report's time"
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of the benchmark."""
@@ -58,11 +62,12 @@ async def _flight(cfg: Any, view: bool) -> dict[str, Any]:
     import numpy as np
 
     from daemon.app import jitter_ms, percentile
-    from daemon.commands.sim import FlightTrace, fly, start_mock
-    from daemon.simpilot import SimulatedPilotStick
-    from daemon.study.channel import ViewChannel
-    from daemon.study.trial import TrialTrace
-    from daemon.study.view import ViewProcess
+    from lab.flight import fly, start_mock
+    from lab.flight_trace import FlightTrace
+    from lab.simpilot import SimulatedPilotStick
+    from lab.study.channel import ViewChannel
+    from lab.study.trial import TrialTrace
+    from lab.study.view import ViewProcess
     from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
@@ -192,10 +197,10 @@ def write_study_folder(root: Path, trials_per_condition: int) -> Path:
 
     from daemon.config import LogConfig
     from daemon.flightlog import FlightLog
-    from daemon.study.folder import StudyFolder, write_sticks
-    from daemon.study.order import trial_plan
-    from daemon.study.studyfile import study_from_mapping
     from intent.config import EngineConfig
+    from lab.study.folder import StudyFolder, write_sticks
+    from lab.study.order import trial_plan
+    from lab.study.studyfile import study_from_mapping
     from sim.pilot import profile
     from sim.runner import TrialSetup, run_trial
 
@@ -253,7 +258,7 @@ def write_study_folder(root: Path, trials_per_condition: int) -> Path:
 
 def bench_report(trials_per_condition: int) -> dict[str, Any]:
     """Write the folder, then time the report on it."""
-    from daemon.study.report import build_report
+    from lab.study.report import build_report
 
     with tempfile.TemporaryDirectory(prefix="teleopd-bench-report-") as tmp:
         t0 = time.perf_counter()

@@ -4,7 +4,7 @@
 #   teleopd study --resume studies/P01          # after a crash or Ctrl-C
 #   teleopd study report studies/P01 studies/P02 -o study-report.html
 #
-# Every key is optional (the defaults are shown); the table is daemon/study/studyfile.py.
+# Every key is optional (the defaults are shown); the table is lab/study/studyfile.py.
 # A bad key or value stops the study before anything starts (exit 2), naming the key.
 
 study:

@@ -1,9 +1,14 @@
-"""The single `teleopd` entry point: dispatches to one module per subcommand.
+"""The single `teleopd` entry point: the field commands, and the commands that plug in.
 
-Each subcommand lives in its own module (``daemon.commands.<name>`` or, for
-benchmarks, ``bench.<name>``) exposing ``configure(parser)`` and
-``run(args) -> int``. Modules keep heavy imports (mavsdk, pygame, matplotlib)
-inside ``run`` so that ``teleopd --help`` stays fast.
+The field commands (run, status, check-config, joysticks, warmup, report: what a drone runs)
+are ``daemon.commands.<name>``. The lab's commands (``teleopd sim``, experiments, the study...)
+and the benchmarks (``teleopd bench NAME``) join through the plugin table: the entry points
+``teleopd.commands`` and ``teleopd.benchmarks`` of pyproject.toml, which the install registers.
+The service names none of them, so nothing of the lab or the benchmarks reaches the field path.
+
+Each subcommand module exposes ``configure(parser)`` and ``run(args) -> int`` (a plugin also
+``HELP``, its one line), and keeps heavy imports (mavsdk, pygame, matplotlib) inside ``run`` so
+that ``teleopd --help`` stays fast.
 
 Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad config (nothing
 was started), 130 interrupted by a second SIGINT.
@@ -16,28 +21,16 @@ import contextlib
 import importlib
 import sys
 from collections.abc import Iterator, Sequence
+from types import ModuleType
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
-# name -> (module, one-line help)
+#: the field commands: name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("daemon.commands.run", "run the service against a vehicle (field or SITL)"),
-    "sim": (
-        "daemon.commands.sim",
-        "fly the mock vehicle with a simulated pilot (the embedded default)",
-    ),
-    "mock-vehicle": (
-        "daemon.commands.mock_vehicle",
-        "run the MAVLink mock autopilot (PX4 or ArduCopter flavour)",
-    ),
-    "replay": ("daemon.commands.replay", "replay recorded stick input through every condition"),
-    "experiment": (
-        "daemon.commands.experiment",
-        "closed-loop experiments reproducing the paper's figures",
-    ),
     "check-config": (
         "daemon.commands.check_config",
         "validate a config file and print the resolved config",
@@ -49,50 +42,22 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "status": ("daemon.commands.status", "what the running service is doing (--json, --watch)"),
     "report": ("daemon.commands.report", "a flight log as one self-contained HTML page"),
-    "study": (
-        "daemon.commands.study",
-        "fly the paper's experiment with a person at the stick (blind trials, a window, a "
-        "report)",
-    ),
 }
 
-BENCHMARKS: dict[str, tuple[str, str]] = {
-    "lwpr": ("bench.lwpr", "LWPR accuracy and speed on the reference library's test cases"),
-    "queue": ("bench.queue", "the batched LWPR model queue, per tick"),
-    "engine": (
-        "bench.engine",
-        "the intent engine's select and observe_and_prepare, per tick",
-    ),
-    "link": ("bench.link", "setpoint transport latency from the MAVSDK link to the mock"),
-    "daemon": (
-        "bench.daemon",
-        "the daemon in sim mode: tick jitter, deadline misses, latency, CPU",
-    ),
-    "streams": (
-        "bench.streams",
-        "messages a second the autopilot sends the link, per link.streams, and after close",
-    ),
-    "faults": ("bench.faults", "run the fault scenarios and report detection and recovery"),
-    "ground_stick": (
-        "bench.ground_stick",
-        "the stick at a simulated ground station: ground station to setpoint, radio model",
-    ),
-    "study": (
-        "bench.study",
-        "the study window's cost to the control loop (--view, alternating) and the report's time",
-    ),
-    "soak": (
-        "bench.soak",
-        "long flight on a simulated clock: RSS, deadline misses, log size",
-    ),
-    "sitl": (
-        "bench.sitl",
-        "teleopd sim against the mock and against PX4 and ArduCopter SITL: the summaries",
-    ),
-}
+#: the plugin table's entry-point groups (pyproject.toml): more commands, and the benchmarks
+COMMAND_GROUP = "teleopd.commands"
+BENCHMARK_GROUP = "teleopd.benchmarks"
 
 
-def _load(module_name: str):
+def plugins(group: str) -> dict[str, str]:
+    """The installed plugins of an entry-point ``group``: name -> module, in the table's order."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep.value for ep in entry_points(group=group)}
+
+
+def _load(module_name: str) -> ModuleType | None:
+    """The module, or None when it is not installed (a command left out of this install)."""
     try:
         return importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
@@ -101,8 +66,15 @@ def _load(module_name: str):
         raise
 
 
+def _add(sub: argparse._SubParsersAction, name: str, module: ModuleType, help_text: str) -> None:
+    p = sub.add_parser(name, help=help_text, description=help_text)
+    module.configure(p)
+    p.set_defaults(_run=module.run)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """Build the full parser; subcommands whose module is absent are left out."""
+    """Build the full parser: the field commands, then every installed plugin; subcommands whose
+    module is absent are left out."""
     parser = argparse.ArgumentParser(
         prog="teleopd",
         description="Assisted teleoperation daemon for multicopters.",
@@ -111,22 +83,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in COMMANDS.items():
         module = _load(module_name)
-        if module is None:
-            continue
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        module.configure(p)
-        p.set_defaults(_run=module.run)
+        if module is not None:
+            _add(sub, name, module, help_text)
+    for name, module_name in plugins(COMMAND_GROUP).items():
+        module = _load(module_name) if name not in COMMANDS else None
+        if module is not None:
+            _add(sub, name, module, module.HELP)
     bench = sub.add_parser(
         "bench", help="benchmarks that print JSON", description="Benchmarks that print JSON."
     )
     bench_sub = bench.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
-    for name, (module_name, help_text) in BENCHMARKS.items():
+    for name, module_name in plugins(BENCHMARK_GROUP).items():
         module = _load(module_name)
-        if module is None:
-            continue
-        p = bench_sub.add_parser(name, help=help_text, description=help_text)
-        module.configure(p)
-        p.set_defaults(_run=module.run)
+        if module is not None:
+            _add(bench_sub, name, module, module.HELP)
     return parser
 
 
@@ -139,12 +109,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     names go through the full parser.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] and argv[0] in COMMANDS:
-        code = _run_one(COMMANDS, argv[0], f"teleopd {argv[0]}", argv[1:])
-        if code is not None:
-            return code
-    if argv[:1] == ["bench"] and len(argv) > 1 and argv[1] in BENCHMARKS:
-        code = _run_one(BENCHMARKS, argv[1], f"teleopd bench {argv[1]}", argv[2:])
+    module_name, prog, rest = _named(argv)
+    if module_name is not None:
+        code = _run_one(module_name, prog, rest)
         if code is not None:
             return code
     parser = build_parser()
@@ -154,14 +121,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     return EXIT_FAILURE
 
 
-def _run_one(
-    table: dict[str, tuple[str, str]], name: str, prog: str, argv: list[str]
-) -> int | None:
+def _named(argv: list[str]) -> tuple[str | None, str, list[str]]:
+    """The module of the subcommand ``argv`` names (None: none, or an option like --help), its
+    program name and its own arguments; the plugin table is read only past the field commands."""
+    if not argv or argv[0].startswith("-"):
+        return None, "teleopd", argv
+    if argv[0] in COMMANDS:
+        return COMMANDS[argv[0]][0], f"teleopd {argv[0]}", argv[1:]
+    if argv[0] == "bench":
+        if len(argv) > 1 and not argv[1].startswith("-"):
+            module_name = plugins(BENCHMARK_GROUP).get(argv[1])
+            return module_name, f"teleopd bench {argv[1]}", argv[2:]
+        return None, "teleopd bench", argv[1:]
+    return plugins(COMMAND_GROUP).get(argv[0]), f"teleopd {argv[0]}", argv[1:]
+
+
+def _run_one(module_name: str, prog: str, argv: list[str]) -> int | None:
     """One subcommand with only its own module imported (None: its module is absent)."""
-    module_name, help_text = table[name]
     module = _load(module_name)
     if module is None:
         return None
+    help_text = getattr(module, "HELP", None) or next(
+        (h for m, h in COMMANDS.values() if m == module_name), None
+    )
     parser = argparse.ArgumentParser(prog=prog, description=help_text)
     module.configure(parser)
     args = parser.parse_args(argv)
@@ -170,10 +152,17 @@ def _run_one(
     return EXIT_FAILURE
 
 
-#: teleopd's own packages: a missing one of these is a broken install, not a missing part
-_OWN_PACKAGES = ("intent", "vehicle", "daemon", "sim", "bench")
+#: teleopd's own packages below the plugins (the plugins' own are read from their table): a
+#: missing one of these is a broken install, not a missing part
+_OWN_PACKAGES = ("intent", "vehicle", "daemon", "sim")
 #: import name -> the name pip installs it by, where they differ
 _PIP_NAMES = {"yaml": "PyYAML"}
+
+
+def _own_packages() -> set[str]:
+    """teleopd's own top-level packages: the floors below the plugins and the plugins' own."""
+    plugged = {**plugins(COMMAND_GROUP), **plugins(BENCHMARK_GROUP)}.values()
+    return {*_OWN_PACKAGES, *(m.partition(".")[0] for m in plugged)}
 
 
 @contextlib.contextmanager
@@ -184,7 +173,7 @@ def _missing_package_says_one_line(command: str) -> Iterator[None]:
         yield
     except ModuleNotFoundError as exc:
         package = (exc.name or "").partition(".")[0]
-        if not package or package in _OWN_PACKAGES:
+        if not package or package in _own_packages():
             raise
         print(
             f"teleopd {command}: needs the Python package {package!r}, which is not installed "

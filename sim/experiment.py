@@ -29,7 +29,7 @@ trial has none), and to sweep rows their means and medians. ``run_experiment(...
 flies the trials on N processes (``sim.parallel``) with the same summary for every N.
 
 ``lap_s`` is null for a trial that timed out. Pure computation on a simulated
-clock (no I/O); the CLI lives in ``daemon.commands.experiment``.
+clock (no I/O); the CLI lives in ``lab.commands.experiment``.
 """
 
 from __future__ import annotations

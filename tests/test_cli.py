@@ -1,5 +1,6 @@
 """The single entry point: help works and every registered subcommand is present."""
 
+import importlib
 import json
 import subprocess
 import sys
@@ -41,10 +42,43 @@ def test_a_named_command_imports_only_its_own_module():
         "from daemon.cli import main\n"
         "from daemon.config import SIM_CONFIG_PATH\n"
         "rc = main(['check-config', str(SIM_CONFIG_PATH)])\n"
-        "loaded = sorted(m for m in sys.modules if m.startswith(('bench', 'daemon.commands.')))\n"
+        "loaded = sorted(m for m in sys.modules\n"
+        "                if m.startswith(('bench', 'lab', 'daemon.commands.')))\n"
         "print('LOADED', rc, ','.join(loaded), file=sys.stderr)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     line = next(x for x in proc.stderr.splitlines() if x.startswith("LOADED"))
     _, rc, loaded = line.split(" ", 2)
     assert rc == "0" and loaded == "daemon.commands.check_config"
+
+
+def test_a_plugged_in_command_imports_only_its_own_command_module():
+    """`teleopd sim` comes from the plugin table and imports no other command nor a benchmark;
+    a bad --duration still exits 2 with the sim's one line, before anything flies."""
+    code = (
+        "import sys\n"
+        "from daemon.cli import main\n"
+        "rc = main(['sim', '--duration', '0'])\n"
+        "loaded = sorted(m for m in sys.modules\n"
+        "                if m.startswith(('bench', 'lab.commands.', 'daemon.commands.')))\n"
+        "print('LOADED', rc, ','.join(loaded), file=sys.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    line = next(x for x in proc.stderr.splitlines() if x.startswith("LOADED"))
+    _, rc, loaded = line.split(" ", 2)
+    assert rc == "2" and loaded == "lab.commands.sim"
+    assert "teleopd: invalid config: --duration" in proc.stderr
+
+
+def test_the_plugin_table_gives_every_lab_command_and_benchmark():
+    """The entry points the install registered name modules with HELP, configure and run; the
+    field commands stay the service's own."""
+    commands = cli.plugins(cli.COMMAND_GROUP)
+    benchmarks = cli.plugins(cli.BENCHMARK_GROUP)
+    assert {"sim", "mock-vehicle", "replay", "experiment", "study"} <= set(commands)
+    assert {"lwpr", "queue", "engine", "daemon", "faults", "soak"} <= set(benchmarks)
+    assert not set(commands) & set(cli.COMMANDS)
+    for module_name in [*commands.values(), *benchmarks.values()]:
+        module = importlib.import_module(module_name)
+        assert isinstance(module.HELP, str) and module.HELP, module_name
+        assert callable(module.configure) and callable(module.run), module_name

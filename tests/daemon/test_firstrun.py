@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-from daemon.commands.sim import not_ready_reason
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.firstrun import (
     arm_or_explain,
@@ -23,6 +22,7 @@ from daemon.firstrun import (
     no_joystick_message,
 )
 from daemon.joystick import JoystickReader, describe_joysticks
+from lab.flight import not_ready_reason
 from tests.support.mock_autopilot import connected_link, running_mock
 from tests.support.virtual_joystick import VirtualJoystick
 from vehicle.link import VehicleError

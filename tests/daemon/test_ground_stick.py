@@ -147,7 +147,7 @@ def test_a_real_local_stick_is_sent_as_qgc_would_unshaped_with_its_buttons_as_bi
     """`teleopd sim --stick mavlink --joystick`: the hand behind the simulated ground station is
     an SDL stick (virtual here), calibrated and inverted as configured, no deadzone or expo (the
     daemon's reader applies those once), its buttons as MANUAL_CONTROL bits."""
-    from daemon.simgcs import UsbHand
+    from lab.simgcs import UsbHand
     from tests.support.virtual_joystick import VirtualJoystick
     from vehicle.manual_control import parse_manual_control
 
@@ -175,10 +175,10 @@ def test_a_real_local_stick_is_sent_as_qgc_would_unshaped_with_its_buttons_as_bi
 
 
 def test_a_bad_ground_station_url_is_a_usage_error_naming_the_forms():
-    from daemon.commands.sim import resolve_config
     from daemon.config import ConfigError
-    from daemon.simgcs import parse_ground_url
-    from tests.daemon.test_sim_command import sim_args
+    from lab.flight import resolve_config
+    from lab.simgcs import parse_ground_url
+    from tests.lab.test_sim_command import sim_args
 
     assert parse_ground_url(18576) == ("udp://127.0.0.1:18576", "udp", ("127.0.0.1", 18576))
     assert parse_ground_url("tcp://127.0.0.1:5820")[1] == "tcp"

@@ -18,12 +18,12 @@ import time
 import numpy as np
 import pytest
 
-from daemon.commands.sim import fly
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import OFFBOARD_STATES, State
+from lab.flight import fly
 from tests.support.flight_script import hold as _hold
 from tests.support.flight_script import until as _until
 from tests.support.mock_autopilot import connected_link, running_mock

@@ -18,11 +18,11 @@ import time
 
 import pytest
 
-from daemon.commands.sim import fly
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.statemachine import OFFBOARD_STATES, State
+from lab.flight import fly
 from tests.support.flight_script import hold as _hold
 from tests.support.flight_script import until as _until
 from tests.support.mock_autopilot import connected_link, mock_config

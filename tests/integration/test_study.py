@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 
 from daemon.flightlog import read_flight_log
-from daemon.study.order import trial_plan
-from daemon.study.studyfile import load_study
+from lab.study.order import trial_plan
+from lab.study.studyfile import load_study
 from tests.daemon.test_report import _CHECKER, CHROMIUM, _chromium, _console
 
 # their assertions (files, order, counts, what was flown) hold beside another test's load: they

@@ -8,7 +8,7 @@ import types
 import numpy as np
 import pytest
 
-from daemon.commands.experiment import _load, configure
+from lab.commands.experiment import _load, configure
 from sim.axes import (
     adapt_all_vs_yaw,
     axis_alphas,

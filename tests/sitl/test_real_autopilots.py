@@ -29,9 +29,10 @@ import yaml
 
 from bench import faults
 from bench.sitl import SitlAutopilot
-from daemon.commands.sim import SUMMARY_KEYS, thrust_meaning_for
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
+from lab.flight import thrust_meaning_for
+from lab.flight_trace import SUMMARY_KEYS
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(240)]
 

@@ -1,6 +1,6 @@
-"""SDL virtual joysticks for tests: the daemon's own helper (``daemon.virtualstick``), which
+"""SDL virtual joysticks for tests: the daemon's own helper (``lab.virtualstick``), which
 ``teleopd study --pilot sim`` also flies through."""
 
-from daemon.virtualstick import VirtualJoystick, sdl
+from lab.virtualstick import VirtualJoystick, sdl
 
 __all__ = ["VirtualJoystick", "sdl"]

@@ -6,8 +6,8 @@
 
 The study file (configs/study-example.yaml) is validated before anything starts (exit 2 naming
 the key). The participant's folder gets the study file as used, the order, every trial's flight
-log, the ratings and a manifest (``daemon.study.folder``); the trials are flown by the real
-daemon against the mock autopilot, seen in a window (``daemon.study.view``). ``--pilot sim``
+log, the ratings and a manifest (``lab.study.folder``); the trials are flown by the real
+daemon against the mock autopilot, seen in a window (``lab.study.view``). ``--pilot sim``
 has the simulated pilot fly the whole study through an SDL virtual joystick (headless with
 ``SDL_VIDEODRIVER=dummy``).
 
@@ -24,6 +24,10 @@ import logging
 import sys
 from pathlib import Path
 from typing import Any
+
+#: `teleopd study` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "fly the paper's experiment with a person at the stick (blind trials, a window, a report)"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -75,7 +79,7 @@ def _usage(text: str) -> int:
 def run(args: argparse.Namespace) -> int:
     """Start, resume or report a study."""
     if args.target[:1] == ["report"]:
-        from daemon.study.report_command import run_report
+        from lab.study.report_command import run_report
 
         return run_report(args.target[1:], args.output, args.json)
     return _run_study(args)
@@ -84,9 +88,9 @@ def run(args: argparse.Namespace) -> int:
 def _prepare(args: argparse.Namespace) -> tuple[Any, Any] | int:
     """The study and its folder, or an exit code (2) with the reason said."""
     from daemon.config import ConfigError
-    from daemon.study.folder import StudyFolder, StudyFolderError
-    from daemon.study.order import trial_plan
-    from daemon.study.studyfile import load_study, read_study_text, study_from_mapping
+    from lab.study.folder import StudyFolder, StudyFolderError
+    from lab.study.order import trial_plan
+    from lab.study.studyfile import load_study, read_study_text, study_from_mapping
 
     if args.resume:
         if args.target:
@@ -136,7 +140,7 @@ def _prepare(args: argparse.Namespace) -> tuple[Any, Any] | int:
 
 def _run_study(args: argparse.Namespace) -> int:
     from daemon.config import ConfigError
-    from daemon.study.runner import Options, StudySession
+    from lab.study.runner import Options, StudySession
 
     prepared = _prepare(args)
     if isinstance(prepared, int):

@@ -3,7 +3,7 @@
 ``Scene`` places the course (reference path, gates across it, the start line) in the window,
 north up, east right, scaled to fit. ``draw_frame(surface, scene, frame)`` draws one frame from
 plain data (pure drawing: the view test renders one onto a surface and checks pixels).
-``run_view`` is the window's own process (see ``daemon.study.channel`` for why a process): it
+``run_view`` is the window's own process (see ``lab.study.channel`` for why a process): it
 reads the shared vehicle state whenever it draws, at the display's rate (capped at
 ``MAX_FPS``), forwards the keys, and never talks to the control loop otherwise.
 

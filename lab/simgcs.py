@@ -14,7 +14,7 @@ heartbeat). Axes in QGC's conventions (``vehicle.manual_control.qgc_axes``), fro
 ``sends`` records (send time, (x, y, z, r, buttons)) of every MANUAL_CONTROL for the
 stick-to-setpoint benchmark; ``channel`` holds the radio's counters and ``blackout``.
 
-Hands: ``PilotHand(simulated, cfg)`` (the simulated pilot of ``daemon.simpilot``, whose
+Hands: ``PilotHand(simulated, cfg)`` (the simulated pilot of ``lab.simpilot``, whose
 button presses become the configured bits held for the configured hold time) and
 ``UsbHand(cfg)`` (a real stick on this computer, sent as QGC would: calibrated, unshaped).
 """

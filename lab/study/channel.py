@@ -1,6 +1,6 @@
 """What the control process and the window's process share, without either waiting on the other.
 
-The window draws in its own process (``daemon.study.view``): drawing in a thread of the control
+The window draws in its own process (``lab.study.view``): drawing in a thread of the control
 process would hold the GIL for whole frames (a blit, a text render), and the 50 Hz loop would
 wait behind it. Per tick the loop's listener writes about twenty floats into a shared array
 (``publish``: a few microseconds, no lock, no system call) under a sequence counter; the window
@@ -16,7 +16,7 @@ import multiprocessing as mp
 import queue
 from typing import Any
 
-from daemon.study.sticks import N_KEYS
+from lab.study.sticks import N_KEYS
 
 #: ``ViewChannel.state`` layout
 FIELDS = (

@@ -9,8 +9,8 @@ import numpy as np
 import pygame
 import pytest
 
-from daemon.study.channel import ViewChannel
-from daemon.study.view import (
+from lab.study.channel import ViewChannel
+from lab.study.view import (
     BACKGROUND,
     HUD_HEIGHT_PX,
     PATH_COLOUR,

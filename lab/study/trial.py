@@ -1,7 +1,7 @@
 """One trial's live bookkeeping inside the daemon's ticks: progress and laps, the window's state,
 the person's raw stick, and the figures of the flown trial.
 
-``TrialTrace`` extends the sim's ``FlightTrace`` (``daemon.commands.sim``: ``fly`` sets its
+``TrialTrace`` extends the sim's ``FlightTrace`` (``lab.flight_trace``; ``lab.flight.fly`` sets its
 ``origin`` when offboard starts and clears it at the end). Its listener runs inside the tick,
 so it only projects the position onto the course (a slice of a few hundred points around the
 last progress), appends, and publishes about twenty floats to the window.
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.commands.sim import FlightTrace
+from lab.flight_trace import FlightTrace
 
 
 class TrialTrace(FlightTrace):

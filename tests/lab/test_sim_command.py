@@ -8,14 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from daemon.commands.sim import (
-    ARDUCOPTER_SITL_DRAG_FF_1_S,
-    ARDUCOPTER_SPEED_P_1_S,
-    FlightTrace,
-    configure,
-    resolve_config,
-)
 from intent.primitives import symmetric_grid
+from lab.commands.sim import configure
+from lab.flight import ARDUCOPTER_SITL_DRAG_FF_1_S, ARDUCOPTER_SPEED_P_1_S, resolve_config
+from lab.flight_trace import FlightTrace
 from sim.flight_metrics import heading_rate_rad_s, tracking_figures
 from sim.paths import make_path
 from sim.pilot import profile
@@ -116,7 +112,7 @@ def test_flight_trace_keeps_only_offboard_pilot_ticks_and_summarises_them():
 
 def test_summary_has_the_documented_keys_in_order():
     from daemon.app import Stats
-    from daemon.commands.sim import SUMMARY_KEYS, summary
+    from lab.flight_trace import SUMMARY_KEYS, summary
 
     trace = FlightTrace(make_path("lemniscate"), origin=np.zeros(3))
     assert tuple(summary(Stats(), trace, 0.02)) == SUMMARY_KEYS
@@ -127,7 +123,7 @@ def test_summary_gives_the_sticks_and_the_commands_jse_on_the_sticks_alpha():
     (no selection, NaN) counts as the stick itself."""
     from types import SimpleNamespace
 
-    from daemon.commands.sim import summary
+    from lab.flight_trace import summary
 
     rng = np.random.default_rng(0)
     t = np.arange(1500) * 0.02

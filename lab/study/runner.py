@@ -3,11 +3,11 @@
 Per trial: the daemon config of the study with the trial's condition (an engine condition's
 overrides; a raw or filter condition flies with assistance off, the filter in
 ``ConditionStick``), the trial's seed and its folder as the flight-log directory, flown by
-``daemon.commands.sim.fly`` (the path `teleopd sim --joystick` takes: MAVSDK offboard, the
+``lab.flight.fly`` (the path `teleopd sim --joystick` takes: MAVSDK offboard, the
 inference worker, the watchdogs, the flight log): arm, take off, the person engages, the laps
 or the time limit, land. Then the ratings, the trial's files, the manifest; a rest; the next.
 
-The window (``daemon.study.view``) runs in its own process; the loop's listener only writes
+The window (``lab.study.view``) runs in its own process; the loop's listener only writes
 the shared state. An interrupt (Ctrl-C, SIGTERM, closing the window, Escape) during a trial
 lands the vehicle and marks the trial incomplete; ``--resume`` flies it again.
 """
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from daemon.study.folder import STICKS_FILE, StudyFolder, write_sticks
+from lab.study.folder import STICKS_FILE, StudyFolder, write_sticks
 
 log = logging.getLogger("teleopd.study")
 
@@ -44,8 +44,8 @@ class Options:
 
 def base_config(study: Any) -> Any:
     """The daemon config the study flies (before each trial's condition)."""
-    from daemon.commands.sim import thrust_meaning_for
     from daemon.config import SIM_CONFIG_PATH, load_config
+    from lab.flight import thrust_meaning_for
 
     cfg = load_config(study.daemon_config or SIM_CONFIG_PATH)
     sim = dataclasses.replace(
@@ -120,7 +120,7 @@ class StudySession:
     def open_stick(self) -> Any:
         """The stick: the simulated pilot's virtual joystick, a real one, or the keyboard."""
         from daemon.joystick import JoystickReader
-        from daemon.study.sticks import KeyboardStick, VirtualPilotStick
+        from lab.study.sticks import KeyboardStick, VirtualPilotStick
 
         cfg = self.base
         if self.options.pilot == "sim":
@@ -141,8 +141,8 @@ class StudySession:
 
     def start_view(self) -> None:
         """The window, in its own process (unless --no-view)."""
-        from daemon.study.channel import ViewChannel
-        from daemon.study.view import ViewProcess
+        from lab.study.channel import ViewChannel
+        from lab.study.view import ViewProcess
 
         self.channel = ViewChannel()
         if not self.options.view:
@@ -160,7 +160,7 @@ class StudySession:
     # ------------------------------------------------------------ the sitting
     async def run(self) -> str:
         """Fly every remaining trial; returns "done" or "interrupted"."""
-        from daemon.mockproc import MockProcess
+        from lab.mockproc import MockProcess
         from vehicle.link import VehicleLink
 
         self.start_view()
@@ -221,9 +221,9 @@ class StudySession:
 
     async def fly_trial(self, trial: dict[str, Any]) -> None:
         """One trial: fly it, rate it, write it."""
-        from daemon.commands.sim import fly
-        from daemon.study.sticks import ConditionStick
-        from daemon.study.trial import TrialTrace
+        from lab.flight import fly
+        from lab.study.sticks import ConditionStick
+        from lab.study.trial import TrialTrace
 
         condition = self.conditions[trial["condition"]]
         trial_dir = self.folder.begin(trial)
@@ -364,7 +364,7 @@ class StudySession:
 
     async def ask_ratings(self, trial: dict[str, Any]) -> dict[str, int]:
         """The questions after a trial, answered with the stick or the keys."""
-        from daemon.study.ratings import RatingPrompt, SimulatedRater
+        from lab.study.ratings import RatingPrompt, SimulatedRater
 
         prompt = RatingPrompt()
         rater = (

@@ -1,5 +1,5 @@
 """`teleopd study report DIR... [-o FILE] [--json FILE]`: the study report of one or many
-participant folders (``daemon.study.report``)."""
+participant folders (``lab.study.report``)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 def run_report(folders: list[str], output: str | None, json_output: str | None) -> int:
     """Write the page (default: study-report.html beside the first folder) and the JSON."""
     from daemon.config import ConfigError
-    from daemon.study.report import build_report
+    from lab.study.report import build_report
 
     if not folders:
         print("teleopd study report: expected one or more participant folders", file=sys.stderr)

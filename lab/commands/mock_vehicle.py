@@ -24,6 +24,11 @@ _FAULT_FLAGS = ("drop_to_vehicle", "drop_from_vehicle", "latency_s", "jitter_s",
 _FAULT_EVENTS = ("freeze_at", "reboot_at", "rc_switch_at")
 
 
+#: `teleopd mock-vehicle` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "run the MAVLink mock autopilot (PX4 or ArduCopter flavour)"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Flavour, endpoint, physics rate, faults, duration."""
     parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")

@@ -39,6 +39,11 @@ from pathlib import Path as FsPath
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
+#: `teleopd experiment` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "closed-loop experiments reproducing the paper's figures"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the experiment's arguments."""
     parser.add_argument(

@@ -23,6 +23,11 @@ from pathlib import Path as FsPath
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
+#: `teleopd replay` in one line, for the command line's help (this module joins the command
+#: line through the plugin table: pyproject's entry points)
+HELP = "replay recorded stick input through every condition"
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the replay's arguments."""
     parser.add_argument("logs", nargs="+", type=FsPath, metavar="LOG", help="CSV or CSV.gz log(s)")

@@ -3,7 +3,7 @@
 Layout::
 
     DIR/study.yaml           the study file exactly as used
-    DIR/order.json           the participant's trial plan (daemon.study.order)
+    DIR/order.json           the participant's trial plan (lab.study.order)
     DIR/manifest.json        participant, pilot, input, and every trial's status
     DIR/ratings.csv          one row per rated trial (rewritten from the manifest)
     DIR/trial-NNN/           flight-*.csv.gz (the daemon's own flight log), sticks.csv (the

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from daemon.commands.mock_vehicle import parse_faults
+from lab.commands.mock_vehicle import parse_faults
 
 
 def test_fault_flags_and_scheduled_events() -> None:

@@ -3,9 +3,9 @@ what the autopilot forwards.
 
 ``fly_ground_stick`` wires it: the ground stick on the link (``daemon.ground_stick``), the
 pilot's hand (the simulated pilot, or ``use_joystick``: a real stick on this computer sent as
-QGroundControl would), the simulated ground station (``daemon.simgcs``) sending it through the
+QGroundControl would), the simulated ground station (``lab.simgcs``) sending it through the
 radio model to ``gcs_link`` (the mock's ground-station port, or an external autopilot's), then
-``daemon.commands.sim.fly``. It returns the ``GroundFlight`` (service, reader, ground station)
+``lab.flight.fly``. It returns the ``GroundFlight`` (service, reader, ground station)
 that the sim's summary and ``bench ground_stick`` read.
 """
 
@@ -41,10 +41,10 @@ async def fly_ground_stick(
     reader_hook: Any = None,
 ) -> GroundFlight:
     """Fly ``cfg.sim`` with the stick at a simulated ground station (module doc)."""
-    from daemon.commands.sim import fly, make_pilot
     from daemon.ground_stick import ground_stick_on
-    from daemon.simgcs import PilotHand, SimulatedGroundStation, UsbHand
-    from daemon.simpilot import SimulatedPilotStick
+    from lab.flight import fly, make_pilot
+    from lab.simgcs import PilotHand, SimulatedGroundStation, UsbHand
+    from lab.simpilot import SimulatedPilotStick
     from sim.radio import radio_preset
 
     joystick = dataclasses.replace(cfg.joystick, source="mavlink")
@@ -95,7 +95,7 @@ async def fly_ground_stick(
 
 def ground_summary(flight: GroundFlight, trace: Any, period_s: float) -> dict[str, Any]:
     """The sim's summary plus ``ground_stick``: the radio's and the reader's counters."""
-    from daemon.commands.sim import summary
+    from lab.flight_trace import summary
 
     out = summary(flight.service.stats, trace, period_s)
     channel, stats = flight.gcs.channel, flight.service.stats

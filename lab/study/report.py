@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.study.folder import COMPLETE, MANIFEST, STICKS_FILE, TRIAL_FILE, read_sticks
+from lab.study.folder import COMPLETE, MANIFEST, STICKS_FILE, TRIAL_FILE, read_sticks
 
 LATENCY_MIN_STEP = 0.1
 _CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
@@ -538,8 +538,8 @@ def build_report(
 ) -> tuple[dict[str, Any], str]:
     """Read the folders, write the page (and the JSON); returns the summary and a note ("" or
     why the figures are missing)."""
-    from daemon.study.runner import base_config
-    from daemon.study.studyfile import read_study_text, study_from_mapping
+    from lab.study.runner import base_config
+    from lab.study.studyfile import read_study_text, study_from_mapping
 
     trials, _ = load_trials(folders)
     first = Path(folders[0])

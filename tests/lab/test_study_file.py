@@ -14,11 +14,11 @@ import yaml
 from daemon.config import ConfigError
 from daemon.joystick import StickSample
 from daemon.shaping import AxisShaping
-from daemon.study.folder import COMPLETE, INCOMPLETE, StudyFolder, StudyFolderError
-from daemon.study.order import balanced_latin_square, trial_plan
-from daemon.study.ratings import RatingPrompt
-from daemon.study.sticks import inverse_shaping
-from daemon.study.studyfile import TABLE, load_study, study_from_mapping
+from lab.study.folder import COMPLETE, INCOMPLETE, StudyFolder, StudyFolderError
+from lab.study.order import balanced_latin_square, trial_plan
+from lab.study.ratings import RatingPrompt
+from lab.study.sticks import inverse_shaping
+from lab.study.studyfile import TABLE, load_study, study_from_mapping
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "configs" / "study-example.yaml"
@@ -170,7 +170,7 @@ def test_inverse_shaping_reads_back(value: float) -> None:
 
 
 def test_the_keyboard_stick_slews_and_holds_space_to_engage() -> None:
-    from daemon.study.sticks import KEY_ENGAGE, KEY_LEFT, KEY_UP, KeyboardStick
+    from lab.study.sticks import KEY_ENGAGE, KEY_LEFT, KEY_UP, KeyboardStick
 
     keys = [0] * 7
     stick = KeyboardStick(keys, engage_hold_s=0.5)

@@ -136,7 +136,7 @@ class VirtualPilotStick:
     """The simulated pilot at an SDL virtual joystick read by the daemon's own reader."""
 
     def __init__(self, telemetry: Any, joystick_cfg: Any, centre_tol: float) -> None:
-        from daemon.virtualstick import VirtualJoystick
+        from lab.virtualstick import VirtualJoystick
 
         self.telemetry = telemetry
         self.cfg = dataclasses.replace(
@@ -158,11 +158,11 @@ class VirtualPilotStick:
 
     def new_pilot(self, pilot: Any) -> None:
         """A fresh pilot model (``sim.pilot.PilotModel``) for the next trial."""
-        from daemon.simpilot import SimulatedPilotStick
+        from lab.simpilot import SimulatedPilotStick
 
         self.pilot = SimulatedPilotStick(pilot, self.telemetry)
 
-    # the simulated-pilot interface `daemon.commands.sim.fly` drives
+    # the simulated-pilot interface `lab.flight.fly` drives
     def press(self, action: str) -> None:
         """Press the engage button (held past the hold time at the next polls)."""
         if action == "engage":
