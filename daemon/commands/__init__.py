@@ -1,4 +1,4 @@
-"""daemon.commands: one module per `teleopd` subcommand.
+"""daemon.commands: one module per field subcommand of `teleopd`.
 
 Each has configure(parser) and run(args) -> exit code.
 """
