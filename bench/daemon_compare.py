@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from bench.daemon import LEGACY_STEPS, FlightOptions, _bench
+from bench.daemon_flight import LEGACY_STEPS, FlightOptions, _bench
 
 
 def parse_steps(flag: str, text: str) -> frozenset[str]:

@@ -1,6 +1,6 @@
 """Fault scenarios 14-17: the stick at the ground station (``joystick.source: mavlink``).
 
-The fault rig (``bench.faults.Rig``) with the mock's ground-station port: a simulated ground
+The fault rig (``lab.faultrig.Rig``) with the mock's ground-station port: a simulated ground
 station (``lab.simgcs``) sends the rig's scripted stick as MANUAL_CONTROL through a radio
 model (``sim.radio``) to the mock, which forwards it to the companion link; the real daemon
 reads it (``daemon.ground_stick``) and flies. Each scenario reports as the others do
@@ -27,7 +27,7 @@ import asyncio
 import time
 from typing import Any
 
-from bench.faults import TICK_MS, Rig, _result, max_gap_ms, stream_ok
+from lab.faultrig import TICK_MS, Rig, _result, max_gap_ms, stream_ok
 from sim.radio import RadioModel, radio_preset
 from vehicle.manual_control import AXIS_INVALID
 
