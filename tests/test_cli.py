@@ -34,40 +34,40 @@ def test_warmup_compiles_or_loads_the_kernels_and_says_how_long(capsys):
     assert "LWPR kernels" in out.err and " s (" in out.err
 
 
-def test_a_named_command_imports_only_its_own_module():
-    """`teleopd check-config` runs without importing the other commands or the benchmarks (the
-    full parser would import them all first); --help still lists every command."""
+def _run_and_list(argv: str, prefixes: tuple[str, ...]) -> tuple[str, str, str]:
+    """Run ``main(argv)`` (a Python expression) in a fresh process: its exit code, the loaded
+    modules that start with one of ``prefixes`` (comma-separated) and its stderr."""
     code = (
         "import sys\n"
         "from daemon.cli import main\n"
         "from daemon.config import SIM_CONFIG_PATH\n"
-        "rc = main(['check-config', str(SIM_CONFIG_PATH)])\n"
-        "loaded = sorted(m for m in sys.modules\n"
-        "                if m.startswith(('bench', 'lab', 'daemon.commands.')))\n"
+        f"rc = main({argv})\n"
+        f"loaded = sorted(m for m in sys.modules if m.startswith({prefixes!r}))\n"
         "print('LOADED', rc, ','.join(loaded), file=sys.stderr)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     line = next(x for x in proc.stderr.splitlines() if x.startswith("LOADED"))
     _, rc, loaded = line.split(" ", 2)
+    return rc, loaded, proc.stderr
+
+
+def test_a_named_command_imports_only_its_own_module():
+    """`teleopd check-config` runs without importing the other commands or the benchmarks (the
+    full parser would import them all first); --help still lists every command."""
+    rc, loaded, _ = _run_and_list(
+        "['check-config', str(SIM_CONFIG_PATH)]", ("bench", "lab", "daemon.commands.")
+    )
     assert rc == "0" and loaded == "daemon.commands.check_config"
 
 
 def test_a_plugged_in_command_imports_only_its_own_command_module():
     """`teleopd sim` comes from the plugin table and imports no other command nor a benchmark;
     a bad --duration still exits 2 with the sim's one line, before anything flies."""
-    code = (
-        "import sys\n"
-        "from daemon.cli import main\n"
-        "rc = main(['sim', '--duration', '0'])\n"
-        "loaded = sorted(m for m in sys.modules\n"
-        "                if m.startswith(('bench', 'lab.commands.', 'daemon.commands.')))\n"
-        "print('LOADED', rc, ','.join(loaded), file=sys.stderr)\n"
+    rc, loaded, stderr = _run_and_list(
+        "['sim', '--duration', '0']", ("bench", "lab.commands.", "daemon.commands.")
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    line = next(x for x in proc.stderr.splitlines() if x.startswith("LOADED"))
-    _, rc, loaded = line.split(" ", 2)
     assert rc == "2" and loaded == "lab.commands.sim"
-    assert "teleopd: invalid config: --duration" in proc.stderr
+    assert "teleopd: invalid config: --duration" in stderr
 
 
 def test_the_plugin_table_gives_every_lab_command_and_benchmark():
