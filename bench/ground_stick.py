@@ -191,7 +191,11 @@ def run(args: argparse.Namespace) -> int:
     from lab.flight import resolve_config
 
     ns = argparse.Namespace(
-        config=None, duration=args.duration, autopilot=args.autopilot, auto_engage=False
+        config=None,
+        duration=args.duration,
+        autopilot=args.autopilot,
+        auto_engage=False,
+        external=None,
     )
     cfg = resolve_config(ns)
     if args.seed is not None:
