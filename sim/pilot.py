@@ -8,6 +8,16 @@ is defensible on its own (nothing here was tuned to make any condition win):
   33:1233). Look-ahead = ``preview_s`` x speed, at least ``min_lookahead_m``;
   the commanded curvature ``2 sin(eta) / L`` is turned into a yaw-rate stick
   through the pilot's knowledge of the stick's full-scale rate.
+- A pilot who has lost the course turns hard back toward it. Pure pursuit's yaw rate,
+  ``2 v sin(eta) / D``, falls as the distance ``D`` to the preview point grows, so a lost
+  pursuer drifts away in a wide slow curve. Beyond the look-ahead ``L`` from the course the
+  pilot steers instead on the heading error ``eta`` to the same preview point,
+  ``sat(k eta)`` with ``k = 2 g v / L`` (pure pursuit's own small-angle gain at ``D = L``,
+  held constant instead of falling as ``1 / D``), saturated at the stick's full-scale yaw
+  rate; the two are blended by a smoothstep of the distance to the course over ``[L, 2 L]``
+  (no jump). Within ``L`` the law is the pure pursuit alone, bit for bit. The speed stick
+  is unchanged when lost: at the pilot's pace the full-stick turn is already tighter than
+  the course's tightest (``check_feasible``), so slowing down would buy no tighter turn.
 - Reaction delay ``reaction_delay_s`` (~0.2 s) and a first-order neuromuscular
   lag ``neuromuscular_lag_s`` (~0.1 s): the crossover and precision models of
   McRuer & Jex 1967 (IEEE Trans. HFE-8:231) and McRuer 1980 (Automatica 16:237).
@@ -248,6 +258,20 @@ def _clamp(x: float, lo: float = -1.0, hi: float = 1.0) -> float:
     return lo if x < lo else hi if x > hi else float(x)
 
 
+def _recovery_weight(off_course_m: float, lookahead_m: float) -> float:
+    """Share (0..1) of the heading law in the yaw intent, ``off_course_m`` from the course.
+
+    0 within one look-ahead (the pure pursuit alone, unchanged), 1 beyond two, a smoothstep
+    (continuous, with a continuous slope) over the band between, so the stick never jumps.
+    """
+    u = (off_course_m - lookahead_m) / lookahead_m
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    return u * u * (3.0 - 2.0 * u)
+
+
 def profile(name: str) -> PilotProfile:
     """The named built-in profile (``expert``, ``novice``, ``fatigued``)."""
     if name not in PROFILES:
@@ -414,6 +438,13 @@ class PilotModel:
         eta = (eta + math.pi) % (2.0 * math.pi) - math.pi
         distance = max(float(np.hypot(*los)), 1e-3)
         yaw_rate = p.steering_gain * p.speed_m_s * 2.0 * math.sin(eta) / distance
+        off_course_m = float(np.hypot(*(self.path.point_at(self.progress_m) - pos_ne)))
+        weight = _recovery_weight(off_course_m, lookahead)
+        if weight > 0.0:  # lost: turn on the heading error, as hard as the stick allows
+            gain_1_s = 2.0 * p.steering_gain * p.speed_m_s / lookahead
+            limit = self.yaw_rate_max_rad_s
+            heading_rate = min(max(gain_1_s * eta, -limit), limit)
+            yaw_rate = (1.0 - weight) * yaw_rate + weight * heading_rate
         return _clamp(yaw_rate / self.yaw_rate_max_rad_s)
 
     def _revise(self, desired: float, t_s: float) -> None:

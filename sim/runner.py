@@ -67,6 +67,11 @@ class TrialSetup:
     altitude_m: float = 2.0
     timeout_factor: float = 3.0
     laps: int = 1  # laps of a closed path flown in one trial (a session's laps)
+    #: the vehicle starts this far (m) to the right of the course's start (negative: left),
+    #: turned this far (rad, positive right) from its tangent: a pilot who must first find
+    #: the course (the pilot model's tests); 0, 0 starts on it, as every experiment does
+    start_offset_m: float = 0.0
+    start_heading_offset_rad: float = 0.0
 
     @property
     def dt_s(self) -> float:
@@ -175,6 +180,9 @@ def run_trial(
     dt_s = setup.dt_s
     path = setup.path
     start_ne, start_yaw = path.start_pose()
+    right = np.array([-math.sin(start_yaw), math.cos(start_yaw)])  # NED: 90 degrees clockwise
+    start_ne = start_ne + setup.start_offset_m * right
+    start_yaw += setup.start_heading_offset_rad
     cfg = condition.engine_config(setup.engine)
     pilot = PilotModel(
         setup.pilot,
