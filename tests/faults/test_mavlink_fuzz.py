@@ -40,7 +40,9 @@ from vehicle.state import RateSetpoint
 # on the real-time worker: its sprays (2000 datagrams a second into MAVSDK's threads) are more
 # load than a real-time test beside them should get (a clean-clone run with them beside the
 # real-time tests saw one loop stall of 1 s)
-pytestmark = [pytest.mark.faults, pytest.mark.integration]
+# load_tolerant: the assertions are on the flown state and the messages, with second-scale
+# timeouts, not on tick timing: they passed beside two CPU hogs at load average 5
+pytestmark = [pytest.mark.faults, pytest.mark.integration, pytest.mark.load_tolerant]
 
 SETPOINTS = SetpointConfig()
 SELECTOR = Selector(EngineConfig())

@@ -14,7 +14,9 @@ from tests.support.mock_autopilot import connected_link, fly_to_hover, running_m
 from vehicle.link import VehicleError
 from vehicle.state import RateSetpoint
 
-pytestmark = pytest.mark.integration
+# load_tolerant: the assertions are on the flown state and the messages, with second-scale
+# timeouts, not on tick timing: they passed beside two CPU hogs at load average 5
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 
 YAW_RATE_RAD_S = math.radians(30.0)
 

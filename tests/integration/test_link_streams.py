@@ -11,7 +11,9 @@ from tests.support.mock_autopilot import connected_link, running_mock
 from vehicle.link import LinkConfig
 from vehicle.stream_rates import UNUSED_STREAMS, daemon_streams
 
-pytestmark = pytest.mark.integration
+# load_tolerant: the assertions are on the flown state and the messages, with second-scale
+# timeouts, not on tick timing: they passed beside two CPU hogs at load average 5
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 
 ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED, HIGHRES_IMU = 30, 31, 32, 105
 

@@ -8,7 +8,9 @@ import pytest
 
 from tests.support.mock_autopilot import connected_link, fly_to_hover, running_mock
 
-pytestmark = pytest.mark.integration
+# load_tolerant: the assertions are on the flown state and the messages, with second-scale
+# timeouts, not on tick timing: they passed beside two CPU hogs at load average 5
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
 
 
 async def test_an_autopilot_on_system_2_is_believed_and_flies() -> None:

@@ -16,7 +16,9 @@ import yaml
 from daemon.config import REPO_CONFIGS, load_config
 from daemon.flightlog import read_flight_log
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+# load_tolerant: the assertions are on the flown state and the messages, with second-scale
+# timeouts, not on tick timing: they passed beside two CPU hogs at load average 5
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.load_tolerant]
 REPO = Path(__file__).resolve().parents[2]
 
 
