@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv sim test test-sitl test-install test-fast bench soak soak-short lint clean
+.PHONY: venv sim test test-sitl test-install test-study test-fast bench soak soak-short lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -23,12 +23,17 @@ PYTEST_ARGS ?=
 
 # two workers (pytest-xdist); the real-time tests share one of them (tests/conftest.py)
 test: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install" $(PYTEST_ARGS)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install and not study" $(PYTEST_ARGS)
 
 # the real autopilots (PX4 and ArduCopter SITL from ../shared/sitl or $$TELEOPD_SITL_DIR; skips
 # without them): one worker per autopilot, each on its own SITL instance (tests/sitl/conftest.py)
 test-sitl: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m sitl tests/sitl $(PYTEST_ARGS)
+
+# a whole study flown end to end: headless (the simulated pilot through an SDL virtual joystick,
+# its report in chromium) and by a person's keys on a real X server (Xvfb, xdotool)
+test-study: $(STAMP)
+	SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m study $(PYTEST_ARGS)
 
 # the README's field install made in a fresh venv (pip from the registry, about a minute), and
 # the commands the README names run there (tests/test_field_install.py)
@@ -36,7 +41,7 @@ test-install: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 0 -m field_install tests/test_field_install.py
 
 test-fast: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install"
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install and not study"
 
 bench: $(STAMP)
 	$(VENV)/bin/teleopd bench lwpr --case cross --json

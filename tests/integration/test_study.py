@@ -24,7 +24,7 @@ from tests.daemon.test_report import _CHECKER, CHROMIUM, _chromium, _console
 
 # their assertions (files, order, counts, what was flown) hold beside another test's load: they
 # run on the general worker, off the real-time one's critical path (tests/conftest.py)
-pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant]
+pytestmark = [pytest.mark.integration, pytest.mark.load_tolerant, pytest.mark.study]
 REPO = Path(__file__).resolve().parents[2]
 
 STUDY = """\
