@@ -12,9 +12,14 @@ is defensible on its own (nothing here was tuned to make any condition win):
   ``2 v sin(eta) / D``, falls as the distance ``D`` to the preview point grows, so a lost
   pursuer drifts away in a wide slow curve. Beyond the look-ahead ``L`` from the course the
   pilot steers instead on the heading error ``eta`` to the same preview point,
-  ``sat(k eta)`` with ``k = 2 g v / L`` (pure pursuit's own small-angle gain at ``D = L``,
-  held constant instead of falling as ``1 / D``), saturated at the stick's full-scale yaw
-  rate; the two are blended by a smoothstep of the distance to the course over ``[L, 2 L]``
+  ``sat(k eta)`` with ``k = min(2 g v / L, (π/4) / tau_e)``: pure pursuit's own
+  small-angle gain at ``D = L``, held constant instead of falling as ``1 / D``, but no
+  higher than the crossover model's gain for this heading loop (a K/s plant, so the pilot
+  is a gain and crossover is at ``k``; McRuer & Jex 1967) at a phase margin of 45 degrees
+  against the pilot's effective delay ``tau_e`` = reaction delay + neuromuscular lag + half
+  the refractory interval (the mean intermittent hold): a slow pilot turning harder would
+  weave bang-bang all the way back. Saturated at the stick's full-scale yaw rate; the two
+  are blended by a smoothstep of the distance to the course over ``[L, 2 L]``
   (no jump). Within ``L`` the law is the pure pursuit alone, bit for bit. The speed stick
   is unchanged when lost: at the pilot's pace the full-stick turn is already tighter than
   the course's tightest (``check_feasible``), so slowing down would buy no tighter turn.
@@ -380,6 +385,10 @@ class PilotModel:
         self.hold_altitude_m = hold_altitude_m
         self.climb_rate_max_m_s = float(climb_rate_max_m_s)
         self.axes = pilot_axes(profile, path)
+        # the crossover model's gain for a heading (K / s) loop: phase margin 45 degrees
+        # against the pilot's own effective delay (perception, hand, mean intermittent hold)
+        delay_s = profile.reaction_delay_s + profile.neuromuscular_lag_s + profile.refractory_s / 2
+        self._heading_gain_cap_1_s = (math.pi / 4.0) / max(delay_s, 1e-3)
         self.speed_law: SpeedLaw | None = None
         if self.axes == "all":
             self.speed_law = SpeedLaw(
@@ -441,7 +450,8 @@ class PilotModel:
         off_course_m = float(np.hypot(*(self.path.point_at(self.progress_m) - pos_ne)))
         weight = _recovery_weight(off_course_m, lookahead)
         if weight > 0.0:  # lost: turn on the heading error, as hard as the stick allows
-            gain_1_s = 2.0 * p.steering_gain * p.speed_m_s / lookahead
+            pursuit_gain_1_s = 2.0 * p.steering_gain * p.speed_m_s / lookahead
+            gain_1_s = min(pursuit_gain_1_s, self._heading_gain_cap_1_s)
             limit = self.yaw_rate_max_rad_s
             heading_rate = min(max(gain_1_s * eta, -limit), limit)
             yaw_rate = (1.0 - weight) * yaw_rate + weight * heading_rate

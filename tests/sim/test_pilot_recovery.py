@@ -2,8 +2,8 @@
 
 Flown in the sim's own closed loop (``sim.runner.run_trial``: the quadrotor dynamics, the
 daemon's setpoint conversion, the ``raw`` condition), started 5 m off every course of
-``sim.paths`` at headings all round, at every profile; and, near the course, the law is the
-old pure pursuit bit for bit.
+``sim.paths`` (its defaults) at headings all round, at every profile; and, near the
+course, the law is the old pure pursuit bit for bit.
 """
 
 from __future__ import annotations
@@ -19,7 +19,10 @@ from sim.paths import PATH_NAMES, make_path
 from sim.pilot import PROFILE_NAMES, PilotModel, _clamp, _recovery_weight, profile
 from sim.runner import TrialSetup, check_feasible, run_trial
 
-ENGINE = EngineConfig(speed_max_m_s=1.25, yaw_rate_max_rad_s=2.0)
+# the engine's defaults: every pilot's pace is on or under a level of the raw speed grid's
+# (at the population's 1.25 m/s full stick, the cautious pilot's 0.35 m/s rounds down to
+# 0.25 m/s, at which 5 m alone takes 20 s)
+ENGINE = EngineConfig()
 RAW = BUILTIN_CONDITIONS["raw"]
 OFFSET_M = 5.0
 BACK_WITHIN_M = 0.3
@@ -40,11 +43,23 @@ def _pure_pursuit(self: PilotModel, pos_ne: np.ndarray, yaw_rad: float, speed_m_
     return _clamp(yaw_rate / self.yaw_rate_max_rad_s)
 
 
-def _headings(course: str, pilot: str) -> tuple[int, int]:
-    """Two opposite headings (eighths of a turn) per course and pilot, chosen so that every
-    course and every pilot is started at all eight headings across the grid."""
-    first = (PATH_NAMES.index(course) + PROFILE_NAMES.index(pilot)) % 8
-    return first, (first + 4) % 8
+def _offset_m(path, side: float) -> float:
+    """The offset to ``side`` (+1 right, -1 left) of the start at which the vehicle is
+    ``OFFSET_M`` from the nearest point of the course (across it, if it lies that way)."""
+    start_ne, yaw = path.start_pose()
+    right = np.array([-math.sin(yaw), math.cos(yaw)])
+    offsets = np.arange(OFFSET_M, OFFSET_M + 20.0, 0.01)
+    distance = np.asarray(path.distance_to(start_ne + side * offsets[:, None] * right))
+    return side * float(offsets[np.argmax(distance >= OFFSET_M)])
+
+
+def _heading(course: str, pilot: str) -> int:
+    """The start heading (eighths of a turn from the tangent) of a course and pilot: a Latin
+    design, so that every course is started at seven of the eight headings across the pilots,
+    every pilot at seven across the courses, and each heading about equally often (one
+    trial per course and pilot keeps the test fast; ``test_far_off...`` holds every heading
+    for the law itself)."""
+    return (PATH_NAMES.index(course) + 3 * PROFILE_NAMES.index(pilot)) % 8
 
 
 @pytest.mark.parametrize("pilot", PROFILE_NAMES)
@@ -57,26 +72,26 @@ def test_started_5_m_off_the_pilot_is_back_on_the_course_within_20_s(course, pil
         check_feasible(window)
     except ValueError as refused:  # the runner refuses the course at this pilot's pace
         pytest.skip(str(refused))
-    for eighth in _headings(course, pilot):
-        side = OFFSET_M if eighth % 2 == 0 else -OFFSET_M  # right of the start, or left
-        setup = TrialSetup(
-            path=path,
-            pilot=prof,
-            engine=ENGINE,
-            # fly the 20 s the pilot has (a trial also ends when the course is done)
-            timeout_factor=BACK_BY_S * prof.speed_m_s / path.length_m,
-            start_offset_m=side,
-            start_heading_offset_rad=eighth * math.pi / 4.0,
-        )
-        result = run_trial(setup, RAW, seed=eighth)
-        distance = result.distance_3d_m if path.is_3d else result.distance_m
-        assert distance[0] > OFFSET_M - 0.5, "the trial did not start off the course"
-        back = np.nonzero(distance <= BACK_WITHIN_M)[0]
-        assert back.size, (
-            f"{course}/{pilot} heading {eighth * 45} deg: never within {BACK_WITHIN_M} m in "
-            f"{result.n_ticks * result.dt_s:.1f} s (closest {distance.min():.2f} m)"
-        )
-        assert back[0] * result.dt_s <= BACK_BY_S
+    eighth = _heading(course, pilot)
+    offset_m = _offset_m(path, 1.0 if eighth % 2 == 0 else -1.0)  # right, or left
+    setup = TrialSetup(
+        path=path,
+        pilot=prof,
+        engine=ENGINE,
+        # fly the 20 s the pilot has (a trial also ends when the course is done)
+        timeout_factor=BACK_BY_S * prof.speed_m_s / path.length_m,
+        start_offset_m=offset_m,
+        start_heading_offset_rad=eighth * math.pi / 4.0,
+    )
+    result = run_trial(setup, RAW, seed=eighth)
+    distance = result.distance_3d_m if path.is_3d else result.distance_m
+    assert distance[0] > OFFSET_M - 0.05, "the trial did not start off the course"
+    back = np.nonzero(distance <= BACK_WITHIN_M)[0]
+    assert back.size, (
+        f"{course}/{pilot} heading {eighth * 45} deg: never within {BACK_WITHIN_M} m in "
+        f"{result.n_ticks * result.dt_s:.1f} s (closest {distance.min():.2f} m)"
+    )
+    assert back[0] * result.dt_s <= BACK_BY_S
 
 
 @pytest.mark.parametrize("pilot", PROFILE_NAMES)
