@@ -184,7 +184,7 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
             service = await fly(
                 cfg, link, stick, simulated=stick, trace=trace, status=False, service_hook=hook2
             )
-        received = mock.setpoints()
+        received = mock.setpoints_received()
     finally:
         quota_report = quota.report() if quota is not None else None
         if quota is not None:

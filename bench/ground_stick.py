@@ -154,7 +154,7 @@ async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
                 service_hook=service_hook,
                 reader_hook=reader_hook,
             )
-        received = mock.setpoints()
+        received = mock.setpoints_received()
     finally:
         mock.stop()
     summary = ground_summary(flight, trace, cfg.control.period_s)

@@ -18,6 +18,7 @@ import argparse
 import asyncio
 import contextlib
 import dataclasses
+import socket
 import sys
 import time
 from collections.abc import Callable
@@ -30,10 +31,10 @@ if TYPE_CHECKING:
     from daemon.config import DaemonConfig
     from daemon.worker import InferenceWorker
     from lab.flight_trace import FlightTrace
-    from lab.mockproc import MockProcess
     from sim.paths import Path
     from sim.pilot import PilotModel
     from vehicle.link import VehicleLink
+    from vehicle.mock.process import MockProcess
     from vehicle.setpoints import SetpointConfig
 
 
@@ -128,10 +129,31 @@ def thrust_meaning_for(autopilot: str, setpoints: SetpointConfig) -> SetpointCon
 
 def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
     """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
-    ground-station port it forwards to the companion link)."""
-    from lab.mockproc import MockProcess
+    ground-station port it forwards to the companion link).
 
-    return MockProcess(autopilot, gcs=gcs)
+    In-process, the mock's 250 Hz physics thread would share the daemon's interpreter lock and
+    show up as tick jitter that a real autopilot would never cause.
+    """
+    from vehicle.mock.config import MockConfig
+    from vehicle.mock.process import MockProcess
+
+    config = MockConfig(
+        autopilot=autopilot,
+        url=_free_mock_url(autopilot),
+        ekf_ready_s=0.5,
+        gcs_port=0 if gcs else None,
+    )
+    return MockProcess(config).start()
+
+
+def _free_mock_url(autopilot: str) -> str:
+    """A free loopback endpoint for the mock: PX4 sends to a UDP port, ArduCopter listens on TCP."""
+    if autopilot == "px4":
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            return f"udpout://127.0.0.1:{s.getsockname()[1]}"
+    return "tcpin://127.0.0.1:0"
+
 
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
     """The simulated pilot of ``cfg.sim`` on ``path``."""

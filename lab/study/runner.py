@@ -160,11 +160,11 @@ class StudySession:
     # ------------------------------------------------------------ the sitting
     async def run(self) -> str:
         """Fly every remaining trial; returns "done" or "interrupted"."""
-        from lab.mockproc import MockProcess
+        from lab.flight import start_mock
         from vehicle.link import VehicleLink
 
         self.start_view()
-        mock = MockProcess(self.study.autopilot)
+        mock = start_mock(self.study.autopilot)
         watcher = asyncio.create_task(self._watch_window())
         try:
             link_cfg = dataclasses.replace(self.base.link, url=mock.client_url)

@@ -63,7 +63,7 @@ def _child_main(config: MockConfig, conn) -> None:
     except Exception as exc:  # report the failure to the parent instead of dying silently
         conn.send(("error", repr(exc)))
         return
-    conn.send(("ok", (mock.client_url, mock.core.hover_thrust)))
+    conn.send(("ok", (mock.client_url, mock.core.hover_thrust, mock.gcs_port)))
     while True:
         try:
             op, name, args = conn.recv()
@@ -101,18 +101,25 @@ class MockProcess:
         )
         self.client_url = ""
         self.hover_thrust = 0.0
+        #: with ``config.gcs_port`` set: the UDP port a ground station sends to (forwarded)
+        self.gcs_port: int | None = None
 
     def start(self, timeout_s: float = 30.0) -> MockProcess:
         """Spawn the child and wait until its mock runs (RuntimeError with the child's reason)."""
         self._proc.start()
         if not self._conn.poll(timeout_s):
             self._proc.terminate()
-            raise RuntimeError("mock process did not start")
+            raise RuntimeError(f"mock autopilot did not start within {timeout_s:g} s")
         status, value = self._conn.recv()
         if status != "ok":
             raise RuntimeError(f"mock process failed to start: {value}")
-        self.client_url, self.hover_thrust = value
+        self.client_url, self.hover_thrust, self.gcs_port = value
         return self
+
+    @property
+    def pid(self) -> int | None:
+        """The mock process's id (a benchmark's load rig may raise its priority)."""
+        return self._proc.pid
 
     def _request(self, op: str, name: str = "", args: tuple = (), timeout_s: float = 10.0) -> Any:
         self._conn.send((op, name, args))
