@@ -387,7 +387,7 @@ def soak(
         vehicle = SimulatedVehicle(seed)
         pilot = SimulatedPilot(seed)
         selector = Selector(cfg.engine)
-        worker = InferenceWorker(cfg.engine, worker_cfg, cfg.faults, period_s)
+        worker = InferenceWorker(cfg.engine, worker_cfg, period_s)
         worker.start()
         tracker = PreparedTracker(deadline_s)
         machine = StateMachine()

@@ -2,7 +2,7 @@
 # Generated from the tables in daemon/config.py, intent/config.py, vehicle/setpoints.py and
 # vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).
 # Sections control, worker, joystick, log, engine, setpoints and link are required in every
-# config file (keys inside a section default as below); sim, faults and gcs are optional.
+# config file (keys inside a section default as below); sim and gcs are optional.
 
 control:
   # control tick rate; setpoints are sent once per tick; a finite number in [10, 200]
@@ -331,22 +331,6 @@ sim:
   seed: 1
   # take-off altitude before offboard is engaged; a finite number in [0.5, 100]
   takeoff_alt_m: 5.0
-
-faults:
-  # fault hook: the worker sleeps this long per prepare in the delay window; a finite number in [0, 60000]
-  worker_delay_ms: 0.0
-  # fault hook: first tick of the delay window; an integer in [0, 1e+09]
-  worker_delay_from_tick: 0
-  # fault hook: length of the delay window in ticks (0 = off); an integer in [0, 1e+09]
-  worker_delay_ticks: 0
-  # fault hook: the worker raises at this tick (-1 = never); an integer in [-1, 1e+09]
-  worker_crash_at_tick: -1
-  # fault hook: the worker process dies hard (os._exit) at this tick (-1 = never); an integer in [-1, 1e+09]
-  worker_exit_at_tick: -1
-  # fault hook: the event loop blocks at this tick (-1 = never); an integer in [-1, 1e+09]
-  loop_stall_at_tick: -1
-  # fault hook: how long the injected loop stall blocks; a finite number in [0, 60000]
-  loop_stall_ms: 0.0
 
 gcs:
   # send the daemon's state changes to the ground station as STATUSTEXT; true or false

@@ -132,10 +132,14 @@ class Service:
         clock: Callable[[], float] = time.monotonic,
         status_dir: str | None = None,
         worker: InferenceWorker | None = None,
+        faults: Any = None,
     ) -> None:
         from intent.selector import Selector
 
         self.cfg = cfg
+        #: the lab's fault plan (``lab.faultplan.FaultPlan``), handed in by the lab's runners
+        #: only; None in the field
+        self.faults = faults
         self.link = link
         self.stick = stick
         self.notifier = notifier or SdNotifier(None)
@@ -148,7 +152,7 @@ class Service:
         period = cfg.control.period_s
         self.deadline_s = cfg.control.deadline_ms / 1000.0
         # (a worker may come already started: `teleopd run` starts it while the link connects)
-        self.worker = worker or InferenceWorker(cfg.engine, cfg.worker, cfg.faults, period)
+        self.worker = worker or InferenceWorker(cfg.engine, cfg.worker, period, faults=faults)
         self.tracker = PreparedTracker(self.deadline_s)
         self.flightlog: FlightLog | None = None
         self.watchdog = StallWatchdog(cfg.control.stall_ms / 1000.0, self._on_stall)
@@ -493,9 +497,8 @@ class Service:
     async def _tick_body(self, tick: int, start_s: float, lag_s: float) -> None:
         prof = self.profile
         prof.begin()
-        faults = self.cfg.faults
-        if tick == faults.loop_stall_at_tick and faults.loop_stall_ms > 0:
-            time.sleep(faults.loop_stall_ms / 1000.0)  # fault hook: a blocking call inside the loop
+        if self.faults is not None:  # the lab's fault plan (a loop stall: a blocking call)
+            self.faults.on_tick(tick)
         if self.watchdog.acknowledge():
             self.stats.watchdog_trips += 1
             self._tick_events.append("watchdog_tripped")

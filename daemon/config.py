@@ -10,7 +10,8 @@ is allowed; the CLI turns it into exit code 2.
 Public API: ``load_config(path)``, ``config_from_mapping(data, source)``,
 ``default_mapping()``, ``resolved_mapping(cfg)``, ``SIM_CONFIG_PATH``, ``DaemonConfig``.
 Every section in ``REQUIRED_SECTIONS`` must be present in a file (keys inside a
-section default from the table); ``sim`` and ``faults`` are optional.
+section default from the table); ``sim`` and ``gcs`` are optional. A ``faults`` section is
+refused: fault injection is a lab-only hook, handed to the service as an object.
 """
 
 from __future__ import annotations
@@ -377,37 +378,6 @@ TABLE: dict[str, dict[str, Any]] = {
             "float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0
         ),
     },
-    "faults": {
-        "worker_delay_ms": Key(
-            "float",
-            0.0,
-            "fault hook: the worker sleeps this long per prepare in the delay window",
-            0.0,
-            60000.0,
-        ),
-        "worker_delay_from_tick": Key(
-            "int", 0, "fault hook: first tick of the delay window", 0, 10**9
-        ),
-        "worker_delay_ticks": Key(
-            "int", 0, "fault hook: length of the delay window in ticks (0 = off)", 0, 10**9
-        ),
-        "worker_crash_at_tick": Key(
-            "int", -1, "fault hook: the worker raises at this tick (-1 = never)", -1, 10**9
-        ),
-        "worker_exit_at_tick": Key(
-            "int",
-            -1,
-            "fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)",
-            -1,
-            10**9,
-        ),
-        "loop_stall_at_tick": Key(
-            "int", -1, "fault hook: the event loop blocks at this tick (-1 = never)", -1, 10**9
-        ),
-        "loop_stall_ms": Key(
-            "float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0
-        ),
-    },
     # ground-station texts (daemon/gcstext.py); they reach QGroundControl / Mission Planner only
     # if the autopilot forwards the companion link (PX4: MAV_<n>_FORWARD=1 on that instance)
     "gcs": {
@@ -440,7 +410,10 @@ TABLE: dict[str, dict[str, Any]] = {
 # Sections owned by other parts; validated by their own config classes.
 FOREIGN_SECTIONS = ("engine", "setpoints", "link")
 REQUIRED_SECTIONS = ("control", "worker", "joystick", "log", "engine", "setpoints", "link")
-OPTIONAL_SECTIONS = ("sim", "faults", "gcs")
+OPTIONAL_SECTIONS = ("sim", "gcs")
+#: Sections of the lab's that a field config may not have: fault injection is handed to the
+#: service as an object by the lab's runners (``lab.faultplan``), never read from a file.
+LAB_ONLY_SECTIONS = ("faults",)
 
 
 @dataclass(frozen=True)
@@ -540,26 +513,6 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
-class FaultsConfig:
-    """Fault-injection seams for the fault suite (all off by default)."""
-
-    worker_delay_ms: float
-    worker_delay_from_tick: int
-    worker_delay_ticks: int
-    worker_crash_at_tick: int
-    worker_exit_at_tick: int
-    loop_stall_at_tick: int
-    loop_stall_ms: float
-
-    def worker_delay_s(self, tick: int) -> float:
-        """Injected worker delay for ``tick`` in seconds (0 outside the window)."""
-        start = self.worker_delay_from_tick
-        if self.worker_delay_ticks > 0 and start <= tick < start + self.worker_delay_ticks:
-            return self.worker_delay_ms / 1000.0
-        return 0.0
-
-
-@dataclass(frozen=True)
 class GcsConfig:
     """Ground-station STATUSTEXT: on/off, least severity sent, per-condition rate limit."""
 
@@ -579,7 +532,6 @@ class DaemonConfig:
     joystick: JoystickConfig
     log: LogConfig
     sim: SimConfig
-    faults: FaultsConfig
     engine: Any
     setpoints: Any
     link: Any
@@ -593,7 +545,6 @@ _SECTION_TYPES = {
     "joystick": JoystickConfig,
     "log": LogConfig,
     "sim": SimConfig,
-    "faults": FaultsConfig,
     "gcs": GcsConfig,
 }
 
@@ -676,6 +627,12 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
         raise ConfigError(
             f"config {source}: the top level must be a mapping of sections "
             f"({', '.join(REQUIRED_SECTIONS + OPTIONAL_SECTIONS)}), got {type(data).__name__}"
+        )
+    lab_only = [str(k) for k in data if k in LAB_ONLY_SECTIONS]
+    if lab_only:
+        raise ConfigError(
+            f"config key {lab_only[0]}: a lab-only hook (fault injection is handed to the service "
+            "by the lab's runners), not allowed in a config for teleopd run; remove the section"
         )
     allowed = REQUIRED_SECTIONS + OPTIONAL_SECTIONS
     unknown = sorted(str(k) for k in data if k not in allowed)
@@ -823,7 +780,7 @@ def render_default_yaml() -> str:
         "# vehicle/link.py (tests/daemon/test_config.py checks it stays in sync).",
         "# Sections control, worker, joystick, log, engine, setpoints and link are required in "
         "every",
-        "# config file (keys inside a section default as below); sim, faults and gcs are optional.",
+        "# config file (keys inside a section default as below); sim and gcs are optional.",
         "",
     ]
 
@@ -846,7 +803,6 @@ def render_default_yaml() -> str:
         "setpoints",
         "link",
         "sim",
-        "faults",
         "gcs",
     )
     for section in order:

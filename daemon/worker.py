@@ -15,9 +15,10 @@ that raises, dies, or leaves a job unanswered for ``restart_after_misses`` tick 
 is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then reports
 ``"worker_fault"`` and, at its first on-time answer, ``"worker_healthy"``.
 
-Fault hooks (``FaultsConfig``): injected delay per tick window, an injected exception,
-and a hard process exit, all executed inside the worker itself (the crash/exit hooks at
-the first job at or after their tick, once).
+Fault injection is the lab's (``lab.faultplan.FaultPlan``), handed over as an object: with a
+plan, each backend calls ``faults.before_prepare(tick, in_process)`` before the engine, inside
+the worker itself, and a replacement worker gets ``faults.armed_after(tick)``. Without one
+(``teleopd run``) there is nothing in the way.
 
 The compiled LWPR kernels (``engine.lwpr_backend: numba``) are loaded by the new worker
 before its engine, off the control loop (in the worker process, or the worker thread): from
@@ -31,7 +32,6 @@ tell the loop, which logs them and puts them in STATUS.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import logging
 import multiprocessing as mp
 import os
@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.config import FaultsConfig, WorkerConfig
+from daemon.config import WorkerConfig
 from daemon.realtime import below_the_loop
 from daemon.worker_channel import FramedChannel
 from intent.context import VehicleContext
@@ -80,20 +80,13 @@ class Answer:
         return self.error is None and self.done_s - self.submit_s <= deadline_s
 
 
-def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) -> tuple:
+def _compute(engine: Any, faults: Any, job: tuple, in_process: bool) -> tuple:
     tick, raw, selection, submit_s = job[:4]
     context = job[4] if len(job) > 4 else None  # the fault rig's poisoned jobs have none
     t0 = time.perf_counter()
     try:
-        delay_s = faults.worker_delay_s(tick)
-        if delay_s > 0:
-            time.sleep(delay_s)
-        # the hooks fire at the first job at or after their tick (a busy worker skips ticks);
-        # the supervisor disarms a hook that has fired before it starts the replacement
-        if 0 <= faults.worker_exit_at_tick <= tick and in_process:
-            os._exit(17)
-        if 0 <= faults.worker_crash_at_tick <= tick:
-            raise RuntimeError(f"injected worker crash at tick {tick}")
+        if faults is not None:  # the lab's fault plan: a delay, a crash, a hard exit
+            faults.before_prepare(tick, in_process)
         record = engine.observe_and_prepare(raw, selection, context)
         return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
     except Exception as exc:  # reported to the loop, which restarts the worker
@@ -213,9 +206,7 @@ def _answer_from_wire(answer: tuple) -> tuple:
     return (kind, tick, record, compute_us, submit_s, done_s)
 
 
-def _process_main(
-    conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
-) -> None:
+def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: Any, framed: bool = True) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
     Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
     ``framed``: the messages cross as ``FramedChannel`` frames (else as ``Connection``'s own).
@@ -243,9 +234,7 @@ def _process_main(
 class _ProcessBackend:
     """A spawned worker process; started and reaped on helper threads, never in the loop."""
 
-    def __init__(
-        self, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
-    ) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any, framed: bool = True) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
         #: the loop's end, read without blocking (None: the legacy ``Connection`` calls)
@@ -314,7 +303,7 @@ class _ProcessBackend:
 
 
 class _ThreadBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         self.jobs: queue.SimpleQueue = queue.SimpleQueue()
         self.answers: queue.SimpleQueue = queue.SimpleQueue()
 
@@ -347,7 +336,7 @@ class _ThreadBackend:
 
 
 class _InlineBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         self.pending: list[tuple] = []
         _load_kernels(engine_cfg, self.pending.append)
         self.engine = _make_engine(engine_cfg, seed)
@@ -375,8 +364,9 @@ class InferenceWorker:
     """Supervises one backend: submits jobs, collects answers, restarts on crash or hang."""
 
     def __init__(
-        self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float
+        self, engine_cfg: Any, cfg: WorkerConfig, period_s: float, faults: Any = None
     ) -> None:
+        """``faults``: the lab's fault plan (``lab.faultplan.FaultPlan``), None in the field."""
         self.engine_cfg = engine_cfg
         self.cfg = cfg
         self.faults = faults
@@ -422,15 +412,11 @@ class InferenceWorker:
         else:
             self._backend = backend(*args)
 
-    def _armed_faults(self) -> FaultsConfig:
-        """The fault hooks for a new backend: a crash/exit hook whose tick was reached has fired."""
-        f = self.faults
-        reached = self._max_submitted_tick
-        if 0 <= f.worker_crash_at_tick <= reached:
-            f = dataclasses.replace(f, worker_crash_at_tick=-1)
-        if 0 <= f.worker_exit_at_tick <= reached:
-            f = dataclasses.replace(f, worker_exit_at_tick=-1)
-        return f
+    def _armed_faults(self) -> Any:
+        """The fault plan for a new backend: a crash or exit whose tick was reached has fired."""
+        if self.faults is None:
+            return None
+        return self.faults.armed_after(self._max_submitted_tick)
 
     def _fault(self, reason: str, now_s: float) -> None:
         log.warning(

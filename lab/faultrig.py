@@ -23,6 +23,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from lab.faultplan import FaultPlan
+
 RATE_HZ = 50.0
 TICK_MS = 1000.0 / RATE_HZ
 #: Assumed MAVSDK offboard re-send period (it repeats the last setpoint at 20 Hz).
@@ -180,6 +182,9 @@ class Rig:
     as the mock's do; it has no setpoint record (``received`` and ``bad_setpoints`` need the
     mock). A real autopilot boots slower (ArduCopter's EKF wants GPS, ~40 s), so the waits for
     health and the take-off are longer.
+
+    ``overrides`` change config sections; its ``faults`` entry (``lab.faultplan.FAULT_KEYS``) is
+    no config section but the fault plan, handed to the service as an object.
     """
 
     def __init__(
@@ -238,8 +243,10 @@ class Rig:
         if self.autopilot == "ardupilot":  # as `teleopd sim --autopilot ardupilot` flies it
             m["setpoints"] = {"thrust_mode": "climb_rate", "hover_thrust": 0.5}
         for section, values in self.overrides.items():
-            m.setdefault(section, {}).update(values)
+            if section != "faults":  # the fault plan goes to the service, not into its config
+                m.setdefault(section, {}).update(values)
         self.cfg = config_from_mapping(m, "<fault scenario>")
+        self.faults = FaultPlan.from_mapping(self.overrides.get("faults"))
         self.link = VehicleLink(self.cfg.link)
         self.task = None
         try:
@@ -284,7 +291,7 @@ class Rig:
         if self.stick_factory is not None:
             self.stick = self.stick_factory(self)
         kwargs = {"notifier": self.notifier} if self.notifier is not None else {}
-        self.service = Service(self.cfg, self.link, self.stick, **kwargs)
+        self.service = Service(self.cfg, self.link, self.stick, faults=self.faults, **kwargs)
         self.service.listeners.append(self._on_row)
         self.stop = asyncio.Event()
         self.task = asyncio.create_task(self.service.run(self.stop))

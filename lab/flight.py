@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from daemon.app import Service
     from daemon.config import DaemonConfig
     from daemon.worker import InferenceWorker
+    from lab.faultplan import FaultPlan
     from lab.flight_trace import FlightTrace
     from sim.paths import Path
     from sim.pilot import PilotModel
@@ -93,6 +94,7 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
         except ValueError as exc:  # LinkConfig names the schemes MAVSDK takes
             raise ConfigError(f"--external: {exc}") from None
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
+
 
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
@@ -169,9 +171,8 @@ def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
         climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
     )
 
-def not_ready_reason(
-    cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink
-) -> str | None:
+
+def not_ready_reason(cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink) -> str | None:
     """Why the daemon did not become READY (link up, armed, stick usable), in words."""
     from daemon.firstrun import never_centred_message, no_joystick_message
 
@@ -397,6 +398,7 @@ async def fly(
     finished: Callable[[], bool] | None = None,
     engage_timeout_s: float = 120.0,
     worker: InferenceWorker | None = None,
+    faults: FaultPlan | None = None,
 ) -> Service:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -408,12 +410,13 @@ async def fly(
     the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
     offboard flight early once it returns True (`teleopd study`: the laps are flown), and
     ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
-    worker already started (it loads its kernels while the vehicle takes off).
+    worker already started (it loads its kernels while the vehicle takes off); ``faults``, the
+    lab's fault plan for the service (``lab.faultplan``).
     """
     from daemon.app import Service
 
     stop = stop or asyncio.Event()
-    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker)
+    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker, faults=faults)
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:

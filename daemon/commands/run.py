@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -25,7 +26,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-async def _serve(cfg, environ) -> int:
+async def serve(cfg: Any, environ: dict[str, str], faults: Any = None) -> int:
+    """Connect, fly until stopped, close; ``faults``: the lab's fault plan (``lab.faultrun``
+    hands one in; `teleopd run` never does)."""
     import asyncio
 
     from daemon.app import Service, install_signal_handlers, route_mavsdk_logs
@@ -41,7 +44,7 @@ async def _serve(cfg, environ) -> int:
     notifier = SdNotifier.from_environ(environ)
     notifier.status("connecting to the autopilot")
     # the worker loads its kernels (about a second from numba's cache) while the link connects
-    worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s)
+    worker = InferenceWorker(cfg.engine, cfg.worker, cfg.control.period_s, faults=faults)
     worker.start()
     link = VehicleLink(cfg.link)
     try:
@@ -73,7 +76,13 @@ async def _serve(cfg, environ) -> int:
             message = no_joystick_message(cfg.joystick.device, describe_joysticks())
             print(f"teleopd: {message}; waiting for it", file=sys.stderr)
         service = Service(
-            cfg, link, stick, notifier=notifier, status_dir=status_dir(environ), worker=worker
+            cfg,
+            link,
+            stick,
+            notifier=notifier,
+            status_dir=status_dir(environ),
+            worker=worker,
+            faults=faults,
         )
         stats = await service.run(stop)
         print(
@@ -89,8 +98,8 @@ async def _serve(cfg, environ) -> int:
         notifier.close()
 
 
-def run(args: argparse.Namespace) -> int:
-    """Load the config (exit 2 on error), then serve until stopped."""
+def run(args: argparse.Namespace, faults: Any = None) -> int:
+    """Load the config (exit 2 on error), then serve until stopped (``faults``: see ``serve``)."""
     import asyncio
     import logging
     import os
@@ -112,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
     try:
-        return asyncio.run(_serve(cfg, dict(os.environ)))
+        return asyncio.run(serve(cfg, dict(os.environ), faults))
     except ValueError as exc:  # e.g. a bad calibration file
         print(f"teleopd: {exc}", file=sys.stderr)
         return 2

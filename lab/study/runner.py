@@ -214,9 +214,7 @@ class StudySession:
         raced the autopilot's own disarm, which then cut the next take-off short (seen: the
         fourth trial of a study never reached its hover)."""
         end = time.monotonic() + LAND_TIMEOUT_S
-        while (
-            self.link.telemetry.in_air or self.link.telemetry.armed
-        ) and time.monotonic() < end:
+        while (self.link.telemetry.in_air or self.link.telemetry.armed) and time.monotonic() < end:
             await asyncio.sleep(0.1)
 
     async def fly_trial(self, trial: dict[str, Any]) -> None:
@@ -266,7 +264,7 @@ class StudySession:
 
         from daemon.worker import InferenceWorker
 
-        worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s)
+        worker = InferenceWorker(cfg.engine, cfg.worker, cfg.control.period_s)
         worker.start()  # it loads its kernels while the vehicle takes off
         try:
             service = await fly(

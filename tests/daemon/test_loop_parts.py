@@ -17,6 +17,7 @@ from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
 from intent.config import EngineConfig
 from intent.selector import Selector
+from lab.faultplan import FaultPlan
 
 
 class FakeClock:
@@ -120,7 +121,6 @@ def test_worker_answers_every_tick_on_time(mode):
     worker = InferenceWorker(
         EngineConfig(),
         build_section("worker", {"mode": mode, "restart_after_misses": 10000}),
-        build_section("faults"),
         period_s=0.02,
     )
     worker.start()
@@ -136,15 +136,12 @@ def test_worker_answers_every_tick_on_time(mode):
 
 @pytest.mark.parametrize("mode", ["thread", "process"])
 def test_worker_crash_and_hard_exit_restart_and_recover(mode):
-    faults = build_section(
-        "faults",
-        {"worker_crash_at_tick": 3, "worker_exit_at_tick": 12 if mode == "process" else -1},
-    )
+    faults = FaultPlan(worker_crash_at_tick=3, worker_exit_at_tick=12 if mode == "process" else -1)
     cfg = dataclasses.replace(
         build_section("worker", {"mode": mode, "restart_after_misses": 10000}),
         restart_backoff_s=0.0,
     )  # hang detection off here: a loaded machine must not add restarts (hangs are tested below)
-    worker = InferenceWorker(EngineConfig(), cfg, faults, period_s=0.02)
+    worker = InferenceWorker(EngineConfig(), cfg, period_s=0.02, faults=faults)
     worker.start()
     try:
         answers, events = [], []
@@ -168,14 +165,12 @@ def test_worker_crash_and_hard_exit_restart_and_recover(mode):
 
 
 def test_worker_slow_answers_are_late_and_a_hang_restarts():
-    faults = build_section(
-        "faults", {"worker_delay_ms": 40, "worker_delay_from_tick": 2, "worker_delay_ticks": 2}
-    )
+    faults = FaultPlan(worker_delay_ms=40, worker_delay_from_tick=2, worker_delay_ticks=2)
     worker = InferenceWorker(
         EngineConfig(),
         build_section("worker", {"mode": "thread", "restart_after_misses": 50}),
-        faults,
         period_s=0.02,
+        faults=faults,
     )
     worker.start()
     try:
@@ -185,17 +180,15 @@ def test_worker_slow_answers_are_late_and_a_hang_restarts():
     late = {a.tick for a in answers if not a.on_time(0.015)}
     in_window = {a.tick for a in answers} & {2, 3}
     assert 2 in late and in_window <= late and worker.restarts == 0
-    hang = build_section(
-        "faults", {"worker_delay_ms": 2000, "worker_delay_from_tick": 1, "worker_delay_ticks": 1}
-    )
+    hang = FaultPlan(worker_delay_ms=2000, worker_delay_from_tick=1, worker_delay_ticks=1)
     worker = InferenceWorker(
         EngineConfig(),
         dataclasses.replace(
             build_section("worker", {"mode": "thread", "restart_after_misses": 5}),
             restart_backoff_s=0.0,
         ),
-        hang,
         period_s=0.02,
+        faults=hang,
     )
     worker.start()
     try:

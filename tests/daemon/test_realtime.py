@@ -111,7 +111,6 @@ result = request_realtime(10)
 worker = InferenceWorker(
     EngineConfig(lwpr_backend="numpy"),
     build_section("worker", {"mode": "process"}),
-    build_section("faults"),
     period_s=0.02,
 )
 worker.start()  # spawned from a helper thread, which inherits the loop's SCHED_FIFO

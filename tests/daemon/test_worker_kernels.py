@@ -23,7 +23,6 @@ def _worker(mode: str, backend: str = "numba") -> InferenceWorker:
     return InferenceWorker(
         EngineConfig(lwpr_backend=backend),
         build_section("worker", {"mode": mode, "restart_after_misses": 10000}),
-        build_section("faults"),
         period_s=PERIOD_S,
     )
 

@@ -23,6 +23,7 @@ from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.sdnotify import SdNotifier
 from daemon.statemachine import OFFBOARD_STATES, State
+from lab.faultplan import FaultPlan
 from lab.flight import fly
 from tests.support.flight_script import hold as _hold
 from tests.support.flight_script import until as _until
@@ -37,7 +38,7 @@ LENIENT_LINK = {"heartbeat_timeout_s": 5.0, "message_timeout_s": 5.0}
 SPEED_AXIS, YAW_AXIS = 3, 0
 
 
-def _cfg(tmp_path, duration_s: float, stall_ms: float = 1000.0, **faults):
+def _cfg(tmp_path, duration_s: float, stall_ms: float = 1000.0):
     """The embedded sim config for a test; stall and link-loss detection relaxed where they are not
     under test, so that a heavily loaded CI machine does not trip them."""
     cfg = load_config(SIM_CONFIG_PATH)
@@ -45,7 +46,6 @@ def _cfg(tmp_path, duration_s: float, stall_ms: float = 1000.0, **faults):
         cfg,
         sim=dataclasses.replace(cfg.sim, duration_s=duration_s, takeoff_alt_m=2.0),
         log=dataclasses.replace(cfg.log, dir=str(tmp_path / "logs"), flush_every_ticks=25),
-        faults=dataclasses.replace(cfg.faults, **faults),
         # link loss is not under test here: a heavily loaded CI box must not look like one
         control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=stall_ms),
     )
@@ -225,12 +225,9 @@ async def test_unplug_hovers_within_a_tick_stops_offboard_and_replug_off_centre_
 
 async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_resumes(tmp_path):
     window = (420, 40)  # ticks 420..459 get a 40 ms worker delay (engagement happens well before)
-    cfg = _cfg(
-        tmp_path,
-        duration_s=10.0,
-        worker_delay_ms=40.0,
-        worker_delay_from_tick=window[0],
-        worker_delay_ticks=window[1],
+    cfg = _cfg(tmp_path, duration_s=10.0)
+    plan = FaultPlan(
+        worker_delay_ms=40.0, worker_delay_from_tick=window[0], worker_delay_ticks=window[1]
     )
     # this flight is engaged by auto-engage (no button): it must wait for the hover after take-off
     cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, auto_engage=True))
@@ -256,6 +253,7 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
                 status=False,
                 service_hook=lambda s: holder.update(svc=s),
                 hovering=hovering,
+                faults=plan,
             )
             await script
     assert holder["engaged_tick"] < window[0] - 30
@@ -292,9 +290,8 @@ async def test_slow_worker_ticks_fly_raw_counted_without_gaps_and_assistance_res
 
 async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_fed(tmp_path):
     stall_tick = 600
-    cfg = _cfg(
-        tmp_path, duration_s=9.0, stall_ms=200.0, loop_stall_at_tick=stall_tick, loop_stall_ms=800.0
-    )
+    cfg = _cfg(tmp_path, duration_s=9.0, stall_ms=200.0)
+    plan = FaultPlan(loop_stall_at_tick=stall_tick, loop_stall_ms=800.0)
     hover = hover_setpoint(cfg.setpoints)
     sock_path = tmp_path / "notify.sock"
     listener = _NotifySocket(sock_path)
@@ -329,6 +326,7 @@ async def test_loop_stall_watchdog_hovers_and_stops_offboard_and_systemd_is_not_
                 status=False,
                 service_hook=hook,
                 hovering=hovering,
+                faults=plan,
             )
             await script
             service.notifier.close()

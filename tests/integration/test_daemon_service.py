@@ -4,6 +4,7 @@ exit 0, log complete."""
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import socket
@@ -26,12 +27,16 @@ REPO = Path(__file__).resolve().parents[2]
 
 @contextlib.contextmanager
 def running_daemon(
-    tmp_path: Path, own_process_group: bool = False, **sections: dict
+    tmp_path: Path,
+    own_process_group: bool = False,
+    faults: dict | None = None,
+    **sections: dict,
 ) -> Iterator[tuple[subprocess.Popen, socket.socket]]:
     """`teleopd run` on the sim config against a PX4 mock, with $NOTIFY_SOCKET bound to a socket
     of ours (yielded beside the process); ``sections`` override config sections;
     ``own_process_group`` starts it as a terminal's foreground job would be (its own group, the
-    mock outside it). Killed at exit."""
+    mock outside it); ``faults``: a lab fault plan, so the lab's runner of the same command
+    (``lab.faultrun``) starts instead. Killed at exit."""
     sock_path = tmp_path / "notify.sock"
     server = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     server.bind(str(sock_path))
@@ -45,8 +50,11 @@ def running_daemon(
         path = tmp_path / "teleopd.yaml"
         path.write_text(yaml.safe_dump(cfg))
         env = dict(os.environ, NOTIFY_SOCKET=str(sock_path), WATCHDOG_USEC="2000000")
+        command = ["-m", "daemon.cli", "run"]
+        if faults is not None:
+            command = ["-m", "lab.faultrun", "--faults", json.dumps(faults)]
         with subprocess.Popen(
-            [sys.executable, "-m", "daemon.cli", "run", "--config", str(path)],
+            [sys.executable, *command, "--config", str(path)],
             cwd=REPO,
             env=env,
             stdout=subprocess.DEVNULL,

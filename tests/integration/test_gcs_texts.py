@@ -22,6 +22,7 @@ from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
 from daemon.joystick import JoystickReader
 from daemon.statemachine import OFFBOARD_STATES, State
+from lab.faultplan import FaultPlan
 from lab.flight import fly
 from tests.support.flight_script import hold as _hold
 from tests.support.flight_script import until as _until
@@ -36,6 +37,16 @@ ENGAGE, ASSIST = 0, 1
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 SLOW_FROM_TICK, SLOW_TICKS = 900, 60  # a 40 ms worker delay: misses every other tick, 1.2 s
 STALL_AT_TICK = 1300
+#: the lab's faults for the flight: a worker crash at the first job (just after engaging), the
+#: slow window, a 1.5 s loop stall
+FAULTS = FaultPlan(
+    worker_crash_at_tick=0,
+    worker_delay_ms=40.0,
+    worker_delay_from_tick=SLOW_FROM_TICK,
+    worker_delay_ticks=SLOW_TICKS,
+    loop_stall_at_tick=STALL_AT_TICK,
+    loop_stall_ms=1500.0,
+)
 # the windows sit just after the script's scripted part: it ends its flapping by tick ~640 and
 # re-engages by ~1150 at a load average of 5.7 (measured), and the test asserts it did not run late
 LOAD_SLACK_S = 0.25
@@ -77,15 +88,6 @@ def _cfg(tmp_path, autopilot: str):
         sim=dataclasses.replace(cfg.sim, duration_s=90.0, takeoff_alt_m=2.0, autopilot=autopilot),
         log=dataclasses.replace(cfg.log, dir=str(tmp_path / "logs"), flush_every_ticks=25),
         worker=dataclasses.replace(cfg.worker, mode="thread"),
-        faults=dataclasses.replace(
-            cfg.faults,
-            worker_crash_at_tick=0,  # at the first job, i.e. just after engaging
-            worker_delay_ms=40.0,
-            worker_delay_from_tick=SLOW_FROM_TICK,
-            worker_delay_ticks=SLOW_TICKS,
-            loop_stall_at_tick=STALL_AT_TICK,
-            loop_stall_ms=1500.0,
-        ),
         # stall_ms above the 200 of the field configs: a loaded test box must not trip it
         control=dataclasses.replace(cfg.control, link_loss_s=5.0, stall_ms=500.0),
         setpoints=setpoints,
@@ -149,6 +151,7 @@ async def _fly_script(tmp_path, autopilot: str):
                 service_hook=lambda s: holder.update(svc=s),
                 hovering=hovering,
                 stop=stop,
+                faults=FAULTS,
             )
             await script
             await asyncio.sleep(0.3)  # the shutdown text on its way

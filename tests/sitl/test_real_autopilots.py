@@ -1,7 +1,7 @@
 """The daemon against real PX4 and ArduCopter (SITL from ../shared/sitl), each test on both.
 
 The same flights the mock tests fly (``tests/integration``, ``tests/faults``), through the same
-rig (``bench.faults.Rig`` with ``external=``, the same scripted stick and ``faults`` config
+rig (``lab.faultrig.Rig`` with ``external=``, the same scripted stick and fault plan
 seams) and the same `teleopd sim --external` child: the embedded sim, a 1.5 s loop stall in
 offboard, stick loss, SIGTERM in offboard, a bad link URL. Each asserts what the daemon did
 (its per-tick rows: the flight log's columns, or the flight log itself for the child) and what
@@ -31,6 +31,8 @@ from bench import faults
 from bench.sitl import SitlAutopilot
 from daemon.config import SIM_CONFIG_PATH, load_config
 from daemon.flightlog import read_flight_log
+from lab import faultrig
+from lab.faultplan import FaultPlan
 from lab.flight import thrust_meaning_for
 from lab.flight_trace import SUMMARY_KEYS
 
@@ -100,7 +102,7 @@ def events_of(rows: list[dict[str, Any]]) -> list[str]:
 
 @dataclasses.dataclass
 class LoggedSetpoint:
-    """A flight-log row's setpoint, as ``bench.faults.in_envelope`` reads one."""
+    """A flight-log row's setpoint, as ``lab.faultrig.in_envelope`` reads one."""
 
     roll_rate_rad_s: float
     pitch_rate_rad_s: float
@@ -121,7 +123,7 @@ def bad_logged_setpoints(rows: list[dict[str, Any]], setpoints_cfg: Any) -> int:
             ),
             float(r["sp_thrust"]),
         )
-        bad += not faults.in_envelope(sp, setpoints_cfg)
+        bad += not faultrig.in_envelope(sp, setpoints_cfg)
     return bad
 
 
@@ -141,7 +143,7 @@ async def wait_holding(ap: SitlAutopilot, kind: str, timeout_s: float = 5.0) -> 
     await wait_for(lambda: ap.flight_mode in HOLD_MODES[kind], timeout_s, "the autopilot holds", ap)
 
 
-def system_id_checks(rig: faults.Rig, ap: SitlAutopilot) -> None:
+def system_id_checks(rig: faultrig.Rig, ap: SitlAutopilot) -> None:
     """The link believed the autopilot's own system id (PX4 instance N is system N + 1)."""
     assert rig.link.source.system_id == ap.system_id == ap.watcher.system_id
     assert rig.link.source.accepted > 0
@@ -212,7 +214,7 @@ def wait_disarmed_sync(ap: SitlAutopilot, timeout_s: float) -> bool:
 
 
 # ---------------------------------------------------------------------------- faults in offboard
-async def land_through(rig: faults.Rig) -> None:
+async def land_through(rig: faultrig.Rig) -> None:
     """End a rig flight as a pilot would: disengage if engaged, then land."""
     if rig.state.startswith("OFFBOARD"):
         rig.stick_control.set(0.0, 0.0, 0.0)
@@ -225,22 +227,17 @@ async def land_through(rig: faults.Rig) -> None:
 async def test_loop_stall_in_offboard_the_autopilot_holds_and_re_engage_works(
     autopilot: SitlAutopilot, kind: str
 ) -> None:
-    """A 1.5 s blocking call in the control loop (the ``faults.loop_stall_*`` seam) while the real
+    """A 1.5 s blocking call in the control loop (the fault plan's ``loop_stall_*``) while the real
     autopilot flies offboard: the stall watchdog stops offboard, the autopilot holds (its own
     mode, the vehicle still in the air at the height it had), the daemon is back to READY after
     the stall, and a fresh engage flies offboard again."""
-    async with faults.Rig({"control": {"stall_ms": 400.0}}, external=autopilot) as rig:
+    async with faultrig.Rig({"control": {"stall_ms": 400.0}}, external=autopilot) as rig:
         system_id_checks(rig, autopilot)
         rig.stick_control.set(0.3, 0.0, 0.0)
         await asyncio.sleep(1.0)
         # the seam fires at a tick number; set it now that the flight is known to be in offboard
         stall_tick = rig.service.stats.ticks + 25
-        rig.service.cfg = dataclasses.replace(
-            rig.service.cfg,
-            faults=dataclasses.replace(
-                rig.service.cfg.faults, loop_stall_at_tick=stall_tick, loop_stall_ms=1500.0
-            ),
-        )
+        rig.service.faults = FaultPlan(loop_stall_at_tick=stall_tick, loop_stall_ms=1500.0)
         await rig.until(lambda: rig.service.stats.ticks > stall_tick + 5, 10.0, "past the stall")
         t_stall = next(r for r in rig.rows if r["tick"] == stall_tick)["mono_s"]
         alt_before = rig.link.telemetry.relative_altitude_m
@@ -270,7 +267,7 @@ async def test_stick_loss_in_offboard_hovers_then_the_autopilot_holds(
     """The stick goes away in offboard: the next tick commands hover, offboard is stopped after
     control.input_loss_s so the autopilot's own hold takes over; replugged off-centre nothing
     resumes; centred and engaged, offboard flies again."""
-    async with faults.Rig({"control": {"input_loss_s": 1.0}}, external=autopilot) as rig:
+    async with faultrig.Rig({"control": {"input_loss_s": 1.0}}, external=autopilot) as rig:
         ctl = rig.stick_control
         ctl.set(0.4, 0.3, 0.0)
         await asyncio.sleep(1.0)

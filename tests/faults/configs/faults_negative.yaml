@@ -1,4 +1,4 @@
-# broken on purpose: negative fault duration
+# broken on purpose: a fault hook (lab-only) in a field config
 control:
   rate_hz: 50.0
   deadline_ms: 15.0

@@ -33,8 +33,8 @@ engine_unknown.yaml:
   expect: engine.bogus
   why: unknown engine key
 faults_negative.yaml:
-  expect: faults.loop_stall_ms
-  why: negative fault duration
+  expect: "config key faults: a lab-only hook"
+  why: a fault hook in a field config
 joystick_axis_range.yaml:
   expect: joystick.yaw.axis
   why: axis index out of range
