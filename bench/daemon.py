@@ -20,7 +20,7 @@ import argparse
 import json
 import sys
 
-from bench.daemon_flight import LEGACY_STEPS, LOAD_SETUP_S, FlightOptions, _bench
+from bench.daemon_flight import LOAD_SETUP_S, FlightOptions, _bench
 
 #: `teleopd bench daemon` in one line, for the command line's help (this module joins the command
 #: line through the plugin table: pyproject's entry points)
@@ -87,23 +87,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "0.25, a small companion computer's budget; root and a cgroup cpu controller needed)",
     )
     parser.add_argument(
-        "--legacy",
-        default="",
-        metavar="STEPS",
-        help="fly the earlier way for these steps (comma-separated, or 'all'): "
-        + ", ".join(LEGACY_STEPS),
-    )
-    parser.add_argument(
-        "--compare",
-        default="",
-        metavar="STEPS",
-        help="alternate flights with and without --legacy STEPS (comma-separated, or 'all'), "
-        "--rounds times each, in this one process; prints both sides' medians",
-    )
-    parser.add_argument(
-        "--rounds", type=int, default=3, help="flights per side with --compare (default 3)"
-    )
-    parser.add_argument(
         "--wire-tap",
         action="store_true",
         help="also time each setpoint on the loopback wire (root/CAP_NET_RAW): splits "
@@ -152,20 +135,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"teleopd: {exc}", file=sys.stderr)
         return 2
-    from bench.daemon_compare import parse_steps
-
     try:
-        legacy = parse_steps("--legacy", args.legacy)
-        compare = parse_steps("--compare", args.compare)
         if args.cpu_quota is not None:
             from bench.cpu_quota import CpuQuota
 
             CpuQuota(args.cpu_quota)  # checks the value before anything flies
     except ValueError as exc:
         print(f"teleopd: {exc}", file=sys.stderr)
-        return 2
-    if compare and not 1 <= args.rounds <= 50:
-        print(f"teleopd: --rounds {args.rounds} is not allowed: expected 1..50", file=sys.stderr)
         return 2
     if args.cpu_quota is not None:
         from bench.cpu_quota import unavailable_reason
@@ -174,11 +150,8 @@ def run(args: argparse.Namespace) -> int:
         if reason is not None:
             print(f"teleopd: --cpu-quota: {reason}", file=sys.stderr)
             return 3
-    options = FlightOptions(
-        args.wire_tap, args.mock_priority, args.profile or bool(compare), legacy, args.cpu_quota
-    )
+    options = FlightOptions(args.wire_tap, args.mock_priority, args.profile, args.cpu_quota)
     from bench.cpu_quota import QuotaUnavailable
-    from bench.daemon_compare import compare_steps
 
     logging.basicConfig(level=logging.ERROR)
     print(
@@ -189,10 +162,7 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         with load:
-            if compare:
-                result = compare_steps(cfg, args.duration, options, compare, args.rounds)
-            else:
-                result = asyncio.run(_bench(cfg, args.duration, options))
+            result = asyncio.run(_bench(cfg, args.duration, options))
     except QuotaUnavailable as exc:
         print(f"teleopd: --cpu-quota: {exc}", file=sys.stderr)
         return 3

@@ -2,9 +2,8 @@
 
 ``_bench(cfg, duration_s, options)`` flies it and returns the figures (tick jitter, deadline
 misses, stick-to-setpoint latency, CPU); ``FlightOptions`` says what it runs beside and with
-(the load rig, the real-time priority, the legacy steps of ``--compare``, the wire tap). The
-command (``bench.daemon``) and the comparison of steps (``bench.daemon_compare``) both fly
-through here, so neither imports the other.
+(the mock's priority, the per-part CPU profile, the CPU quota, the wire tap). The command is
+``bench.daemon``.
 """
 
 from __future__ import annotations
@@ -57,21 +56,7 @@ class FlightOptions:
     wire_tap: bool = False
     mock_priority: int = 0
     profile_cpu: bool = False  # --profile
-    legacy: frozenset[str] = frozenset()  # --legacy: the earlier paths (``LEGACY_STEPS``)
     cpu_quota: float | None = None  # --cpu-quota: fraction of one core for control + worker
-
-
-#: the steps of issue 24, each with its earlier path selectable (`--legacy`, `--compare`)
-LEGACY_STEPS = ("streams", "telemetry_hops", "setpoint_call", "worker_channel")
-
-
-def legacy_config(cfg, legacy: frozenset[str]):
-    """``cfg`` with the legacy steps that live in the config (``streams``) applied."""
-    import dataclasses
-
-    if "streams" in legacy:
-        cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, streams="mavsdk"))
-    return cfg
 
 
 async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions()) -> dict:
@@ -95,7 +80,6 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
         options.mock_priority,
         options.profile_cpu,
     )
-    cfg = legacy_config(cfg, options.legacy)
     route_mavsdk_logs()
     mock = start_mock(cfg.sim.autopilot)
     mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
@@ -124,8 +108,7 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
         def hook(service):
             marks["service"] = service
 
-        link_legacy = options.legacy & {"telemetry_hops", "setpoint_call"}
-        async with VehicleLink(cfg.link, legacy=link_legacy) as link:
+        async with VehicleLink(cfg.link) as link:
             pilot = PilotModel(
                 profile(cfg.sim.pilot_profile),
                 cfg.sim.seed,
@@ -178,7 +161,6 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
                 hook(service)
                 if profile_cpu:
                     service.profile = tick_profile
-                service.worker.legacy_channel = "worker_channel" in options.legacy
                 service.listeners.append(on_row)
 
             service = await fly(
@@ -248,6 +230,5 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
         "realtime": stats.realtime,
         "mock_priority": mock_priority,
         "mock_threads_raised": mock_threads_raised,
-        "legacy": sorted(options.legacy),
         **split,
     }

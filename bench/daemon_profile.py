@@ -8,8 +8,7 @@ Two snapshots (``take``) at the start and the end of the offboard window, on the
   threads hand to the loop, such as the telemetry callbacks of the MAVLink-direct path);
 - ``telemetry_callbacks``: MAVSDK's callback thread, where the MAVLink-direct messages are
   filtered and parsed (and the Python side of MAVSDK's telemetry subscriptions runs): the thread
-  the link saw its handlers run on (``VehicleLink.callback_thread_id``; with the legacy hops the
-  handlers run on the loop and this thread is counted in ``mavsdk_threads``);
+  the link saw its handlers run on (``VehicleLink.callback_thread_id``);
 - ``mavsdk_threads``: the threads Python did not start: MAVSDK's C++ threads (receiving,
   parsing, the 20 Hz resend, timers);
 - ``flightlog_writer``, ``watchdog``, ``other_threads``: the rest of the control process;

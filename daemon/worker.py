@@ -206,17 +206,16 @@ def _answer_from_wire(answer: tuple) -> tuple:
     return (kind, tick, record, compute_us, submit_s, done_s)
 
 
-def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: Any, framed: bool = True) -> None:
+def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: Any) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
     Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
-    ``framed``: the messages cross as ``FramedChannel`` frames (else as ``Connection``'s own).
+    The messages cross as ``FramedChannel`` frames.
     SIGINT is the service's to handle (it arrives blocked, see ``_ProcessBackend``): ignored
     here, so a Ctrl-C in a terminal prints no worker traceback."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     below_the_loop()
-    channel = FramedChannel(conn.fileno(), blocking=True) if framed else None
-    send = channel.send if channel is not None else conn.send
-    recv = channel.receive_one if channel is not None else conn.recv
+    channel = FramedChannel(conn.fileno(), blocking=True)
+    send, recv = channel.send, channel.receive_one
     _load_kernels(engine_cfg, send)
     engine = _make_engine(engine_cfg, seed)
     send(("ready",))
@@ -234,14 +233,14 @@ def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: Any, framed: bo
 class _ProcessBackend:
     """A spawned worker process; started and reaped on helper threads, never in the loop."""
 
-    def __init__(self, engine_cfg: Any, seed: int, faults: Any, framed: bool = True) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
-        #: the loop's end, read without blocking (None: the legacy ``Connection`` calls)
-        self.channel = FramedChannel(self.conn.fileno(), blocking=False) if framed else None
+        #: the loop's end, read without blocking
+        self.channel = FramedChannel(self.conn.fileno(), blocking=False)
         self.proc = ctx.Process(
             target=_process_main,
-            args=(child, engine_cfg, seed, faults, framed),
+            args=(child, engine_cfg, seed, faults),
             name="teleopd-inference",
             daemon=True,
         )
@@ -262,18 +261,10 @@ class _ProcessBackend:
         threading.Thread(target=start, name="teleopd-worker-start", daemon=True).start()
 
     def send(self, job: tuple) -> None:
-        if self.channel is not None:
-            self.channel.send(job_to_wire(job))
-        else:
-            self.conn.send(job_to_wire(job))
+        self.channel.send(job_to_wire(job))
 
     def receive(self) -> list[tuple]:
-        if self.channel is not None:
-            return [_answer_from_wire(item) for item in self.channel.receive()]
-        out = []
-        while self.conn.poll():
-            out.append(_answer_from_wire(self.conn.recv()))
-        return out
+        return [_answer_from_wire(item) for item in self.channel.receive()]
 
     def alive(self) -> bool:
         return not self._started.is_set() or self.proc.is_alive()
@@ -282,10 +273,7 @@ class _ProcessBackend:
         conn, proc, started = self.conn, self.proc, self._started
         if graceful:
             with contextlib.suppress(OSError, ValueError):
-                if self.channel is not None:
-                    self.channel.send(None)
-                else:
-                    conn.send(None)
+                self.channel.send(None)
 
         def reap() -> None:
             started.wait(30.0)
@@ -389,9 +377,6 @@ class InferenceWorker:
         self._restart_at_s: float | None = None
         self._spawned_s = 0.0
         self._max_submitted_tick = -1
-        #: the process backend's messages as ``multiprocessing.Connection``'s own calls (the
-        #: earlier channel, for `bench daemon --legacy worker_channel`) instead of frames
-        self.legacy_channel = False
 
     def start(self) -> None:
         """Start the first backend; a second call keeps it (``teleopd run`` starts the worker
@@ -406,11 +391,7 @@ class InferenceWorker:
         self._in_flight = None
         self._spawned_s = time.monotonic()
         backend = _BACKENDS[self.cfg.mode]
-        args = (self.engine_cfg, self.cfg.seed, self._armed_faults())
-        if backend is _ProcessBackend:
-            self._backend = backend(*args, framed=not self.legacy_channel)
-        else:
-            self._backend = backend(*args)
+        self._backend = backend(self.engine_cfg, self.cfg.seed, self._armed_faults())
 
     def _armed_faults(self) -> Any:
         """The fault plan for a new backend: a crash or exit whose tick was reached has fired."""

@@ -85,10 +85,6 @@ _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroy
 _RESTORE_BUDGET_S = 0.5  # close(): longest wait for the autopilot to take its stream rates back
 _ANSWERING_S = 0.25  # ... and it is waited for only if its telemetry is this fresh
 _STREAM_COMMAND_TIMEOUT_S = 2.0  # longest wait for one stream-rate command (MAVSDK retries inside)
-#: the earlier ways of the link, selectable for `bench daemon --legacy` (old and new in one run):
-#: "telemetry_hops" hands every streamed message to the event loop (call_soon_threadsafe);
-#: "setpoint_call" sends through MAVSDK's AttitudeRate wrapper instead of its C function
-LEGACY_PATHS = frozenset({"telemetry_hops", "setpoint_call"})
 #: streamed at the telemetry rate: handled on MAVSDK's callback thread, never woken into the loop
 _STREAMED_MESSAGES = frozenset({"ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"})
 _ARDUPILOT_GUIDED = 4
@@ -221,17 +217,9 @@ class VehicleLink:
         self,
         config: LinkConfig | None = None,
         clock: Callable[[], float] = time.monotonic,
-        legacy: frozenset[str] = frozenset(),
     ) -> None:
         self.config = config if config is not None else LinkConfig()
         self._clock = clock
-        unknown = set(legacy) - LEGACY_PATHS
-        if unknown:
-            raise ValueError(
-                f"legacy={sorted(unknown)!r} is not allowed: expected names among "
-                + ", ".join(sorted(LEGACY_PATHS))
-            )
-        self.legacy = frozenset(legacy)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._telemetry_waiters = 0  # wait_for calls in progress: streamed messages wake the loop
         self.callback_thread_id: int | None = None  # MAVSDK's callback thread (for the profile)
@@ -546,8 +534,8 @@ class VehicleLink:
     def _touch(self) -> None:
         """A streamed telemetry message arrived (attitude, rates, position): the stream is alive.
 
-        Runs on MAVSDK's callback thread (or, with the legacy hops, on the loop): the loop is
-        woken only while a ``wait_for`` waits for a change."""
+        Runs on MAVSDK's callback thread: the loop is woken only while a ``wait_for`` waits for
+        a change."""
         self._last_message_s = self._clock()
         if self._telemetry_waiters and self._loop is not None:
             with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
@@ -600,9 +588,9 @@ class VehicleLink:
 
     def _in_callback_thread(self, name: str) -> bool:
         """Whether message ``name`` is handled on MAVSDK's callback thread: the streamed ones,
-        whose handlers only replace tuples (atomic under the GIL), unless the legacy hops are
-        asked for; heartbeat-rate messages still go to the loop."""
-        return name in _STREAMED_MESSAGES and "telemetry_hops" not in self.legacy
+        whose handlers only replace tuples (atomic under the GIL); heartbeat-rate messages still
+        go to the loop."""
+        return name in _STREAMED_MESSAGES
 
     def _autopilot_only(
         self, loop: asyncio.AbstractEventLoop, name: str, handler: Callable[[dict], None]
@@ -863,18 +851,9 @@ class VehicleLink:
         """Send one body-rate + thrust setpoint
         (MAVSDK keeps re-sending it at 20 Hz until the next).
         """
-        if "setpoint_call" not in self.legacy:
-            self._send_attitude_rate_c(setpoint)
-            return
-        rate = self._attitude_rate(setpoint)
-        self._require()
-        sync_plugin = self._offboard._plugin
         # The C call only queues one MAVLink message (and releases the GIL), so it runs right
         # here: an executor hop would wait for the GIL behind telemetry callbacks (5 ms tails).
-        try:
-            sync_plugin.set_attitude_rate(rate)
-        except Exception as exc:
-            raise _wrap(exc, "send setpoint") from exc
+        self._send_attitude_rate_c(setpoint)
 
     def _send_attitude_rate_c(self, sp: RateSetpoint) -> None:
         """``send`` through MAVSDK's C function itself, with one preallocated C struct filled in

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 
-from bench.daemon_compare import parse_steps
 from bench.daemon_profile import split as profile_split
 from bench.daemon_profile import take
 from daemon.tickprofile import TICK_PARTS, TickProfile, thread_samples
@@ -83,16 +82,7 @@ def test_thread_samples_name_python_threads() -> None:
     assert threading.current_thread().name in names
 
 
-def test_steps_and_quota_refusals_name_the_allowed_values() -> None:
-    assert parse_steps("--legacy", "all") == {
-        "streams",
-        "telemetry_hops",
-        "setpoint_call",
-        "worker_channel",
-    }
-    assert parse_steps("--compare", "") == frozenset()
-    with pytest.raises(ValueError, match="--compare: nonsense is not allowed.*streams"):
-        parse_steps("--compare", "streams,nonsense")
+def test_the_quota_refusal_names_the_allowed_values() -> None:
     cmd = [sys.executable, "-m", "daemon.cli", "bench", "daemon", "--cpu-quota", "0"]
     done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
