@@ -38,42 +38,30 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
-from lab.faultrig import (
-    MAVSDK_RESEND_MS,
-    TICK_MS,
-    Rig,
-    ScriptedStick,
-    _first,
-    _is_hover,
-    _result,
-    in_envelope,
-    max_gap_ms,
-    stream_ok,
-)
+from lab import faultrig
 
 REPO = Path(__file__).resolve().parents[1]  # bench/ sits at the top of the repository
 CORPUS = REPO / "tests" / "faults" / "configs"
 
 
-
 # ---------------------------------------------------------------------------- scenarios 1-9, 11
 async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[str, Any]:
     """1: unplug in offboard -> hover next tick, offboard stopped after input_loss_s; replug."""
-    async with Rig({"control": {"input_loss_s": 1.0}}, stick, stick_control) as rig:
+    async with faultrig.Rig({"control": {"input_loss_s": 1.0}}, stick, stick_control) as rig:
         ctl = rig.stick_control
         ctl.set(0.4, 0.3, 0.0)
         await asyncio.sleep(0.5)
         t_u = time.monotonic()
         ctl.unplug()
         t_hover = await rig.until(
-            lambda: any(_is_hover(r, rig.service) for r in rig.received(t_u)),
+            lambda: any(faultrig._is_hover(r, rig.service) for r in rig.received(t_u)),
             2.0,
             "hover setpoint",
         )
-        hover_row = _first(rig.rows_between(t_u), lambda r: r["sp_kind"] == "hover")
+        hover_row = faultrig._first(rig.rows_between(t_u), lambda r: r["sp_kind"] == "hover")
         t_off = await rig.until(lambda: rig.mock.flight_mode != "OFFBOARD", 5.0, "offboard stopped")
         failsafe_mode = rig.mock.flight_mode
-        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_u, t_off - 0.1)])
+        gap = faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t_u, t_off - 0.1)])
         # Replug with the stick off-centre and press engage: nothing resumes.
         ctl.set(0.5, -0.4, 0.0)
         ctl.plug()
@@ -91,13 +79,13 @@ async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[
         recover_ms = (t_off - t_u) * 1e3
         passed = (
             hover_row is not None
-            and hover_row["mono_s"] - t_u <= 1.5 * TICK_MS / 1e3
+            and hover_row["mono_s"] - t_u <= 1.5 * faultrig.TICK_MS / 1e3
             and 1000.0 <= recover_ms <= 1000.0 + 500.0
             and failsafe_mode == "HOLD"
             and not resumed_off_centre
             and not resumed_centred
         )
-        return _result(
+        return faultrig._result(
             passed,
             detect_ms,
             recover_ms,
@@ -119,7 +107,7 @@ async def joystick_unplug(stick: Any = None, stick_control: Any = None) -> dict[
 async def worker_slow() -> dict[str, Any]:
     """2: worker delays above the deadline: those ticks raw and counted, no setpoint gap."""
     start_tick, n = 400, 50
-    async with Rig(
+    async with faultrig.Rig(
         {
             "faults": {
                 "worker_delay_ms": 35.0,
@@ -132,18 +120,18 @@ async def worker_slow() -> dict[str, Any]:
             lambda: rig.service.stats.ticks > start_tick + n + 100, 30.0, "past the delay window"
         )
         rows = rig.rows
-        t_start = _first(rows, lambda r: r["tick"] == start_tick)["mono_s"]
-        t_end = _first(rows, lambda r: r["tick"] == start_tick + n)["mono_s"]
+        t_start = faultrig._first(rows, lambda r: r["tick"] == start_tick)["mono_s"]
+        t_end = faultrig._first(rows, lambda r: r["tick"] == start_tick + n)["mono_s"]
         window = [r for r in rows if start_tick <= r["tick"] <= start_tick + n + 5]
         misses = [r for r in window if r["deadline_miss"]]
         raw_when_missed = all(not r["assisted"] for r in misses)
         first_miss = misses[0]["mono_s"] if misses else None
-        back = _first(rig.rows_between(t_end), lambda r: r["assisted"])
-        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_start - 0.2, t_end + 0.5)])
+        back = faultrig._first(rig.rows_between(t_end), lambda r: r["assisted"])
+        gap = faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t_start - 0.2, t_end + 0.5)])
         w0, w1 = t_start - 0.2, t_end + 0.5
-        stream = stream_ok(rig.rows_between(w0, w1), len(rig.received(w0, w1 + 0.01)))
+        stream = faultrig.stream_ok(rig.rows_between(w0, w1), len(rig.received(w0, w1 + 0.01)))
         passed = len(misses) >= n // 2 and raw_when_missed and back is not None and stream["ok"]
-        return _result(
+        return faultrig._result(
             passed,
             None if first_miss is None else (first_miss - t_start) * 1e3,
             None if back is None else (back["mono_s"] - t_end) * 1e3,
@@ -163,7 +151,7 @@ async def worker_crash() -> dict[str, Any]:
     (the config hook ``worker_crash_at_tick`` fires only if that exact tick was submitted, which a
     busy worker may skip); the kill is SIGKILL to the worker process.
     """
-    async with Rig() as rig:
+    async with faultrig.Rig() as rig:
         w = rig.service.worker
         await asyncio.sleep(1.0)
         marks = []
@@ -187,17 +175,23 @@ async def worker_crash() -> dict[str, Any]:
         t_first = marks[0][1]
         out: dict[str, Any] = {"restarts": w.restarts}
         for how, t_inj in marks:
-            fault = _first(rig.rows_between(t_inj), lambda r: "worker_fault" in r["events"])
-            healthy = _first(rig.rows_between(t_inj), lambda r: "worker_healthy" in r["events"])
+            fault = faultrig._first(
+                rig.rows_between(t_inj), lambda r: "worker_fault" in r["events"]
+            )
+            healthy = faultrig._first(
+                rig.rows_between(t_inj), lambda r: "worker_healthy" in r["events"]
+            )
             out[how] = {
                 "detect_ms": None if fault is None else round((fault["mono_s"] - t_inj) * 1e3, 1),
                 "recover_ms": None
                 if healthy is None
                 else round((healthy["mono_s"] - t_inj) * 1e3, 1),
             }
-        gap = max_gap_ms([r.recv_time_s for r in rig.received(t_first - 0.2, rows[-1]["mono_s"])])
+        gap = faultrig.max_gap_ms(
+            [r.recv_time_s for r in rig.received(t_first - 0.2, rows[-1]["mono_s"])]
+        )
         w0, w1 = t_first - 0.2, rows[-1]["mono_s"] - 0.05
-        stream = stream_ok(rig.rows_between(w0, w1), len(rig.received(w0, w1 + 0.01)))
+        stream = faultrig.stream_ok(rig.rows_between(w0, w1), len(rig.received(w0, w1 + 0.01)))
         states = {r["state"] for r in rows if r["mono_s"] >= t_first}
         passed = (
             w.restarts >= 2
@@ -205,7 +199,7 @@ async def worker_crash() -> dict[str, Any]:
             and stream["ok"]
             and states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
         )
-        return _result(
+        return faultrig._result(
             passed,
             out["exception"]["detect_ms"],
             out["exception"]["recover_ms"],
@@ -262,7 +256,7 @@ async def loop_stall() -> dict[str, Any]:
     sink = _NotifySink()
     notifier = SdNotifier(sink.path)
     try:
-        async with Rig(
+        async with faultrig.Rig(
             {
                 "faults": {"loop_stall_at_tick": stall_tick, "loop_stall_ms": stall_ms},
                 # 400 ms rather than 200: a loaded box must not trip the watchdog before the fault
@@ -273,14 +267,16 @@ async def loop_stall() -> dict[str, Any]:
             await rig.until(
                 lambda: rig.service.stats.ticks > stall_tick + 50, 30.0, "past the stall"
             )
-            stall_row = _first(rig.rows, lambda r: r["tick"] == stall_tick)
+            stall_row = faultrig._first(rig.rows, lambda r: r["tick"] == stall_tick)
             t_stall = stall_row["mono_s"]  # the tick that blocked started here
-            t_resume = _first(rig.rows, lambda r: r["tick"] == stall_tick + 1)["mono_s"]
+            t_resume = faultrig._first(rig.rows, lambda r: r["tick"] == stall_tick + 1)["mono_s"]
             during = rig.received(t_stall, t_stall + stall_ms / 1e3)
-            hover_at = next((r.recv_time_s for r in during if _is_hover(r, rig.service)), None)
+            hover_at = next(
+                (r.recv_time_s for r in during if faultrig._is_hover(r, rig.service)), None
+            )
             left = rig.modes.first_change_after(t_stall)
             mode_after = rig.mock.flight_mode
-            budget_ms = rig.cfg.control.stall_ms + MAVSDK_RESEND_MS
+            budget_ms = rig.cfg.control.stall_ms + faultrig.MAVSDK_RESEND_MS
             detect = None if hover_at is None else (hover_at - t_stall) * 1e3
             recover = None if left is None else (left - t_stall) * 1e3
             fed = [
@@ -297,7 +293,7 @@ async def loop_stall() -> dict[str, Any]:
                 and not fed
                 and rig.service.stats.watchdog_trips >= 1
             )
-            return _result(
+            return faultrig._result(
                 passed,
                 detect,
                 recover,
@@ -327,7 +323,7 @@ def _ms_after(obj: Any, attr: str, t0: float) -> float | None:
 
 async def link_loss() -> dict[str, Any]:
     """5: mock frozen 3 s: loss seen within 1.5 s (FAILSAFE), reconnection, no offboard re-entry."""
-    async with Rig() as rig:
+    async with faultrig.Rig() as rig:
         t_f, t_det, t_back = await rig.freeze_and_recover(3.0, detect_s=3.0, back_s=8.0)
         await asyncio.sleep(2.0)
         after = rig.rows_between(t_back)
@@ -337,7 +333,7 @@ async def link_loss() -> dict[str, Any]:
         )
         sent_after = len(rig.received(t_back + 0.2))
         passed = (t_det - t_f) <= 1.5 and not reentered and sent_after == 0
-        return _result(
+        return faultrig._result(
             passed,
             (t_det - t_f) * 1e3,
             (t_back - t_f) * 1e3,
@@ -351,7 +347,7 @@ async def link_loss() -> dict[str, Any]:
 
 async def lossy_link() -> dict[str, Any]:
     """6: 20 % loss and 50 +- 20 ms each way: flight continues, offboard holds, no failsafe."""
-    async with Rig() as rig:
+    async with faultrig.Rig() as rig:
         t0 = time.monotonic()
         rig.mock.set_drop(to_vehicle=0.2, from_vehicle=0.2)
         rig.mock.set_latency(0.05, 0.02)
@@ -362,16 +358,16 @@ async def lossy_link() -> dict[str, Any]:
         rows = rig.rows_between(t0, t1)
         states = {r["state"] for r in rows}
         sent_times = [t for t, _ in rig.service.stats.sent if t0 <= t <= t1]
-        send_gap = max_gap_ms(sent_times)
-        stream = stream_ok(rows, len(sent_times))
-        recv_gap = max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
+        send_gap = faultrig.max_gap_ms(sent_times)
+        stream = faultrig.stream_ok(rows, len(sent_times))
+        recv_gap = faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
         offboard_held = all(r["mock_mode"] == "OFFBOARD" for r in rows)
         passed = states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"} and offboard_held and stream["ok"]
         # why the daemon left offboard, if it did: the events of the ticks around the first exit
         out = next((i for i, r in enumerate(rows) if not r["state"].startswith("OFFBOARD")), None)
         around = [] if out is None else rows[max(0, out - 3) : out + 2]
         exit_events = [f"{r['tick']}:{r['state']}:{r['events']}" for r in around]
-        return _result(
+        return faultrig._result(
             passed,
             None,
             None,
@@ -389,7 +385,7 @@ async def lossy_link() -> dict[str, Any]:
 
 async def autopilot_reboot() -> dict[str, Any]:
     """7: the autopilot reboots mid-flight: detected, CONNECTED, nothing sent as if in offboard."""
-    async with Rig() as rig:
+    async with faultrig.Rig() as rig:
         t_r = time.monotonic()
         rig.mock.reboot()
         t_det = await rig.until(
@@ -402,7 +398,7 @@ async def autopilot_reboot() -> dict[str, Any]:
         sent_rows = [r for r in rows_after if r["sp_kind"] != "none"]
         passed = not late and not sent_rows and rig.mock.boot_count >= 2
         events = [e for r in rig.rows_between(t_r) for e in r["events"].split("|") if e]
-        return _result(
+        return faultrig._result(
             passed,
             (t_det - t_r) * 1e3,
             (t_conn - t_r) * 1e3,
@@ -419,7 +415,7 @@ async def autopilot_reboot() -> dict[str, Any]:
 
 async def offboard_refused() -> dict[str, Any]:
     """8: autopilot refuses offboard, later an RC switch leaves it: noticed, released, logged."""
-    async with Rig(engage=False) as rig:
+    async with faultrig.Rig(engage=False) as rig:
         rig.mock.set_refuse_offboard(True)
         t_e = time.monotonic()
         rig.stick_control.press("engage")
@@ -444,7 +440,7 @@ async def offboard_refused() -> dict[str, Any]:
         logged = any("autopilot_left_offboard" in r["events"] for r in rig.rows_between(t_rc))
         sent_after = [r for r in rig.rows_between(t_left + 0.05) if r["sp_kind"] != "none"]
         passed = refused_ok and logged and not sent_after and rig.mock.flight_mode == "POSCTL"
-        return _result(
+        return faultrig._result(
             passed,
             (t_left - t_rc) * 1e3,
             (t_ref - t_e) * 1e3,
@@ -475,7 +471,7 @@ async def stick_limits(
 ) -> dict[str, Any]:
     """9: stick at/beyond the limits, stuck, non-finite: never a bad setpoint; full authority."""
     seq = sequence if sequence is not None else STICK_SEQUENCE
-    async with Rig(None, stick, stick_control) as rig:
+    async with faultrig.Rig(None, stick, stick_control) as rig:
         t0 = time.monotonic()
         full_yaw = []
         for u in seq:
@@ -490,8 +486,8 @@ async def stick_limits(
         states = {r["state"] for r in rig.rows_between(t0, t1)}
         cap = min(rig.cfg.engine.yaw_rate_max_rad_s, rig.cfg.setpoints.max_yaw_rate_rad_s)
         authority = bool(full_yaw) and max(full_yaw) >= 0.9 * cap
-        gap = max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
-        stream = stream_ok(rig.rows_between(t0, t1 - 0.05), len(rig.received(t0, t1)))
+        gap = faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t0, t1)])
+        stream = faultrig.stream_ok(rig.rows_between(t0, t1 - 0.05), len(rig.received(t0, t1)))
         bad = rig.bad_setpoints()
         passed = (
             bad == 0
@@ -499,7 +495,7 @@ async def stick_limits(
             and authority
             and stream["ok"]
         )
-        return _result(
+        return faultrig._result(
             passed,
             None,
             None,
@@ -531,7 +527,7 @@ async def log_disk_full() -> dict[str, Any]:
     logger.setLevel(logging.WARNING)
     logger.addHandler(handler)
     try:
-        async with Rig() as rig:
+        async with faultrig.Rig() as rig:
             fl = rig.service.flightlog
             await rig.until(lambda: fl.rows_written > 0 and fl._fd is not None, 5.0, "log written")
             moved = rig.log_dir.with_name("logs-moved")
@@ -553,8 +549,10 @@ async def log_disk_full() -> dict[str, Any]:
                 5.0,
                 "log writable again",
             )
-            gap = max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_rec)])
-            stream = stream_ok(rig.rows_between(t_f, t_rec - 0.05), len(rig.received(t_f, t_rec)))
+            gap = faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_rec)])
+            stream = faultrig.stream_ok(
+                rig.rows_between(t_f, t_rec - 0.05), len(rig.received(t_f, t_rec))
+            )
             warned = any("degraded" in r.getMessage() for r in records)
             passed = (
                 states <= {"OFFBOARD_ASSIST", "OFFBOARD_RAW"}
@@ -562,7 +560,7 @@ async def log_disk_full() -> dict[str, Any]:
                 and fl.rows_dropped > 0
                 and stream["ok"]
             )
-            return _result(
+            return faultrig._result(
                 passed,
                 (t_det - t_f) * 1e3,
                 (t_rec - t_fix) * 1e3,
@@ -665,7 +663,7 @@ async def _service_sigterm() -> dict[str, Any]:
     """
     from daemon.app import install_signal_handlers
 
-    async with Rig() as rig:
+    async with faultrig.Rig() as rig:
         remove = install_signal_handlers(rig.stop)
         try:
             await asyncio.sleep(0.5)
@@ -781,7 +779,7 @@ async def signals() -> dict[str, Any]:
             and kill["log_contiguous_from_0"]
             and kill["log_rows"] > 0
         )
-        return _result(
+        return faultrig._result(
             passed,
             service["offboard_left_ms"],
             service["shutdown_s"] * 1e3,
@@ -794,7 +792,7 @@ async def signals() -> dict[str, Any]:
 def _rx_ok(r: Any) -> bool:
     from vehicle.setpoints import SetpointConfig
 
-    return in_envelope(r, SetpointConfig())
+    return faultrig.in_envelope(r, SetpointConfig())
 
 
 # ---------------------------------------------------------------------------- scenario 12: configs
@@ -837,7 +835,7 @@ async def bad_configs(limit: int | None = None) -> dict[str, Any]:
         listener.close()
     times.sort()
     passed = bool(names) and not failures and packets == 0
-    return _result(
+    return faultrig._result(
         passed,
         times[len(times) // 2] if times else None,
         None,
@@ -860,7 +858,7 @@ async def foreign_component_on(autopilot: str) -> dict[str, Any]:
     talks, then freeze the autopilot while the foreigner keeps talking."""
     from vehicle.mock.foreign import ForeignComponent
 
-    async with Rig(autopilot=autopilot) as rig:
+    async with faultrig.Rig(autopilot=autopilot) as rig:
         rig.stick_control.set(0.3, 0.2, 0.0)
         await asyncio.sleep(0.5)
         foreign = ForeignComponent(rig.mock).start()
@@ -883,7 +881,7 @@ async def foreign_component_on(autopilot: str) -> dict[str, Any]:
             window = rig.rows_between(t_f, t_end)
             states = sorted({r["state"] for r in window})
             events = sorted({e for r in window for e in r["events"].split("|") if e})
-            stream = stream_ok(window, len(rig.received(t_f, t_end + 0.01)))
+            stream = faultrig.stream_ok(window, len(rig.received(t_f, t_end + 0.01)))
             dropped = rig.link.source.dropped_total
             # the autopilot dies; the foreigner keeps beating: the loss must still be seen
             t_freeze, t_det, t_back = await rig.freeze_and_recover(3.0, detect_s=4.0, back_s=10.0)
@@ -902,11 +900,11 @@ async def foreign_component_on(autopilot: str) -> dict[str, Any]:
             and dropped > 0
             and detect_s <= link_loss_s + 0.5
         )
-        return _result(
+        return faultrig._result(
             passed,
             detect_s * 1e3,
             (t_back - t_freeze) * 1e3,
-            max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_end)]),
+            faultrig.max_gap_ms([r.recv_time_s for r in rig.received(t_f, t_end)]),
             rig.bad_setpoints(),
             states=states,
             events=events,
@@ -933,11 +931,11 @@ async def foreign_component() -> dict[str, Any]:
     worst = lambda key: max(  # noqa: E731
         (f[key] for f in flavours.values() if f[key] is not None), default=None
     )
-    return _result(
+    return faultrig._result(
         all(f["passed"] for f in flavours.values()),
         worst("detect_ms"),
         worst("recover_ms"),
-        worst("max_gap_ms"),
+        worst("faultrig.max_gap_ms"),
         sum(f["bad_setpoints"] for f in flavours.values()),
         **flavours,
     )
@@ -1000,7 +998,9 @@ async def _run_all(names: list[str]) -> dict[str, Any]:
         try:
             out[name] = await SCENARIOS[name]()
         except Exception as exc:  # a scenario that cannot complete is a failed scenario, reported
-            out[name] = _result(False, None, None, None, 0, error=f"{type(exc).__name__}: {exc}")
+            out[name] = faultrig._result(
+                False, None, None, None, 0, error=f"{type(exc).__name__}: {exc}"
+            )
         out[name]["wall_s"] = round(time.monotonic() - t0, 1)
         print(
             f"faults: {name}: {'passed' if out[name]['passed'] else 'FAILED'}",
@@ -1032,4 +1032,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["SCENARIOS", "Rig", "ScriptedStick"]
+#: the benchmark's own names: the scenarios, their tolerances and the command; the rig they fly
+#: on is ``lab.faultrig``'s
+__all__ = [
+    "FOREIGN_ATTITUDE_TOL_RAD",
+    "FOREIGN_POSITION_TOL_M",
+    "HELP",
+    "SCENARIOS",
+    "configure",
+    "run",
+]

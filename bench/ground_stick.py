@@ -112,9 +112,9 @@ def latencies(uses: list, sends: list, received: list) -> tuple[list[float], lis
 
 
 async def _bench(cfg: Any, radio: str) -> dict[str, Any]:
-    from bench.faults import in_envelope
     from daemon.app import route_mavsdk_logs
     from lab.commands.sim_ground import fly_ground_stick, ground_summary
+    from lab.faultrig import in_envelope
     from lab.flight import start_mock
     from lab.flight_trace import FlightTrace
     from lab.simgcs import GroundLink

@@ -8,7 +8,7 @@ own flight mode and armed state whatever the daemon under test believes or does.
 flies through ``client_url`` (PX4: ``udpin://127.0.0.1:14540+N``; ArduCopter: its second
 serial port, ``tcpout://127.0.0.1:5762+10N``). ``flight_mode`` uses the mock's names
 (``vehicle.mock``: PX4 as MAVSDK names them, ``OFFBOARD``, ``HOLD``...; ArduCopter its own,
-``GUIDED``, ``BRAKE``...), so the fault rig (``bench.faults.Rig``) flies either.
+``GUIDED``, ``BRAKE``...), so the fault rig (``lab.faultrig.Rig``) flies either.
 
 Where the folder is: ``$TELEOPD_SITL_DIR``, else ``../shared/sitl`` beside the repository.
 ``SitlUnavailable`` says why it cannot run here (no folder; ``start-sitl`` exit status 3: not

@@ -24,6 +24,7 @@ import pytest
 from bench import faults
 from daemon.config import build_section
 from daemon.joystick import JoystickReader
+from lab import faultrig
 from tests.support.virtual_joystick import VirtualJoystick
 
 pytestmark = [pytest.mark.faults, pytest.mark.integration]
@@ -244,7 +245,7 @@ async def test_14_radio_loss_burst_hovers_at_the_loss_threshold_and_needs_centre
     d = result["details"]
     lost_ms = d["mavlink_lost_s"] * 1e3
     for hover_ms in d["hover_after_last_message_ms"]:  # hover within one tick of the threshold
-        assert lost_ms - 5.0 <= hover_ms <= lost_ms + 1.5 * faults.TICK_MS
+        assert lost_ms - 5.0 <= hover_ms <= lost_ms + 1.5 * faultrig.TICK_MS
     assert d["stale_before_hover"] and d["counters"]["stale_episodes"] >= 2
     # 1 s burst: hovering in offboard until the pilot, centred, held engage again
     assert d["state_before_engage"] == "FAILSAFE" and not d["left_offboard_in_1s_burst"]

@@ -15,12 +15,12 @@ import math
 
 import pytest
 
-from bench import faults
+from lab.faultrig import Rig
 
 pytestmark = pytest.mark.integration
 
 
-async def _fly_fast_then_disengage(rig: faults.Rig) -> None:
+async def _fly_fast_then_disengage(rig: Rig) -> None:
     rig.stick_control.set(1.0, 0.0, 0.0)
     await rig.until(
         lambda: math.hypot(*rig.link.telemetry.state.vel_ned_m_s.tolist()[:2]) > 1.0,
@@ -38,7 +38,7 @@ def _speed(row: dict) -> float:
 
 
 async def test_a_press_on_a_moving_vehicle_waits_until_it_has_settled():
-    async with faults.Rig() as rig:
+    async with Rig() as rig:
         await _fly_fast_then_disengage(rig)
         assert _speed(rig.rows[-1]) > 0.5  # still moving when the pilot presses
         t_press = rig.rows[-1]["mono_s"]
@@ -59,7 +59,7 @@ async def test_a_press_on_a_moving_vehicle_waits_until_it_has_settled():
 
 
 async def test_a_press_that_cannot_wait_is_refused_and_nothing_engages():
-    async with faults.Rig() as rig:
+    async with Rig() as rig:
         # no patience from here on (the rig's own first engage waited for the take-off to settle)
         control = dataclasses.replace(rig.service.cfg.control, engage_wait_s=0.0)
         rig.service.cfg = dataclasses.replace(rig.service.cfg, control=control)

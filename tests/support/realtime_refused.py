@@ -59,9 +59,10 @@ class _Warnings(logging.Handler):
 
 
 async def _fly() -> dict:
-    from bench.faults import Rig, _NotifySink
+    from bench.faults import _NotifySink
     from daemon.flightlog import read_flight_log_notes
     from daemon.sdnotify import SdNotifier
+    from lab.faultrig import Rig
 
     warnings = _Warnings()
     logging.getLogger("teleopd").addHandler(warnings)
