@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 LOAD_SETUP_S = 90.0  # the load outlives the flight by at most this (connect, take-off, landing)
 
@@ -59,135 +60,105 @@ class FlightOptions:
     cpu_quota: float | None = None  # --cpu-quota: fraction of one core for control + worker
 
 
-async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions()) -> dict:
-    import resource
+class _Window:
+    """The measured window of one flight: clock, CPU and counters when the offboard flight starts
+    (``t0``) and ends (``t1``), with the CPU quota's throttling and the per-part profile (with
+    ``--profile``) at both ends. Fed the service's per-tick rows."""
 
-    import numpy as np
+    def __init__(self, trace: Any, quota: Any, tick_profile: Any, profile_cpu: bool) -> None:
+        self.trace, self.quota = trace, quota
+        self.tick_profile, self.profile_cpu = tick_profile, profile_cpu
+        self.service: Any = None
+        self.link: Any = None
+        self.cpu: dict[str, Any] = {}
+        self._armed = False
 
-    from bench import daemon_profile
-    from daemon.app import jitter_ms, percentile, route_mavsdk_logs
-    from daemon.tickprofile import TickProfile
-    from lab.flight import fly, start_mock
-    from lab.flight_trace import FlightTrace
+    def attach(self, service: Any) -> None:
+        """The service's hook: profile its tick (``--profile``) and read its rows."""
+        self.service = service
+        if self.profile_cpu:
+            service.profile = self.tick_profile
+        service.listeners.append(self.on_row)
+
+    def snapshot(self) -> tuple:
+        """Clock, CPU and counters at one instant: the measured window is t1 - t0."""
+        import resource
+
+        ru = resource.getrusage(resource.RUSAGE_SELF)
+        service = self.service
+        return (
+            time.monotonic(),
+            ru.ru_utime + ru.ru_stime,
+            0.0,
+            service.worker.process_cpu_s(),
+            service.stats.ticks,
+            service.stats.deadline_misses,
+            service.stats.assisted_ticks,
+            len(service.stats.sent),
+        )
+
+    def _mark(self, end: str) -> None:
+        self.cpu[f"t{end}"] = self.snapshot()
+        self.cpu[f"q{end}"] = self.quota.throttling() if self.quota is not None else {}
+        if self.profile_cpu:
+            from bench import daemon_profile
+
+            self.cpu[f"p{end}"] = daemon_profile.take(
+                self.tick_profile,
+                self.service.worker.process_cpu_s(),
+                self.link.callback_thread_id,
+            )
+
+    def on_row(self, row: dict) -> None:
+        """Open the window when the flight trace starts (offboard), close it when it ends."""
+        if self.trace.origin is not None and not self._armed:
+            self._armed = True
+            self._mark("0")
+        if self.trace.origin is None and self._armed and "t1" not in self.cpu:
+            self._mark("1")
+
+
+async def _fly_measured(cfg, window: _Window) -> Any:
+    """Fly ``cfg`` (its link on the mock) with the simulated pilot, ``window`` attached; returns
+    the service."""
+    from lab.flight import fly
     from lab.simpilot import SimulatedPilotStick
-    from sim.paths import make_path
     from sim.pilot import PilotModel, profile
     from vehicle.link import VehicleLink
 
-    tick_profile = TickProfile()
-    wire_tap, mock_priority, profile_cpu = (
-        options.wire_tap,
-        options.mock_priority,
-        options.profile_cpu,
-    )
-    route_mavsdk_logs()
-    mock = start_mock(cfg.sim.autopilot)
-    mock_threads_raised = _raise_process(mock.pid, mock_priority) if mock_priority else 0
-    quota = tap = None
-    try:
-        if options.cpu_quota is not None:  # after the mock: it stays outside the group
-            from bench.cpu_quota import CpuQuota
-
-            quota = CpuQuota(options.cpu_quota).enter()
-        import dataclasses
-
-        cfg = dataclasses.replace(
-            cfg,
-            link=dataclasses.replace(cfg.link, url=mock.client_url),
-            sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
+    async with VehicleLink(cfg.link) as link:
+        window.link = link
+        pilot = PilotModel(
+            profile(cfg.sim.pilot_profile),
+            cfg.sim.seed,
+            path=window.trace.path,
+            dt_s=cfg.control.period_s,
+            speed_max_m_s=cfg.engine.speed_max_m_s,
+            yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
         )
-        if wire_tap:
-            from bench.wiretap import WireTap
+        stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
+        return await fly(
+            cfg,
+            link,
+            stick,
+            simulated=stick,
+            trace=window.trace,
+            status=False,
+            service_hook=window.attach,
+        )
 
-            port = int(mock.client_url.rsplit(":", 1)[1])
-            tap = WireTap(port, max_s=duration_s + LOAD_SETUP_S).start()
-        path = make_path(cfg.sim.path)
-        trace = FlightTrace(path)
-        marks: dict = {}
 
-        def hook(service):
-            marks["service"] = service
+def _splits(window: _Window, received: list, tap: Any, quota_report: Any) -> dict:
+    """The optional parts of the result: the wire tap's latency split, the CPU quota's
+    throttling over the window, the per-part CPU profile."""
+    from bench import daemon_profile
+    from daemon.app import percentile
 
-        async with VehicleLink(cfg.link) as link:
-            pilot = PilotModel(
-                profile(cfg.sim.pilot_profile),
-                cfg.sim.seed,
-                path=path,
-                dt_s=cfg.control.period_s,
-                speed_max_m_s=cfg.engine.speed_max_m_s,
-                yaw_rate_max_rad_s=cfg.engine.yaw_rate_max_rad_s,
-            )
-            stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
-            cpu = {}
-            _state = {"armed": False}
-
-            def snapshot(service) -> tuple:
-                """Clock, CPU and counters at one instant: the measured window is t1 - t0."""
-                return (
-                    time.monotonic(),
-                    _cpu_self(),
-                    0.0,
-                    service.worker.process_cpu_s(),
-                    service.stats.ticks,
-                    service.stats.deadline_misses,
-                    service.stats.assisted_ticks,
-                    len(service.stats.sent),
-                )
-
-            def on_row(row):
-                service = marks["service"]
-                if trace.origin is not None and not _state["armed"]:
-                    _state["armed"] = True
-                    cpu["t0"] = snapshot(service)
-                    cpu["q0"] = quota.throttling() if quota is not None else {}
-                    if profile_cpu:
-                        cpu["p0"] = profile_snapshot(service)
-                if trace.origin is None and _state["armed"] and "t1" not in cpu:
-                    cpu["t1"] = snapshot(service)
-                    cpu["q1"] = quota.throttling() if quota is not None else {}
-                    if profile_cpu:
-                        cpu["p1"] = profile_snapshot(service)
-
-            def profile_snapshot(service):
-                return daemon_profile.take(
-                    tick_profile, service.worker.process_cpu_s(), link.callback_thread_id
-                )
-
-            def _cpu_self() -> float:
-                ru = resource.getrusage(resource.RUSAGE_SELF)
-                return ru.ru_utime + ru.ru_stime
-
-            def hook2(service):
-                hook(service)
-                if profile_cpu:
-                    service.profile = tick_profile
-                service.listeners.append(on_row)
-
-            service = await fly(
-                cfg, link, stick, simulated=stick, trace=trace, status=False, service_hook=hook2
-            )
-        received = mock.setpoints_received()
-    finally:
-        quota_report = quota.report() if quota is not None else None
-        if quota is not None:
-            quota.close()
-        mock.stop()
-        if wire_tap and tap is not None:
-            tap.stop()
+    cpu = window.cpu
     t0, t1 = cpu["t0"], cpu.get("t1") or cpu["t0"]
-    wall = t1[0] - t0[0]
-    main_cpu = (t1[1] - t0[1]) - (t1[2] - t0[2])
-    worker_cpu = t1[3] - t0[3]
-    stats = service.stats
-    first, last = t0[4], t1[4]
-    starts = stats.tick_start_s[first:last]
-    jitter = jitter_ms(starts, cfg.control.period_s)
-    misses = t1[5] - t0[5]
-    assisted_mode_ticks = last - first
-    latency = stick_to_setpoint_ms(stats.sent[t0[7] : t1[7]], received)
-    split = {}
+    split: dict[str, Any] = {}
     if tap is not None:
-        parts = tap.split_latency(stats.sent[t0[7] : t1[7]], received, _key)
+        parts = tap.split_latency(window.service.stats.sent[t0[7] : t1[7]], received, _key)
         split = {
             name: {
                 "p50": round(percentile(v, 50), 3),
@@ -199,17 +170,35 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
         split["wire_tap_error"] = tap.error
     if quota_report is not None:
         q0, q1 = cpu.get("q0", {}), cpu.get("q1") or cpu.get("q0", {})
-        window = {k: round(q1[k] - q0[k], 4) for k in q1 if k in q0}
-        split["cpu_quota"] = {**quota_report, "offboard_window": window}
-    if profile_cpu:
+        throttled = {k: round(q1[k] - q0[k], 4) for k in q1 if k in q0}
+        split["cpu_quota"] = {**quota_report, "offboard_window": throttled}
+    if window.profile_cpu:
         split["profile"] = daemon_profile.split(cpu["p0"], cpu.get("p1") or cpu["p0"])
+    return split
+
+
+def _figures(cfg, window: _Window, received: list) -> dict:
+    """Jitter, deadline misses, latency and CPU over the measured window."""
+    import numpy as np
+
+    from daemon.app import jitter_ms, percentile
+
+    t0, t1 = window.cpu["t0"], window.cpu.get("t1") or window.cpu["t0"]
+    wall = t1[0] - t0[0]
+    main_cpu = (t1[1] - t0[1]) - (t1[2] - t0[2])
+    worker_cpu = t1[3] - t0[3]
+    stats = window.service.stats
+    first, last = t0[4], t1[4]
+    jitter = jitter_ms(stats.tick_start_s[first:last], cfg.control.period_s)
+    misses = t1[5] - t0[5]
+    latency = stick_to_setpoint_ms(stats.sent[t0[7] : t1[7]], received)
     return {
         "tick_jitter_ms": {
             "p50": round(percentile(jitter, 50), 3),
             "p99": round(percentile(jitter, 99), 3),
             "max": round(max(jitter) if jitter else 0.0, 3),
         },
-        "deadline_miss_fraction": round(misses / max(1, assisted_mode_ticks), 5),
+        "deadline_miss_fraction": round(misses / max(1, last - first), 5),
         "stick_to_setpoint_ms": {
             "p50": round(percentile(latency, 50), 3),
             "p99": round(percentile(latency, 99), 3),
@@ -228,7 +217,54 @@ async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions(
         "watchdog_trips": stats.watchdog_trips,
         "realtime_priority": cfg.control.realtime_priority,
         "realtime": stats.realtime,
-        "mock_priority": mock_priority,
+    }
+
+
+async def _bench(cfg, duration_s: float, options: FlightOptions = FlightOptions()) -> dict:
+    """One measured flight of ``duration_s`` s of offboard on the mock (in its own process, at
+    ``options.mock_priority``), the control process in the CPU quota's group if one is asked."""
+    import dataclasses
+
+    from daemon.app import route_mavsdk_logs
+    from daemon.tickprofile import TickProfile
+    from lab.flight import start_mock
+    from lab.flight_trace import FlightTrace
+    from sim.paths import make_path
+
+    route_mavsdk_logs()
+    mock = start_mock(cfg.sim.autopilot)
+    priority = options.mock_priority
+    mock_threads_raised = _raise_process(mock.pid, priority) if priority else 0
+    quota = tap = None
+    try:
+        if options.cpu_quota is not None:  # after the mock: it stays outside the group
+            from bench.cpu_quota import CpuQuota
+
+            quota = CpuQuota(options.cpu_quota).enter()
+        cfg = dataclasses.replace(
+            cfg,
+            link=dataclasses.replace(cfg.link, url=mock.client_url),
+            sim=dataclasses.replace(cfg.sim, duration_s=duration_s),
+        )
+        if options.wire_tap:
+            from bench.wiretap import WireTap
+
+            port = int(mock.client_url.rsplit(":", 1)[1])
+            tap = WireTap(port, max_s=duration_s + LOAD_SETUP_S).start()
+        trace = FlightTrace(make_path(cfg.sim.path))
+        window = _Window(trace, quota, TickProfile(), options.profile_cpu)
+        await _fly_measured(cfg, window)
+        received = mock.setpoints_received()
+    finally:
+        quota_report = quota.report() if quota is not None else None
+        if quota is not None:
+            quota.close()
+        mock.stop()
+        if tap is not None:
+            tap.stop()
+    return {
+        **_figures(cfg, window, received),
+        "mock_priority": priority,
         "mock_threads_raised": mock_threads_raised,
-        **split,
+        **_splits(window, received, tap, quota_report),
     }

@@ -137,73 +137,97 @@ def _percentile(sorted_values: list[float], q: float) -> float:
     return sorted_values[k]
 
 
-async def _measure(args: argparse.Namespace) -> dict[str, Any]:
-    from vehicle.link import LinkConfig, VehicleLink
+def _mock_config(args: argparse.Namespace) -> Any:
+    """The mock for the run: the chosen autopilot on a free loopback endpoint, with the injected
+    drop and latency."""
     from vehicle.mock import FaultConfig, MockConfig
-    from vehicle.state import RateSetpoint
 
     if args.autopilot == "px4":
         url = f"udpout://127.0.0.1:{_free_udp_port()}"
     else:
         url = "tcpin://127.0.0.1:0"
-    config = MockConfig(
+    return MockConfig(
         autopilot=args.autopilot,
         url=url,
         physics_hz=args.physics_hz,
         ekf_ready_s=0.5,
         faults=FaultConfig(drop_to_vehicle=args.drop, latency_s=args.latency_ms / 1000.0),
     )
-    host = MockOutOfProcess(config) if not args.in_process else MockInProcess(config)
-    client_url, hover = host.start()
-    try:
-        async with VehicleLink(LinkConfig(url=client_url)) as link:
-            await link.wait_healthy(timeout_s=20.0)
-            await link.arm()
-            await link.takeoff(2.0)
-            await link.wait_for(
-                lambda t: t.in_air and t.relative_altitude_m > 1.7, 20.0, "airborne"
-            )
-            if args.autopilot == "ardupilot":
-                hover = 0.5  # climb-rate meaning: 0.5 holds
-            await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, hover))
-            print(
-                f"bench link: offboard, sending at {args.rate_hz:g} Hz for {args.duration:g} s",
-                file=sys.stderr,
-            )
-            period = 1.0 / args.rate_hz
-            n = int(round(args.duration * args.rate_hz))
-            sent_at: list[float] = []
-            call_ms: list[float] = []
-            host.begin()
-            wall0 = time.monotonic()
-            next_t = time.monotonic()
-            for i in range(n):
-                yaw, thrust = _encode(i, hover)
-                sp = RateSetpoint(0.0, 0.0, yaw, thrust)
-                t_send = time.monotonic()
-                sent_at.append(t_send)
-                await link.send(sp)
-                call_ms.append((time.monotonic() - t_send) * 1000.0)
-                next_t += period
-                delay = next_t - time.monotonic()
-                if delay > 0:
-                    await asyncio.sleep(delay)
-                else:
-                    next_t = time.monotonic()
-            await asyncio.sleep(0.3)
-            wall = time.monotonic() - wall0
-            received, cpu, overruns = host.collect()
-            with_stop = True
-            try:
-                await link.stop_offboard()
-            except Exception:
-                with_stop = False
-    finally:
-        host.stop()
 
+
+async def _send_paced(link: Any, args: argparse.Namespace, hover: float) -> tuple[list, list]:
+    """Send ``duration * rate_hz`` numbered setpoints at ``rate_hz`` (paced from the previous
+    deadline); returns each one's send time and how long each ``send`` call took (ms)."""
+    from vehicle.state import RateSetpoint
+
+    period = 1.0 / args.rate_hz
+    n = int(round(args.duration * args.rate_hz))
+    sent_at: list[float] = []
+    call_ms: list[float] = []
+    next_t = time.monotonic()
+    for i in range(n):
+        yaw, thrust = _encode(i, hover)
+        sp = RateSetpoint(0.0, 0.0, yaw, thrust)
+        t_send = time.monotonic()
+        sent_at.append(t_send)
+        await link.send(sp)
+        call_ms.append((time.monotonic() - t_send) * 1000.0)
+        next_t += period
+        delay = next_t - time.monotonic()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        else:
+            next_t = time.monotonic()
+    return sent_at, call_ms
+
+
+async def _fly(args: argparse.Namespace, host: Any, hover: float, client_url: str) -> dict:
+    """Take off, engage offboard, send the numbered stream, collect what the mock received."""
+    from vehicle.link import LinkConfig, VehicleLink
+    from vehicle.state import RateSetpoint
+
+    async with VehicleLink(LinkConfig(url=client_url)) as link:
+        await link.wait_healthy(timeout_s=20.0)
+        await link.arm()
+        await link.takeoff(2.0)
+        await link.wait_for(lambda t: t.in_air and t.relative_altitude_m > 1.7, 20.0, "airborne")
+        if args.autopilot == "ardupilot":
+            hover = 0.5  # climb-rate meaning: 0.5 holds
+        await link.start_offboard(RateSetpoint(0.0, 0.0, 0.0, hover))
+        print(
+            f"bench link: offboard, sending at {args.rate_hz:g} Hz for {args.duration:g} s",
+            file=sys.stderr,
+        )
+        host.begin()
+        wall0 = time.monotonic()
+        sent_at, call_ms = await _send_paced(link, args, hover)
+        await asyncio.sleep(0.3)
+        wall = time.monotonic() - wall0
+        received, cpu, overruns = host.collect()
+        with_stop = True
+        try:
+            await link.stop_offboard()
+        except Exception:
+            with_stop = False
+    return {
+        "hover": hover,
+        "sent_at": sent_at,
+        "call_ms": call_ms,
+        "wall": wall,
+        "received": received,
+        "cpu": cpu,
+        "overruns": overruns,
+        "with_stop": with_stop,
+    }
+
+
+def _report(args: argparse.Namespace, flown: dict) -> dict[str, Any]:
+    """The benchmark's JSON object from one flight's figures."""
+    received, sent_at, call_ms = flown["received"], flown["sent_at"], flown["call_ms"]
+    cpu, wall, n = flown["cpu"], flown["wall"], len(flown["sent_at"])
     first_recv: dict[int, float] = {}
     for recv_time_s, yaw, thrust in received:
-        i = _decode(yaw, thrust, hover)
+        i = _decode(yaw, thrust, flown["hover"])
         if 0 <= i < n and i not in first_recv:
             first_recv[i] = recv_time_s
     latencies = sorted((first_recv[i] - sent_at[i]) * 1000.0 for i in first_recv)
@@ -231,8 +255,8 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         },
         "delivered_fraction": round(delivered, 6),
         "mock_cpu_fraction": round(cpu / wall, 4) if wall > 0 else math.nan,
-        "mock_physics_overruns": overruns,
-        "offboard_stopped": with_stop,
+        "mock_physics_overruns": flown["overruns"],
+        "offboard_stopped": flown["with_stop"],
         "mock_in_process": bool(args.in_process),
         "injected": {"drop_to_vehicle": args.drop, "latency_ms": args.latency_ms},
         "targets": {
@@ -252,6 +276,18 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
             "load_average_1min": round(os.getloadavg()[0], 2),
         },
     }
+
+
+async def _measure(args: argparse.Namespace) -> dict[str, Any]:
+    """One run: the mock (in its own process unless ``--in-process``), the flight, the report."""
+    config = _mock_config(args)
+    host = MockOutOfProcess(config) if not args.in_process else MockInProcess(config)
+    client_url, hover = host.start()
+    try:
+        flown = await _fly(args, host, hover, client_url)
+    finally:
+        host.stop()
+    return _report(args, flown)
 
 
 def run(args: argparse.Namespace) -> int:

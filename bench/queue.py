@@ -159,53 +159,31 @@ def _summary(times: np.ndarray, cpu: np.ndarray, n_rfs: np.ndarray, trusted: np.
     }
 
 
-def run(args: argparse.Namespace) -> int:
-    """Warm up, time the ticks, print the JSON summary."""
-    from intent.model_queue import ModelQueue
+def _tick_data(works: list[Workload]) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """One tick's samples and candidates of every group (the plain queue's shapes for one)."""
+    parts = [w.tick() for w in works]
+    if len(works) == 1:  # the plain queue's (S, n_in), (S,)
+        return parts[0][0], parts[0][1], [parts[0][2]]
+    return (
+        np.stack([p[0] for p in parts]),
+        np.stack([p[1] for p in parts]),
+        [p[2] for p in parts],
+    )
 
-    for name in ("k", "samples", "candidates", "inputs", "groups"):
-        if getattr(args, name) < 1:
-            print(f"--{name} must be >= 1", file=sys.stderr)
-            return 2
-    if args.ticks < 1 or args.warmup < 0:
-        print("--ticks must be >= 1 and --warmup >= 0", file=sys.stderr)
-        return 2
-    params = engine_lwpr_params(args.inputs)
-    max_rfs = params.pop("max_rfs")
-    G = args.groups
-    names = ("numba", "numpy") if args.backend == "both" else (args.backend,)
-    queues = [
-        ModelQueue(args.k, args.inputs, groups=G, max_rfs=max_rfs, backend=b, **params)
-        for b in names
-    ]
-    for name, queue in zip(names, queues, strict=True):
-        if queue.backend != name:
-            print(f"backend {name} is unavailable (see the warning above)", file=sys.stderr)
-            return 1
-    works = [Workload(args.seed + g, args.inputs, args.samples, args.candidates) for g in range(G)]
 
-    def tick_data() -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-        parts = [w.tick() for w in works]
-        if G == 1:  # the plain queue's (S, n_in), (S,)
-            return parts[0][0], parts[0][1], [parts[0][2]]
-        return (
-            np.stack([p[0] for p in parts]),
-            np.stack([p[1] for p in parts]),
-            [p[2] for p in parts],
-        )
-
-    for _ in range(args.warmup):
-        X, Y, Cs = tick_data()
-        for queue in queues:
-            queue.tick(X, Y, Cs)
-    rss0 = _rss_kb()
+def _time_ticks(
+    args: argparse.Namespace, queues: list, names: tuple[str, ...], works: list[Workload]
+) -> tuple[np.ndarray, ...]:
+    """``args.ticks`` timed ticks of every queue on the same data, alternating which backend goes
+    first; per backend and tick: wall time, thread CPU time, mean receptive fields, trusted
+    fraction."""
     nb = len(queues)
     times = np.empty((nb, args.ticks))
     cpu = np.empty((nb, args.ticks))
     n_rfs = np.empty((nb, args.ticks))
     trusted = np.empty((nb, args.ticks))
     for i in range(args.ticks):
-        X, Y, Cs = tick_data()
+        X, Y, Cs = _tick_data(works)
         for j in range(nb):
             q = (j + i) % nb  # alternate which backend goes first
             queue = queues[q]
@@ -221,6 +199,46 @@ def run(args: argparse.Namespace) -> int:
                 f"{n} {1e6 * np.median(times[j, : i + 1]):.0f}" for j, n in enumerate(names)
             )
             print(f"{i + 1} ticks, p50 us: {p50}", file=sys.stderr)
+    return times, cpu, n_rfs, trusted
+
+
+def _usage_error(args: argparse.Namespace) -> str | None:
+    """What is wrong with the arguments (None: nothing)."""
+    for name in ("k", "samples", "candidates", "inputs", "groups"):
+        if getattr(args, name) < 1:
+            return f"--{name} must be >= 1"
+    if args.ticks < 1 or args.warmup < 0:
+        return "--ticks must be >= 1 and --warmup >= 0"
+    return None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Warm up, time the ticks, print the JSON summary."""
+    from intent.model_queue import ModelQueue
+
+    problem = _usage_error(args)
+    if problem is not None:
+        print(problem, file=sys.stderr)
+        return 2
+    params = engine_lwpr_params(args.inputs)
+    max_rfs = params.pop("max_rfs")
+    G = args.groups
+    names = ("numba", "numpy") if args.backend == "both" else (args.backend,)
+    queues = [
+        ModelQueue(args.k, args.inputs, groups=G, max_rfs=max_rfs, backend=b, **params)
+        for b in names
+    ]
+    for name, queue in zip(names, queues, strict=True):
+        if queue.backend != name:
+            print(f"backend {name} is unavailable (see the warning above)", file=sys.stderr)
+            return 1
+    works = [Workload(args.seed + g, args.inputs, args.samples, args.candidates) for g in range(G)]
+    for _ in range(args.warmup):
+        X, Y, Cs = _tick_data(works)
+        for queue in queues:
+            queue.tick(X, Y, Cs)
+    rss0 = _rss_kb()
+    times, cpu, n_rfs, trusted = _time_ticks(args, queues, names, works)
     blocks = {
         name: _summary(times[j], cpu[j], n_rfs[j], trusted[j], queues[j])
         for j, name in enumerate(names)
@@ -235,7 +253,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "backend": args.backend,
     }
-    if nb == 1:
+    if len(queues) == 1:
         out.update(blocks[names[0]])
     else:
         out["backends"] = blocks

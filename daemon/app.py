@@ -55,7 +55,7 @@ from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
 from intent.context import VehicleContext
 from vehicle.link import VehicleError
-from vehicle.setpoints import hover_setpoint
+from vehicle.setpoints import RateSetpoint, hover_setpoint
 
 log = logging.getLogger("teleopd")
 
@@ -534,19 +534,7 @@ class Service:
         # every hover the daemon sends (failsafe, stop, stall) uses the online hover estimate
         self.hover = hover_setpoint(self.cfg.setpoints, out.memory)
         prof.mark("control_step")
-        sent = False
-        # while a start/stop is in flight MAVSDK keeps re-sending the last setpoint itself, and a
-        # send would block on its offboard lock until the autopilot answers: the tick does not send
-        if out.setpoint is not None and self.sm.mode.offboard and not self._edge_busy:
-            try:
-                await self.link.send(out.setpoint)
-                sent = True
-                self.stats.setpoints_sent += 1
-                if len(self.stats.sent) < self.stats.trace_limit:
-                    self.stats.sent.append((now_s, out.setpoint.as_tuple()))
-            except Exception as exc:
-                self.stats.send_errors += 1
-                self._tick_events.append(f"send_error:{type(exc).__name__}")
+        sent = await self._send(out.setpoint, now_s)
         sent_s = self.clock()
         prof.mark("setpoint_send")
         if mode.flying_pilot and out.selection is not None:
@@ -554,6 +542,37 @@ class Service:
             if self.worker.submit(tick, out.raw, out.selection, sent_s, context):
                 self._submitted_tick = tick
         prof.mark("worker_round_trip")
+        self._bookkeeping(mode, out, miss, start_s, lag_s, now_s)
+        prof.mark("bookkeeping")
+        self._log_row(
+            tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared
+        )
+        prof.mark("log")
+        prof.end()
+
+    async def _send(self, setpoint: RateSetpoint | None, now_s: float) -> bool:
+        """Send the tick's setpoint in offboard; whether it went (a failure is counted and becomes
+        a tick event). While a start/stop is in flight MAVSDK keeps re-sending the last setpoint
+        itself, and a send would block on its offboard lock until the autopilot answers: the
+        tick does not send."""
+        if setpoint is None or not self.sm.mode.offboard or self._edge_busy:
+            return False
+        try:
+            await self.link.send(setpoint)
+        except Exception as exc:
+            self.stats.send_errors += 1
+            self._tick_events.append(f"send_error:{type(exc).__name__}")
+            return False
+        self.stats.setpoints_sent += 1
+        if len(self.stats.sent) < self.stats.trace_limit:
+            self.stats.sent.append((now_s, setpoint.as_tuple()))
+        return True
+
+    def _bookkeeping(
+        self, mode: Any, out: Any, miss: bool, start_s: float, lag_s: float, now_s: float
+    ) -> None:
+        """The tick's counters, the ground-station texts, systemd's watchdog (fed from healthy
+        ticks only, at most every 0.1 s) and the stall watchdog's kick."""
         st = self.stats
         st.ticks += 1
         st.deadline_misses += int(miss)
@@ -569,12 +588,6 @@ class Service:
             self.notifier.watchdog()
             self._last_watchdog_feed = now_s
         self.watchdog.kick()
-        prof.mark("bookkeeping")
-        self._log_row(
-            tick, start_s, lag_s, sent_s - start_s, sample, out, miss, sent, state, tel, prepared
-        )
-        prof.mark("log")
-        prof.end()
 
     def _log_row(
         self, tick, start_s, lag_s, compute_s, sample, out, miss, sent, state, tel, prepared

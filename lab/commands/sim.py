@@ -117,15 +117,67 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _autopilot(cfg: DaemonConfig, args: argparse.Namespace) -> tuple[DaemonConfig, Any, Any]:
+    """The autopilot to fly: the external one (``resolve_config`` has set and checked its URL) or
+    a mock started here; with ``--stick mavlink`` also the ground station's link to it. Returns
+    the config (its link on the mock), the mock (None for an external autopilot) and the
+    ground link (None without the ground stick)."""
+    from lab.flight import start_mock
+
+    ground = args.stick == "mavlink"
+    if args.external is not None:
+        if not ground:
+            return cfg, None, None
+        from lab.simgcs import GroundLink
+
+        if args.gcs_url is None:
+            raise RuntimeError(
+                "--stick mavlink with --external needs --gcs-url (PX4 SITL instance N: "
+                "udp://127.0.0.1:18570+N; ArduCopter: tcp://127.0.0.1:5760+10N)"
+            )
+        # before the link: ArduCopter SITL boots only once its serial 0 has a client
+        return cfg, None, GroundLink(args.gcs_url)
+    mock = start_mock(cfg.sim.autopilot, gcs=ground)
+    cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
+    if not ground:
+        return cfg, mock, None
+    from lab.simgcs import GroundLink
+
+    try:
+        return cfg, mock, GroundLink(mock.gcs_port)
+    except BaseException:
+        mock.stop()
+        raise
+
+
+def _stick(cfg: DaemonConfig, args: argparse.Namespace, link: Any, path: Any) -> tuple[Any, Any]:
+    """The stick the service polls and the simulated pilot's hand (None with ``--joystick``: a
+    real local stick, which must be plugged in now, not found missing after the take-off)."""
+    if not args.joystick:
+        from lab.flight import make_pilot
+        from lab.simpilot import SimulatedPilotStick
+
+        stick = SimulatedPilotStick(make_pilot(cfg, path), lambda: link.telemetry)
+        return stick, stick
+    from daemon.joystick import JoystickReader
+
+    stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+    if not stick.connected:
+        from daemon.firstrun import no_joystick_message
+        from daemon.joystick import describe_joysticks
+
+        raise RuntimeError(no_joystick_message(cfg.joystick.device, describe_joysticks()))
+    return stick, None
+
+
 async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
     """Start the mock (or reach the external autopilot), fly, and return the summary."""
     import asyncio
 
     from daemon.app import install_signal_handlers, route_mavsdk_logs
     from daemon.commands.status import status_dir
-    from lab.flight import fly, make_pilot, start_mock
+    from lab.flight import fly
     from lab.flight_trace import FlightTrace, summary
-    from lab.simpilot import SimulatedPilotStick
     from sim.paths import make_path
     from vehicle.link import VehicleLink
 
@@ -134,30 +186,11 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
     remove = install_signal_handlers(stop)
     mock = None
     try:
-        ground = args.stick == "mavlink"
-        gcs_link = None
-        if args.external is not None:  # resolve_config has set (and checked) the link's URL
-            if ground:
-                from lab.simgcs import GroundLink
-
-                if args.gcs_url is None:
-                    raise RuntimeError(
-                        "--stick mavlink with --external needs --gcs-url (PX4 SITL instance N: "
-                        "udp://127.0.0.1:18570+N; ArduCopter: tcp://127.0.0.1:5760+10N)"
-                    )
-                # before the link: ArduCopter SITL boots only once its serial 0 has a client
-                gcs_link = GroundLink(args.gcs_url)
-        else:
-            mock = start_mock(cfg.sim.autopilot, gcs=ground)
-            cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
-            if ground:
-                from lab.simgcs import GroundLink
-
-                gcs_link = GroundLink(mock.gcs_port)
+        cfg, mock, gcs_link = _autopilot(cfg, args)
         path = make_path(cfg.sim.path)
         trace = FlightTrace(path)
         async with VehicleLink(cfg.link) as link:
-            if ground:
+            if gcs_link is not None:
                 from lab.commands.sim_ground import fly_ground_stick, ground_summary
 
                 flight = await fly_ground_stick(
@@ -172,21 +205,7 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
                     status_dir=status_dir(dict(os.environ)),
                 )
                 return ground_summary(flight, trace, cfg.control.period_s)
-            if args.joystick:
-                from daemon.joystick import JoystickReader
-
-                stick = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
-                if not stick.connected:  # say so now, not after the take-off's timeouts
-                    from daemon.firstrun import no_joystick_message
-                    from daemon.joystick import describe_joysticks
-
-                    raise RuntimeError(
-                        no_joystick_message(cfg.joystick.device, describe_joysticks())
-                    )
-                simulated = None
-            else:
-                pilot = make_pilot(cfg, path)
-                simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
+            stick, simulated = _stick(cfg, args, link, path)
             service = await fly(
                 cfg,
                 link,
