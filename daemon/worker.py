@@ -15,9 +15,10 @@ that raises, dies, or leaves a job unanswered for ``restart_after_misses`` tick 
 is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then reports
 ``"worker_fault"`` and, at its first on-time answer, ``"worker_healthy"``.
 
-Fault hooks (``FaultsConfig``): injected delay per tick window, an injected exception,
-and a hard process exit, all executed inside the worker itself (the crash/exit hooks at
-the first job at or after their tick, once).
+Fault injection is the lab's (``lab.faultplan.FaultPlan``), handed over as an object: with a
+plan, each backend calls ``faults.before_prepare(tick, in_process)`` before the engine, inside
+the worker itself, and a replacement worker gets ``faults.armed_after(tick)``. Without one
+(``teleopd run``) there is nothing in the way.
 
 The compiled LWPR kernels (``engine.lwpr_backend: numba``) are loaded by the new worker
 before its engine, off the control loop (in the worker process, or the worker thread): from
@@ -31,7 +32,6 @@ tell the loop, which logs them and puts them in STATUS.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import logging
 import multiprocessing as mp
 import os
@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from daemon.config import FaultsConfig, WorkerConfig
+from daemon.config import WorkerConfig
 from daemon.realtime import below_the_loop
 from daemon.worker_channel import FramedChannel
 from intent.context import VehicleContext
@@ -80,20 +80,13 @@ class Answer:
         return self.error is None and self.done_s - self.submit_s <= deadline_s
 
 
-def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) -> tuple:
+def _compute(engine: Any, faults: Any, job: tuple, in_process: bool) -> tuple:
     tick, raw, selection, submit_s = job[:4]
     context = job[4] if len(job) > 4 else None  # the fault rig's poisoned jobs have none
     t0 = time.perf_counter()
     try:
-        delay_s = faults.worker_delay_s(tick)
-        if delay_s > 0:
-            time.sleep(delay_s)
-        # the hooks fire at the first job at or after their tick (a busy worker skips ticks);
-        # the supervisor disarms a hook that has fired before it starts the replacement
-        if 0 <= faults.worker_exit_at_tick <= tick and in_process:
-            os._exit(17)
-        if 0 <= faults.worker_crash_at_tick <= tick:
-            raise RuntimeError(f"injected worker crash at tick {tick}")
+        if faults is not None:  # the lab's fault plan: a delay, a crash, a hard exit
+            faults.before_prepare(tick, in_process)
         record = engine.observe_and_prepare(raw, selection, context)
         return ("ok", tick, record, (time.perf_counter() - t0) * 1e6, submit_s, time.monotonic())
     except Exception as exc:  # reported to the loop, which restarts the worker
@@ -213,19 +206,16 @@ def _answer_from_wire(answer: tuple) -> tuple:
     return (kind, tick, record, compute_us, submit_s, done_s)
 
 
-def _process_main(
-    conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
-) -> None:
+def _process_main(conn: Any, engine_cfg: Any, seed: int, faults: Any) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
     Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
-    ``framed``: the messages cross as ``FramedChannel`` frames (else as ``Connection``'s own).
+    The messages cross as ``FramedChannel`` frames.
     SIGINT is the service's to handle (it arrives blocked, see ``_ProcessBackend``): ignored
     here, so a Ctrl-C in a terminal prints no worker traceback."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     below_the_loop()
-    channel = FramedChannel(conn.fileno(), blocking=True) if framed else None
-    send = channel.send if channel is not None else conn.send
-    recv = channel.receive_one if channel is not None else conn.recv
+    channel = FramedChannel(conn.fileno(), blocking=True)
+    send, recv = channel.send, channel.receive_one
     _load_kernels(engine_cfg, send)
     engine = _make_engine(engine_cfg, seed)
     send(("ready",))
@@ -243,16 +233,14 @@ def _process_main(
 class _ProcessBackend:
     """A spawned worker process; started and reaped on helper threads, never in the loop."""
 
-    def __init__(
-        self, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
-    ) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
-        #: the loop's end, read without blocking (None: the legacy ``Connection`` calls)
-        self.channel = FramedChannel(self.conn.fileno(), blocking=False) if framed else None
+        #: the loop's end, read without blocking
+        self.channel = FramedChannel(self.conn.fileno(), blocking=False)
         self.proc = ctx.Process(
             target=_process_main,
-            args=(child, engine_cfg, seed, faults, framed),
+            args=(child, engine_cfg, seed, faults),
             name="teleopd-inference",
             daemon=True,
         )
@@ -273,18 +261,10 @@ class _ProcessBackend:
         threading.Thread(target=start, name="teleopd-worker-start", daemon=True).start()
 
     def send(self, job: tuple) -> None:
-        if self.channel is not None:
-            self.channel.send(job_to_wire(job))
-        else:
-            self.conn.send(job_to_wire(job))
+        self.channel.send(job_to_wire(job))
 
     def receive(self) -> list[tuple]:
-        if self.channel is not None:
-            return [_answer_from_wire(item) for item in self.channel.receive()]
-        out = []
-        while self.conn.poll():
-            out.append(_answer_from_wire(self.conn.recv()))
-        return out
+        return [_answer_from_wire(item) for item in self.channel.receive()]
 
     def alive(self) -> bool:
         return not self._started.is_set() or self.proc.is_alive()
@@ -293,10 +273,7 @@ class _ProcessBackend:
         conn, proc, started = self.conn, self.proc, self._started
         if graceful:
             with contextlib.suppress(OSError, ValueError):
-                if self.channel is not None:
-                    self.channel.send(None)
-                else:
-                    conn.send(None)
+                self.channel.send(None)
 
         def reap() -> None:
             started.wait(30.0)
@@ -314,7 +291,7 @@ class _ProcessBackend:
 
 
 class _ThreadBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         self.jobs: queue.SimpleQueue = queue.SimpleQueue()
         self.answers: queue.SimpleQueue = queue.SimpleQueue()
 
@@ -347,7 +324,7 @@ class _ThreadBackend:
 
 
 class _InlineBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(self, engine_cfg: Any, seed: int, faults: Any) -> None:
         self.pending: list[tuple] = []
         _load_kernels(engine_cfg, self.pending.append)
         self.engine = _make_engine(engine_cfg, seed)
@@ -375,8 +352,9 @@ class InferenceWorker:
     """Supervises one backend: submits jobs, collects answers, restarts on crash or hang."""
 
     def __init__(
-        self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float
+        self, engine_cfg: Any, cfg: WorkerConfig, period_s: float, faults: Any = None
     ) -> None:
+        """``faults``: the lab's fault plan (``lab.faultplan.FaultPlan``), None in the field."""
         self.engine_cfg = engine_cfg
         self.cfg = cfg
         self.faults = faults
@@ -399,9 +377,6 @@ class InferenceWorker:
         self._restart_at_s: float | None = None
         self._spawned_s = 0.0
         self._max_submitted_tick = -1
-        #: the process backend's messages as ``multiprocessing.Connection``'s own calls (the
-        #: earlier channel, for `bench daemon --legacy worker_channel`) instead of frames
-        self.legacy_channel = False
 
     def start(self) -> None:
         """Start the first backend; a second call keeps it (``teleopd run`` starts the worker
@@ -416,21 +391,13 @@ class InferenceWorker:
         self._in_flight = None
         self._spawned_s = time.monotonic()
         backend = _BACKENDS[self.cfg.mode]
-        args = (self.engine_cfg, self.cfg.seed, self._armed_faults())
-        if backend is _ProcessBackend:
-            self._backend = backend(*args, framed=not self.legacy_channel)
-        else:
-            self._backend = backend(*args)
+        self._backend = backend(self.engine_cfg, self.cfg.seed, self._armed_faults())
 
-    def _armed_faults(self) -> FaultsConfig:
-        """The fault hooks for a new backend: a crash/exit hook whose tick was reached has fired."""
-        f = self.faults
-        reached = self._max_submitted_tick
-        if 0 <= f.worker_crash_at_tick <= reached:
-            f = dataclasses.replace(f, worker_crash_at_tick=-1)
-        if 0 <= f.worker_exit_at_tick <= reached:
-            f = dataclasses.replace(f, worker_exit_at_tick=-1)
-        return f
+    def _armed_faults(self) -> Any:
+        """The fault plan for a new backend: a crash or exit whose tick was reached has fired."""
+        if self.faults is None:
+            return None
+        return self.faults.armed_after(self._max_submitted_tick)
 
     def _fault(self, reason: str, now_s: float) -> None:
         log.warning(

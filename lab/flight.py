@@ -18,6 +18,7 @@ import argparse
 import asyncio
 import contextlib
 import dataclasses
+import socket
 import sys
 import time
 from collections.abc import Callable
@@ -29,11 +30,12 @@ if TYPE_CHECKING:
     from daemon.app import Service
     from daemon.config import DaemonConfig
     from daemon.worker import InferenceWorker
+    from lab.faultplan import FaultPlan
     from lab.flight_trace import FlightTrace
-    from lab.mockproc import MockProcess
     from sim.paths import Path
     from sim.pilot import PilotModel
     from vehicle.link import VehicleLink
+    from vehicle.mock.process import MockProcess
     from vehicle.setpoints import SetpointConfig
 
 
@@ -93,6 +95,7 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
             raise ConfigError(f"--external: {exc}") from None
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
 
+
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
 ARDUCOPTER_SITL_DRAG_FF_1_S = 0.22
@@ -128,10 +131,31 @@ def thrust_meaning_for(autopilot: str, setpoints: SetpointConfig) -> SetpointCon
 
 def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
     """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
-    ground-station port it forwards to the companion link)."""
-    from lab.mockproc import MockProcess
+    ground-station port it forwards to the companion link).
 
-    return MockProcess(autopilot, gcs=gcs)
+    In-process, the mock's 250 Hz physics thread would share the daemon's interpreter lock and
+    show up as tick jitter that a real autopilot would never cause.
+    """
+    from vehicle.mock.config import MockConfig
+    from vehicle.mock.process import MockProcess
+
+    config = MockConfig(
+        autopilot=autopilot,
+        url=_free_mock_url(autopilot),
+        ekf_ready_s=0.5,
+        gcs_port=0 if gcs else None,
+    )
+    return MockProcess(config).start()
+
+
+def _free_mock_url(autopilot: str) -> str:
+    """A free loopback endpoint for the mock: PX4 sends to a UDP port, ArduCopter listens on TCP."""
+    if autopilot == "px4":
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            return f"udpout://127.0.0.1:{s.getsockname()[1]}"
+    return "tcpin://127.0.0.1:0"
+
 
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
     """The simulated pilot of ``cfg.sim`` on ``path``."""
@@ -147,9 +171,8 @@ def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
         climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
     )
 
-def not_ready_reason(
-    cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink
-) -> str | None:
+
+def not_ready_reason(cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink) -> str | None:
     """Why the daemon did not become READY (link up, armed, stick usable), in words."""
     from daemon.firstrun import never_centred_message, no_joystick_message
 
@@ -375,6 +398,7 @@ async def fly(
     finished: Callable[[], bool] | None = None,
     engage_timeout_s: float = 120.0,
     worker: InferenceWorker | None = None,
+    faults: FaultPlan | None = None,
 ) -> Service:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -386,12 +410,13 @@ async def fly(
     the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
     offboard flight early once it returns True (`teleopd study`: the laps are flown), and
     ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
-    worker already started (it loads its kernels while the vehicle takes off).
+    worker already started (it loads its kernels while the vehicle takes off); ``faults``, the
+    lab's fault plan for the service (``lab.faultplan``).
     """
     from daemon.app import Service
 
     stop = stop or asyncio.Event()
-    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker)
+    service = Service(cfg, link, stick, status_dir=status_dir, worker=worker, faults=faults)
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:
