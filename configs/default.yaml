@@ -45,7 +45,7 @@ worker:
 joystick:
   # where the stick comes from: usb (a stick on this computer, through SDL) or mavlink (the ground station's MANUAL_CONTROL, forwarded by the autopilot; README 'The stick at the ground station'); one of 'usb', 'mavlink'
   source: usb
-  # which stick: SDL index, exact name, or SDL GUID; a joystick index (integer >= 0), a name or an SDL GUID string
+  # which stick: SDL index, exact name, or SDL GUID; an index (an integer >= 0) or a name
   device: 0
   # auto: SDL GameController mapping if SDL knows the stick, else raw axes; one of 'auto', 'gamecontroller', 'raw'
   mapping: auto
@@ -323,9 +323,9 @@ sim:
   duration_s: 60.0
   # flavour of the mock autopilot; one of 'px4', 'ardupilot'
   autopilot: px4
-  # simulated pilot profile (sim/pilot.py); one of 'expert', 'novice', 'fatigued'
+  # simulated pilot profile (sim/pilot.py); a non-empty string
   pilot_profile: expert
-  # reference path the simulated pilot flies (sim/paths.py); one of 'lemniscate', 'circle', 'rounded_square', 'slalom', 'climbing_lemniscate', 'gate_slalom'
+  # reference path the simulated pilot flies (sim/paths.py); a non-empty string
   path: lemniscate
   # seed of the simulated pilot; an integer in [0, 2.14748e+09]
   seed: 1

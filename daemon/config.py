@@ -16,7 +16,6 @@ section default from the table); ``sim`` and ``faults`` are optional.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,415 +23,395 @@ from typing import Any
 
 import yaml
 
+from spec import Spec, SpecError, bad_value, check_keys
+from vehicle.flight_modes import AUTOPILOTS
 from vehicle.severity import STATUS_TEXT_SEVERITIES
 
 REPO_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 SIM_CONFIG_PATH = REPO_CONFIGS / "sim.yaml"
 
 
-class ConfigError(ValueError):
+class ConfigError(SpecError):
     """A config file or key is not acceptable; the message names the key path and what is
-    allowed."""
+    allowed (a key's message is ``spec``'s, the one format of every table)."""
 
 
-@dataclass(frozen=True)
-class Key:
-    """One config key: kind ('float', 'int', 'bool', 'str', 'choice', 'device', 'path'), range,
-    default, doc."""
-
-    kind: str
-    default: Any
-    doc: str
-    lo: float | None = None
-    hi: float | None = None
-    choices: tuple[Any, ...] = ()
-    nullable: bool = False
-
-    def describe(self) -> str:
-        """Say what values are allowed, for error messages."""
-        if self.kind == "choice":
-            text = "one of " + ", ".join(repr(c) for c in self.choices)
-        elif self.kind == "bool":
-            text = "true or false"
-        elif self.kind in ("str", "path"):
-            text = "a non-empty string"
-        elif self.kind == "device":
-            text = "a joystick index (integer >= 0), a name or an SDL GUID string"
-        else:
-            name = "an integer" if self.kind == "int" else "a finite number"
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            text = f"{name} in [{lo}, {hi}]"
-        return text + (" or null" if self.nullable else "")
-
-    def check(self, path: str, value: Any) -> Any:
-        """Return the value normalised to this key's type, or raise ConfigError naming ``path``."""
-        bad = ConfigError(
-            f"config key {path}: value {value!r} is not allowed; expected {self.describe()}"
-        )
-        if value is None:
-            if self.nullable:
-                return None
-            raise bad
-        if self.kind == "choice":
-            if isinstance(value, bool) or value not in self.choices:
-                raise bad
-            return value
-        if self.kind == "bool":
-            if not isinstance(value, bool):
-                raise bad
-            return value
-        if self.kind in ("str", "path"):
-            if not isinstance(value, str) or not value.strip() or "\x00" in value:
-                raise bad
-            return value
-        if self.kind == "device":
-            if isinstance(value, bool):
-                raise bad
-            if isinstance(value, int):
-                if value < 0:
-                    raise bad
-                return value
-            if isinstance(value, str) and value.strip() and "\x00" not in value:
-                return int(value) if value.isdigit() else value
-            raise bad
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise bad
-        if self.kind == "int":
-            if isinstance(value, float) and not value.is_integer():
-                raise bad
-            value = int(value)
-        else:
-            value = float(value)
-            if not math.isfinite(value):
-                raise bad
-        if (self.lo is not None and value < self.lo) or (self.hi is not None and value > self.hi):
-            raise bad
-        return value
-
-
-def _axis(axis: int, invert: bool, expo: float) -> dict[str, Key]:
+def _axis(axis: int, invert: bool, expo: float) -> dict[str, Spec]:
     return {
-        "axis": Key(
+        "axis": Spec(
             "int",
-            axis,
-            "SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 rightx, "
-            "3 righty, 4/5 triggers)",
             0,
             15,
+            default=axis,
+            doc="SDL axis index (raw joystick) or SDL GameController axis (0 leftx, 1 lefty, 2 "
+            "rightx, 3 righty, 4/5 triggers)",
         ),
-        "invert": Key(
+        "invert": Spec(
             "bool",
-            invert,
-            "flip the sign after calibration (SDL reports stick-forward as negative)",
+            default=invert,
+            doc="flip the sign after calibration (SDL reports stick-forward as negative)",
         ),
-        "deadzone": Key(
+        "deadzone": Spec(
             "float",
-            0.05,
-            "PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full "
-            "deflection",
             0.0,
             0.5,
+            default=0.05,
+            doc="PX4-style deadzone: |x| below it reads 0, the rest is rescaled to reach 1 at full "
+            "deflection",
         ),
-        "expo": Key(
-            "float", expo, "PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic", 0.0, 1.0
+        "expo": Spec(
+            "float",
+            0.0,
+            1.0,
+            default=expo,
+            doc="PX4 expo e in (1-e)x + e x^3: 0 linear, 1 fully cubic",
         ),
     }
 
 
-# The one table: section -> key -> Key (nested once more for joystick axes).
+# The one table: section -> key -> Spec (nested once more for joystick axes).
 TABLE: dict[str, dict[str, Any]] = {
     "control": {
-        "rate_hz": Key(
-            "float", 50.0, "control tick rate; setpoints are sent once per tick", 10.0, 200.0
-        ),
-        "deadline_ms": Key(
+        "rate_hz": Spec(
             "float",
-            15.0,
-            "the next available set must be ready this long after the tick started, else the tick "
-            "flies raw (counted)",
+            10.0,
+            200.0,
+            default=50.0,
+            doc="control tick rate; setpoints are sent once per tick",
+        ),
+        "deadline_ms": Spec(
+            "float",
             1.0,
             100.0,
+            default=15.0,
+            doc="the next available set must be ready this long after the tick started, else the "
+            "tick flies raw (counted)",
         ),
-        "stall_ms": Key(
+        "stall_ms": Spec(
             "float",
-            200.0,
-            "the independent watchdog thread commands hover and stops offboard if no tick for this "
-            "long",
             20.0,
             5000.0,
+            default=200.0,
+            doc="the independent watchdog thread commands hover and stops offboard if no tick for "
+            "this long",
         ),
-        "input_loss_s": Key(
+        "input_loss_s": Spec(
             "float",
-            1.0,
-            "after this long without a joystick in offboard, offboard is stopped so the "
-            "autopilot's failsafe takes over (hover meanwhile)",
             0.0,
             30.0,
+            default=1.0,
+            doc="after this long without a joystick in offboard, offboard is stopped so the "
+            "autopilot's failsafe takes over (hover meanwhile)",
         ),
-        "link_loss_s": Key(
+        "link_loss_s": Spec(
             "float",
-            1.0,
-            "no telemetry from the autopilot for this long (or the link says lost) is link loss "
-            "(FAILSAFE)",
             0.1,
             30.0,
+            default=1.0,
+            doc="no telemetry from the autopilot for this long (or the link says lost) is link "
+            "loss (FAILSAFE)",
         ),
-        "centre_tolerance": Key(
+        "centre_tolerance": Spec(
             "float",
-            0.05,
-            "every axis within this of 0 (after shaping) counts as a centred stick for engaging",
             0.0,
             0.5,
+            default=0.05,
+            doc="every axis within this of 0 (after shaping) counts as a centred stick for "
+            "engaging",
         ),
-        "auto_engage": Key(
+        "auto_engage": Spec(
             "bool",
-            False,
-            "engage offboard without a button press once READY and centred (sim only)",
+            default=False,
+            doc="engage offboard without a button press once READY and centred (sim only)",
         ),
-        "engage_max_speed_m_s": Key(
+        "engage_max_speed_m_s": Spec(
             "float",
-            0.2,
-            "offboard engages only on a settled vehicle: ground speed at most this (a press on a "
-            "drifting vehicle waits for it, up to engage_wait_s)",
             0.0,
             10.0,
+            default=0.2,
+            doc="offboard engages only on a settled vehicle: ground speed at most this (a press on "
+            "a drifting vehicle waits for it, up to engage_wait_s)",
         ),
-        "engage_max_rate_rad_s": Key(
+        "engage_max_rate_rad_s": Spec(
             "float",
-            0.2,
-            "offboard engages only on a settled vehicle: every body rate at most this",
             0.0,
             10.0,
+            default=0.2,
+            doc="offboard engages only on a settled vehicle: every body rate at most this",
         ),
-        "engage_settle_s": Key(
+        "engage_settle_s": Spec(
             "float",
-            0.5,
-            "the vehicle must stay within the engage limits this long before offboard engages",
             0.0,
             30.0,
+            default=0.5,
+            doc="the vehicle must stay within the engage limits this long before offboard engages",
         ),
-        "engage_wait_s": Key(
+        "engage_wait_s": Spec(
             "float",
-            20.0,
-            "an engage press on an unsettled vehicle waits this long for it to settle, then is "
-            "refused (press again)",
             0.0,
             120.0,
+            default=20.0,
+            doc="an engage press on an unsettled vehicle waits this long for it to settle, then is "
+            "refused (press again)",
         ),
-        "lag_warn_ms": Key(
-            "float", 5.0, "a tick starting this late is counted as lagging and logged", 0.1, 1000.0
+        "lag_warn_ms": Spec(
+            "float",
+            0.1,
+            1000.0,
+            default=5.0,
+            doc="a tick starting this late is counted as lagging and logged",
         ),
-        "realtime_priority": Key(
+        "realtime_priority": Spec(
             "int",
             0,
-            "SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler alone)",
-            0,
             99,
+            default=0,
+            doc="SCHED_FIFO priority for the control loop if allowed (0 = leave the scheduler "
+            "alone)",
         ),
     },
     "worker": {
-        "mode": Key(
+        "mode": Spec(
             "choice",
-            "process",
-            "where observe_and_prepare runs: its own process (default), a thread, or inline in the "
-            "loop",
+            default="process",
+            doc="where observe_and_prepare runs: its own process (default), a thread, or inline in "
+            "the loop",
             choices=("process", "thread", "inline"),
         ),
-        "restart_after_misses": Key(
+        "restart_after_misses": Spec(
             "int",
-            50,
-            "a worker whose answer is this many ticks overdue is considered hung and restarted",
             2,
             10000,
+            default=50,
+            doc="a worker whose answer is this many ticks overdue is considered hung and restarted",
         ),
-        "restart_backoff_s": Key(
-            "float", 0.5, "wait this long before starting a replacement worker", 0.0, 30.0
+        "restart_backoff_s": Spec(
+            "float",
+            0.0,
+            30.0,
+            default=0.5,
+            doc="wait this long before starting a replacement worker",
         ),
-        "seed": Key(
-            "int", 0, "seed of the intent engine (deterministic given the seed)", 0, 2**31 - 1
+        "seed": Spec(
+            "int",
+            0,
+            2**31 - 1,
+            default=0,
+            doc="seed of the intent engine (deterministic given the seed)",
         ),
     },
     "joystick": {
-        "source": Key(
+        "source": Spec(
             "choice",
-            "usb",
-            "where the stick comes from: usb (a stick on this computer, through SDL) or mavlink "
-            "(the ground station's MANUAL_CONTROL, forwarded by the autopilot; README 'The stick "
-            "at the ground station')",
+            default="usb",
+            doc="where the stick comes from: usb (a stick on this computer, through SDL) or "
+            "mavlink (the ground station's MANUAL_CONTROL, forwarded by the autopilot; README 'The "
+            "stick at the ground station')",
             choices=("usb", "mavlink"),
         ),
-        "device": Key("device", 0, "which stick: SDL index, exact name, or SDL GUID"),
-        "mapping": Key(
+        "device": Spec(
+            "index_or_name", default=0, doc="which stick: SDL index, exact name, or SDL GUID"
+        ),
+        "mapping": Spec(
             "choice",
-            "auto",
-            "auto: SDL GameController mapping if SDL knows the stick, else raw axes",
+            default="auto",
+            doc="auto: SDL GameController mapping if SDL knows the stick, else raw axes",
             choices=("auto", "gamecontroller", "raw"),
         ),
         "speed": _axis(3, True, 0.0),
         "yaw": _axis(0, False, 0.0),
         "climb": _axis(1, True, 0.0),
-        "engage_button": Key(
+        "engage_button": Spec(
             "int",
-            0,
-            "hold to engage offboard, hold again to disengage (-1 none); usb: the SDL button, "
-            "mavlink: the bit of MANUAL_CONTROL buttons (0-15) and buttons2 (16-31)",
             -1,
             31,
+            default=0,
+            doc="hold to engage offboard, hold again to disengage (-1 none); usb: the SDL button, "
+            "mavlink: the bit of MANUAL_CONTROL buttons (0-15) and buttons2 (16-31)",
         ),
-        "assist_button": Key("int", 1, "press to toggle assistance on/off (-1 none)", -1, 31),
-        "arm_button": Key("int", -1, "hold to arm/disarm (-1 = off, the default)", -1, 31),
-        "engage_hold_s": Key("float", 0.5, "how long the engage button must be held", 0.0, 5.0),
-        "arm_hold_s": Key("float", 1.0, "how long the arm button must be held", 0.0, 5.0),
-        "calibration_file": Key(
+        "assist_button": Spec(
+            "int", -1, 31, default=1, doc="press to toggle assistance on/off (-1 none)"
+        ),
+        "arm_button": Spec(
+            "int", -1, 31, default=-1, doc="hold to arm/disarm (-1 = off, the default)"
+        ),
+        "engage_hold_s": Spec(
+            "float", 0.0, 5.0, default=0.5, doc="how long the engage button must be held"
+        ),
+        "arm_hold_s": Spec(
+            "float", 0.0, 5.0, default=1.0, doc="how long the arm button must be held"
+        ),
+        "calibration_file": Spec(
             "path",
-            None,
-            "JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)",
+            default=None,
+            doc="JSON file written by `teleopd joysticks --calibrate` (centre and range per axis)",
             nullable=True,
         ),
-        "gcs_system_id": Key(
+        "gcs_system_id": Spec(
             "int",
-            255,
-            "source mavlink: the ground station whose MANUAL_CONTROL counts (MAVLink system id; "
-            "QGroundControl's is 255); other senders are dropped and counted",
             1,
             255,
+            default=255,
+            doc="source mavlink: the ground station whose MANUAL_CONTROL counts (MAVLink system "
+            "id; QGroundControl's is 255); other senders are dropped and counted",
         ),
-        "gcs_component_id": Key(
+        "gcs_component_id": Spec(
             "int",
-            190,
-            "source mavlink: the ground station's component id (QGroundControl: 190); 0 = any "
-            "component of gcs_system_id",
             0,
             255,
+            default=190,
+            doc="source mavlink: the ground station's component id (QGroundControl: 190); 0 = any "
+            "component of gcs_system_id",
         ),
-        "mavlink_stale_s": Key(
+        "mavlink_stale_s": Spec(
             "float",
-            0.25,
-            "source mavlink: the latest MANUAL_CONTROL older than this is stale (counted; the "
-            "last value is still flown, buttons read released)",
             0.02,
             5.0,
+            default=0.25,
+            doc="source mavlink: the latest MANUAL_CONTROL older than this is stale (counted; the "
+            "last value is still flown, buttons read released)",
         ),
-        "mavlink_lost_s": Key(
+        "mavlink_lost_s": Spec(
             "float",
-            0.5,
-            "source mavlink: no MANUAL_CONTROL for this long is input loss (hover at once, "
-            "offboard stopped after control.input_loss_s); more than mavlink_stale_s",
             0.04,
             10.0,
+            default=0.5,
+            doc="source mavlink: no MANUAL_CONTROL for this long is input loss (hover at once, "
+            "offboard stopped after control.input_loss_s); more than mavlink_stale_s",
         ),
-        "mavlink_z_range": Key(
+        "mavlink_z_range": Spec(
             "choice",
-            "auto",
-            "source mavlink: the throttle (z) range: zero_to_1000 (centre 500: QGroundControl's "
-            "full-range throttle, as PX4 and ArduCopter read it), symmetric (-1000..1000, centre "
-            "0), auto = zero_to_1000",
+            default="auto",
+            doc="source mavlink: the throttle (z) range: zero_to_1000 (centre 500: "
+            "QGroundControl's full-range throttle, as PX4 and ArduCopter read it), symmetric "
+            "(-1000..1000, centre 0), auto = zero_to_1000",
             choices=("auto", "zero_to_1000", "symmetric"),
         ),
     },
     "log": {
-        "enabled": Key("bool", True, "write a flight log (one gzip CSV per flight)"),
-        "dir": Key("path", "flightlogs", "directory for flight logs (created 0750; files 0640)"),
-        "max_file_mb": Key(
-            "float", 64.0, "rotate to a new file of the same flight past this size", 0.01, 4096.0
+        "enabled": Spec("bool", default=True, doc="write a flight log (one gzip CSV per flight)"),
+        "dir": Spec(
+            "path", default="flightlogs", doc="directory for flight logs (created 0750; files 0640)"
         ),
-        "max_files": Key(
-            "int", 50, "keep at most this many log files; the oldest are deleted", 1, 100000
+        "max_file_mb": Spec(
+            "float",
+            0.01,
+            4096.0,
+            default=64.0,
+            doc="rotate to a new file of the same flight past this size",
         ),
-        "flush_every_ticks": Key(
+        "max_files": Spec(
             "int",
-            50,
-            "flush a complete gzip block every this many ticks (a SIGKILL loses at most one block)",
             1,
             100000,
+            default=50,
+            doc="keep at most this many log files; the oldest are deleted",
+        ),
+        "flush_every_ticks": Spec(
+            "int",
+            1,
+            100000,
+            default=50,
+            doc="flush a complete gzip block every this many ticks (a SIGKILL loses at most one "
+            "block)",
         ),
     },
     "sim": {
-        "duration_s": Key("float", 60.0, "length of `teleopd sim` in seconds", 1.0, 86400.0),
-        "autopilot": Key(
-            "choice", "px4", "flavour of the mock autopilot", choices=("px4", "ardupilot")
+        "duration_s": Spec(
+            "float", 1.0, 86400.0, default=60.0, doc="length of `teleopd sim` in seconds"
         ),
-        "pilot_profile": Key(
-            "choice",
-            "expert",
-            "simulated pilot profile (sim/pilot.py)",
-            choices=("expert", "novice", "fatigued"),
+        "autopilot": Spec(
+            "choice", default="px4", doc="flavour of the mock autopilot", choices=AUTOPILOTS
         ),
-        "path": Key(
-            "choice",
-            "lemniscate",
-            "reference path the simulated pilot flies (sim/paths.py)",
-            choices=(
-                "lemniscate",
-                "circle",
-                "rounded_square",
-                "slalom",
-                "climbing_lemniscate",
-                "gate_slalom",
-            ),
+        # the lab's names (the daemon flies no course): the sim checks them against the
+        # registries that own them, sim/pilot.py's profiles and sim/paths.py's courses
+        "pilot_profile": Spec(
+            "str", default="expert", doc="simulated pilot profile (sim/pilot.py)"
         ),
-        "seed": Key("int", 1, "seed of the simulated pilot", 0, 2**31 - 1),
-        "takeoff_alt_m": Key(
-            "float", 5.0, "take-off altitude before offboard is engaged", 0.5, 100.0
+        "path": Spec(
+            "str",
+            default="lemniscate",
+            doc="reference path the simulated pilot flies (sim/paths.py)",
+        ),
+        "seed": Spec("int", 0, 2**31 - 1, default=1, doc="seed of the simulated pilot"),
+        "takeoff_alt_m": Spec(
+            "float", 0.5, 100.0, default=5.0, doc="take-off altitude before offboard is engaged"
         ),
     },
     "faults": {
-        "worker_delay_ms": Key(
+        "worker_delay_ms": Spec(
             "float",
             0.0,
-            "fault hook: the worker sleeps this long per prepare in the delay window",
-            0.0,
             60000.0,
+            default=0.0,
+            doc="fault hook: the worker sleeps this long per prepare in the delay window",
         ),
-        "worker_delay_from_tick": Key(
-            "int", 0, "fault hook: first tick of the delay window", 0, 10**9
+        "worker_delay_from_tick": Spec(
+            "int", 0, 10**9, default=0, doc="fault hook: first tick of the delay window"
         ),
-        "worker_delay_ticks": Key(
-            "int", 0, "fault hook: length of the delay window in ticks (0 = off)", 0, 10**9
+        "worker_delay_ticks": Spec(
+            "int",
+            0,
+            10**9,
+            default=0,
+            doc="fault hook: length of the delay window in ticks (0 = off)",
         ),
-        "worker_crash_at_tick": Key(
-            "int", -1, "fault hook: the worker raises at this tick (-1 = never)", -1, 10**9
-        ),
-        "worker_exit_at_tick": Key(
+        "worker_crash_at_tick": Spec(
             "int",
             -1,
-            "fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)",
+            10**9,
+            default=-1,
+            doc="fault hook: the worker raises at this tick (-1 = never)",
+        ),
+        "worker_exit_at_tick": Spec(
+            "int",
             -1,
             10**9,
+            default=-1,
+            doc="fault hook: the worker process dies hard (os._exit) at this tick (-1 = never)",
         ),
-        "loop_stall_at_tick": Key(
-            "int", -1, "fault hook: the event loop blocks at this tick (-1 = never)", -1, 10**9
+        "loop_stall_at_tick": Spec(
+            "int",
+            -1,
+            10**9,
+            default=-1,
+            doc="fault hook: the event loop blocks at this tick (-1 = never)",
         ),
-        "loop_stall_ms": Key(
-            "float", 0.0, "fault hook: how long the injected loop stall blocks", 0.0, 60000.0
+        "loop_stall_ms": Spec(
+            "float",
+            0.0,
+            60000.0,
+            default=0.0,
+            doc="fault hook: how long the injected loop stall blocks",
         ),
     },
     # ground-station texts (daemon/gcstext.py); they reach QGroundControl / Mission Planner only
     # if the autopilot forwards the companion link (PX4: MAV_<n>_FORWARD=1 on that instance)
     "gcs": {
-        "status_text": Key(
-            "bool", True, "send the daemon's state changes to the ground station as STATUSTEXT"
+        "status_text": Spec(
+            "bool",
+            default=True,
+            doc="send the daemon's state changes to the ground station as STATUSTEXT",
         ),
-        "min_severity": Key(
+        "min_severity": Spec(
             "choice",
-            "info",
-            "least severe MAV_SEVERITY that is sent",
+            default="info",
+            doc="least severe MAV_SEVERITY that is sent",
             choices=STATUS_TEXT_SEVERITIES,
         ),
-        "rate_limit_s": Key(
+        "rate_limit_s": Spec(
             "float",
-            1.0,
-            "at most one text per condition (engage, assist, stick, ...) per this many seconds",
             0.1,
             600.0,
+            default=1.0,
+            doc="at most one text per condition (engage, assist, stick, ...) per this many seconds",
         ),
-        "raw_fallback_s": Key(
+        "raw_fallback_s": Spec(
             "float",
-            0.5,
-            "a run of deadline misses (ticks flown raw while assisted) this long is announced",
             0.02,
             600.0,
+            default=0.5,
+            doc="a run of deadline misses (ticks flown raw while assisted) this long is announced",
         ),
     },
 }
@@ -599,23 +578,22 @@ _SECTION_TYPES = {
 
 
 def _build(table: Mapping[str, Any], data: Any, path: str, cls: type) -> Any:
+    """One section (or axis) of ``table`` from ``data``, every key checked, into ``cls``."""
     if not isinstance(data, Mapping):
-        raise ConfigError(
-            f"config key {path}: value {data!r} is not allowed; expected a mapping of "
-            f"{', '.join(table)}"
-        )
-    unknown = sorted(str(k) for k in data if k not in table)
-    if unknown:
-        raise ConfigError(
-            f"config key {path}.{unknown[0]}: unknown key; allowed keys are {', '.join(table)}"
-        )
+        raise bad_value(path, data, f"a mapping of {', '.join(table)}", ConfigError)
     values = {}
-    for name, spec in table.items():
-        sub = f"{path}.{name}"
-        if isinstance(spec, dict):
-            values[name] = _build(spec, data.get(name, {}), sub, AxisConfig)
-        else:
-            values[name] = spec.check(sub, data[name]) if name in data else spec.default
+    try:
+        check_keys(data, table, f"{path}.")
+        for name, spec in table.items():
+            sub = f"{path}.{name}"
+            if isinstance(spec, dict):
+                values[name] = _build(spec, data.get(name, {}), sub, AxisConfig)
+            else:
+                values[name] = spec.check(sub, data[name]) if name in data else spec.default
+    except ConfigError:
+        raise
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
     return cls(**values)
 
 
@@ -627,9 +605,7 @@ def _foreign(section: str, data: Any) -> Any:
     """Validate one foreign section with its owner's class; errors are re-raised with the key
     path."""
     if not isinstance(data, Mapping):
-        raise ConfigError(
-            f"config key {section}: value {data!r} is not allowed; expected a mapping"
-        )
+        raise bad_value(section, data, "a mapping", ConfigError)
     try:
         if section == "engine":
             from intent.config import EngineConfig
@@ -644,29 +620,15 @@ def _foreign(section: str, data: Any) -> Any:
         return _from_mapping(LinkConfig, dict(data))
     except ConfigError:
         raise
+    except SpecError as exc:  # the owner's table names the key path already
+        raise ConfigError(str(exc)) from None
     except (ValueError, TypeError) as exc:
-        text = str(exc)
-        if text.startswith(f"{section}.") or text.startswith(f"unknown key '{section}."):
-            raise ConfigError(f"config key {text}") from None
-        raise ConfigError(f"config key {section}.{text}") from None
+        raise ConfigError(f"{section}: {exc}") from None
 
 
 def _from_mapping(cls: type, data: dict[str, Any]) -> Any:
-    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
-    for key, value in data.items():
-        default = defaults.get(key)
-        numeric = isinstance(default, int | float) and not isinstance(default, bool)
-        if numeric and (isinstance(value, bool) or not isinstance(value, int | float)):
-            raise ValueError(f"{key}: value {value!r} is not allowed; expected a number")
-        if isinstance(default, str) and not isinstance(value, str):
-            raise ValueError(f"{key}: value {value!r} is not allowed; expected a string")
-    if hasattr(cls, "from_mapping"):
-        return cls.from_mapping(data)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}")
-    return cls(**data)
+    """``cls.from_mapping(data)``: the owner's table checks every key and value."""
+    return cls.from_mapping(data)
 
 
 def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
@@ -681,12 +643,12 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
     unknown = sorted(str(k) for k in data if k not in allowed)
     if unknown:
         raise ConfigError(
-            f"config key {unknown[0]}: unknown section; allowed sections are {', '.join(allowed)}"
+            f"{unknown[0]}: unknown section; allowed sections are {', '.join(allowed)}"
         )
     missing = [s for s in REQUIRED_SECTIONS if s not in data]
     if missing:
         raise ConfigError(
-            f"config key {missing[0]}: required section is missing; required sections are "
+            f"{missing[0]}: required section is missing; required sections are "
             f"{', '.join(REQUIRED_SECTIONS)}"
         )
     values: dict[str, Any] = {}
@@ -700,32 +662,38 @@ def config_from_mapping(data: Any, source: str = "<mapping>") -> DaemonConfig:
         )
     control = values["control"]
     if control.deadline_ms >= 1000.0 * control.period_s:
-        raise ConfigError(
-            f"config key control.deadline_ms: value {control.deadline_ms!r} is not allowed; "
-            f"expected less than one tick period ({1000.0 * control.period_s:g} ms at "
-            f"control.rate_hz="
-            f"{control.rate_hz:g})"
+        raise bad_value(
+            "control.deadline_ms",
+            control.deadline_ms,
+            f"less than one tick period ({1000.0 * control.period_s:g} ms at "
+            f"control.rate_hz={control.rate_hz:g})",
+            ConfigError,
         )
     if control.stall_ms <= 1000.0 * control.period_s:
-        raise ConfigError(
-            f"config key control.stall_ms: value {control.stall_ms!r} is not allowed; "
-            f"expected more than one tick period ({1000.0 * control.period_s:g} ms)"
+        raise bad_value(
+            "control.stall_ms",
+            control.stall_ms,
+            f"more than one tick period ({1000.0 * control.period_s:g} ms)",
+            ConfigError,
         )
     stick = values["joystick"]
     if stick.mavlink_lost_s <= stick.mavlink_stale_s:
-        raise ConfigError(
-            f"config key joystick.mavlink_lost_s: value {stick.mavlink_lost_s!r} is not allowed; "
-            f"expected more than joystick.mavlink_stale_s ({stick.mavlink_stale_s:g} s)"
+        raise bad_value(
+            "joystick.mavlink_lost_s",
+            stick.mavlink_lost_s,
+            f"more than joystick.mavlink_stale_s ({stick.mavlink_stale_s:g} s)",
+            ConfigError,
         )
     for section in FOREIGN_SECTIONS:
         raw = data[section]
         raw = {} if raw is None else raw
         if section == "engine" and isinstance(raw, Mapping):
             if "rate_hz" in raw and raw["rate_hz"] != control.rate_hz:
-                raise ConfigError(
-                    f"config key engine.rate_hz: value {raw['rate_hz']!r} is not allowed; "
-                    f"expected the control rate control.rate_hz={control.rate_hz:g} (or leave it "
-                    f"out)"
+                raise bad_value(
+                    "engine.rate_hz",
+                    raw["rate_hz"],
+                    f"the control rate control.rate_hz={control.rate_hz:g} (or leave it out)",
+                    ConfigError,
                 )
             raw = {**raw, "rate_hz": control.rate_hz}
         values[section] = _foreign(section, raw)
@@ -785,7 +753,7 @@ def build_section(section: str, data: Mapping[str, Any] | None = None) -> Any:
     """Validate one daemon-owned section on its own (defaults for absent keys)."""
     if section not in _SECTION_TYPES:
         raise ConfigError(
-            f"config key {section}: not a daemon section; allowed are {', '.join(_SECTION_TYPES)}"
+            f"{section}: not a daemon section; allowed sections are {', '.join(_SECTION_TYPES)}"
         )
     return _build(TABLE[section], data or {}, section, _SECTION_TYPES[section])
 

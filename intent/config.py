@@ -19,7 +19,7 @@ reading stays selectable (``belief_model="reward"``, ``selector="nearest"``, ``l
 Build variants with ``dataclasses.replace(cfg, beta=0.0)``; build from a
 config file with ``EngineConfig.from_mapping(d)``, which validates every key
 against ``ENGINE_SPECS`` (unknown keys and out-of-range values raise
-``ValueError`` naming the key and the allowed values).
+``spec.SpecError``, a ``ValueError``, naming the key path and the allowed values).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from intent.params import Spec, validate
+from spec import Spec, bad_value, validate
 
 #: Names of the three action dimensions, in the order of every (3,) action array.
 DIMENSIONS: tuple[str, str, str] = ("speed", "yaw", "climb")
@@ -298,9 +298,10 @@ class EngineConfig:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")
         for name in ("n_primitives", "speed_levels", "climb_levels"):
             if values[name] % 2 == 0:
-                raise ValueError(
-                    f"engine.{name}={values[name]!r} is not allowed: expected an odd integer "
-                    "(so that the zero action is a member)"
+                raise bad_value(
+                    f"engine.{name}",
+                    values[name],
+                    "an odd integer (so that the zero action is a member)",
                 )
         for name, value in values.items():
             object.__setattr__(self, name, value)

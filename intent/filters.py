@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from intent.params import Spec, validate
+from spec import Spec, bad_value, one_of, validate
 
 FILTER_PARAMS = {
     "lpf": {"weight": Spec(float, 0.0, 1.0, hi_open=True, doc="weight on the past output")},
@@ -66,7 +66,7 @@ class StickFilter:
 
     def __init__(self, dt_s: float) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
-            raise ValueError(f"dt_s={dt_s!r} must be a finite number > 0")
+            raise bad_value("dt_s", dt_s, "a finite number > 0")
         self.dt_s = float(dt_s)
         self._y: np.ndarray | None = None
 
@@ -214,7 +214,6 @@ def make_filter(kind: str, dt_s: float, **params: float) -> StickFilter:
     """Build a filter by name (``lpf``, ``one_euro``, ``alpha_beta``, ``px4_shaping``) with
     validated params."""
     if kind not in FILTER_TYPES:
-        allowed = ", ".join(FILTER_TYPES)
-        raise ValueError(f"filter kind={kind!r} is not allowed: expected one of {allowed}")
+        raise bad_value("filter kind", kind, one_of(FILTER_TYPES))
     validate(FILTER_PARAMS[kind], params, f"{kind}.")
     return FILTER_TYPES[kind](dt_s, **params)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from intent.params import Spec, validate
+from spec import Spec, bad_value, validate
 
 #: Scalar parameters, the reference's names and defaults (``lwpr_init_model``).
 PARAMS: dict[str, Spec] = {
@@ -103,22 +103,22 @@ def _as_matrix(name: str, value: Any, n_in: int) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}") from None
+        raise bad_value(name, value, allowed) from None
     if arr.ndim == 0:
         arr = np.eye(n_in) * float(arr)
     elif arr.shape == (n_in,):
         arr = np.diag(arr)
     if arr.shape != (n_in, n_in) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}")
+        raise bad_value(name, value, allowed)
     if not np.allclose(arr, arr.T) or np.any(np.linalg.eigvalsh(0.5 * (arr + arr.T)) <= 0.0):
-        raise ValueError(f"{name}={value!r} is not allowed: expected {allowed}")
+        raise bad_value(name, value, allowed)
     return arr
 
 
 def make_config(n_in: int, params: Mapping[str, Any]) -> LWPRConfig:
     """Validate ``params`` once (ValueError naming the parameter and its range) into a config."""
     if isinstance(n_in, bool) or not isinstance(n_in, int | np.integer) or not 1 <= n_in <= 64:
-        raise ValueError(f"n_in={n_in!r} is not allowed: expected an integer in [1, 64]")
+        raise bad_value("n_in", n_in, "an integer in [1, 64]")
     n_in = int(n_in)
     params = dict(params)
     arrays = {k: params.pop(k) for k in ARRAY_PARAMS if k in params}
@@ -133,7 +133,11 @@ def make_config(n_in: int, params: Mapping[str, Any]) -> LWPRConfig:
     if norm_in.ndim == 0:
         norm_in = np.full(n_in, float(norm_in))
     if norm_in.shape != (n_in,) or not np.all(np.isfinite(norm_in)) or np.any(norm_in <= 0):
-        raise ValueError(f"norm_in must be a positive number or ({n_in},) positive finite numbers")
+        raise bad_value(
+            "norm_in",
+            arrays.get("norm_in"),
+            f"a positive number or ({n_in},) positive finite numbers",
+        )
     return LWPRConfig(n_in, scalars, init_D, init_M, norm_in)
 
 

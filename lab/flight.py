@@ -54,6 +54,23 @@ class SimulatedHand(Protocol):
         """Start flying the course from ``origin_ned_m``."""
 
 
+def check_sim_section(sim: Any) -> None:
+    """Check the config's ``sim`` names against the registries that own them (the daemon, which
+    flies no course, takes them as names): ``sim.pilot``'s profiles and ``sim.paths``' courses.
+    Raises ConfigError in the one format of every table."""
+    from daemon.config import ConfigError
+    from sim.paths import PATH_NAMES
+    from sim.pilot import PROFILE_NAMES
+    from spec import Spec, SpecError
+
+    owners = {"pilot_profile": PROFILE_NAMES, "path": PATH_NAMES}
+    try:
+        for name, choices in owners.items():
+            Spec("choice", choices=choices).check(f"sim.{name}", getattr(sim, name))
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def resolve_config(args: argparse.Namespace) -> DaemonConfig:
     """The config for this sim run (the file, with the command-line overrides applied)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
@@ -91,7 +108,9 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
             link = dataclasses.replace(cfg.link, url=args.external)
         except ValueError as exc:  # LinkConfig names the schemes MAVSDK takes
             raise ConfigError(f"--external: {exc}") from None
+    check_sim_section(sim)
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
+
 
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
@@ -133,6 +152,7 @@ def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
 
     return MockProcess(autopilot, gcs=gcs)
 
+
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
     """The simulated pilot of ``cfg.sim`` on ``path``."""
     from sim.pilot import PilotModel, profile
@@ -147,9 +167,8 @@ def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
         climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
     )
 
-def not_ready_reason(
-    cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink
-) -> str | None:
+
+def not_ready_reason(cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink) -> str | None:
     """Why the daemon did not become READY (link up, armed, stick usable), in words."""
     from daemon.firstrun import never_centred_message, no_joystick_message
 

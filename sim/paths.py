@@ -410,11 +410,12 @@ _SHAPES = {
     ),
 }
 PATH_NAMES = tuple(_SHAPES)
+#: each course's parameter table (name -> key -> Spec), what ``make_path`` checks against
+PATH_PARAMS: dict[str, dict[str, Spec]] = {name: table for name, (_, table) in _SHAPES.items()}
 
 
 def make_path(name: str, **params: float) -> Path:
     """Build a named path with validated parameters (see the module docstring)."""
-    if name not in _SHAPES:
-        raise ValueError(f"path={name!r} is not allowed: expected one of {', '.join(PATH_NAMES)}")
+    Spec("choice", choices=PATH_NAMES).check("path", name)
     factory, table = _SHAPES[name]
     return factory(**validate(table, params, f"path.{name}."))

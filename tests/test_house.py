@@ -3,9 +3,11 @@ source (import lines at the top, inside functions and under TYPE_CHECKING, and m
 handed to ``importlib.import_module`` or written out as a dotted string, e.g. a dispatch table).
 
 Two rules hold: no import circle between files, and no arrow from a lower room to a higher one.
-``intent/`` and ``vehicle/`` are the ground floor and never name each other; ``daemon/`` (the
-service, what a drone runs) stands on them, and ``sim/`` beside it on them only; ``lab/`` stands
-on the daemon and the sim; ``bench/`` is on top. The field path is checked as it runs, too: the
+``spec/`` (the one spec type every table is checked with) is the foundation, pure and
+importing nothing of the project; ``intent/`` and ``vehicle/`` are the ground floor on it and
+never name each other; ``daemon/`` (the service, what a drone runs) stands on them, and
+``sim/`` beside it on them only; ``lab/`` stands on the daemon and the sim; ``bench/`` is on
+top. The field path is checked as it runs, too: the
 field commands import no module of the lab, the benchmarks or the sim.
 """
 
@@ -21,12 +23,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: room -> the rooms it may import (besides itself)
 MAY_IMPORT: dict[str, set[str]] = {
-    "intent": set(),
-    "vehicle": set(),
-    "daemon": {"intent", "vehicle"},
-    "sim": {"intent", "vehicle"},
-    "lab": {"intent", "vehicle", "daemon", "sim"},
-    "bench": {"intent", "vehicle", "daemon", "sim", "lab"},
+    "spec": set(),
+    "intent": {"spec"},
+    "vehicle": {"spec"},
+    "daemon": {"spec", "intent", "vehicle"},
+    "sim": {"spec", "intent", "vehicle"},
+    "lab": {"spec", "intent", "vehicle", "daemon", "sim"},
+    "bench": {"spec", "intent", "vehicle", "daemon", "sim", "lab"},
 }
 
 

@@ -58,34 +58,32 @@ from typing import Any
 
 import numpy as np
 
+from spec import Spec, bad_value, check_keys, validate_fields
 from vehicle.state import (
     GRAVITY_M_S2,
-    Range,
     RateSetpoint,
     VehicleState,
-    check_mapping_keys,
-    validate_fields,
 )
 
-_PARAM_RANGES: dict[str, Range] = {
-    "mass_kg": Range(0.05, 100.0),
-    "max_thrust_n": Range(0.1, 5000.0),
-    "drag_n_per_m_s": Range(0.0, 100.0),
-    "vertical_drag_n_per_m_s": Range(0.0, 100.0),
-    "roll_rate_tau_s": Range(0.001, 5.0),
-    "pitch_rate_tau_s": Range(0.001, 5.0),
-    "yaw_rate_tau_s": Range(0.001, 5.0),
-    "yaw_rate_damping": Range(0.1, 5.0),
-    "yaw_rate_gain": Range(0.5, 1.5),
-    "yaw_accel_max_rad_s2": Range(0.0, 1000.0),
-    "rate_delay_s": Range(0.0, 1.0),
-    "yaw_rate_delay_s": Range(0.0, 1.0),
-    "drag_quadratic_n_per_m2_s2": Range(0.0, 100.0),
-    "thrust_time_constant_s": Range(0.0, 2.0),
-    "max_roll_rate_rad_s": Range(0.1, 50.0),
-    "max_pitch_rate_rad_s": Range(0.1, 50.0),
-    "max_yaw_rate_rad_s": Range(0.1, 50.0),
-    "physics_hz": Range(200.0, 10000.0),
+_PARAM_RANGES: dict[str, Spec] = {
+    "mass_kg": Spec(float, 0.05, 100.0),
+    "max_thrust_n": Spec(float, 0.1, 5000.0),
+    "drag_n_per_m_s": Spec(float, 0.0, 100.0),
+    "vertical_drag_n_per_m_s": Spec(float, 0.0, 100.0),
+    "roll_rate_tau_s": Spec(float, 0.001, 5.0),
+    "pitch_rate_tau_s": Spec(float, 0.001, 5.0),
+    "yaw_rate_tau_s": Spec(float, 0.001, 5.0),
+    "yaw_rate_damping": Spec(float, 0.1, 5.0),
+    "yaw_rate_gain": Spec(float, 0.5, 1.5),
+    "yaw_accel_max_rad_s2": Spec(float, 0.0, 1000.0),
+    "rate_delay_s": Spec(float, 0.0, 1.0),
+    "yaw_rate_delay_s": Spec(float, 0.0, 1.0),
+    "drag_quadratic_n_per_m2_s2": Spec(float, 0.0, 100.0),
+    "thrust_time_constant_s": Spec(float, 0.0, 2.0),
+    "max_roll_rate_rad_s": Spec(float, 0.1, 50.0),
+    "max_pitch_rate_rad_s": Spec(float, 0.1, 50.0),
+    "max_yaw_rate_rad_s": Spec(float, 0.1, 50.0),
+    "physics_hz": Spec(float, 200.0, 10000.0),
 }
 
 
@@ -115,9 +113,10 @@ class QuadrotorParams:
     def __post_init__(self) -> None:
         validate_fields(self, _PARAM_RANGES, "dynamics.")
         if self.max_thrust_n <= self.mass_kg * GRAVITY_M_S2:
-            raise ValueError(
-                f"dynamics.max_thrust_n={self.max_thrust_n!r} is not allowed: expected more "
-                f"than the weight mass_kg * g = {self.mass_kg * GRAVITY_M_S2:g} N"
+            raise bad_value(
+                "dynamics.max_thrust_n",
+                self.max_thrust_n,
+                f"more than the weight dynamics.mass_kg * g = {self.mass_kg * GRAVITY_M_S2:g} N",
             )
 
     @classmethod
@@ -149,7 +148,7 @@ class QuadrotorParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> QuadrotorParams:
         """Build from a config mapping; unknown keys and bad values raise ValueError."""
-        check_mapping_keys(values, _PARAM_RANGES, "dynamics.")
+        check_keys(values, _PARAM_RANGES, "dynamics.")
         return cls(**dict(values))
 
     @property

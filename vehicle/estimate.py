@@ -49,15 +49,16 @@ from typing import Any
 
 import numpy as np
 
-from vehicle.state import GRAVITY_M_S2, Range, VehicleState, check_mapping_keys, validate_fields
+from spec import Spec, check_keys, validate_fields
+from vehicle.state import GRAVITY_M_S2, VehicleState
 
-_RANGES: dict[str, Range] = {
-    "tilt_error_sd_rad": Range(0.0, 0.2),
-    "yaw_error_sd_rad": Range(0.0, 0.5),
-    "attitude_error_tau_s": Range(0.01, 60.0),
-    "velocity_correction_tau_s": Range(0.01, 60.0),
-    "position_correction_tau_s": Range(0.01, 60.0),
-    "velocity_noise_m_s1_5": Range(0.0, 5.0),
+_RANGES: dict[str, Spec] = {
+    "tilt_error_sd_rad": Spec(float, 0.0, 0.2),
+    "yaw_error_sd_rad": Spec(float, 0.0, 0.5),
+    "attitude_error_tau_s": Spec(float, 0.01, 60.0),
+    "velocity_correction_tau_s": Spec(float, 0.01, 60.0),
+    "position_correction_tau_s": Spec(float, 0.01, 60.0),
+    "velocity_noise_m_s1_5": Spec(float, 0.0, 5.0),
 }
 
 
@@ -102,11 +103,8 @@ class EstimateErrorParams:
         unknown keys and bad values raise ValueError."""
         values = dict(values)
         preset = values.pop("preset", "none")
-        if preset not in PRESETS:
-            raise ValueError(
-                f"estimate.preset={preset!r} is not allowed: expected one of {sorted(PRESETS)}"
-            )
-        check_mapping_keys(values, _RANGES, "estimate.")
+        Spec("choice", choices=tuple(PRESETS)).check("estimate.preset", preset)
+        check_keys(values, _RANGES, "estimate.")
         return replace(getattr(cls, PRESETS[preset])(), **values)
 
     @property

@@ -9,6 +9,8 @@ custom_mode is ``main_mode << 16 | sub_mode << 24``; ArduCopter's is the mode nu
 
 from __future__ import annotations
 
+#: the autopilot flavours the vehicle parts speak (the link's mode names, the mock's imitations)
+AUTOPILOTS = ("px4", "ardupilot")
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1

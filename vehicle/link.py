@@ -49,6 +49,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from spec import Spec, bad_value, check_keys, validate_fields
 from vehicle.flight_modes import (
     IN_AIR_STATES,
     heartbeat_armed,
@@ -57,7 +58,7 @@ from vehicle.flight_modes import (
 )
 from vehicle.severity import STATUS_TEXT_SEVERITIES
 from vehicle.source_guard import AutopilotSource
-from vehicle.state import Range, RateSetpoint, VehicleState, check_mapping_keys, validate_fields
+from vehicle.state import RateSetpoint, VehicleState
 from vehicle.stream_rates import (
     MAV_CMD_SET_MESSAGE_INTERVAL,
     SENT_UNCONFIRMED,
@@ -66,19 +67,19 @@ from vehicle.stream_rates import (
     daemon_streams,
 )
 
-_LINK_RANGES: dict[str, Range] = {
-    "connect_timeout_s": Range(0.1, 600.0),
-    "heartbeat_timeout_s": Range(0.2, 30.0),
-    "message_timeout_s": Range(0.05, 30.0),
-    "telemetry_rate_hz": Range(1.0, 250.0),
-    "status_rate_hz": Range(0.2, 50.0),
-    "reconnect_after_s": Range(0.5, 600.0),
-    "command_timeout_s": Range(0.5, 120.0),
-    "streams": Range(choices=STREAM_CHOICES),
+_LINK_RANGES: dict[str, Spec] = {
+    "connect_timeout_s": Spec(float, 0.1, 600.0),
+    "heartbeat_timeout_s": Spec(float, 0.2, 30.0),
+    "message_timeout_s": Spec(float, 0.05, 30.0),
+    "telemetry_rate_hz": Spec(float, 1.0, 250.0),
+    "status_rate_hz": Spec(float, 0.2, 50.0),
+    "reconnect_after_s": Spec(float, 0.5, 600.0),
+    "command_timeout_s": Spec(float, 0.5, 120.0),
+    "streams": Spec("choice", choices=STREAM_CHOICES),
     # this companion's own MAVLink system id: the vehicle's (PX4 MAV_SYS_ID, ArduPilot
     # SYSID_THISMAV). PX4 forwards a message addressed to the vehicle (the ground station's
     # MANUAL_CONTROL) onto a link only where it has heard that system id (README, field section)
-    "system_id": Range(1, 255, integer=True),
+    "system_id": Spec(int, 1, 255),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
@@ -123,17 +124,15 @@ class LinkConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
-            raise ValueError(
-                f"link.url={self.url!r} is not allowed: expected a MAVSDK URL starting with one of "
-                + ", ".join(_URL_SCHEMES)
+            raise bad_value(
+                "link.url", self.url, "a MAVSDK URL starting with one of " + ", ".join(_URL_SCHEMES)
             )
         validate_fields(self, _LINK_RANGES, "link.")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> LinkConfig:
         """Build from a config mapping; unknown keys and bad values raise ValueError."""
-        allowed = dict(_LINK_RANGES, url=Range())
-        check_mapping_keys(values, allowed, "link.")
+        check_keys(values, [*_LINK_RANGES, "url"], "link.")
         return cls(**dict(values))
 
 

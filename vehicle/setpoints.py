@@ -62,13 +62,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, NamedTuple
 
+from spec import Spec, bad_value, check_keys, validate_fields
 from vehicle.state import (
     GRAVITY_M_S2,
-    Range,
     RateSetpoint,
     VehicleState,
-    check_mapping_keys,
-    validate_fields,
 )
 
 __all__ = [
@@ -95,32 +93,32 @@ EVENT_THRUST_LIMIT = "thrust_limit"
 
 THRUST_MODES = ("collective", "climb_rate")
 
-_CONFIG_RANGES: dict[str, Range] = {
-    "thrust_mode": Range(choices=THRUST_MODES),
-    "hover_thrust": Range(0.05, 0.95),
-    "thrust_min": Range(0.0, 1.0),
-    "thrust_max": Range(0.0, 1.0),
-    "max_roll_rate_rad_s": Range(0.05, 20.0),
-    "max_pitch_rate_rad_s": Range(0.05, 20.0),
-    "max_yaw_rate_rad_s": Range(0.05, 20.0),
-    "max_tilt_rad": Range(0.01, 1.2),
-    "max_speed_m_s": Range(0.0, 30.0),
-    "max_climb_rate_m_s": Range(0.0, 10.0),
-    "climb_rate_up_max_m_s": Range(0.1, 10.0),
-    "climb_rate_down_max_m_s": Range(0.1, 10.0),
-    "attitude_p_gain_1_s": Range(0.0, 50.0),
-    "speed_p_gain_1_s": Range(0.0, 20.0),
-    "lateral_speed_p_gain_1_s": Range(0.0, 20.0),
-    "climb_p_gain_1_s": Range(0.0, 20.0),
-    "drag_ff_1_s": Range(0.0, 10.0),
-    "speed_i_gain_1_s2": Range(0.0, 20.0),
-    "lateral_speed_i_gain_1_s2": Range(0.0, 20.0),
-    "speed_integral_max_m_s2": Range(0.0, 10.0),
-    "height_p_gain_1_s": Range(0.0, 10.0),
-    "climb_i_gain_1_s2": Range(0.0, 20.0),
-    "climb_integral_max_m_s2": Range(0.0, 10.0),
-    "height_error_max_m": Range(0.0, 20.0),
-    "hover_estimate_tau_s": Range(0.0, 60.0),
+_CONFIG_RANGES: dict[str, Spec] = {
+    "thrust_mode": Spec("choice", choices=THRUST_MODES),
+    "hover_thrust": Spec(float, 0.05, 0.95),
+    "thrust_min": Spec(float, 0.0, 1.0),
+    "thrust_max": Spec(float, 0.0, 1.0),
+    "max_roll_rate_rad_s": Spec(float, 0.05, 20.0),
+    "max_pitch_rate_rad_s": Spec(float, 0.05, 20.0),
+    "max_yaw_rate_rad_s": Spec(float, 0.05, 20.0),
+    "max_tilt_rad": Spec(float, 0.01, 1.2),
+    "max_speed_m_s": Spec(float, 0.0, 30.0),
+    "max_climb_rate_m_s": Spec(float, 0.0, 10.0),
+    "climb_rate_up_max_m_s": Spec(float, 0.1, 10.0),
+    "climb_rate_down_max_m_s": Spec(float, 0.1, 10.0),
+    "attitude_p_gain_1_s": Spec(float, 0.0, 50.0),
+    "speed_p_gain_1_s": Spec(float, 0.0, 20.0),
+    "lateral_speed_p_gain_1_s": Spec(float, 0.0, 20.0),
+    "climb_p_gain_1_s": Spec(float, 0.0, 20.0),
+    "drag_ff_1_s": Spec(float, 0.0, 10.0),
+    "speed_i_gain_1_s2": Spec(float, 0.0, 20.0),
+    "lateral_speed_i_gain_1_s2": Spec(float, 0.0, 20.0),
+    "speed_integral_max_m_s2": Spec(float, 0.0, 10.0),
+    "height_p_gain_1_s": Spec(float, 0.0, 10.0),
+    "climb_i_gain_1_s2": Spec(float, 0.0, 20.0),
+    "climb_integral_max_m_s2": Spec(float, 0.0, 10.0),
+    "height_error_max_m": Spec(float, 0.0, 20.0),
+    "hover_estimate_tau_s": Spec(float, 0.0, 60.0),
 }
 
 
@@ -160,16 +158,17 @@ class SetpointConfig:
     def __post_init__(self) -> None:
         validate_fields(self, _CONFIG_RANGES, "setpoints.")
         if not self.thrust_min < self.hover_thrust < self.thrust_max:
-            raise ValueError(
-                f"setpoints.hover_thrust={self.hover_thrust!r} is not allowed: expected a value "
-                f"strictly between thrust_min={self.thrust_min!r} and thrust_max="
-                f"{self.thrust_max!r}"
+            raise bad_value(
+                "setpoints.hover_thrust",
+                self.hover_thrust,
+                f"a value strictly between setpoints.thrust_min ({self.thrust_min!r}) and "
+                f"setpoints.thrust_max ({self.thrust_max!r})",
             )
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> SetpointConfig:
         """Build from a config mapping; unknown keys and bad values raise ValueError."""
-        check_mapping_keys(values, _CONFIG_RANGES, "setpoints.")
+        check_keys(values, _CONFIG_RANGES, "setpoints.")
         return cls(**dict(values))
 
     def as_dict(self) -> dict[str, Any]:

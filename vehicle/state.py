@@ -16,78 +16,20 @@ Public API
   climb-rate demand where 0.5 holds altitude).
 - ``rotation_body_to_ned(roll_rad, pitch_rad, yaw_rad)``: the 3x3 matrix taking FRD body
   vectors to NED.
-- ``Range`` and ``validate_fields(obj, table)``: the small declarative range table that
-  ``QuadrotorParams`` and ``SetpointConfig`` validate against once, at construction (vehicle
-  must not import intent, so this is its own tiny equivalent of ``intent.params``).
+
+The vehicle's config tables (``QuadrotorParams``, ``SetpointConfig``, ``LinkConfig``, the mock's
+config) are ``spec.Spec`` tables, checked once at construction like every table of the house.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
 
 import numpy as np
 
 GRAVITY_M_S2 = 9.80665
 """Standard gravity, the value PX4 and ArduPilot use (CONSTANTS_ONE_G)."""
-
-
-@dataclass(frozen=True)
-class Range:
-    """Allowed values of one config field: a finite number in ``[lo, hi]`` (or a choice set)."""
-
-    lo: float = -math.inf
-    hi: float = math.inf
-    choices: tuple[str, ...] = ()
-    integer: bool = False
-
-    def describe(self) -> str:
-        """Human-readable statement of the allowed values, for error messages."""
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        kind = "an integer" if self.integer else "a finite number"
-        return f"{kind} in [{self.lo:g}, {self.hi:g}]"
-
-    def check(self, name: str, value: Any) -> Any:
-        """Return ``value`` normalised (float, int or str), or raise ValueError naming ``name``."""
-        bad = ValueError(f"{name}={value!r} is not allowed: expected {self.describe()}")
-        if self.choices:
-            if not isinstance(value, str) or value not in self.choices:
-                raise bad
-            return value
-        if isinstance(value, bool):
-            raise bad
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            raise bad from None
-        if not math.isfinite(number) or not (self.lo <= number <= self.hi):
-            raise bad
-        if self.integer:
-            if not number.is_integer():
-                raise bad
-            return int(number)
-        return number
-
-
-def validate_fields(obj: object, table: Mapping[str, Range], where: str = "") -> None:
-    """Check and normalise every field of the frozen dataclass ``obj`` against ``table``.
-
-    Raises ValueError naming the first bad field (prefixed by ``where``); the object is then
-    never handed out, so nothing changes.
-    """
-    for name, spec in table.items():
-        object.__setattr__(obj, name, spec.check(where + name, getattr(obj, name)))
-
-
-def check_mapping_keys(values: Mapping[str, Any], table: Mapping[str, Range], where: str) -> None:
-    """Raise ValueError for a key that is not in ``table`` (unknown keys are errors)."""
-    for key in values:
-        if key not in table:
-            allowed = ", ".join(sorted(table))
-            raise ValueError(f"unknown key '{where}{key}': allowed keys are {allowed}")
 
 
 def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:

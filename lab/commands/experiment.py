@@ -46,13 +46,16 @@ HELP = "closed-loop experiments reproducing the paper's figures"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the experiment's arguments."""
+    from sim.paths import PATH_NAMES
+
     parser.add_argument(
         "path_name",
         nargs="?",
         default=None,
         metavar="PATH",
-        help="reference path: lemniscate (default), circle, rounded_square, slalom; 3-D: "
-        "climbing_lemniscate, gate_slalom",
+        help="reference path, one of sim/paths.py's courses: "
+        + ", ".join(PATH_NAMES)
+        + " (default lemniscate)",
     )
     parser.add_argument("--path", dest="path_flag", default=None, help="same as PATH")
     parser.add_argument(

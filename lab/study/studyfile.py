@@ -1,12 +1,14 @@
 """The study file: a YAML protocol for flying the paper's experiment with a person at the stick.
 
-``TABLE`` is the one statement of every key (type, range or choices, default, meaning), in the
-daemon config's ``Key`` form, so a study file is checked exactly like a daemon config: any
-problem raises ``daemon.config.ConfigError`` naming the key path, the value and what is allowed,
-and the command exits 2 before anything starts. Beyond the table: ``course.params`` go through
-``sim.paths.make_path``'s own table, ``conditions`` must name conditions of
-``sim.conditions`` (or ones defined under ``custom_conditions``, in that module's YAML form),
-and ``daemon.config`` must be a valid daemon config.
+``TABLE`` is the one statement of every key (type, range or choices, default, meaning), as
+``spec.Spec`` tables like every table of the house, so a study file is checked exactly like a
+daemon config: any problem raises ``daemon.config.ConfigError`` naming the key path, the value
+and what is allowed (spec's one format), and the command exits 2 before anything starts. The
+choices come from their owners: the courses from ``sim.paths``, the pilot profiles from
+``sim.pilot``, the autopilots from ``vehicle.flight_modes``. Beyond the table:
+``course.params`` go through the course's own table in ``sim.paths``, ``conditions`` must name
+conditions of ``sim.conditions`` (or ones defined under ``custom_conditions``, in that
+module's YAML form), and ``daemon.config`` must be a valid daemon config.
 
 Public API: ``load_study(path)``, ``study_from_mapping(data, source)``, ``Study``, ``TABLE``.
 configs/study-example.yaml is a commented example.
@@ -21,109 +23,122 @@ from typing import Any
 
 import yaml
 
-from daemon.config import ConfigError, Key
+from daemon.config import ConfigError
+from sim.paths import PATH_NAMES, PATH_PARAMS
+from sim.pilot import PROFILE_NAMES
+from spec import Spec, SpecError, bad_value, check_keys, one_of, validate
+from vehicle.flight_modes import AUTOPILOTS
 
 RATING_QUESTIONS = ("smooth", "in_control")
 
-TABLE: dict[str, dict[str, Key]] = {
+TABLE: dict[str, dict[str, Spec]] = {
     "study": {
-        "name": Key("str", "study", "name of the study (written to every participant's manifest)"),
-        "seed": Key(
+        "name": Spec(
+            "str",
+            default="study",
+            doc="name of the study (written to every participant's manifest)",
+        ),
+        "seed": Spec(
             "int",
-            1,
-            "seed of the randomisation (condition order, engine and pilot seeds); with the "
-            "participant index it fixes every participant's order",
             0,
             2**31 - 1,
+            default=1,
+            doc="seed of the randomisation (condition order, engine and pilot seeds); with the "
+            "participant index it fixes every participant's order",
         ),
     },
     "course": {
-        "path": Key(
+        "path": Spec(
             "choice",
-            "lemniscate",
-            "the course flown (sim/paths.py); seen from above in the window",
-            choices=(
-                "lemniscate",
-                "circle",
-                "rounded_square",
-                "slalom",
-                "climbing_lemniscate",
-                "gate_slalom",
-            ),
+            default="lemniscate",
+            doc="the course flown (sim/paths.py); seen from above in the window",
+            choices=PATH_NAMES,
         ),
-        "laps": Key(
-            "int", 1, "a trial ends once this many laps are flown (open courses: 1 pass)", 1, 100
-        ),
-        "time_limit_s": Key(
-            "float", 120.0, "... or after this long in offboard, whichever comes first", 1.0, 3600.0
-        ),
-        "gates": Key(
+        "laps": Spec(
             "int",
-            4,
-            "checkpoints drawn across the course, evenly spaced in arc length (the start line is "
-            "the first)",
+            1,
+            100,
+            default=1,
+            doc="a trial ends once this many laps are flown (open courses: 1 pass)",
+        ),
+        "time_limit_s": Spec(
+            "float",
+            1.0,
+            3600.0,
+            default=120.0,
+            doc="... or after this long in offboard, whichever comes first",
+        ),
+        "gates": Spec(
+            "int",
             1,
             50,
+            default=4,
+            doc="checkpoints drawn across the course, evenly spaced in arc length (the start line "
+            "is the first)",
         ),
     },
     "trials": {
-        "per_condition": Key("int", 10, "counted trials of each condition", 1, 1000),
-        "practice": Key(
+        "per_condition": Spec("int", 1, 1000, default=10, doc="counted trials of each condition"),
+        "practice": Spec(
             "int",
-            2,
-            "practice trials before the counted ones (not in the report); they cycle through "
-            "the participant's condition order",
             0,
             100,
+            default=2,
+            doc="practice trials before the counted ones (not in the report); they cycle through "
+            "the participant's condition order",
         ),
-        "rest_s": Key("float", 10.0, "rest between trials (a countdown in the window)", 0.0, 600.0),
+        "rest_s": Spec(
+            "float", 0.0, 600.0, default=10.0, doc="rest between trials (a countdown in the window)"
+        ),
     },
     "order": {
-        "counterbalance": Key(
+        "counterbalance": Spec(
             "choice",
-            "latin",
-            "latin: the participant index picks a row of a balanced Latin square over the "
+            default="latin",
+            doc="latin: the participant index picks a row of a balanced Latin square over the "
             "conditions (the seed maps conditions to its symbols); shuffle: an order drawn from "
             "the seed and the participant index",
             choices=("latin", "shuffle"),
         ),
-        "blocking": Key(
+        "blocking": Spec(
             "choice",
-            "interleaved",
-            "interleaved: rounds of one trial per condition (each round the next Latin row); "
+            default="interleaved",
+            doc="interleaved: rounds of one trial per condition (each round the next Latin row); "
             "blocked: all trials of a condition in a row",
             choices=("interleaved", "blocked"),
         ),
     },
     "ratings": {
-        "enabled": Key(
+        "enabled": Spec(
             "bool",
-            True,
-            "after each trial ask 1-7 'smooth' and 'in control' (stick: yaw to choose, hold "
+            default=True,
+            doc="after each trial ask 1-7 'smooth' and 'in control' (stick: yaw to choose, hold "
             "engage to confirm; keyboard: 1-7 or arrows, Enter)",
         ),
     },
     "vehicle": {
-        "autopilot": Key(
-            "choice", "px4", "flavour of the mock autopilot flown", choices=("px4", "ardupilot")
+        "autopilot": Spec(
+            "choice", default="px4", doc="flavour of the mock autopilot flown", choices=AUTOPILOTS
         ),
-        "takeoff_alt_m": Key("float", 2.0, "take-off altitude before a trial", 0.5, 100.0),
+        "takeoff_alt_m": Spec(
+            "float", 0.5, 100.0, default=2.0, doc="take-off altitude before a trial"
+        ),
     },
     "daemon": {
-        "config": Key(
+        "config": Spec(
             "path",
-            None,
-            "the daemon config flown (default: the embedded configs/sim.yaml); its link URL, "
+            default=None,
+            doc="the daemon config flown (default: the embedded configs/sim.yaml); its link URL, "
             "log dir and sim section are set by the study",
             nullable=True,
         ),
     },
     "pilot": {
-        "profile": Key(
+        "profile": Spec(
             "choice",
-            "expert",
-            "the simulated pilot of --pilot sim (sim/pilot.py)",
-            choices=("expert", "novice", "fatigued"),
+            default="expert",
+            doc="the simulated pilot of --pilot sim (sim/pilot.py)",
+            choices=PROFILE_NAMES,
         ),
     },
 }
@@ -177,47 +192,33 @@ class Study:
 
 
 def _section(name: str, data: Any, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """One section of ``TABLE`` from ``data`` (absent keys take their defaults)."""
     table = TABLE[name]
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
-        raise ConfigError(
-            f"study key {name}: value {data!r} is not allowed; expected a mapping of "
-            f"{', '.join((*table, *extra))}"
-        )
-    unknown = sorted(str(k) for k in data if k not in table and k not in extra)
-    if unknown:
-        raise ConfigError(
-            f"study key {name}.{unknown[0]}: unknown key; allowed keys are "
-            f"{', '.join((*table, *extra))}"
-        )
-    out = {}
-    for key, spec in table.items():
-        out[key] = _check(spec, f"{name}.{key}", data[key]) if key in data else spec.default
-    return out
-
-
-def _check(spec: Key, path: str, value: Any) -> Any:
-    """``Key.check`` with the message saying "study key" (it is a study file, not a config)."""
+        raise bad_value(name, data, f"a mapping of {', '.join((*table, *extra))}", ConfigError)
     try:
-        return spec.check(path, value)
-    except ConfigError as exc:
-        raise ConfigError(str(exc).replace("config key ", "study key ", 1)) from None
+        check_keys(data, (*table, *extra), f"{name}.")
+        return {
+            key: spec.check(f"{name}.{key}", data[key]) if key in data else spec.default
+            for key, spec in table.items()
+        }
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _course_params(name: str, data: Any) -> dict[str, float]:
-    from sim.paths import make_path
-
+    """The course's parameters, checked against its table in ``sim.paths``."""
     params = {} if data is None else data
     if not isinstance(params, Mapping):
-        raise ConfigError(
-            f"study key course.params: value {params!r} is not allowed; expected a mapping of "
-            f"the {name} course's parameters"
+        raise bad_value(
+            "course.params", params, f"a mapping of the {name} course's parameters", ConfigError
         )
     try:
-        make_path(name, **dict(params))
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(f"study key course.params: {exc}") from None
+        validate(PATH_PARAMS[name], dict(params), "course.params.")
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
     return {str(k): v for k, v in params.items()}
 
 
@@ -226,32 +227,28 @@ def _conditions(names: Any, custom: Any) -> tuple[tuple[str, ...], dict[str, Any
 
     custom = {} if custom is None else custom
     if not isinstance(custom, Mapping):
-        raise ConfigError(
-            f"study key custom_conditions: value {custom!r} is not allowed; expected a mapping "
-            "of name -> {filter: KIND, ...} | {engine: {...}} | {raw: true}"
+        raise bad_value(
+            "custom_conditions",
+            custom,
+            "a mapping of name -> {filter: KIND, ...} | {engine: {...}} | {raw: true}",
+            ConfigError,
         )
     known = [*BUILTIN_CONDITIONS, *(str(k) for k in custom)]
     if names is None:
         names = ["raw", "adaptive", "lpf"]
     if not isinstance(names, list) or len(names) < 1 or not all(isinstance(n, str) for n in names):
-        raise ConfigError(
-            f"study key conditions: value {names!r} is not allowed; expected a list of one or "
-            f"more condition names from {', '.join(known)}"
+        raise bad_value(
+            "conditions", names, f"a list of one or more of {', '.join(known)}", ConfigError
         )
     if len(set(names)) != len(names):
-        raise ConfigError(
-            f"study key conditions: value {names!r} is not allowed; each condition once"
-        )
+        raise bad_value("conditions", names, "each condition once", ConfigError)
     for n in names:
         if n not in known:
-            raise ConfigError(
-                f"study key conditions: value {n!r} is not allowed; expected one of "
-                f"{', '.join(known)}"
-            )
+            raise bad_value("conditions", n, one_of(known), ConfigError)
     try:
         resolve_conditions(list(names), dict(custom))
     except (ValueError, TypeError) as exc:
-        raise ConfigError(f"study key custom_conditions: {exc}") from None
+        raise ConfigError(f"custom_conditions: {exc}") from None
     return tuple(names), {str(k): v for k, v in custom.items()}
 
 
@@ -264,11 +261,10 @@ def study_from_mapping(data: Any, source: str = "<mapping>") -> Study:
             f"{', '.join((*TABLE, *FREE_KEYS))}, got {type(data).__name__}"
         )
     allowed = (*TABLE, *FREE_KEYS)
-    unknown = sorted(str(k) for k in data if k not in allowed)
-    if unknown:
-        raise ConfigError(
-            f"study key {unknown[0]}: unknown key; allowed keys are {', '.join(allowed)}"
-        )
+    try:
+        check_keys(data, allowed)
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
     course_raw = data.get("course") or {}
     values = {
         name: _section(name, data.get(name), (COURSE_PARAMS_KEY,) if name == "course" else ())
@@ -288,7 +284,7 @@ def study_from_mapping(data: Any, source: str = "<mapping>") -> Study:
         try:
             load_config(resolved)
         except ConfigError as exc:
-            raise ConfigError(f"study key daemon.config: {exc}") from None
+            raise ConfigError(f"daemon.config: {exc}") from None
         config_path = str(resolved)
     return Study(
         name=values["study"]["name"],

@@ -16,10 +16,10 @@ from daemon.config import (
     REPO_CONFIGS,
     SIM_CONFIG_PATH,
     TABLE,
-    Key,
     load_config,
     render_default_yaml,
 )
+from spec import Spec
 
 BASE = yaml.safe_load(SIM_CONFIG_PATH.read_text())
 
@@ -32,7 +32,7 @@ def _keys(table, prefix=""):
             yield f"{prefix}{name}", spec
 
 
-def _bad_values(spec: Key):
+def _bad_values(spec: Spec):
     """(label, bad value) pairs: one of the wrong type, one out of range where a range exists."""
     if spec.kind in ("float", "int"):
         yield "type", "fast"
@@ -47,7 +47,7 @@ def _bad_values(spec: Key):
     elif spec.kind == "choice":
         yield "range", "warp-drive"
         yield "type", 7
-    elif spec.kind == "device":
+    elif spec.kind == "index_or_name":
         yield "range", -1
         yield "type", [1, 2]
     else:

@@ -56,19 +56,19 @@ def test_from_mapping_round_trips_and_normalises_types():
     ],
 )
 def test_bad_values_name_the_key_and_the_allowed_values(key, value):
-    with pytest.raises(ValueError, match=f"engine.{key}=.*expected"):
+    with pytest.raises(ValueError, match=f"engine.{key}: value .* is not allowed; expected"):
         EngineConfig.from_mapping({key: value})
     with pytest.raises(ValueError, match=f"engine.{key}"):
         dataclasses.replace(EngineConfig(), **{key: value})
 
 
 def test_even_library_sizes_are_rejected_because_zero_must_be_a_member():
-    with pytest.raises(ValueError, match="engine.n_primitives=100.*odd"):
+    with pytest.raises(ValueError, match="engine.n_primitives: value 100 .*odd"):
         EngineConfig(n_primitives=100)
     with pytest.raises(ValueError, match="engine.speed_levels"):
         EngineConfig(speed_levels=4)
 
 
 def test_unknown_keys_are_errors():
-    with pytest.raises(ValueError, match="unknown parameter engine.quantile"):
+    with pytest.raises(ValueError, match="engine.quantile: unknown key"):
         EngineConfig.from_mapping({"quantile": True})

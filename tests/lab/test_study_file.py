@@ -56,7 +56,7 @@ def test_a_bad_study_names_the_key(data: dict, named: str) -> None:
     with pytest.raises(ConfigError) as err:
         study_from_mapping(data)
     text = str(err.value)
-    assert f"study key {named}" in text
+    assert text.startswith(named)  # the key path, in the one format of every table
     assert any(word in text for word in ("allowed", "expected", "cannot be read"))
 
 
@@ -70,7 +70,7 @@ def test_bad_study_file_exits_2_and_starts_nothing(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=60, cwd=REPO,
     )  # fmt: skip
     assert proc.returncode == 2
-    assert "study key course.time_limit_s" in proc.stderr
+    assert "invalid study file: course.time_limit_s: value -3" in proc.stderr
     assert "-3" in proc.stderr and "[1, 3600]" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()  # nothing started: no folder, no mock, no window

@@ -79,7 +79,7 @@ def test_offset_along_the_normal_is_the_distance(fraction, offset_m):
 def test_bad_path_parameters_are_named():
     with pytest.raises(ValueError, match="path.circle.radius_m"):
         make_path("circle", radius_m=-1.0)
-    with pytest.raises(ValueError, match="path='spiral'"):
+    with pytest.raises(ValueError, match="path: value 'spiral' is not allowed; expected one of 'lemniscate'"):
         make_path("spiral")
 
 

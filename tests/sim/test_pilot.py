@@ -106,7 +106,7 @@ def test_profiles_from_yaml_mappings():
     assert p.tremor_rms == 0.05 and p.reaction_delay_s == profile("fatigued").reaction_delay_s
     with pytest.raises(ValueError, match="pilot.tremor_hz"):
         PilotProfile.from_mapping({"tremor_hz": 100.0})
-    with pytest.raises(ValueError, match="unknown parameter pilot.delay"):
+    with pytest.raises(ValueError, match="pilot.delay: unknown key"):
         PilotProfile.from_mapping({"delay": 0.2})
     with pytest.raises(ValueError, match="profile='pro'"):
         profile("pro")

@@ -205,7 +205,7 @@ def test_bad_dt_and_params_raise_value_error_naming_them():
         QuadrotorParams(physics_hz=100.0)
     with pytest.raises(ValueError, match="yaw_rate_tau_s"):
         QuadrotorParams.from_mapping({"yaw_rate_tau_s": "fast"})
-    with pytest.raises(ValueError, match="unknown key 'dynamics.mass'"):
+    with pytest.raises(ValueError, match=r"dynamics\.mass: unknown key"):
         QuadrotorParams.from_mapping({"mass": 1.0})
     with pytest.raises(ValueError, match="max_thrust_n"):
         QuadrotorParams(mass_kg=3.0, max_thrust_n=20.0)

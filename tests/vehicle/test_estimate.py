@@ -115,7 +115,7 @@ def test_from_mapping():
         EstimateErrorParams.from_mapping({"preset": "ekf3"})
     with pytest.raises(ValueError, match="estimate.tilt_error_sd_rad"):
         EstimateErrorParams(tilt_error_sd_rad=-1.0)
-    with pytest.raises(ValueError, match="estimate_errors must be one of"):
+    with pytest.raises(ValueError, match=r"mock\.estimate_errors: value .* expected one of"):
         MockConfig(estimate_errors="ekf3")
 
 

@@ -185,7 +185,7 @@ def test_config_validation_names_the_key_and_changes_nothing():
         SetpointConfig(thrust_mode="raw")
     with pytest.raises(ValueError, match=r"setpoints\.max_tilt_rad"):
         SetpointConfig.from_mapping({"max_tilt_rad": math.nan})
-    with pytest.raises(ValueError, match="unknown key 'setpoints.gain'"):
+    with pytest.raises(ValueError, match=r"setpoints\.gain: unknown key"):
         SetpointConfig.from_mapping({"gain": 1.0})
     with pytest.raises(ValueError, match="hover_thrust"):
         SetpointConfig(hover_thrust=0.5, thrust_max=0.45)

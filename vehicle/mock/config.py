@@ -7,11 +7,10 @@ runtime live in `vehicle.mock.faults.FaultState`, seeded from `FaultConfig`.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from dataclasses import dataclass, field
 
-AUTOPILOTS = ("px4", "ardupilot")
+from spec import Spec, bad_value, validate_fields
+from vehicle.flight_modes import AUTOPILOTS
 
 # Default endpoints, as the real autopilots have them: PX4 SITL sends to the
 # companion on 14540; ArduCopter SITL listens for TCP clients on 5760.
@@ -20,29 +19,32 @@ DEFAULT_URLS = {
     "ardupilot": "tcpin://127.0.0.1:5760",
 }
 
-# name -> (min, max), inclusive; one table validates every numeric field once.
-_RANGES: dict[str, tuple[float, float]] = {
-    "physics_hz": (50.0, 2000.0),
-    "system_id": (1, 255),
-    "component_id": (1, 255),
-    "home_lat_deg": (-90.0, 90.0),
-    "home_lon_deg": (-180.0, 180.0),
-    "home_alt_m": (-500.0, 9000.0),
-    "ekf_ready_s": (0.0, 120.0),
-    "battery_cells": (1, 14),
-    "drop_to_vehicle": (0.0, 1.0),
-    "drop_from_vehicle": (0.0, 1.0),
-    "latency_s": (0.0, 5.0),
-    "jitter_s": (0.0, 5.0),
+#: the fault settings, checked at construction and by every ``FaultState`` setter
+FAULT_SPECS: dict[str, Spec] = {
+    "drop_to_vehicle": Spec(float, 0.0, 1.0),
+    "drop_from_vehicle": Spec(float, 0.0, 1.0),
+    "latency_s": Spec(float, 0.0, 5.0),
+    "jitter_s": Spec(float, 0.0, 5.0),
+    "refuse_offboard": Spec(bool),
+}
+#: the mock's own settings (errors name them ``mock.<name>``)
+MOCK_SPECS: dict[str, Spec] = {
+    "autopilot": Spec("choice", choices=AUTOPILOTS),
+    "physics_hz": Spec(float, 50.0, 2000.0),
+    "system_id": Spec(int, 1, 255),
+    "component_id": Spec(int, 1, 255),
+    "home_lat_deg": Spec(float, -90.0, 90.0),
+    "home_lon_deg": Spec(float, -180.0, 180.0),
+    "home_alt_m": Spec(float, -500.0, 9000.0),
+    "ekf_ready_s": Spec(float, 0.0, 120.0),
+    "battery_cells": Spec(int, 1, 14),
+    "seed": Spec(int),
 }
 
 
-def _check_range(name: str, value: float) -> None:
-    lo, hi = _RANGES[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number in [{lo}, {hi}], got {value!r}")
-    if not lo <= value <= hi:
-        raise ValueError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+def check_fault(name: str, value: float) -> float:
+    """One fault setting checked against its spec (what ``FaultState``'s setters call)."""
+    return FAULT_SPECS[name].check(f"mock.faults.{name}", value)
 
 
 @dataclass(frozen=True)
@@ -58,11 +60,7 @@ class FaultConfig:
     refuse_offboard: bool = False
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            if f.name in _RANGES:
-                _check_range(f.name, getattr(self, f.name))
-        if not isinstance(self.refuse_offboard, bool):
-            raise ValueError(f"refuse_offboard must be true or false, got {self.refuse_offboard!r}")
+        validate_fields(self, FAULT_SPECS, "mock.faults.")
 
 
 @dataclass(frozen=True)
@@ -98,27 +96,16 @@ class MockConfig:
     gcs_port: int | None = None
 
     def __post_init__(self) -> None:
-        if self.gcs_port is not None and (
-            isinstance(self.gcs_port, bool)
-            or not isinstance(self.gcs_port, int)
-            or not 0 <= self.gcs_port <= 65535
-        ):
-            raise ValueError(f"gcs_port must be a UDP port 0-65535 or None, got {self.gcs_port!r}")
         from vehicle.estimate import PRESETS
 
-        if self.estimate_errors not in PRESETS:
-            raise ValueError(
-                f"estimate_errors must be one of {sorted(PRESETS)}, got {self.estimate_errors!r}"
-            )
-        if self.autopilot not in AUTOPILOTS:
-            raise ValueError(f"autopilot must be one of {AUTOPILOTS}, got {self.autopilot!r}")
+        if self.gcs_port is not None:
+            Spec(int, 0, 65535).check("mock.gcs_port", self.gcs_port)
+        Spec("choice", choices=tuple(PRESETS)).check("mock.estimate_errors", self.estimate_errors)
         if not isinstance(self.url, str):
-            raise ValueError(f"url must be a string, got {self.url!r}")
-        for f in dataclasses.fields(self):
-            if f.name in _RANGES:
-                _check_range(f.name, getattr(self, f.name))
+            raise bad_value("mock.url", self.url, "a string (empty: the autopilot's default)")
+        validate_fields(self, MOCK_SPECS, "mock.")
         if not isinstance(self.faults, FaultConfig):
-            raise ValueError("faults must be a FaultConfig")
+            raise bad_value("mock.faults", self.faults, "a FaultConfig")
         if not self.url:
             object.__setattr__(self, "url", DEFAULT_URLS[self.autopilot])
         from vehicle.mock.transport import parse_url  # validates the scheme and port

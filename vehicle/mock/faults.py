@@ -13,7 +13,7 @@ import random
 import threading
 from typing import Generic, TypeVar
 
-from vehicle.mock.config import FaultConfig, _check_range
+from vehicle.mock.config import FaultConfig, check_fault
 
 T = TypeVar("T")
 
@@ -36,9 +36,9 @@ class FaultState:
     def set_drop(self, to_vehicle: float | None = None, from_vehicle: float | None = None) -> None:
         """Drop this fraction of packets towards the vehicle and/or from it (0 = none, 1 = all)."""
         if to_vehicle is not None:
-            _check_range("drop_to_vehicle", to_vehicle)
+            check_fault("drop_to_vehicle", to_vehicle)
         if from_vehicle is not None:
-            _check_range("drop_from_vehicle", from_vehicle)
+            check_fault("drop_from_vehicle", from_vehicle)
         with self._lock:
             if to_vehicle is not None:
                 self.drop_to_vehicle = float(to_vehicle)
@@ -47,8 +47,8 @@ class FaultState:
 
     def set_latency(self, latency_s: float, jitter_s: float = 0.0) -> None:
         """Delay every packet each way by latency_s plus a uniform 0..jitter_s."""
-        _check_range("latency_s", latency_s)
-        _check_range("jitter_s", jitter_s)
+        check_fault("latency_s", latency_s)
+        check_fault("jitter_s", jitter_s)
         with self._lock:
             self.latency_s, self.jitter_s = float(latency_s), float(jitter_s)
 
