@@ -1,8 +1,10 @@
 """`teleopd bench soak --sim-seconds S --json`: simulated hours through the ticks and the mock.
 
 The clock is simulated, so an hour takes minutes. Each tick runs the daemon's real parts in
-the daemon's order (state machine, ``InferenceWorker`` inline with its deadline judgement,
-``PreparedTracker``, ``control_step``, ``FlightLog`` with rotation) against the PX4 mock's
+the daemon's order, through the same public pieces the service's tick calls (the state
+machine, ``InferenceWorker`` inline with its deadline judgement, ``daemon.control``'s
+``prepared_for_tick``, ``control_step`` and ``submit_flown_tick``, ``FlightLog`` with rotation
+and the service's engine columns) against the PX4 mock's
 ``Px4Autopilot`` core, with every message encoded to MAVLink bytes and parsed on the other
 side (setpoints and commands one way, telemetry the other), and physics at the mock's rate.
 A simulated pilot flies a wandering path and holds altitude. MAVSDK and sockets are left
@@ -345,6 +347,308 @@ def _take_off(vehicle: SimulatedVehicle, period_s: float, altitude_m: float) -> 
     return t
 
 
+class SoakFlight:
+    """The daemon's tick parts, flown tick by tick against the simulated vehicle.
+
+    Each tick is the service's own sequence of public pieces (``daemon.control``: the prepared
+    set through ``prepared_for_tick``, ``control_step``, the hand-over through
+    ``submit_flown_tick``; the state machine; the inline ``InferenceWorker``; ``FlightLog``),
+    on the simulated clock for the vehicle and the wall clock for the worker's deadline, so
+    the compute time judged is real. What it measures goes to a ``BucketMeter`` and histograms.
+    """
+
+    def __init__(self, cfg: Any, log_cfg: Any, seed: int, probe: bool) -> None:
+        from daemon.app import engine_columns
+        from daemon.control import PreparedTracker
+        from daemon.flightlog import FlightLog
+        from daemon.statemachine import StateMachine
+        from daemon.worker import InferenceWorker
+        from intent.selector import Selector
+
+        self.cfg = cfg
+        self.period_s = cfg.control.period_s
+        self.deadline_s = cfg.control.deadline_ms / 1000.0
+        self.vehicle = SimulatedVehicle(seed)
+        self.pilot = SimulatedPilot(seed)
+        self.selector = Selector(cfg.engine)
+        worker_cfg = dataclasses.replace(cfg.worker, mode="inline", seed=seed)
+        self.worker = InferenceWorker(cfg.engine, worker_cfg, cfg.faults, self.period_s)
+        self.tracker = PreparedTracker(self.deadline_s)
+        self.machine = StateMachine()
+        self.flightlog = FlightLog(log_cfg, extra_columns=engine_columns(cfg.engine), stamp="soak")
+        reference = ReferenceProbe(cfg.engine, seed) if probe else None
+        self.meter = BucketMeter(self.deadline_s * 1e6, reference)
+        self.infer_hist, self.tick_hist, self.cpu_hist = Histogram(), Histogram(), Histogram()
+        self.misses = self.bad_setpoints = self.sent = self.offboard_ticks = 0
+        self.alt_min, self.alt_max = math.inf, -math.inf
+        self.submitted_previous = False
+        self.last_infer_us = 0.0
+        self.loop_memory: Any = None  # the setpoint loops' state, kept from tick to tick
+        self.t0_s = 0.0
+
+    def take_off_and_engage(self) -> None:
+        """Start the worker, take off, and engage as the pilot's button would."""
+        from daemon.statemachine import Event
+
+        self.worker.start()
+        self.t0_s = _take_off(self.vehicle, self.period_s, self.pilot.altitude_m)
+        for event in (Event.LINK_UP, Event.READY, Event.ENGAGE):
+            self.machine.fire(event)
+
+    def _worker_answers(self) -> None:
+        """The worker's events to the state machine, its answers to the tracker (the service's
+        worker step; a fault forgets the prepared sets, as the restarted engine starts cold)."""
+        from daemon.statemachine import Event
+
+        for ev in self.worker.take_events():
+            self.machine.fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
+            if ev == "worker_fault":
+                self.tracker.reset()
+        for answer in self.worker.poll(time.monotonic(), self.deadline_s):
+            self.tracker.offer(answer)
+            self.last_infer_us = answer.compute_us
+            self.infer_hist.add(answer.compute_us)
+            self.meter.answer(answer.compute_us, answer.record)
+
+    def tick(self, tick: int) -> float:
+        """Fly one tick; returns its simulated time."""
+        from daemon.control import control_step, prepared_for_tick, submit_flown_tick
+        from daemon.statemachine import State
+
+        t = self.t0_s + (tick + 1) * self.period_s
+        self.vehicle.advance(t)
+        start = time.perf_counter()
+        self._worker_answers()
+        state = self.vehicle.state()
+        stick = self.pilot.stick(t, self.vehicle.altitude_m)
+        mode = self.machine.mode
+        prepared, miss = prepared_for_tick(
+            mode, self.tracker, tick, self.submitted_previous, self.worker.busy
+        )
+        self.misses += miss
+        out = control_step(
+            mode, stick, prepared, state, self.selector, self.cfg.setpoints, self.loop_memory,
+            self.period_s,
+        )  # fmt: skip
+        self.loop_memory = out.memory
+        if out.setpoint is not None:
+            self._send(tick, out.setpoint)
+        cpu0 = time.thread_time()  # the inline worker computes inside submit
+        self.submitted_previous = submit_flown_tick(
+            self.worker, tick, mode, out, state, time.monotonic()
+        )
+        if self.submitted_previous:
+            cpu_us = (time.thread_time() - cpu0) * 1e6
+            self.cpu_hist.add(cpu_us)
+            self.meter.inference(cpu_us)
+        compute_us = (time.perf_counter() - start) * 1e6
+        self.tick_hist.add(compute_us)
+        held = out.selection is not None and out.selection.held
+        assisting = mode.state == State.OFFBOARD_ASSIST
+        self.meter.tick(miss, assisting, self.submitted_previous, compute_us, held)
+        self._log(t, tick, compute_us, mode, miss, stick, out, state)
+        return t
+
+    def _send(self, tick: int, setpoint: Any) -> None:
+        """The setpoint to the vehicle, judged against the envelope; the first one goes before
+        the mode switch (MAVSDK's start(): a setpoint first, then OFFBOARD)."""
+        self.bad_setpoints += not _in_envelope(setpoint, self.cfg.setpoints)
+        self.vehicle.send_setpoint(setpoint)
+        self.sent += 1
+        if tick == 0:
+            self.vehicle.set_mode("OFFBOARD")
+
+    def _log(
+        self, t: float, tick: int, compute_us: float, mode: Any, miss: bool, stick: Any,
+        out: Any, state: Any,
+    ) -> None:  # fmt: skip
+        """The tick's flight-log row (the service's columns), and the flight's extremes."""
+        from daemon.flightlog import selection_columns, setpoint_columns
+
+        vehicle = self.vehicle
+        row = {
+            "t_s": t, "tick": tick, "wall_time_s": time.time(), "lag_ms": 0.0,
+            "tick_compute_ms": compute_us / 1000.0, "state": mode.state.value,
+            "assist_on": mode.assist, "assisted": out.assisted, "deadline_miss": miss,
+            "worker_restarts": self.worker.restarts, "stick_connected": True,
+            "stick_usable": True, "stick_speed": stick[0], "stick_yaw": stick[1],
+            "stick_climb": stick[2], "sp_kind": out.kind, "infer_us": self.last_infer_us,
+            "flight_mode": vehicle.flight_mode, "armed": vehicle.core.armed, "link_ok": True,
+            "log_degraded": self.flightlog.degraded, "sp_events": "|".join(out.events),
+            "veh_roll_rad": state.roll_rad, "veh_pitch_rad": state.pitch_rad,
+            "veh_yaw_rad": state.yaw_rad, "veh_n_m": state.pos_ned_m[0],
+            "veh_e_m": state.pos_ned_m[1], "veh_d_m": state.pos_ned_m[2],
+        }  # fmt: skip
+        if out.selection is not None:
+            row.update(selection_columns(out.selection))
+        if out.setpoint is not None:
+            row.update(setpoint_columns(out.setpoint))
+        self.flightlog.append(row)
+        self.offboard_ticks += vehicle.flight_mode == "OFFBOARD"
+        self.alt_min = min(self.alt_min, vehicle.altitude_m)
+        self.alt_max = max(self.alt_max, vehicle.altitude_m)
+
+    def finish(self) -> None:
+        """Stop the worker and close the flight log."""
+        self.worker.stop()
+        self.flightlog.close()
+
+
+def _fly(
+    flight: SoakFlight, n_ticks: int, bucket: int, progress: bool
+) -> tuple[list[float], list[float], float]:
+    """Fly ``n_ticks``, sampling RSS every 500 ticks and closing a bucket every ``bucket``
+    ticks; returns the RSS samples' simulated times and values, and the wall time."""
+    rss_t, rss_mb = [], []
+    wall0 = time.perf_counter()
+    for tick in range(n_ticks):
+        t = flight.tick(tick) - flight.t0_s
+        if tick % 500 == 0:
+            rss_t.append(t)
+            rss_mb.append(_rss_mb())
+        if (tick + 1) % bucket == 0:
+            row = flight.meter.close(t, _rss_mb(), flight.flightlog.part)
+            if progress:
+                print(f"soak bucket: {json.dumps(row)}", file=sys.stderr)
+        if progress and tick % 5000 == 0 and tick:
+            print(
+                f"soak: {t:7.0f} s simulated, {time.perf_counter() - wall0:6.0f} s wall, "
+                f"rss {rss_mb[-1]:.1f} MB, misses {flight.misses}",
+                file=sys.stderr,
+            )
+    wall_s = time.perf_counter() - wall0
+    rss_t.append(n_ticks * flight.period_s)
+    rss_mb.append(_rss_mb())
+    return rss_t, rss_mb, wall_s
+
+
+def _log_report(
+    flight: SoakFlight, log_dir: str, n_ticks: int, max_file_mb: float, max_files: int
+) -> dict[str, Any]:
+    """What the log holds: every kept part readable, tick numbers contiguous up to the last
+    tick, the bytes on disk within the rotation bound, and no record lost."""
+    from daemon.flightlog import read_flight_log
+
+    log = flight.flightlog
+    kept = sorted(Path(log_dir).glob("flight-*.csv.gz"))
+    ticks_seen: list[int] = []
+    for path in kept:
+        _, rows = read_flight_log(path)
+        ticks_seen.extend(int(r["tick"]) for r in rows)
+    contiguous = bool(ticks_seen) and ticks_seen == list(
+        range(ticks_seen[0], ticks_seen[0] + len(ticks_seen))
+    )
+    bytes_on_disk = sum(p.stat().st_size for p in kept)
+    block_bound = 1e6 * max_file_mb + 1e5  # a part may pass the limit by its last block
+    return {
+        "records": n_ticks,
+        "rows_written": log.rows_written,
+        "rows_dropped": log.rows_dropped,
+        "lost_records": n_ticks - log.rows_written,
+        "parts_created": log.part,
+        "parts_kept": len(kept),
+        "rows_in_kept_parts": len(ticks_seen),
+        "kept_contiguous_to_last_tick": bool(contiguous and ticks_seen[-1] == n_ticks - 1),
+        "bytes_on_disk": bytes_on_disk,
+        "bound_bytes": int(max_files * block_bound),
+        "bounded": bytes_on_disk <= max_files * block_bound and len(kept) <= max_files,
+    }
+
+
+def _rss_report(rss_t: list[float], rss_mb: list[float], sim_seconds: float) -> dict[str, Any]:
+    """RSS at the start, after the warm-up and at the end; growth and slope after warm-up."""
+    warm = [i for i, x in enumerate(rss_t) if x >= min(WARMUP_S, 0.25 * sim_seconds)]
+    slope_mb_s = _slope([rss_t[i] for i in warm], [rss_mb[i] for i in warm])
+    after = rss_mb[warm[0]] if warm else rss_mb[0]
+    return {
+        "start": round(rss_mb[0], 2),
+        "after_warmup": round(after, 2),
+        "end": round(rss_mb[-1], 2),
+        "growth_after_warmup": round(rss_mb[-1] - after, 3),
+        "growth_total": round(rss_mb[-1] - rss_mb[0], 3),
+        "slope_per_sim_hour": round(slope_mb_s * 3600.0, 3),
+    }
+
+
+def _rate_reports(flight: SoakFlight, bucket: int) -> dict[str, Any]:
+    """Deadline misses, inference wall and CPU time, and their load-free view, per bucket and
+    early half against late half (a flat late half: the soak's cost does not grow)."""
+    buckets = flight.meter.buckets
+    rates = [b["misses_per_10k"] for b in buckets]
+    misses = _halves(rates)
+    early, late = misses["early"], misses["late"]
+    flat = late <= 1.5 * early + FLAT_SLACK_PER_10K
+    # the same judgement on the inference's CPU time (thread time), which preemption does not
+    # inflate (the box's speed does: the probe measures that)
+    cpu_rates = [b["cpu_over_deadline_per_10k"] for b in buckets]
+    cpu = _halves(cpu_rates)
+    cpu_flat = cpu["late"] <= 1.5 * cpu["early"] + FLAT_SLACK_PER_10K
+    # the load-free view: flat there while the raw figures rise means the box slowed, not the soak
+    own = _halves([b["infer_cpu_p50_over_probe"] for b in buckets])
+    box = _halves([b["probe_cpu_us"] for b in buckets])
+    own_flat = own["late_over_early"] <= OWN_COST_SLACK
+    infer, cpu_hist = flight.infer_hist, flight.cpu_hist
+    return {
+        "deadline_misses": {
+            "total": flight.misses,
+            "bucket_ticks": bucket,
+            "per_10k_ticks": [round(r, 1) for r in rates],
+            "early_half_per_10k": round(early, 1),
+            "late_half_per_10k": round(late, 1),
+            "trend_per_10k_per_bucket": round(_slope(list(range(len(rates))), rates), 2),
+            "flat": flat,
+        },
+        "inference_us": {
+            "p50": infer.percentile(0.5),
+            "p99": infer.percentile(0.99),
+            "p50_per_bucket": [b["infer_wall_us"]["p50"] for b in buckets],
+        },
+        "inference_cpu_us": {
+            "p50": cpu_hist.percentile(0.5),
+            "p99": cpu_hist.percentile(0.99),
+            "p50_per_bucket": [b["infer_cpu_us"]["p50"] for b in buckets],
+            "over_deadline_per_10k_ticks": cpu_rates,
+            "flat": cpu_flat,
+        },
+        "load_free": {"infer_cpu_over_probe": own, "probe_cpu_us": box, "own_cost_flat": own_flat},
+    }
+
+
+def _flight_reports(flight: SoakFlight, n_ticks: int) -> dict[str, Any]:
+    """The setpoints sent and received, and how the vehicle flew."""
+    vehicle = flight.vehicle
+    return {
+        "setpoints": {
+            "sent": flight.sent,
+            "received_by_mock": vehicle.setpoints_received,
+            "bad_setpoints": flight.bad_setpoints,
+            "max_gap_ms": round(1000.0 * vehicle.max_receipt_gap_s, 2),
+        },
+        "vehicle": {
+            "offboard_fraction": round(flight.offboard_ticks / max(1, n_ticks), 4),
+            "final_mode": vehicle.flight_mode,
+            "armed": bool(vehicle.core.armed),
+            "altitude_m": {"min": round(flight.alt_min, 2), "max": round(flight.alt_max, 2)},
+        },
+    }
+
+
+def _targets(result: dict[str, Any], sim_seconds: float) -> dict[str, Any]:
+    """Each target and whether it was met."""
+    log, hours = result["log"], sim_seconds / 3600.0
+    growth = result["rss_mb"]["growth_after_warmup"]
+    return {
+        "rss_growth_mb_per_sim_hour": TARGET_RSS_GROWTH_MB_PER_HOUR,
+        "rss_met": growth <= TARGET_RSS_GROWTH_MB_PER_HOUR * max(1.0, hours),
+        "deadline_miss_rate_flat": result["deadline_misses"]["flat"],
+        "cpu_over_deadline_rate_flat": result["inference_cpu_us"]["flat"],
+        "own_cost_flat": result["load_free"]["own_cost_flat"],
+        "no_lost_records": log["lost_records"] == 0 and log["rows_dropped"] == 0,
+        "log_bounded": log["bounded"],
+        "zero_bad_setpoints": result["setpoints"]["bad_setpoints"] == 0,
+    }
+
+
 def soak(
     sim_seconds: float,
     config_path: str | None = None,
@@ -357,17 +661,6 @@ def soak(
 ) -> dict[str, Any]:
     """Fly ``sim_seconds`` on a simulated clock; return the measurements (the benchmark's JSON)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
-    from daemon.control import PreparedTracker, control_step
-    from daemon.flightlog import (
-        ENGINE_PREFIX,
-        FlightLog,
-        read_flight_log,
-        selection_columns,
-        setpoint_columns,
-    )
-    from daemon.statemachine import Event, State, StateMachine
-    from daemon.worker import InferenceWorker
-    from intent.selector import Selector
 
     cfg = load_config(config_path or SIM_CONFIG_PATH)
     with tempfile.TemporaryDirectory(prefix="teleopd-soak-") as tmp:
@@ -378,189 +671,14 @@ def soak(
             max_file_mb=log_max_file_mb,
             max_files=log_max_files,
         )
-        worker_cfg = dataclasses.replace(cfg.worker, mode="inline", seed=seed)
-        period_s = cfg.control.period_s
-        deadline_s = cfg.control.deadline_ms / 1000.0
-        n_ticks = int(round(sim_seconds / period_s))
+        n_ticks = int(round(sim_seconds / cfg.control.period_s))
         bucket = max(1, min(10_000, n_ticks // 6))
-
-        vehicle = SimulatedVehicle(seed)
-        pilot = SimulatedPilot(seed)
-        selector = Selector(cfg.engine)
-        worker = InferenceWorker(cfg.engine, worker_cfg, cfg.faults, period_s)
-        worker.start()
-        tracker = PreparedTracker(deadline_s)
-        machine = StateMachine()
-        t0 = _take_off(vehicle, period_s, pilot.altitude_m)
-        machine.fire(Event.LINK_UP)
-        machine.fire(Event.READY)
-
-        # The engine's record columns come from one cold record (the daemon does the same).
-        import numpy as np
-
-        from intent.engine import IntentEngine
-
-        cold = IntentEngine(cfg.engine, seed=seed)
-        centred = np.zeros(3)
-        flat = cold.observe_and_prepare(centred, cold.select(centred)).as_flat_dict()
-        extra = [ENGINE_PREFIX + k for k in flat]
-        del cold
-        flightlog = FlightLog(log_cfg, extra_columns=extra, stamp="soak")
-
-        rss_t, rss_mb = [], []
-        infer_hist, tick_hist = Histogram(), Histogram()
-        misses = 0
-        cpu_hist = Histogram()
-        meter = BucketMeter(deadline_s * 1e6, ReferenceProbe(cfg.engine, seed) if probe else None)
-        bad_setpoints = sent = offboard_ticks = 0
-        alt_min, alt_max = math.inf, -math.inf
-        submitted_previous = False
-        last_infer_us = 0.0
-        wall0 = time.perf_counter()
-        engaged = False
-        loop_memory = None  # the setpoint loops keep their state from tick to tick (as the daemon)
-        for tick in range(n_ticks):
-            t = t0 + (tick + 1) * period_s
-            vehicle.advance(t)
-            start = time.perf_counter()
-            for ev in worker.take_events():
-                machine.fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
-            for answer in worker.poll(time.monotonic(), deadline_s):
-                tracker.offer(answer)
-                last_infer_us = answer.compute_us
-                infer_hist.add(answer.compute_us)
-                meter.answer(answer.compute_us, answer.record)
-            state = vehicle.state()
-            stick = pilot.stick(t, vehicle.altitude_m)
-            if not engaged:
-                machine.fire(Event.ENGAGE)  # the pilot's button, with a usable stick
-                engaged = True
-            mode = machine.mode
-            prepared, miss = (
-                tracker.for_tick(tick, submitted_previous, worker.busy)
-                if mode.assisted
-                else (None, False)
-            )
-            misses += miss
-            out = control_step(
-                mode, stick, prepared, state, selector, cfg.setpoints, loop_memory, period_s
-            )
-            loop_memory = out.memory  # the speed/height integrals and the hover estimate
-            if out.setpoint is not None:
-                bad_setpoints += not _in_envelope(out.setpoint, cfg.setpoints)
-                vehicle.send_setpoint(out.setpoint)
-                sent += 1
-                if tick == 0:
-                    vehicle.set_mode(
-                        "OFFBOARD"
-                    )  # MAVSDK's start(): a setpoint first, then the mode
-            cpu0 = time.thread_time()  # the inline worker computes inside submit
-            submitted_previous = out.selection is not None and worker.submit(
-                tick, out.raw, out.selection, time.monotonic()
-            )
-            cpu_us = (time.thread_time() - cpu0) * 1e6
-            if submitted_previous:
-                cpu_hist.add(cpu_us)
-                meter.inference(cpu_us)
-            tick_compute_us = (time.perf_counter() - start) * 1e6
-            tick_hist.add(tick_compute_us)
-            meter.tick(
-                miss,
-                mode.state == State.OFFBOARD_ASSIST,
-                submitted_previous,
-                tick_compute_us,
-                out.selection is not None and out.selection.held,
-            )
-            sp = out.setpoint
-            row = {
-                "t_s": t,
-                "tick": tick,
-                "wall_time_s": time.time(),
-                "lag_ms": 0.0,
-                "tick_compute_ms": tick_compute_us / 1000.0,
-                "state": mode.state.value,
-                "assist_on": mode.assist,
-                "assisted": out.assisted,
-                "deadline_miss": miss,
-                "worker_restarts": worker.restarts,
-                "stick_connected": True,
-                "stick_usable": True,
-                "stick_speed": stick[0],
-                "stick_yaw": stick[1],
-                "stick_climb": stick[2],
-                "sp_kind": out.kind,
-                "infer_us": last_infer_us,
-                "flight_mode": vehicle.flight_mode,
-                "armed": vehicle.core.armed,
-                "link_ok": True,
-                "log_degraded": flightlog.degraded,
-                "sp_events": "|".join(out.events),
-                "veh_roll_rad": state.roll_rad,
-                "veh_pitch_rad": state.pitch_rad,
-                "veh_yaw_rad": state.yaw_rad,
-                "veh_n_m": state.pos_ned_m[0],
-                "veh_e_m": state.pos_ned_m[1],
-                "veh_d_m": state.pos_ned_m[2],
-            }
-            if out.selection is not None:
-                row.update(selection_columns(out.selection))
-            if sp is not None:
-                row.update(setpoint_columns(sp))
-            flightlog.append(row)
-            offboard_ticks += vehicle.flight_mode == "OFFBOARD"
-            alt_min, alt_max = min(alt_min, vehicle.altitude_m), max(alt_max, vehicle.altitude_m)
-            if tick % 500 == 0:
-                rss_t.append(t - t0)
-                rss_mb.append(_rss_mb())
-            if (tick + 1) % bucket == 0:
-                row = meter.close(t - t0, _rss_mb(), flightlog.part)
-                if progress:
-                    print(f"soak bucket: {json.dumps(row)}", file=sys.stderr)
-            if progress and tick % 5000 == 0 and tick:
-                print(
-                    f"soak: {t - t0:7.0f} s simulated, {time.perf_counter() - wall0:6.0f} s wall, "
-                    f"rss {rss_mb[-1]:.1f} MB, misses {misses}",
-                    file=sys.stderr,
-                )
-        wall_s = time.perf_counter() - wall0
-        rss_t.append(n_ticks * period_s)
-        rss_mb.append(_rss_mb())
-        worker.stop()
-        flightlog.close()
-
-        # What the log holds: every kept part readable, tick numbers contiguous up to the last tick.
-        kept = sorted(Path(log_cfg.dir).glob("flight-*.csv.gz"))
-        ticks_seen: list[int] = []
-        for path in kept:
-            _, rows = read_flight_log(path)
-            ticks_seen.extend(int(r["tick"]) for r in rows)
-        contiguous = (
-            ticks_seen == list(range(ticks_seen[0], ticks_seen[0] + len(ticks_seen)))
-            if ticks_seen
-            else False
-        )
-        bytes_on_disk = sum(p.stat().st_size for p in kept)
-        block_bound = 1e6 * log_max_file_mb + 1e5  # a part may pass the limit by its last block
-        lost = n_ticks - flightlog.rows_written
-        warm = [i for i, x in enumerate(rss_t) if x >= min(WARMUP_S, 0.25 * sim_seconds)]
-        slope_mb_s = _slope([rss_t[i] for i in warm], [rss_mb[i] for i in warm])
-        buckets = meter.buckets
-        rates = [b["misses_per_10k"] for b in buckets]
-        miss_halves = _halves(rates)
-        early, late = miss_halves["early"], miss_halves["late"]
-        flat = late <= 1.5 * early + FLAT_SLACK_PER_10K
-        # The same judgement on the inference's CPU time (thread time), which preemption does
-        # not inflate (the box's speed does: the probe below measures that)
-        cpu_rates = [b["cpu_over_deadline_per_10k"] for b in buckets]
-        cpu_halves = _halves(cpu_rates)
-        cpu_flat = cpu_halves["late"] <= 1.5 * cpu_halves["early"] + FLAT_SLACK_PER_10K
-        # The load-free view: the inference's CPU over the fixed probe's, late half vs early half.
-        # Flat there while the raw figures rise means the box slowed, not the soak.
-        own = _halves([b["infer_cpu_p50_over_probe"] for b in buckets])
-        box = _halves([b["probe_cpu_us"] for b in buckets])
-        own_flat = own["late_over_early"] <= OWN_COST_SLACK
-        growth = rss_mb[-1] - rss_mb[warm[0]] if warm else rss_mb[-1] - rss_mb[0]
-        hours = sim_seconds / 3600.0
+        flight = SoakFlight(cfg, log_cfg, seed, probe)
+        flight.take_off_and_engage()
+        rss_t, rss_mb, wall_s = _fly(flight, n_ticks, bucket, progress)
+        flight.finish()
+        log = _log_report(flight, log_cfg.dir, n_ticks, log_max_file_mb, log_max_files)
+        buckets = flight.meter.buckets
         result = {
             "benchmark": "soak",
             "sim_seconds": sim_seconds,
@@ -568,91 +686,23 @@ def soak(
             "ticks": n_ticks,
             "wall_s": round(wall_s, 2),
             "speedup": round(sim_seconds / wall_s, 2) if wall_s > 0 else None,
-            "rss_mb": {
-                "start": round(rss_mb[0], 2),
-                "after_warmup": round(rss_mb[warm[0]] if warm else rss_mb[0], 2),
-                "end": round(rss_mb[-1], 2),
-                "growth_after_warmup": round(growth, 3),
-                "growth_total": round(rss_mb[-1] - rss_mb[0], 3),
-                "slope_per_sim_hour": round(slope_mb_s * 3600.0, 3),
-            },
-            "deadline_misses": {
-                "total": misses,
-                "bucket_ticks": bucket,
-                "per_10k_ticks": [round(r, 1) for r in rates],
-                "early_half_per_10k": round(early, 1),
-                "late_half_per_10k": round(late, 1),
-                "trend_per_10k_per_bucket": round(_slope(list(range(len(rates))), rates), 2),
-                "flat": flat,
-            },
-            "inference_us": {
-                "p50": infer_hist.percentile(0.5),
-                "p99": infer_hist.percentile(0.99),
-                "p50_per_bucket": [b["infer_wall_us"]["p50"] for b in buckets],
-            },
-            "inference_cpu_us": {
-                "p50": cpu_hist.percentile(0.5),
-                "p99": cpu_hist.percentile(0.99),
-                "p50_per_bucket": [b["infer_cpu_us"]["p50"] for b in buckets],
-                "over_deadline_per_10k_ticks": cpu_rates,
-                "flat": cpu_flat,
-            },
-            "load_free": {
-                "infer_cpu_over_probe": own,
-                "probe_cpu_us": box,
-                "own_cost_flat": own_flat,
-            },
+            "rss_mb": _rss_report(rss_t, rss_mb, sim_seconds),
+            **_rate_reports(flight, bucket),
             "buckets": buckets,
             "trends_per_bucket": _trends(buckets),
             "tick_us": {
-                "p50": tick_hist.percentile(0.5),
-                "p99": tick_hist.percentile(0.99),
+                "p50": flight.tick_hist.percentile(0.5),
+                "p99": flight.tick_hist.percentile(0.99),
             },
-            "log": {
-                "records": n_ticks,
-                "rows_written": flightlog.rows_written,
-                "rows_dropped": flightlog.rows_dropped,
-                "lost_records": lost,
-                "parts_created": flightlog.part,
-                "parts_kept": len(kept),
-                "rows_in_kept_parts": len(ticks_seen),
-                "kept_contiguous_to_last_tick": bool(
-                    contiguous and ticks_seen and ticks_seen[-1] == n_ticks - 1
-                ),
-                "bytes_on_disk": bytes_on_disk,
-                "bound_bytes": int(log_max_files * block_bound),
-                "bounded": bytes_on_disk <= log_max_files * block_bound
-                and len(kept) <= log_max_files,
-            },
-            "setpoints": {
-                "sent": sent,
-                "received_by_mock": vehicle.setpoints_received,
-                "bad_setpoints": bad_setpoints,
-                "max_gap_ms": round(1000.0 * vehicle.max_receipt_gap_s, 2),
-            },
-            "vehicle": {
-                "offboard_fraction": round(offboard_ticks / max(1, n_ticks), 4),
-                "final_mode": vehicle.flight_mode,
-                "armed": bool(vehicle.core.armed),
-                "altitude_m": {"min": round(alt_min, 2), "max": round(alt_max, 2)},
-            },
-            "targets": {
-                "rss_growth_mb_per_sim_hour": TARGET_RSS_GROWTH_MB_PER_HOUR,
-                "rss_met": growth <= TARGET_RSS_GROWTH_MB_PER_HOUR * max(1.0, hours),
-                "deadline_miss_rate_flat": flat,
-                "cpu_over_deadline_rate_flat": cpu_flat,
-                "own_cost_flat": own_flat,
-                "no_lost_records": lost == 0 and flightlog.rows_dropped == 0,
-                "log_bounded": bytes_on_disk <= log_max_files * block_bound
-                and len(kept) <= log_max_files,
-                "zero_bad_setpoints": bad_setpoints == 0,
-            },
-            "machine": {
-                "platform": platform.platform(),
-                "machine": platform.machine(),
-                "cpu_count": os.cpu_count(),
-                "python": platform.python_version(),
-            },
+            "log": log,
+            **_flight_reports(flight, n_ticks),
+        }
+        result["targets"] = _targets(result, sim_seconds)
+        result["machine"] = {
+            "platform": platform.platform(),
+            "machine": platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "python": platform.python_version(),
         }
     return result
 

@@ -40,7 +40,13 @@ from typing import Any
 import numpy as np
 
 from daemon.config import DaemonConfig
-from daemon.control import KIND_NONE, PreparedTracker, control_step
+from daemon.control import (
+    KIND_NONE,
+    PreparedTracker,
+    control_step,
+    prepared_for_tick,
+    submit_flown_tick,
+)
 from daemon.engage import EngageSettle
 from daemon.flightlog import ENGINE_PREFIX, FlightLog, selection_columns, setpoint_columns
 from daemon.gcstext import GcsAnnouncer
@@ -53,7 +59,6 @@ from daemon.statemachine import Event, State, StateMachine
 from daemon.tickprofile import NULL_PROFILE
 from daemon.watchdog import StallWatchdog
 from daemon.worker import InferenceWorker
-from intent.context import VehicleContext
 from vehicle.link import VehicleError
 from vehicle.setpoints import hover_setpoint
 
@@ -511,11 +516,9 @@ class Service:
         self._worker_step(now_s)
         prof.mark("worker_round_trip")
         mode = self.sm.mode
-        prepared, miss = None, False
-        if mode.assisted:
-            prepared, miss = self.tracker.for_tick(
-                tick, self._submitted_tick == tick - 1, self.worker.busy
-            )
+        prepared, miss = prepared_for_tick(
+            mode, self.tracker, tick, self._submitted_tick == tick - 1, self.worker.busy
+        )
         state = tel.state
         out = control_step(
             mode,
@@ -546,10 +549,8 @@ class Service:
                 self._tick_events.append(f"send_error:{type(exc).__name__}")
         sent_s = self.clock()
         prof.mark("setpoint_send")
-        if mode.flying_pilot and out.selection is not None:
-            context = VehicleContext.from_state(state)  # what the engine may learn from
-            if self.worker.submit(tick, out.raw, out.selection, sent_s, context):
-                self._submitted_tick = tick
+        if submit_flown_tick(self.worker, tick, mode, out, state, sent_s):
+            self._submitted_tick = tick
         prof.mark("worker_round_trip")
         st = self.stats
         st.ticks += 1

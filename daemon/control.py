@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from daemon.statemachine import Mode
+from intent.context import VehicleContext
 from vehicle.setpoints import (
     LoopMemory,
     RateSetpoint,
@@ -160,6 +161,28 @@ class PreparedTracker:
         """Forget everything (after a worker restart: its engine starts cold)."""
         self.latest = None
         self._on_time.clear()
+
+
+def prepared_for_tick(
+    mode: Mode, tracker: PreparedTracker, tick: int, submitted_previous: bool, worker_busy: bool
+) -> tuple[Any, bool]:
+    """(prepared set or None, deadline miss) for ``tick``: only an assisted tick asks the
+    tracker; a raw tick neither uses a set nor misses one."""
+    if not mode.assisted:
+        return None, False
+    return tracker.for_tick(tick, submitted_previous, worker_busy)
+
+
+def submit_flown_tick(
+    worker: Any, tick: int, mode: Mode, out: TickOutput, state: VehicleState, sent_s: float
+) -> bool:
+    """Hand the tick the pilot just flew to the worker, with the vehicle's state at it (what
+    the engine may learn from); True if the worker took it. A hover or an idle tick is not
+    handed over."""
+    if not (mode.flying_pilot and out.selection is not None):
+        return False
+    context = VehicleContext.from_state(state)
+    return bool(worker.submit(tick, out.raw, out.selection, sent_s, context))
 
 
 def finite_or_zero(x: float) -> float:

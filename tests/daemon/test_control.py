@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from daemon.control import KIND_HOVER, KIND_NONE, KIND_PILOT, PreparedTracker, control_step
+from daemon.config import SIM_CONFIG_PATH, load_config
+from daemon.control import (
+    KIND_HOVER,
+    KIND_NONE,
+    KIND_PILOT,
+    PreparedTracker,
+    control_step,
+    prepared_for_tick,
+    submit_flown_tick,
+)
 from daemon.statemachine import Mode, State
-from daemon.worker import Answer
+from daemon.worker import Answer, InferenceWorker
 from intent.config import EngineConfig
 from intent.engine import IntentEngine
 from intent.selector import Selector
@@ -22,6 +32,7 @@ SELECTOR = Selector(ENGINE)
 SP = SetpointConfig()
 ASSIST = Mode(State.OFFBOARD_ASSIST, offboard=True)
 RAW = Mode(State.OFFBOARD_RAW, assist=False, offboard=True)
+FAILSAFE = Mode(State.FAILSAFE, offboard=True)
 
 
 def _inside(sp):
@@ -116,3 +127,34 @@ def test_sanitize_stick_matches_the_numpy_reference():
             expected = np.clip(np.where(bad, 0.0, ref), -1.0, 1.0)
             assert got.dtype == np.float64 and got.tobytes() == expected.tobytes()
             assert flagged == bool(bad.any())
+
+
+def test_a_raw_tick_neither_uses_a_prepared_set_nor_misses_one():
+    tr = PreparedTracker(deadline_s=0.015)
+    tr.offer(_answer(0, 0.0, 0.005))
+    assert prepared_for_tick(RAW, tr, 1, True, False) == (None, False)
+    assert prepared_for_tick(ASSIST, tr, 1, True, False) == ("set-for-1", False)
+    assert prepared_for_tick(ASSIST, tr, 2, True, False) == (None, True)
+
+
+def test_only_a_tick_the_pilot_flew_is_handed_to_the_worker_with_its_vehicle_state():
+    """The service's and the soak's hand-over: a real inline worker learns from the tick the
+    pilot flew (with the vehicle's state as context), never from a hover."""
+    cfg = load_config(SIM_CONFIG_PATH)
+    worker_cfg = dataclasses.replace(cfg.worker, mode="inline")
+    worker = InferenceWorker(cfg.engine, worker_cfg, cfg.faults, cfg.control.period_s)
+    worker.start()
+    try:
+        worker.poll(0.0, 1.0)  # the inline engine says it is ready, as the loop's first poll hears
+        assert worker.ready
+        state = VehicleState.level_hover()
+        stick = (0.5, 0.1, 0.0)
+        hover = control_step(FAILSAFE, stick, None, state, SELECTOR, SP)
+        assert hover.kind == KIND_HOVER
+        assert not submit_flown_tick(worker, 0, FAILSAFE, hover, state, 0.0)
+        out = control_step(ASSIST, stick, None, state, SELECTOR, SP)
+        assert submit_flown_tick(worker, 1, ASSIST, out, state, 0.0)
+        answers = worker.poll(0.001, 1.0)
+        assert [a.tick for a in answers] == [1]
+    finally:
+        worker.stop()
