@@ -46,8 +46,37 @@ def test_external_url_becomes_the_link_url_and_a_bad_one_is_a_config_error():
 
     cfg = resolve_config(sim_args("--external", "udpin://127.0.0.1:14541"))
     assert cfg.link.url == "udpin://127.0.0.1:14541"
-    with pytest.raises(ConfigError, match=r"--external: link.url='127.0.0.1:14540'.*udpin://"):
+    with pytest.raises(
+        ConfigError,
+        match=r"--external: link\.url: value '127\.0\.0\.1:14540' is not allowed.*udpin://",
+    ):
         resolve_config(sim_args("--external", "127.0.0.1:14540"))
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "owner"),
+    [("path", "spiral", "PATH_NAMES"), ("pilot_profile", "sleepy", "PROFILE_NAMES")],
+)
+def test_the_sim_section_names_are_checked_against_their_owners(tmp_path, key, value, owner):
+    """The daemon takes the course and the pilot profile as names; the sim refuses one its
+    registry (sim/paths.py, sim/pilot.py) does not hold, listing the registry's names."""
+    import yaml
+
+    import sim.paths
+    import sim.pilot
+    from daemon.config import SIM_CONFIG_PATH, ConfigError
+
+    data = yaml.safe_load(SIM_CONFIG_PATH.read_text())
+    data["sim"][key] = value
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    names = getattr(sim.paths, owner, None) or getattr(sim.pilot, owner)
+    with pytest.raises(ConfigError) as err:
+        resolve_config(sim_args("--config", str(bad)))
+    assert str(err.value) == (
+        f"sim.{key}: value {value!r} is not allowed; expected one of "
+        + ", ".join(repr(n) for n in names)
+    )
 
 
 def test_sim_speed_levels_contain_the_simulated_pilots_speed():
