@@ -2,7 +2,8 @@
 events.
 
 ``control_step`` does selection (assisted over the prepared set, or the raw fallback),
-the arc -> setpoint conversion and the final clamp; it is plain data in, plain data
+the arc -> setpoint conversion and the final clamp (``vehicle.setpoints.fly_action``,
+which the experiment runner flies too); it is plain data in, plain data
 out, so tests run it for many steps without any I/O. ``PreparedTracker`` decides,
 per tick, which prepared set may be used and whether the tick is a deadline miss:
 the answer to the job of tick t-1 must have been on time, else tick t flies raw and
@@ -24,9 +25,9 @@ from vehicle.setpoints import (
     LoopMemory,
     RateSetpoint,
     SetpointConfig,
-    arc_to_setpoint,
-    clamp_setpoint,
+    fly_action,
     hover_setpoint,
+    safe_setpoint,
 )
 from vehicle.state import VehicleState
 
@@ -70,14 +71,6 @@ def sanitize_stick(stick: Any) -> tuple[np.ndarray, bool]:
     return np.array(out), non_finite
 
 
-def _safe(setpoint: RateSetpoint, cfg: SetpointConfig) -> tuple[RateSetpoint, tuple[str, ...]]:
-    """Belt and braces at the output boundary: finite and inside the envelope, or hover."""
-    if not setpoint.is_finite():
-        return hover_setpoint(cfg), ("nonfinite_setpoint",)
-    result = clamp_setpoint(setpoint, cfg)
-    return result.setpoint, tuple(result.events)
-
-
 def control_step(
     mode: Mode,
     stick: Any,
@@ -97,7 +90,7 @@ def control_step(
     events: tuple[str, ...] = ("nonfinite_stick",) if non_finite else ()
     kept = _estimate_only(memory)
     if mode.hovering:
-        sp, ev = _safe(hover_setpoint(setpoint_cfg, kept), setpoint_cfg)
+        sp, ev = safe_setpoint(hover_setpoint(setpoint_cfg, kept), setpoint_cfg)
         return TickOutput(KIND_HOVER, sp, None, raw, False, False, events + ev, kept)
     want_assist = mode.assisted
     fallback = want_assist and prepared is None
@@ -109,16 +102,15 @@ def control_step(
     if not mode.flying_pilot:
         return TickOutput(KIND_NONE, None, selection, raw, False, False, events, kept)
     action = np.asarray(selection.action, dtype=float).tolist()
-    result = arc_to_setpoint(action, vehicle, setpoint_cfg, memory, dt_s)
-    sp, ev = _safe(result.setpoint, setpoint_cfg)
+    result = fly_action(action, vehicle, setpoint_cfg, memory, dt_s)
     return TickOutput(
         KIND_PILOT,
-        sp,
+        result.setpoint,
         selection,
         raw,
         bool(selection.assisted),
         fallback,
-        events + tuple(result.events) + ev,
+        events + result.events,
         result.memory,
     )
 

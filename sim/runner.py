@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ from sim.paths import Path
 from sim.pilot import PilotModel, PilotProfile, pilot_axes
 from vehicle.dynamics import Quadrotor, QuadrotorParams
 from vehicle.estimate import EstimateErrorParams, EstimateErrors
-from vehicle.setpoints import SetpointConfig, arc_to_setpoint
+from vehicle.setpoints import SetpointConfig, SetpointResult, fly_action
 
 #: share of the full-stick yaw rate the tightest turn may need (headroom for corrections)
 FEASIBLE_YAW_SHARE = 0.9
@@ -168,6 +169,130 @@ def _belief_mode(prepared, dim: int) -> float:
     return float(prepared.values[i][int(np.argmax(prepared.log_belief[i]))])
 
 
+def _start_pilot_and_vehicle(
+    setup: TrialSetup, cfg: EngineConfig, seed: int
+) -> tuple[PilotModel, Quadrotor, EstimateErrors]:
+    """The pilot and the vehicle of a fresh trial: the vehicle at the path's start (moved by the
+    setup's start offsets), already moving at the pilot's speed along it, as the paper's
+    trials start, with its estimate errors seeded by ``seed``."""
+    path = setup.path
+    start_ne, start_yaw = path.start_pose()
+    right = np.array([-math.sin(start_yaw), math.cos(start_yaw)])  # NED: 90 degrees clockwise
+    start_ne = start_ne + setup.start_offset_m * right
+    start_yaw += setup.start_heading_offset_rad
+    pilot = PilotModel(
+        setup.pilot,
+        seed,
+        path=path,
+        dt_s=setup.dt_s,
+        speed_max_m_s=cfg.speed_max_m_s,
+        yaw_rate_max_rad_s=cfg.yaw_rate_max_rad_s,
+        hold_altitude_m=setup.altitude_m,
+        climb_rate_max_m_s=setup.setpoint.max_climb_rate_m_s,
+    )
+    quad = Quadrotor(setup.dynamics)
+    start_speed = pilot.start_speed_m_s
+    quad.reset(
+        pos_ned_m=(start_ne[0], start_ne[1], -(setup.altitude_m + float(path.height_at(0.0)))),
+        yaw_rad=start_yaw,
+        vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
+    )
+    return pilot, quad, EstimateErrors(setup.estimate, seed=seed)
+
+
+class _TrialTrace:
+    """The per-tick arrays of one trial, filled tick by tick and cut to the ticks flown."""
+
+    def __init__(self, n: int, setup: TrialSetup, adapted_dims: tuple[int, ...]) -> None:
+        self.setup = setup
+        self.adapted_dims = adapted_dims
+        self.stick = np.zeros((n, 3))
+        self.intended = np.zeros(n)
+        self.selected = np.zeros((n, 3))
+        self.cmd_yaw = np.zeros(n)
+        self.pos = np.zeros((n, 3))
+        self.progress = np.zeros(n)
+        self.belief = np.zeros((n, 4))
+        self.intended_axes = np.zeros((n, 3))
+        self.cmd_axes = np.zeros((n, 3))
+        self.belief_axes = np.zeros((n, 3, 3))
+        self.height_error = np.zeros(n)
+        self.events: dict[str, int] = {}
+
+    def record(
+        self, k: int, u: np.ndarray, pilot: PilotModel, selection: Any, record: Any,
+        result: SetpointResult, state: Any, s_true: float,
+    ) -> None:  # fmt: skip
+        """Tick ``k``: the sticks, what was selected and commanded, where the vehicle is."""
+        setup = self.setup
+        for event in result.events:
+            self.events[event] = self.events.get(event, 0) + 1
+        speed_limit, climb_scale = setup.setpoint.max_speed_m_s, setup.setpoint.max_climb_rate_m_s
+        self.stick[k] = u
+        self.intended[k] = pilot.intended_yaw_stick
+        self.intended_axes[k] = pilot.intended_stick
+        self.cmd_axes[k] = (
+            min(max(float(selection.action[0]), -speed_limit), speed_limit),
+            result.setpoint.yaw_rate_rad_s,
+            min(max(float(selection.action[2]), -1.0), 1.0) * climb_scale,
+        )
+        height_m = -float(state.pos_ned_m[2]) - setup.altitude_m
+        self.height_error[k] = height_m - setup.path.height_at(s_true)
+        self.selected[k] = selection.stick
+        self.cmd_yaw[k] = result.setpoint.yaw_rate_rad_s
+        self.pos[k] = state.pos_ned_m
+        self.progress[k] = s_true
+        self._belief(k, selection, record)
+
+    def _belief(self, k: int, selection: Any, record: Any) -> None:
+        """The engine's belief at tick ``k`` (the selected stick where nothing is adapted)."""
+        if record is None:
+            self.belief[k] = selection.stick[YAW]
+            self.belief_axes[k] = np.asarray(selection.stick, dtype=float)[:, None]
+            return
+        self.belief[k] = (
+            record.belief_mean[YAW],
+            record.belief_lower[YAW],
+            record.belief_upper[YAW],
+            _belief_mode(record.prepared, YAW),
+        )
+        self.belief_axes[k] = np.column_stack(
+            [record.belief_mean, record.belief_lower, record.belief_upper]
+        )
+        for dim in range(3):
+            if dim not in self.adapted_dims:
+                self.belief_axes[k, dim] = selection.stick[dim]
+
+    def result(self, ticks: int, condition: Condition, seed: int) -> TrialResult:
+        """The trial's result over the ``ticks`` flown."""
+        setup, sl = self.setup, slice(0, ticks)
+        path, pos = setup.path, self.pos[sl]
+        return TrialResult(
+            condition=condition.name,
+            seed=seed,
+            dt_s=setup.dt_s,
+            stick=self.stick[sl],
+            intended_yaw=self.intended[sl],
+            selected=self.selected[sl],
+            cmd_yaw_rate_rad_s=self.cmd_yaw[sl],
+            pos_ned_m=pos,
+            progress_m=self.progress[sl],
+            distance_m=np.asarray(path.distance_to(pos[:, :2])),
+            belief_mean=self.belief[sl, 0],
+            belief_lower=self.belief[sl, 1],
+            belief_upper=self.belief[sl, 2],
+            belief_mode=self.belief[sl, 3],
+            events=self.events,
+            path_length_m=path.length_m,
+            intended_stick=self.intended_axes[sl],
+            cmd_axes=self.cmd_axes[sl],
+            belief_axes=self.belief_axes[sl],
+            distance_3d_m=np.asarray(path.distance_3d_to(_north_east_height(pos, setup))),
+            height_error_m=self.height_error[sl],
+            laps=setup.laps,
+        )
+
+
 def run_trial(
     setup: TrialSetup, condition: Condition, seed: int, stepper: ConditionStepper | None = None
 ) -> TrialResult:
@@ -175,100 +300,35 @@ def run_trial(
 
     ``stepper`` carries a condition's state in from an earlier trial (a session,
     ``sim.parallel.Task.session_trials``); without it the condition starts fresh, seeded by
-    ``seed``. The vehicle and the pilot start fresh either way."""
+    ``seed``. The vehicle and the pilot start fresh either way. Each tick is the service's
+    pure step: the condition selects an action (``stepper.step``), ``fly_action`` turns it
+    into the setpoint the service's ``control_step`` would send, the vehicle flies it."""
     check_feasible(setup)
-    dt_s = setup.dt_s
-    path = setup.path
-    start_ne, start_yaw = path.start_pose()
-    right = np.array([-math.sin(start_yaw), math.cos(start_yaw)])  # NED: 90 degrees clockwise
-    start_ne = start_ne + setup.start_offset_m * right
-    start_yaw += setup.start_heading_offset_rad
+    dt_s, path = setup.dt_s, setup.path
     cfg = condition.engine_config(setup.engine)
-    pilot = PilotModel(
-        setup.pilot,
-        seed,
-        path=path,
-        dt_s=dt_s,
-        speed_max_m_s=cfg.speed_max_m_s,
-        yaw_rate_max_rad_s=cfg.yaw_rate_max_rad_s,
-        hold_altitude_m=setup.altitude_m,
-        climb_rate_max_m_s=setup.setpoint.max_climb_rate_m_s,
-    )
-    quad = Quadrotor(setup.dynamics)
-    # start already moving at the pilot's speed along the path, as the paper's trials do
-    start_speed = pilot.start_speed_m_s
-    quad.reset(
-        pos_ned_m=(start_ne[0], start_ne[1], -(setup.altitude_m + float(path.height_at(0.0)))),
-        yaw_rad=start_yaw,
-        vel_ned_m_s=(start_speed * math.cos(start_yaw), start_speed * math.sin(start_yaw), 0.0),
-    )
-    estimate = EstimateErrors(setup.estimate, seed=seed)
+    pilot, quad, estimate = _start_pilot_and_vehicle(setup, cfg, seed)
     if stepper is None:
         stepper = condition.start(setup.engine, seed)
     elif stepper.condition != condition:
         raise ValueError(
             f"stepper of condition {stepper.condition.name!r} cannot fly {condition.name!r}"
         )
-    n = setup.max_ticks
-    stick = np.zeros((n, 3))
-    intended = np.zeros(n)
-    selected = np.zeros((n, 3))
-    cmd_yaw = np.zeros(n)
-    pos = np.zeros((n, 3))
-    progress = np.zeros(n)
-    belief = np.zeros((n, 4))
-    intended_axes = np.zeros((n, 3))
-    cmd_axes = np.zeros((n, 3))
-    belief_axes = np.zeros((n, 3, 3))
-    height_error = np.zeros(n)
-    climb_scale = setup.setpoint.max_climb_rate_m_s
-    speed_limit = setup.setpoint.max_speed_m_s
-    events: dict[str, int] = {}
+    trace = _TrialTrace(setup.max_ticks, setup, cfg.adapted_dims)
     s_true = 0.0
     state = quad.state
     memory = None  # the setpoint loops' integrals and hover-thrust estimate, tick to tick
-    ticks = n
-    for k in range(n):
+    ticks = setup.max_ticks
+    for k in range(setup.max_ticks):
         u = pilot.stick(state, k * dt_s)
         selection, record = stepper.step(u, VehicleContext.from_state(state))
-        result = arc_to_setpoint(selection.action, state, setup.setpoint, memory, dt_s)
+        result = fly_action(selection.action, state, setup.setpoint, memory, dt_s)
         memory = result.memory
-        for event in result.events:
-            events[event] = events.get(event, 0) + 1
         quad.advance(result.setpoint, dt_s)
-        state = quad.state
-        estimate.advance(state.yaw_rad, dt_s)
-        state = estimate.apply(state)
+        truth = quad.state
+        estimate.advance(truth.yaw_rad, dt_s)
+        state = estimate.apply(truth)
         s_true = path.project(state.pos_ned_m[:2], s_true)
-        stick[k] = u
-        intended[k] = pilot.intended_yaw_stick
-        intended_axes[k] = pilot.intended_stick
-        cmd_axes[k] = (
-            min(max(float(selection.action[0]), -speed_limit), speed_limit),
-            result.setpoint.yaw_rate_rad_s,
-            min(max(float(selection.action[2]), -1.0), 1.0) * climb_scale,
-        )
-        height_error[k] = -float(state.pos_ned_m[2]) - setup.altitude_m - path.height_at(s_true)
-        selected[k] = selection.stick
-        cmd_yaw[k] = result.setpoint.yaw_rate_rad_s
-        pos[k] = state.pos_ned_m
-        progress[k] = s_true
-        if record is not None:
-            belief[k] = (
-                record.belief_mean[YAW],
-                record.belief_lower[YAW],
-                record.belief_upper[YAW],
-                _belief_mode(record.prepared, YAW),
-            )
-            belief_axes[k] = np.column_stack(
-                [record.belief_mean, record.belief_lower, record.belief_upper]
-            )
-            for dim in range(3):
-                if dim not in cfg.adapted_dims:
-                    belief_axes[k, dim] = selection.stick[dim]
-        else:
-            belief[k] = selection.stick[YAW]
-            belief_axes[k] = np.asarray(selection.stick, dtype=float)[:, None]
+        trace.record(k, u, pilot, selection, record, result, state, s_true)
         if not math.isfinite(float(state.pos_ned_m.sum()) + state.yaw_rad):
             raise RuntimeError(
                 f"non-finite vehicle state at tick {k} ({condition.name}, seed {seed})"
@@ -276,31 +336,7 @@ def run_trial(
         if s_true >= setup.laps * path.length_m - 1e-6:
             ticks = k + 1
             break
-    sl = slice(0, ticks)
-    return TrialResult(
-        condition=condition.name,
-        seed=seed,
-        dt_s=dt_s,
-        stick=stick[sl],
-        intended_yaw=intended[sl],
-        selected=selected[sl],
-        cmd_yaw_rate_rad_s=cmd_yaw[sl],
-        pos_ned_m=pos[sl],
-        progress_m=progress[sl],
-        distance_m=np.asarray(path.distance_to(pos[sl, :2])),
-        belief_mean=belief[sl, 0],
-        belief_lower=belief[sl, 1],
-        belief_upper=belief[sl, 2],
-        belief_mode=belief[sl, 3],
-        events=events,
-        path_length_m=path.length_m,
-        intended_stick=intended_axes[sl],
-        cmd_axes=cmd_axes[sl],
-        belief_axes=belief_axes[sl],
-        distance_3d_m=np.asarray(path.distance_3d_to(_north_east_height(pos[sl], setup))),
-        height_error_m=height_error[sl],
-        laps=setup.laps,
-    )
+    return trace.result(ticks, condition, seed)
 
 
 def _north_east_height(pos_ned_m: np.ndarray, setup: TrialSetup) -> np.ndarray:

@@ -340,24 +340,30 @@ class Quadrotor:
         else:
             self._pending_yaw.append((self._t + prm.yaw_rate_delay_s, cmd[2]))
 
-    def _substep(self, h: float, lags: tuple[tuple[float, ...], tuple[float, ...]]) -> None:
-        """One fixed integration step of length ``h`` seconds."""
+    def _commanded(self, h: float) -> tuple[float, float, float, float]:
+        """The rates and thrust commanded at this step (p, q, r, thrust): the delayed commands
+        that are due, the yaw rate through its gain and acceleration limit; zero disarmed."""
         pending = self._pending
         while pending and pending[0][0] <= self._t + 1e-12:
             self._cmd = pending.popleft()[1]
         pending_yaw = self._pending_yaw
         while pending_yaw and pending_yaw[0][0] <= self._t + 1e-12:
             self._yaw_cmd = pending_yaw.popleft()[1]
+        if not self._armed:
+            self._yaw_shaped = 0.0
+            return 0.0, 0.0, 0.0, 0.0
         prm = self.params
-        if self._armed:
-            pc, qc, _, tc = self._cmd
-            rc = prm.yaw_rate_gain * self._yaw_cmd
-            if prm.yaw_accel_max_rad_s2 > 0.0:
-                step = prm.yaw_accel_max_rad_s2 * h
-                rc = min(max(rc, self._yaw_shaped - step), self._yaw_shaped + step)
-            self._yaw_shaped = rc
-        else:
-            pc = qc = rc = tc = self._yaw_shaped = 0.0
+        pc, qc, _, tc = self._cmd
+        rc = prm.yaw_rate_gain * self._yaw_cmd
+        if prm.yaw_accel_max_rad_s2 > 0.0:
+            step = prm.yaw_accel_max_rad_s2 * h
+            rc = min(max(rc, self._yaw_shaped - step), self._yaw_shaped + step)
+        self._yaw_shaped = rc
+        return pc, qc, rc, tc
+
+    def _substep(self, h: float, lags: tuple[tuple[float, ...], tuple[float, ...]]) -> None:
+        """One fixed integration step of length ``h`` seconds."""
+        pc, qc, rc, tc = self._commanded(h)
         (a_p, a_q, a_t), (y11, y12, y21, y22, yb1, yb2) = lags
         p = self._p + a_p * (pc - self._p)
         q = self._q + a_q * (qc - self._q)

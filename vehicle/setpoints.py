@@ -71,6 +71,7 @@ from vehicle.state import (
 
 __all__ = [
     "EVENT_NONFINITE_ACTION",
+    "EVENT_NONFINITE_SETPOINT",
     "EVENT_NONFINITE_STATE",
     "EVENT_RATE_LIMIT",
     "EVENT_THRUST_LIMIT",
@@ -82,11 +83,15 @@ __all__ = [
     "SetpointResult",
     "arc_to_setpoint",
     "clamp_setpoint",
+    "fly_action",
     "hover_setpoint",
+    "safe_setpoint",
 ]
 
 EVENT_NONFINITE_ACTION = "nonfinite_action"
 EVENT_NONFINITE_STATE = "nonfinite_state"
+#: the output boundary found a non-finite setpoint and sent hover instead (``safe_setpoint``)
+EVENT_NONFINITE_SETPOINT = "nonfinite_setpoint"
 EVENT_TILT_LIMIT = "tilt_limit"
 EVENT_RATE_LIMIT = "rate_limit"
 EVENT_THRUST_LIMIT = "thrust_limit"
@@ -308,6 +313,31 @@ def _integrate(
     if (blocked > 0 and step > 0.0) or (blocked < 0 and step < 0.0):
         step = 0.0
     return _clip(integral + step, -limit, limit)
+
+
+def safe_setpoint(
+    setpoint: RateSetpoint, cfg: SetpointConfig
+) -> tuple[RateSetpoint, tuple[str, ...]]:
+    """Belt and braces at the output boundary: finite and inside the envelope, or hover."""
+    if not setpoint.is_finite():
+        return hover_setpoint(cfg), (EVENT_NONFINITE_SETPOINT,)
+    result = clamp_setpoint(setpoint, cfg)
+    return result.setpoint, tuple(result.events)
+
+
+def fly_action(
+    action: Sequence[float],
+    state: VehicleState,
+    cfg: SetpointConfig,
+    memory: LoopMemory | None = None,
+    dt_s: float = 0.0,
+) -> SetpointResult:
+    """The pure step from a selected action to the setpoint flown: the arc's setpoint
+    (``arc_to_setpoint``), then the output boundary's check (``safe_setpoint``). The service's
+    tick (``daemon.control.control_step``) and the experiment runner both fly through it."""
+    result = arc_to_setpoint(action, state, cfg, memory, dt_s)
+    setpoint, events = safe_setpoint(result.setpoint, cfg)
+    return SetpointResult(setpoint, tuple(result.events) + events, result.memory)
 
 
 def arc_to_setpoint(

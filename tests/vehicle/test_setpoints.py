@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from vehicle.dynamics import Quadrotor
 from vehicle.setpoints import (
     EVENT_NONFINITE_ACTION,
+    EVENT_NONFINITE_SETPOINT,
     EVENT_NONFINITE_STATE,
     EVENT_RATE_LIMIT,
     EVENT_THRUST_LIMIT,
@@ -22,7 +23,9 @@ from vehicle.setpoints import (
     SetpointConfig,
     arc_to_setpoint,
     clamp_setpoint,
+    fly_action,
     hover_setpoint,
+    safe_setpoint,
 )
 from vehicle.state import GRAVITY_M_S2, VehicleState
 
@@ -281,3 +284,20 @@ def test_hover_thrust_estimator_corrects_a_wrong_config_online():
     assert memory.hover_thrust == pytest.approx(Quadrotor().params.hover_thrust, abs=0.01)
     assert memory.hover_samples > 500
     assert np.max(np.abs(held[-250:, 2] + 100.0)) < 0.05
+
+
+def test_fly_action_is_the_arc_then_the_output_boundary():
+    """The one step from a selected action to the setpoint flown (the service's tick and the
+    experiment runner both call it): inside the envelope it is the arc's setpoint itself; a
+    non-finite setpoint at the boundary becomes hover, named."""
+    cfg = SetpointConfig()
+    state = VehicleState.level_hover()
+    arc = arc_to_setpoint((1.0, 0.4, 0.2), state, cfg, None, 0.02)
+    flown = fly_action((1.0, 0.4, 0.2), state, cfg, None, 0.02)
+    assert flown.setpoint == arc.setpoint and flown.events == tuple(arc.events)
+    assert flown.memory == arc.memory
+    bad = RateSetpoint(math.nan, 0.0, 0.0, 0.5)
+    assert safe_setpoint(bad, cfg) == (hover_setpoint(cfg), (EVENT_NONFINITE_SETPOINT,))
+    fast = RateSetpoint(100.0, 0.0, 0.0, 0.5)
+    limited, events = safe_setpoint(fast, cfg)
+    assert limited.roll_rate_rad_s == cfg.max_roll_rate_rad_s and events == (EVENT_RATE_LIMIT,)
