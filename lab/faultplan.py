@@ -27,25 +27,48 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from daemon.config import ConfigError, Key
+from daemon.config import ConfigError
+from spec import Spec, SpecError, bad_value, unknown_key
 
-FAULT_KEYS: dict[str, Key] = {
-    "worker_delay_ms": Key(
-        "float", 0.0, "the worker sleeps this long per prepare in the delay window", 0.0, 60000.0
+FAULT_KEYS: dict[str, Spec] = {
+    "worker_delay_ms": Spec(
+        "float",
+        0.0,
+        60000.0,
+        default=0.0,
+        doc="the worker sleeps this long per prepare in the delay window",
     ),
-    "worker_delay_from_tick": Key("int", 0, "first tick of the delay window", 0, 10**9),
-    "worker_delay_ticks": Key("int", 0, "length of the delay window in ticks (0 = off)", 0, 10**9),
-    "worker_crash_at_tick": Key(
-        "int", -1, "the worker raises at this tick (-1 = never)", -1, 10**9
+    "worker_delay_from_tick": Spec(
+        "int", 0, 10**9, default=0, doc="first tick of the delay window"
     ),
-    "worker_exit_at_tick": Key(
-        "int", -1, "the worker process dies hard (os._exit) at this tick (-1 = never)", -1, 10**9
+    "worker_delay_ticks": Spec(
+        "int", 0, 10**9, default=0, doc="length of the delay window in ticks (0 = off)"
     ),
-    "loop_stall_at_tick": Key(
-        "int", -1, "the event loop blocks at this tick (-1 = never)", -1, 10**9
+    "worker_crash_at_tick": Spec(
+        "int", -1, 10**9, default=-1, doc="the worker raises at this tick (-1 = never)"
     ),
-    "loop_stall_ms": Key("float", 0.0, "how long the injected loop stall blocks", 0.0, 60000.0),
+    "worker_exit_at_tick": Spec(
+        "int",
+        -1,
+        10**9,
+        default=-1,
+        doc="the worker process dies hard (os._exit) at this tick (-1 = never)",
+    ),
+    "loop_stall_at_tick": Spec(
+        "int", -1, 10**9, default=-1, doc="the event loop blocks at this tick (-1 = never)"
+    ),
+    "loop_stall_ms": Spec(
+        "float", 0.0, 60000.0, default=0.0, doc="how long the injected loop stall blocks"
+    ),
 }
+
+
+def _checked(path: str, spec: Spec, value: Any) -> Any:
+    """``spec.check`` with the config loader's error type (the one error format)."""
+    try:
+        return spec.check(path, value)
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -62,20 +85,18 @@ class FaultPlan:
 
     def __post_init__(self) -> None:
         for name, spec in FAULT_KEYS.items():
-            spec.check(f"faults.{name}", getattr(self, name))
+            _checked(f"faults.{name}", spec, getattr(self, name))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None, path: str = "faults") -> FaultPlan:
         """A plan from a mapping of ``FAULT_KEYS`` (absent keys off); ConfigError names the key."""
         data = data or {}
         if not isinstance(data, Mapping):
-            raise ConfigError(f"{path}: value {data!r} is not allowed; expected a mapping")
+            raise bad_value(path, data, "a mapping", ConfigError)
         unknown = sorted(str(k) for k in data if k not in FAULT_KEYS)
         if unknown:
-            raise ConfigError(
-                f"{path}.{unknown[0]}: unknown key; allowed keys are {', '.join(FAULT_KEYS)}"
-            )
-        return cls(**{k: FAULT_KEYS[k].check(f"{path}.{k}", v) for k, v in data.items()})
+            raise unknown_key(f"{path}.{unknown[0]}", FAULT_KEYS, ConfigError)
+        return cls(**{k: _checked(f"{path}.{k}", FAULT_KEYS[k], v) for k, v in data.items()})
 
     def worker_delay_s(self, tick: int) -> float:
         """Injected worker delay for ``tick`` in seconds (0 outside the window)."""

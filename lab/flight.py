@@ -56,6 +56,23 @@ class SimulatedHand(Protocol):
         """Start flying the course from ``origin_ned_m``."""
 
 
+def check_sim_section(sim: Any) -> None:
+    """Check the config's ``sim`` names against the registries that own them (the daemon, which
+    flies no course, takes them as names): ``sim.pilot``'s profiles and ``sim.paths``' courses.
+    Raises ConfigError in the one format of every table."""
+    from daemon.config import ConfigError
+    from sim.paths import PATH_NAMES
+    from sim.pilot import PROFILE_NAMES
+    from spec import Spec, SpecError
+
+    owners = {"pilot_profile": PROFILE_NAMES, "path": PATH_NAMES}
+    try:
+        for name, choices in owners.items():
+            Spec("choice", choices=choices).check(f"sim.{name}", getattr(sim, name))
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def resolve_config(args: argparse.Namespace) -> DaemonConfig:
     """The config for this sim run (the file, with the command-line overrides applied)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
@@ -93,6 +110,7 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
             link = dataclasses.replace(cfg.link, url=args.external)
         except ValueError as exc:  # LinkConfig names the schemes MAVSDK takes
             raise ConfigError(f"--external: {exc}") from None
+    check_sim_section(sim)
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
 
 
@@ -155,6 +173,7 @@ def _free_mock_url(autopilot: str) -> str:
             s.bind(("127.0.0.1", 0))
             return f"udpout://127.0.0.1:{s.getsockname()[1]}"
     return "tcpin://127.0.0.1:0"
+
 
 
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
