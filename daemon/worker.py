@@ -107,10 +107,18 @@ def _compute(engine: Any, faults: FaultsConfig, job: tuple, in_process: bool) ->
         )
 
 
-def _make_engine(engine_cfg: Any, seed: int) -> Any:
+def _make_engine(engine_cfg: Any, seed: int, state: dict[str, Any] | None = None) -> Any:
+    """A fresh engine of ``seed``, or one continuing ``state`` (``IntentEngine.state_dict``)."""
     from intent.engine import IntentEngine
 
-    return IntentEngine(engine_cfg, seed=seed)
+    engine = IntentEngine(engine_cfg, seed=seed)
+    if state is not None:
+        engine.load_state_dict(state)
+    return engine
+
+
+#: a request for the engine's ``state_dict``, answered with ("state", state) between jobs
+STATE_REQUEST = ("state",)
 
 
 def _load_kernels(engine_cfg: Any, send: Any) -> None:
@@ -214,7 +222,12 @@ def _answer_from_wire(answer: tuple) -> tuple:
 
 
 def _process_main(
-    conn: Any, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
+    conn: Any,
+    engine_cfg: Any,
+    seed: int,
+    faults: FaultsConfig,
+    framed: bool = True,
+    state: dict[str, Any] | None = None,
 ) -> None:
     """Entry point of the worker process: answer jobs until told to stop or the pipe closes.
     Under a real-time loop it runs below the loop and MAVSDK's threads (``below_the_loop``).
@@ -227,7 +240,7 @@ def _process_main(
     send = channel.send if channel is not None else conn.send
     recv = channel.receive_one if channel is not None else conn.recv
     _load_kernels(engine_cfg, send)
-    engine = _make_engine(engine_cfg, seed)
+    engine = _make_engine(engine_cfg, seed, state)
     send(("ready",))
     while True:
         try:
@@ -236,6 +249,9 @@ def _process_main(
             return
         if job is None:
             return
+        if job == STATE_REQUEST:
+            send(("state", engine.state_dict()))
+            continue
         answer = _compute(engine, faults, job_from_wire(job), in_process=True)
         send(_answer_to_wire(answer))
 
@@ -244,7 +260,12 @@ class _ProcessBackend:
     """A spawned worker process; started and reaped on helper threads, never in the loop."""
 
     def __init__(
-        self, engine_cfg: Any, seed: int, faults: FaultsConfig, framed: bool = True
+        self,
+        engine_cfg: Any,
+        seed: int,
+        faults: FaultsConfig,
+        framed: bool = True,
+        state: dict[str, Any] | None = None,
     ) -> None:
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe(duplex=True)
@@ -252,7 +273,7 @@ class _ProcessBackend:
         self.channel = FramedChannel(self.conn.fileno(), blocking=False) if framed else None
         self.proc = ctx.Process(
             target=_process_main,
-            args=(child, engine_cfg, seed, faults, framed),
+            args=(child, engine_cfg, seed, faults, framed, state),
             name="teleopd-inference",
             daemon=True,
         )
@@ -314,15 +335,20 @@ class _ProcessBackend:
 
 
 class _ThreadBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(
+        self, engine_cfg: Any, seed: int, faults: FaultsConfig, state: dict | None = None
+    ) -> None:
         self.jobs: queue.SimpleQueue = queue.SimpleQueue()
         self.answers: queue.SimpleQueue = queue.SimpleQueue()
 
         def serve() -> None:  # the kernels load, and the engine is built, in this thread
             _load_kernels(engine_cfg, self.answers.put)
-            engine = _make_engine(engine_cfg, seed)
+            engine = _make_engine(engine_cfg, seed, state)
             self.answers.put(("ready",))
             while (job := self.jobs.get()) is not None:
+                if job == STATE_REQUEST:
+                    self.answers.put(("state", engine.state_dict()))
+                    continue
                 self.answers.put(_compute(engine, faults, job, in_process=False))
 
         self.thread = threading.Thread(target=serve, name="teleopd-inference", daemon=True)
@@ -347,14 +373,19 @@ class _ThreadBackend:
 
 
 class _InlineBackend:
-    def __init__(self, engine_cfg: Any, seed: int, faults: FaultsConfig) -> None:
+    def __init__(
+        self, engine_cfg: Any, seed: int, faults: FaultsConfig, state: dict | None = None
+    ) -> None:
         self.pending: list[tuple] = []
         _load_kernels(engine_cfg, self.pending.append)
-        self.engine = _make_engine(engine_cfg, seed)
+        self.engine = _make_engine(engine_cfg, seed, state)
         self.faults = faults
         self.pending.append(("ready",))
 
     def send(self, job: tuple) -> None:
+        if job == STATE_REQUEST:
+            self.pending.append(("state", self.engine.state_dict()))
+            return
         self.pending.append(_compute(self.engine, self.faults, job, in_process=False))
 
     def receive(self) -> list[tuple]:
@@ -375,9 +406,17 @@ class InferenceWorker:
     """Supervises one backend: submits jobs, collects answers, restarts on crash or hang."""
 
     def __init__(
-        self, engine_cfg: Any, cfg: WorkerConfig, faults: FaultsConfig, period_s: float
+        self,
+        engine_cfg: Any,
+        cfg: WorkerConfig,
+        faults: FaultsConfig,
+        period_s: float,
+        initial_state: dict[str, Any] | None = None,
     ) -> None:
         self.engine_cfg = engine_cfg
+        #: the engine's ``state_dict`` the first backend continues from (a study carrying one
+        #: engine through a participant's trials); a replacement after a fault starts fresh
+        self.initial_state = initial_state
         self.cfg = cfg
         self.faults = faults
         self.period_s = period_s
@@ -417,10 +456,11 @@ class InferenceWorker:
         self._spawned_s = time.monotonic()
         backend = _BACKENDS[self.cfg.mode]
         args = (self.engine_cfg, self.cfg.seed, self._armed_faults())
+        state = self.initial_state if self.generation == 1 else None
         if backend is _ProcessBackend:
-            self._backend = backend(*args, framed=not self.legacy_channel)
+            self._backend = backend(*args, framed=not self.legacy_channel, state=state)
         else:
-            self._backend = backend(*args)
+            self._backend = backend(*args, state=state)
 
     def _armed_faults(self) -> FaultsConfig:
         """The fault hooks for a new backend: a crash/exit hook whose tick was reached has fired."""
@@ -493,6 +533,8 @@ class InferenceWorker:
             if item[0] in ("kernel_loading", "kernel"):
                 self._kernel_message(item, now_s)
                 continue
+            if item[0] == "state":
+                continue  # (``engine_state`` reads its own answer)
             kind, tick, payload, compute_us, submit_s, done_s = item
             if self._in_flight is not None and self._in_flight[0] == tick:
                 self._in_flight = None
@@ -573,6 +615,26 @@ class InferenceWorker:
         except OSError:
             return 0.0
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def engine_state(self, timeout_s: float = 5.0) -> dict[str, Any] | None:
+        """The engine's ``state_dict`` once the job in flight is answered (blocking, at most
+        ``timeout_s``: for the end of a flight, never inside the loop); None if the worker is not
+        running or does not answer in time."""
+        if self._backend is None or not self.ready:
+            return None
+        try:
+            self._backend.send(STATE_REQUEST)
+        except (OSError, ValueError) as exc:
+            log.warning("asking the inference worker for its engine state failed: %s", exc)
+            return None
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and self._backend.alive():
+            for item in self._backend.receive():
+                if item[0] == "state":
+                    return item[1]
+            time.sleep(0.01)
+        log.warning("the inference worker did not send its engine state in %.1f s", timeout_s)
+        return None
 
     def stop(self) -> None:
         """Stop the backend (at shutdown; waits up to a second for a worker process to exit)."""

@@ -134,6 +134,45 @@ def test_worker_answers_every_tick_on_time(mode):
     assert worker.dropped_submissions == 15 - len(submitted)
 
 
+@pytest.mark.parametrize("mode", ["inline", "thread", "process"])
+def test_worker_hands_its_engine_state_over_and_a_new_worker_continues_it(mode):
+    """A study carries one engine through a participant's trials: the state a worker sends at
+    the end of one flight is the state of an engine fed the same ticks, and a worker started
+    from it continues that engine, not a fresh one of its seed."""
+    from intent.engine import IntentEngine
+
+    cfg = build_section("worker", {"mode": mode, "restart_after_misses": 10000})
+
+    def worker(state=None):
+        w = InferenceWorker(EngineConfig(), cfg, build_section("faults"), 0.02, state)
+        w.start()
+        return w
+
+    first = worker()
+    try:
+        answers, _, submitted = _drive(first, 12, deadline_s=5.0)
+        state = first.engine_state(timeout_s=10.0)
+    finally:
+        first.stop()
+    assert state is not None and len(submitted) >= 2
+    assert state["tick"] == len(submitted)  # every answered job is in the state
+    mirror = IntentEngine(EngineConfig(), seed=cfg.seed)
+    selector = Selector(EngineConfig())
+    for tick in submitted:
+        raw = np.array([0.2, 0.1 * np.sin(tick / 5), 0.0])
+        mirror.observe_and_prepare(raw, selector.raw(raw), None)
+    assert mirror.state_dict()["tick"] == state["tick"]
+    np.testing.assert_allclose(mirror.state_dict()["history"], state["history"], rtol=1e-12)
+    second = worker(state)
+    try:
+        _drive(second, 3, deadline_s=5.0)
+        carried = second.engine_state(timeout_s=10.0)
+    finally:
+        second.stop()
+    assert carried is not None and carried["tick"] > state["tick"]
+    assert second.engine_state() is None  # stopped: nothing to ask
+
+
 @pytest.mark.parametrize("mode", ["thread", "process"])
 def test_worker_crash_and_hard_exit_restart_and_recover(mode):
     faults = build_section(
