@@ -698,6 +698,19 @@ class Service:
             await self.shutdown()
         return self.stats
 
+    async def hand_back(self, timeout_s: float = 5.0) -> None:
+        """End offboard from outside the tick, as the pilot's own disengage would (a flight
+        that ends while the pilot is still engaged), and wait at most ``timeout_s`` for the
+        autopilot to answer the stop. A land command sent after it lands; sent before it, the
+        shutdown's stop (PX4 Hold, ArduCopter BRAKE) would take the landing back and leave the
+        vehicle hovering."""
+        if not self.sm.mode.offboard:
+            return
+        self._fire(Event.DISENGAGE)
+        pending = list(self._actions)
+        if pending:
+            await asyncio.wait(pending, timeout=timeout_s)
+
     async def shutdown(self) -> None:
         """SHUTDOWN: hover, stop offboard, stop the worker, flush and fsync the log (bounded
         time)."""

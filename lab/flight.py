@@ -342,7 +342,12 @@ class _Flight:
             print(file=sys.stderr)
 
     async def disengage_and_land(self, simulated: SimulatedHand | None) -> None:
-        """The simulated pilot centres and disengages; then the vehicle lands."""
+        """The simulated pilot centres and disengages (a person's flight is handed back by the
+        daemon itself); then the vehicle lands.
+
+        Offboard ends before the land command: the service's shutdown stops an offboard still
+        running, and that stop (PX4 Hold, ArduCopter BRAKE) after the land command took the
+        landing back, leaving the vehicle hovering in Hold, never disarmed."""
         sm = self.service.sm
         if simulated is not None:
             simulated.centre()
@@ -350,6 +355,7 @@ class _Flight:
             if sm.mode.flying_pilot:
                 simulated.press("engage")
                 await self.until(lambda: not sm.mode.offboard, 5.0, "disengage")
+        await self.service.hand_back()
         await asyncio.sleep(0.2)
         if self.link.telemetry.in_air and self.link.telemetry.connected:
             await self.link.land()
