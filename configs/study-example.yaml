@@ -29,6 +29,8 @@ trials:
   per_condition: 10         # the paper: 10 trials of each
   practice: 2               # before the counted trials; they cycle through the conditions
   rest_s: 10.0              # rest between trials (a countdown in the window)
+  carry_state: true         # one engine per condition through the participant's trials (the
+                            # paper's model learned across them); false: a fresh one each trial
 
 order:
   counterbalance: latin     # latin: a balanced Latin square row per participant index; shuffle

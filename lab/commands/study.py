@@ -130,6 +130,7 @@ def _prepare(args: argparse.Namespace) -> tuple[Any, Any] | int:
         "pilot": args.pilot,
         "conditions": list(study.conditions),
         "blind": not args.show_condition,
+        "carry_state": study.carry_state,
     }
     try:
         folder = StudyFolder.create(root, text, plan, header)

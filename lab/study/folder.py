@@ -48,9 +48,14 @@ def _utc() -> str:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` so a crash leaves the old file or the new one, never half."""
+    write_atomic_bytes(path, text.encode("utf-8"))
+
+
+def write_atomic_bytes(path: Path, data: bytes) -> None:
+    """``write_atomic`` for bytes."""
     tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
+    with open(tmp, "wb") as f:
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -185,6 +190,8 @@ class StudyFolder:
         trial["status"] = COMPLETE
         trial["completed_utc"] = _utc()
         trial["ratings"] = result.get("ratings") or {}
+        if "engine_state_from" in result:
+            trial["engine_state_from"] = result["engine_state_from"]
         self.save()
 
     def interrupt(self, trial: dict[str, Any], reason: str) -> None:

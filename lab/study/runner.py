@@ -15,20 +15,92 @@ lands the vehicle and marks the trial incomplete; ``--resume`` flies it again.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
+import gzip
 import logging
+import math
+import pickle
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lab.study.folder import STICKS_FILE, StudyFolder, write_sticks
+from daemon.worker import InferenceWorker
+from lab.study.folder import COMPLETE, STICKS_FILE, StudyFolder, write_atomic_bytes, write_sticks
 
 log = logging.getLogger("teleopd.study")
 
 RATING_TICK_S = 0.02
 LAND_TIMEOUT_S = 60.0
+#: the terminal's landing line, and a repeated land command, at most this often
+LANDING_SAY_EVERY_S = 5.0
+RELAND_EVERY_S = 5.0
+#: a trial's engine at its end (``trials.carry_state``): the next trial of its condition
+ENGINE_STATE_FILE = "engine-state.pkl.gz"
+ENGINE_STATE_TIMEOUT_S = 5.0
+
+
+class KeepingWorker(InferenceWorker):
+    """The trial's inference worker, which keeps its engine's state when the service stops it
+    (``keep``), for the participant's next trial of the condition."""
+
+    keep = False
+    final_state: dict[str, Any] | None = None
+
+    def stop(self) -> None:
+        """Ask the engine for its state (blocking; the loop has stopped), then stop."""
+        if self.keep and self.final_state is None:
+            self.final_state = self.engine_state(ENGINE_STATE_TIMEOUT_S)
+        super().stop()
+
+
+@dataclass(frozen=True)
+class CarriedState:
+    """What a trial's engine starts from: ``state`` (None: fresh), the trial folder it was
+    saved in, and whether this trial's state is kept for the next."""
+
+    state: dict[str, Any] | None = None
+    source: str | None = None
+    keep: bool = False
+
+
+def carried_state(
+    folder: StudyFolder, trial: dict[str, Any], condition: Any, carry: bool, cfg: Any
+) -> CarriedState:
+    """The engine state the trial continues: that of the participant's last complete trial of
+    the same condition before it (in flying order, practice included), when the study carries
+    state and the condition is an engine's. A state of another engine config is refused with
+    the reason."""
+    if not carry or condition.kind != "engine":
+        return CarriedState()
+    before = [
+        t
+        for t in folder.trials
+        if t["number"] < trial["number"]
+        and t["condition"] == trial["condition"]
+        and t["status"] == COMPLETE
+    ]
+    for earlier in reversed(before):
+        path = folder.trial_dir(earlier) / ENGINE_STATE_FILE
+        if path.exists():
+            state = pickle.loads(gzip.decompress(path.read_bytes()))
+            if state.get("config") != cfg.engine.to_mapping():
+                raise RuntimeError(
+                    f"{path}: the engine state was saved with another engine config than trial "
+                    f"{trial['number']} flies; set trials.carry_state: false or restore the study"
+                )
+            return CarriedState(state, earlier["dir"], True)
+    return CarriedState(keep=True)
+
+
+def save_engine_state(trial_dir: Path, state: dict[str, Any] | None) -> str | None:
+    """Write the trial's final engine state (``ENGINE_STATE_FILE``); its name, or None."""
+    if state is None:
+        return None
+    write_atomic_bytes(trial_dir / ENGINE_STATE_FILE, gzip.compress(pickle.dumps(state), 6))
+    return ENGINE_STATE_FILE
 
 
 @dataclass(frozen=True)
@@ -205,26 +277,54 @@ class StudySession:
             return
         end = time.monotonic() + self.study.rest_s
         while not self.interrupt.is_set() and (left := end - time.monotonic()) > 0:
-            self.hud(banner=f"rest: {left:0.0f} s", sub_banner="", rating=None)
+            self.hud(phase="rest", banner=f"rest: {left:0.0f} s", sub_banner="", rating=None)
             await asyncio.sleep(min(0.25, left))
 
-    async def wait_landed(self) -> None:
+    def _landing_wait(self) -> str | None:
+        """What the landing still waits for, in words (None: landed and disarmed)."""
+        tel = self.link.telemetry
+        if tel.in_air:
+            return (
+                f"the vehicle to touch down (altitude {tel.relative_altitude_m:.1f} m, "
+                f"mode {tel.flight_mode})"
+            )
+        if tel.armed:
+            return "the autopilot to disarm the landed vehicle"
+        return None
+
+    async def wait_landed(self) -> bool:
         """Until the vehicle is on the ground and the autopilot has disarmed it (PX4 after
-        COM_DISARM_LAND, ArduCopter on touchdown). Arming the next trial inside that window
-        raced the autopilot's own disarm, which then cut the next take-off short (seen: the
-        fourth trial of a study never reached its hover)."""
-        end = time.monotonic() + LAND_TIMEOUT_S
-        while (
-            self.link.telemetry.in_air or self.link.telemetry.armed
-        ) and time.monotonic() < end:
+        COM_DISARM_LAND, ArduCopter on touchdown); True once it is. Arming the next trial
+        inside that window raced the autopilot's own disarm, which then cut the next take-off
+        short (seen: the fourth trial of a study never reached its hover).
+
+        The window and the terminal say what is waited for. A vehicle seen in the air in
+        another mode than LAND (something took the landing back) is told to land again."""
+        t0 = time.monotonic()
+        said_s = relanded_s = -math.inf
+        while (waiting := self._landing_wait()) is not None:
+            now = time.monotonic()
+            if now - t0 > LAND_TIMEOUT_S:
+                self.say(f"landing: gave up after {LAND_TIMEOUT_S:.0f} s waiting for {waiting}")
+                return False
+            self.hud(phase="landing", banner="landing", sub_banner=f"waiting for {waiting}")
+            if now - said_s >= LANDING_SAY_EVERY_S:
+                said_s = now
+                self.say(f"landing: waiting for {waiting}")
+            tel = self.link.telemetry
+            mode = str(tel.flight_mode).upper()
+            # (in the first second the autopilot may not have switched to LAND yet)
+            if tel.in_air and mode != "LAND" and now - t0 > 1.0:
+                if now - relanded_s >= RELAND_EVERY_S:
+                    relanded_s = now
+                    self.say(f"landing: the vehicle is in {mode}, not landing: told to land")
+                    with contextlib.suppress(Exception):
+                        await self.link.land()
             await asyncio.sleep(0.1)
+        return True
 
     async def fly_trial(self, trial: dict[str, Any]) -> None:
-        """One trial: fly it, rate it, write it."""
-        from lab.flight import fly
-        from lab.study.sticks import ConditionStick
-        from lab.study.trial import TrialTrace
-
+        """One trial: fly it, land, rate it, write it."""
         condition = self.conditions[trial["condition"]]
         trial_dir = self.folder.begin(trial)
         cfg = trial_config(self.base, condition, trial, trial_dir)
@@ -235,6 +335,7 @@ class StudySession:
             self.channel.send("clear_trail")
             self.channel.publish({"has_origin": 0.0, "engaged": 0.0, "lap_time_s": 0.0})
         self.hud(
+            phase="taking off",
             trial_text=label,
             condition=shown,
             banner="taking off...",
@@ -242,31 +343,75 @@ class StudySession:
             rating=None,
             laps_text=f"laps 0 of {self.study.laps}",
         )
+        carried = carried_state(self.folder, trial, condition, self.study.carry_state, cfg)
+        service, trace, worker = await self._fly(trial, condition, cfg, carried)
+        self.flown += 1
+        write_sticks(trial_dir / STICKS_FILE, trace.sticks)
+        if self.channel is not None:
+            self.channel.publish({"engaged": 0.0})
+        if self.interrupt.is_set():
+            self.folder.interrupt(trial, "interrupted during the trial")
+            self.say(f"{label}: interrupted, marked incomplete")
+            await self.wait_landed()
+            return
+        figures = trace.figures(cfg.control.period_s, service.stats)
+        self.hud(
+            phase="landing", banner="landing", sub_banner="", laps_text=f"laps {trace.laps_done}"
+        )
+        self.say(f"{label}: flown ({figures['ended_by']}): landing")
+        landed = await self.wait_landed()
+        ratings = await self.ask_ratings(trial) if self.study.ratings else {}
+        if self.interrupt.is_set():
+            self.folder.interrupt(trial, "interrupted during the ratings")
+            return
+        state_file = save_engine_state(trial_dir, worker.final_state) if carried.keep else None
+        result = {
+            "number": trial["number"],
+            "kind": trial["kind"],
+            "condition": condition.name,
+            "condition_spec": condition.describe(),
+            "repetition": trial["repetition"],
+            "seed": trial["seed"],
+            "assist": condition.kind == "engine",
+            "pilot": self.options.pilot,
+            "flight_logs": sorted(p.name for p in trial_dir.glob("flight-*.csv.gz")),
+            "sticks": STICKS_FILE,
+            "ratings": ratings,
+            "landed": landed,
+            "engine_state_from": carried.source,
+            "engine_state": state_file,
+            "worker_restarts": worker.restarts,
+            **figures,
+        }
+        self.folder.complete(trial, result)
+        self.say(
+            f"{label}: done ({figures['ended_by']}, laps {figures['laps_done']}, "
+            f"path rms {figures['path_rms_m']:.3f} m)"
+        )
+
+    async def _fly(
+        self, trial: dict[str, Any], condition: Any, cfg: Any, carried: Any
+    ) -> tuple[Any, Any, Any]:
+        """Take off, wait for the engage, fly the laps or the time limit, hand back and land
+        (``fly``); returns the service, the trace and the worker. An exception marks the
+        trial incomplete."""
+        from lab.flight import fly
+        from lab.study.sticks import ConditionStick
+        from lab.study.trial import TrialTrace
+
         if self.options.pilot == "sim":
             self.stick.new_pilot(self._pilot_model(cfg))
         stick = ConditionStick(self.stick, condition, cfg.engine, cfg.control.period_s)
         hovering = asyncio.Event()
         trace = TrialTrace(self.path, self.study.laps, stick, self.channel, hovering)
-        assist = condition.kind == "engine"
         trial_stop = asyncio.Event()
         relay = asyncio.create_task(self._relay_interrupt(trial_stop))
         gate: list[Any] = []
         banner = asyncio.create_task(self._engage_banner(hovering, trace, trial_stop, gate))
-
-        def hook(service: Any) -> None:
-            if not assist:  # raw and filter conditions: the daemon flies the (filtered) stick raw
-                service.sm.mode = dataclasses.replace(service.sm.mode, assist=False)
-            # every condition waits for the inference worker (blind: the same wait for all), so
-            # an assisted trial never starts on the raw fallback of a worker still loading
-            ready = lambda: service.worker.ready  # noqa: E731
-            stick.gate = ready
-            gate.append(ready)
-            if self.options.pilot == "sim":
-                self.stick.press_gate = ready
-
-        from daemon.worker import InferenceWorker
-
-        worker = InferenceWorker(cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s)
+        worker = KeepingWorker(
+            cfg.engine, cfg.worker, cfg.faults, cfg.control.period_s, carried.state
+        )
+        worker.keep = carried.keep
         worker.start()  # it loads its kernels while the vehicle takes off
         try:
             service = await fly(
@@ -277,7 +422,7 @@ class StudySession:
                 trace=trace,
                 stop=trial_stop,
                 status=not self.options.quiet,
-                service_hook=hook,
+                service_hook=self._hook(condition, stick, gate),
                 hovering=hovering,
                 finished=trace.finished,
                 engage_timeout_s=3600.0,
@@ -293,39 +438,24 @@ class StudySession:
             worker.stop()  # (the service stopped it already unless fly failed before it ran)
             if self.options.pilot == "sim":
                 self.stick.press_gate = None  # the ratings' presses wait for nothing
-        self.flown += 1
-        write_sticks(trial_dir / STICKS_FILE, trace.sticks)
-        if self.interrupt.is_set():
-            self.folder.interrupt(trial, "interrupted during the trial")
-            self.say(f"{label}: interrupted, marked incomplete")
-            await self.wait_landed()
-            return
-        figures = trace.figures(cfg.control.period_s, service.stats)
-        self.hud(banner="landing", sub_banner="", laps_text=f"laps {trace.laps_done}")
-        await self.wait_landed()
-        ratings = await self.ask_ratings(trial) if self.study.ratings else {}
-        if self.interrupt.is_set():
-            self.folder.interrupt(trial, "interrupted during the ratings")
-            return
-        result = {
-            "number": trial["number"],
-            "kind": trial["kind"],
-            "condition": condition.name,
-            "condition_spec": condition.describe(),
-            "repetition": trial["repetition"],
-            "seed": trial["seed"],
-            "assist": assist,
-            "pilot": self.options.pilot,
-            "flight_logs": sorted(p.name for p in trial_dir.glob("flight-*.csv.gz")),
-            "sticks": STICKS_FILE,
-            "ratings": ratings,
-            **figures,
-        }
-        self.folder.complete(trial, result)
-        self.say(
-            f"{label}: done ({figures['ended_by']}, laps {figures['laps_done']}, "
-            f"path rms {figures['path_rms_m']:.3f} m)"
-        )
+        return service, trace, worker
+
+    def _hook(self, condition: Any, stick: Any, gate: list[Any]) -> Any:
+        """The service hook of a trial: raw and filter conditions fly without assistance, and
+        every engage waits for the inference worker."""
+
+        def hook(service: Any) -> None:
+            if condition.kind != "engine":  # the daemon flies the (filtered) stick raw
+                service.sm.mode = dataclasses.replace(service.sm.mode, assist=False)
+            # every condition waits for the inference worker (blind: the same wait for all), so
+            # an assisted trial never starts on the raw fallback of a worker still loading
+            ready = lambda: service.worker.ready  # noqa: E731
+            stick.gate = ready
+            gate.append(ready)
+            if self.options.pilot == "sim":
+                self.stick.press_gate = ready
+
+        return hook
 
     def _pilot_model(self, cfg: Any) -> Any:
         from sim.pilot import PilotModel, profile
@@ -349,15 +479,16 @@ class StudySession:
     ) -> None:
         await hovering.wait()
         while gate and not gate[0]() and not stop.is_set():
-            self.hud(banner="preparing...", sub_banner="")
+            self.hud(phase="preparing", banner="preparing...", sub_banner="")
             await asyncio.sleep(0.1)
         self.hud(
+            phase="ready",
             banner="ready: hold the engage button to start",
             sub_banner="(keyboard: hold space)  fly the course, start at the green line",
         )
         while trace.origin is None and not stop.is_set():
             await asyncio.sleep(0.05)
-        self.hud(banner="", sub_banner="")
+        self.hud(phase="flying", banner="", sub_banner="")
         while not stop.is_set():
             await asyncio.sleep(0.25)
             self.hud(laps_text=f"laps {trace.laps_done} of {self.study.laps}")
@@ -365,8 +496,11 @@ class StudySession:
     async def ask_ratings(self, trial: dict[str, Any]) -> dict[str, int]:
         """The questions after a trial, answered with the stick or the keys."""
         from lab.study.ratings import RatingPrompt, SimulatedRater
+        from lab.study.sticks import KeyboardStick
 
-        prompt = RatingPrompt()
+        keyboard = isinstance(self.stick, KeyboardStick)
+        prompt = RatingPrompt(input_kind="keyboard" if keyboard else "stick")
+        self.say("rating: answer the questions in the window")
         rater = (
             SimulatedRater(self.stick, int(trial["seed"]) + trial["number"])
             if (self.options.pilot == "sim")
@@ -394,7 +528,7 @@ class StudySession:
                             "stick_climb": sample.stick[2],
                         }
                     )
-                self.hud(banner="", sub_banner="", rating=prompt.view())
+                self.hud(phase="rating", banner="", sub_banner="", rating=prompt.view())
                 await asyncio.sleep(RATING_TICK_S)
         finally:
             self._rating_active = False

@@ -77,6 +77,14 @@ TABLE: dict[str, dict[str, Key]] = {
             100,
         ),
         "rest_s": Key("float", 10.0, "rest between trials (a countdown in the window)", 0.0, 600.0),
+        "carry_state": Key(
+            "bool",
+            True,
+            "one engine per condition through the participant's trials (practice included), as "
+            "the paper's model learned across them: each trial of an engine condition continues "
+            "the engine its last complete trial ended with (saved in that trial's folder, so "
+            "--resume restores it); false: a fresh engine every trial",
+        ),
     },
     "order": {
         "counterbalance": Key(
@@ -149,6 +157,7 @@ class Study:
     per_condition: int
     practice: int
     rest_s: float
+    carry_state: bool
     counterbalance: str
     blocking: str
     ratings: bool
@@ -303,6 +312,7 @@ def study_from_mapping(data: Any, source: str = "<mapping>") -> Study:
         per_condition=values["trials"]["per_condition"],
         practice=values["trials"]["practice"],
         rest_s=values["trials"]["rest_s"],
+        carry_state=values["trials"]["carry_state"],
         counterbalance=values["order"]["counterbalance"],
         blocking=values["order"]["blocking"],
         ratings=values["ratings"]["enabled"],
