@@ -14,14 +14,25 @@ from typing import Any
 
 import numpy as np
 
+#: each question: its words, and what 1 and 7 mean
 QUESTIONS = {
-    "smooth": "How smooth did it fly?  1 rough - 7 smooth",
-    "in_control": "How in control did you feel?  1 not - 7 fully",
+    "smooth": ("How smooth did it fly?", "1 rough", "7 smooth"),
+    "in_control": ("How in control did you feel?", "1 not at all", "7 fully"),
 }
 STEP_AT = 0.6
 REARM_AT = 0.3
 RETRY_TICKS = 75  # 1.5 s at the prompt's 50 Hz
-HINT = "stick left/right, hold engage to confirm  |  keys 1-7 or arrows, Enter"
+#: how to answer, per input: the person's own first, the other way second
+HINTS = {
+    "stick": (
+        "stick left / right moves the cursor, hold the engage button to answer",
+        "or keys 1-7, left / right arrows, Enter",
+    ),
+    "keyboard": (
+        "keys 1-7 or left / right arrows move the cursor, Enter answers",
+        "(or hold space to answer)",
+    ),
+}
 
 
 @dataclass
@@ -29,6 +40,8 @@ class RatingPrompt:
     """One trial's questions, answered in turn."""
 
     questions: tuple[str, ...] = tuple(QUESTIONS)
+    #: the person's input ("stick" or "keyboard"): which way to answer is said first
+    input_kind: str = "stick"
     index: int = 0
     cursor: int = 4
     answers: dict[str, int] = field(default_factory=dict)
@@ -48,7 +61,15 @@ class RatingPrompt:
         """What the window shows (None once done)."""
         if self.done:
             return None
-        return {"question": QUESTIONS[self.question], "cursor": self.cursor, "hint": HINT}
+        words, low, high = QUESTIONS[self.question]
+        return {
+            "which": f"question {self.index + 1} of {len(self.questions)}",
+            "question": words,
+            "low": low,
+            "high": high,
+            "cursor": self.cursor,
+            "hints": HINTS.get(self.input_kind, HINTS["stick"]),
+        }
 
     def _confirm(self) -> None:
         self.answers[self.question] = self.cursor
@@ -70,8 +91,13 @@ class RatingPrompt:
             self._confirm()
 
     def on_stick(self, sample: Any) -> None:
-        """One stick sample (``daemon.joystick.StickSample``)."""
+        """One stick sample (``daemon.joystick.StickSample``). The keyboard's stick confirms
+        with its engage (space held) only: its arrows already move the cursor as presses."""
         if self.done:
+            return
+        if self.input_kind == "keyboard":
+            if "engage" in sample.events:
+                self._confirm()
             return
         yaw = sample.stick[1]
         if abs(yaw) < REARM_AT:

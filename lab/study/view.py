@@ -1,8 +1,14 @@
 """The study's live view: the course from above, the vehicle, its trail and a head-up display.
 
 ``Scene`` places the course (reference path, gates across it, the start line) in the window,
-north up, east right, scaled to fit. ``draw_frame(surface, scene, frame)`` draws one frame from
-plain data (pure drawing: the view test renders one onto a surface and checks pixels).
+north up, east right, scaled to fit; ``lab.study.camera`` widens that view smoothly when the
+vehicle nears the picture's edge (``Scene.viewed``), and past the widest view an arrow at the
+edge points at the vehicle with its distance from the course. ``draw_frame(surface, scene,
+frame)`` draws one frame from plain data (pure drawing: the view test renders one onto a
+surface and checks pixels).
+
+The header says the phase of the trial the runner is in (``PHASES``: taking off, preparing,
+ready, flying, landing, rating, rest), so "ENGAGED" shows only while the person flies.
 ``run_view`` is the window's own process (see ``lab.study.channel`` for why a process): it
 reads the shared vehicle state whenever it draws, at the display's rate (capped at
 ``MAX_FPS``), forwards the keys, and never talks to the control loop otherwise.
@@ -14,6 +20,7 @@ name, unless the operator started the study with ``--show-condition``.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 import time
@@ -36,6 +43,17 @@ TRAIL_COLOUR = (150, 150, 160)
 TEXT_COLOUR = (230, 230, 235)
 DIM_COLOUR = (120, 125, 135)
 HUD_HEIGHT_PX = 70
+ARROW_COLOUR = (255, 140, 40)
+#: the header's word and colour per phase (``flying`` shows the daemon's engaged state instead)
+PHASES = {
+    "taking off": ("TAKING OFF", TEXT_COLOUR),
+    "preparing": ("PREPARING", TEXT_COLOUR),
+    "ready": ("READY: hold engage", GATE_COLOUR),
+    "landing": ("LANDING", GATE_COLOUR),
+    "rating": ("RATING", GATE_COLOUR),
+    "rest": ("REST", DIM_COLOUR),
+    "done": ("DONE", DIM_COLOUR),
+}
 GATE_HALF_WIDTH_M_FRACTION = 0.06  # of the course's larger extent
 
 
@@ -79,6 +97,25 @@ class Scene:
             bool(path.closed),
         )
 
+    def viewed(self, camera: Any) -> Scene:
+        """This scene as ``camera`` (``lab.study.camera.Camera``) looks at it."""
+        if camera is None:
+            return self
+        return dataclasses.replace(
+            self, centre_ne_m=camera.centre_ne_m.copy(), scale_px_m=camera.scale_px_m
+        )
+
+    def camera(self) -> Any:
+        """A camera whose home view is this scene's fit."""
+        from lab.study.camera import Camera
+
+        w, h = self.size_px
+        return Camera(
+            (float(self.centre_ne_m[0]), float(self.centre_ne_m[1])),
+            self.scale_px_m,
+            (w, h - HUD_HEIGHT_PX),
+        )
+
     def to_screen(self, north_m: float, east_m: float) -> tuple[int, int]:
         """Window pixel of a course point (north up, east right)."""
         w, h = self.size_px
@@ -107,6 +144,8 @@ class Frame:
     rating: dict[str, Any] | None = None
     condition: str = ""
     fps: float = 0.0
+    #: the runner's phase (``PHASES`` or "flying"; "" before the first trial)
+    phase: str = ""
 
 
 @dataclass
@@ -158,7 +197,7 @@ def vehicle_polygon(scene: Scene, frame: Frame, size_px: float = 14.0) -> list[t
     return [(int(round(a)), int(round(b))) for a, b in (nose, left, right)]
 
 
-_course_cache: dict[int, tuple[Scene, Any]] = {}
+_course_cache: dict[tuple, Any] = {}
 
 
 def _course_surface(scene: Scene, like: Any) -> Any:
@@ -167,9 +206,16 @@ def _course_surface(scene: Scene, like: Any) -> Any:
     cost in software rendering, CPU taken from the control loop on a small computer."""
     import pygame
 
-    cached = _course_cache.get(id(scene))
-    if cached is not None and cached[0] is scene and cached[1].get_size() == like.get_size():
-        return cached[1]
+    key = (
+        id(scene.points_ne_m),
+        float(scene.centre_ne_m[0]),
+        float(scene.centre_ne_m[1]),
+        scene.scale_px_m,
+        like.get_size(),
+    )
+    cached = _course_cache.get(key)
+    if cached is not None:
+        return cached
     surf = pygame.Surface(like.get_size())
     surf.fill(BACKGROUND)
     pts = [scene.to_screen(n, e) for n, e in scene.points_ne_m]
@@ -179,7 +225,7 @@ def _course_surface(scene: Scene, like: Any) -> Any:
         colour = START_COLOUR if k == 0 else GATE_COLOUR
         pygame.draw.line(surf, colour, scene.to_screen(*a), scene.to_screen(*b), 4 if k else 5)
     _course_cache.clear()
-    _course_cache[id(scene)] = (scene, surf)
+    _course_cache[key] = surf
     return surf
 
 
@@ -192,8 +238,36 @@ def draw_frame(surface: Any, scene: Scene, frame: Frame) -> None:
     if len(trail) > 1:
         pygame.draw.lines(surface, TRAIL_COLOUR, False, trail, 1)
     if frame.has_vehicle:
-        pygame.draw.polygon(surface, VEHICLE_COLOUR, vehicle_polygon(scene, frame))
+        x, y = scene.to_screen(frame.north_m, frame.east_m)
+        w, h = surface.get_size()
+        if 0 <= x < w and HUD_HEIGHT_PX <= y < h:
+            pygame.draw.polygon(surface, VEHICLE_COLOUR, vehicle_polygon(scene, frame))
+        else:
+            _draw_edge_arrow(surface, scene, frame, (x, y))
     _draw_hud(surface, frame)
+
+
+def _draw_edge_arrow(surface: Any, scene: Scene, frame: Frame, at_px: tuple[int, int]) -> None:
+    """The vehicle is off the picture: an arrow at the edge towards it, with its distance from
+    the course."""
+    import pygame
+
+    from lab.study.camera import distance_to_course_m, edge_arrow
+
+    w, h = surface.get_size()
+    (x, y), angle = edge_arrow((w, h - HUD_HEIGHT_PX), HUD_HEIGHT_PX, at_px)
+    fx, fy = math.cos(angle), math.sin(angle)
+    rx, ry = -fy, fx
+    size = 18.0
+    tip = (x + fx * size, y + fy * size)
+    left = (x - fx * size * 0.5 + rx * size * 0.7, y - fy * size * 0.5 + ry * size * 0.7)
+    right = (x - fx * size * 0.5 - rx * size * 0.7, y - fy * size * 0.5 - ry * size * 0.7)
+    pygame.draw.polygon(surface, ARROW_COLOUR, [tip, left, right])
+    away_m = distance_to_course_m(scene.points_ne_m, (frame.north_m, frame.east_m))
+    label = _get_fonts().text(f"{away_m:.1f} m", False, ARROW_COLOUR)
+    lx = min(max(x - fx * 34 - label.get_width() / 2, 4), w - label.get_width() - 4)
+    ly = min(max(y - fy * 34 - label.get_height() / 2, HUD_HEIGHT_PX + 4), h - 24)
+    surface.blit(label, (int(lx), int(ly)))
 
 
 def _draw_hud(surface: Any, frame: Frame) -> None:
@@ -204,8 +278,7 @@ def _draw_hud(surface: Any, frame: Frame) -> None:
     pygame.draw.rect(surface, (30, 35, 44), (0, 0, w, HUD_HEIGHT_PX))
     surface.blit(fonts.text(frame.trial_text, False, TEXT_COLOUR), (12, 10))
     surface.blit(fonts.text(frame.lap_text, False, TEXT_COLOUR), (12, 38))
-    state = "ENGAGED" if frame.engaged else "not engaged"
-    colour = START_COLOUR if frame.engaged else DIM_COLOUR
+    state, colour = header_state(frame)
     label = fonts.text(state, False, colour)
     surface.blit(label, (w // 2 - label.get_width() // 2, 10))
     if frame.condition:
@@ -233,25 +306,51 @@ def _draw_hud(surface: Any, frame: Frame) -> None:
         _draw_rating(surface, frame.rating)
 
 
+def header_state(frame: Frame) -> tuple[str, tuple[int, int, int]]:
+    """The header's state word: the runner's phase, and only while flying the daemon's engaged
+    state (a landing vehicle's last offboard tick never reads "ENGAGED")."""
+    if frame.phase in PHASES:
+        return PHASES[frame.phase]
+    if frame.phase == "flying" and frame.engaged:
+        return "ENGAGED", START_COLOUR
+    return "not engaged", DIM_COLOUR
+
+
+#: the rating panel: its size and the cursor boxes' pitch (pixels)
+RATING_PANEL_PX = (600, 250)
+RATING_BOX_PX = 52
+
+
 def _draw_rating(surface: Any, rating: dict[str, Any]) -> None:
     import pygame
 
     fonts = _get_fonts()
     w, h = surface.get_size()
-    panel = pygame.Rect(w // 2 - 220, h // 2 - 80, 440, 160)
+    pw, ph = RATING_PANEL_PX
+    panel = pygame.Rect(w // 2 - pw // 2, h // 2 - ph // 2, pw, ph)
     pygame.draw.rect(surface, (40, 46, 58), panel)
+    pygame.draw.rect(surface, GATE_COLOUR, panel, 2)
+    which = fonts.text(rating.get("which", ""), False, DIM_COLOUR)
+    surface.blit(which, (panel.centerx - which.get_width() // 2, panel.top + 10))
     q = fonts.text(rating["question"], True, TEXT_COLOUR)
-    surface.blit(q, (panel.centerx - q.get_width() // 2, panel.top + 14))
+    surface.blit(q, (panel.centerx - q.get_width() // 2, panel.top + 32))
     cursor = int(rating["cursor"])
+    left = panel.centerx - (7 * RATING_BOX_PX - 8) // 2
+    top = panel.top + 80
     for v in range(1, 8):
-        r = pygame.Rect(panel.left + 30 + (v - 1) * 56, panel.top + 64, 44, 44)
+        r = pygame.Rect(left + (v - 1) * RATING_BOX_PX, top, RATING_BOX_PX - 8, RATING_BOX_PX - 8)
         pygame.draw.rect(
             surface, GATE_COLOUR if v == cursor else DIM_COLOUR, r, 0 if v == cursor else 2
         )
         t = fonts.text(str(v), True, BACKGROUND if v == cursor else TEXT_COLOUR)
         surface.blit(t, (r.centerx - t.get_width() // 2, r.centery - t.get_height() // 2))
-    hint = fonts.text(rating.get("hint", ""), False, DIM_COLOUR)
-    surface.blit(hint, (panel.centerx - hint.get_width() // 2, panel.bottom - 30))
+    low = fonts.text(rating.get("low", ""), False, DIM_COLOUR)
+    high = fonts.text(rating.get("high", ""), False, DIM_COLOUR)
+    surface.blit(low, (left, top + RATING_BOX_PX))
+    surface.blit(high, (left + 7 * RATING_BOX_PX - 8 - high.get_width(), top + RATING_BOX_PX))
+    for k, line in enumerate(rating.get("hints", ())):
+        hint = fonts.text(line, False, TEXT_COLOUR if k == 0 else DIM_COLOUR)
+        surface.blit(hint, (panel.centerx - hint.get_width() // 2, panel.bottom - 56 + 24 * k))
 
 
 # ---------------------------------------------------------------- the window's process
@@ -277,7 +376,84 @@ def _frame_from(state: dict[str, float], hud: dict[str, Any], trail: deque) -> F
         sub_banner=hud.get("sub_banner", ""),
         rating=hud.get("rating"),
         condition=hud.get("condition", ""),
+        phase=hud.get("phase", ""),
     )
+
+
+#: the key names the window forwards as presses (the prompts between trials read them)
+PRESS_KEYS = frozenset(
+    ("1", "2", "3", "4", "5", "6", "7", "return", "enter", "escape", "left", "right")
+)
+
+
+@dataclass
+class _Window:
+    """The window process's own state: the scene, its camera, the HUD text, the trail."""
+
+    scene: Scene | None = None
+    camera: Any = None
+    hud: dict[str, Any] = field(default_factory=dict)
+    trail: deque = field(default_factory=lambda: deque(maxlen=TRAIL_POINTS))
+    last_seq: float = -1.0
+
+    def frame(self, state: dict[str, float]) -> Frame:
+        """The frame of this state (the trail grows by the newest position)."""
+        if state["has_origin"] > 0.5 and state["seq"] != self.last_seq:
+            self.last_seq = state["seq"]
+            point = (state["north_m"], state["east_m"])
+            if not self.trail or self.trail[-1] != point:
+                self.trail.append(point)
+        return _frame_from(state, self.hud, self.trail)
+
+    def look(self, frame: Frame, dt_s: float) -> Scene | None:
+        """Move the camera one frame towards the vehicle; the scene as it sees it."""
+        if self.scene is None:
+            return None
+        at = (frame.north_m, frame.east_m) if frame.has_vehicle else None
+        self.camera.update(at, dt_s)
+        return self.scene.viewed(self.camera)
+
+
+def _forward_events(pygame: Any, channel: Any, keys: list[int]) -> None:
+    """Key states into the shared array, presses (and closing the window) into the queue."""
+    for ev in pygame.event.get():
+        if ev.type == pygame.QUIT:
+            channel.presses.put("quit")
+        elif ev.type in (pygame.KEYDOWN, pygame.KEYUP):
+            down = ev.type == pygame.KEYDOWN
+            if ev.key in keys:
+                channel.keys[keys.index(ev.key)] = 1 if down else 0
+            if down and (name := pygame.key.name(ev.key)) in PRESS_KEYS:
+                channel.presses.put(name)
+
+
+def _take_messages(pygame: Any, channel: Any, screen: Any, win: _Window, size_px: Any) -> bool:
+    """The control side's rare messages; False once told to quit."""
+    import queue
+
+    from sim.paths import make_path
+
+    while True:
+        try:
+            kind, payload = channel.messages.get_nowait()
+        except queue.Empty:
+            return True
+        if kind == "quit":
+            return False
+        if kind == "course":
+            path = make_path(payload["path"], **payload["params"])
+            win.scene = Scene.for_path(path, size_px, payload["gates"])
+            win.camera = win.scene.camera()
+            win.trail.clear()
+        elif kind == "hud":
+            win.hud.update(payload)
+        elif kind == "clear_trail":
+            win.trail.clear()
+        elif kind == "screenshot":
+            frame = win.frame(channel.snapshot())
+            _draw(screen, win.look(frame, 0.0), frame)
+            pygame.image.save(screen, payload["path"])
+            channel.presses.put("screenshot_saved")
 
 
 def run_view(channel: Any, size_px: tuple[int, int], title: str) -> None:
@@ -286,77 +462,27 @@ def run_view(channel: Any, size_px: tuple[int, int], title: str) -> None:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     with contextlib.suppress(OSError):
         os.nice(VIEW_NICE)  # the window yields the CPU to the control loop, never the reverse
-    import queue
-
     import pygame
-
-    from sim.paths import make_path
 
     pygame.display.init()
     screen = pygame.display.set_mode(size_px)
     pygame.display.set_caption(title)
     keys = [getattr(pygame, n) for n in _KEYMAP_NAMES]
-    scene: Scene | None = None
-    hud: dict[str, Any] = {}
-    trail: deque = deque(maxlen=TRAIL_POINTS)
+    win = _Window()
     clock = pygame.time.Clock()
     parent = os.getppid()
     fps_window_start, fps_frames = time.monotonic(), 0
-    last_seq = -1.0
+    last_frame_s = time.monotonic()
     while True:
-        for ev in pygame.event.get():
-            if ev.type == pygame.QUIT:
-                channel.presses.put("quit")
-            elif ev.type in (pygame.KEYDOWN, pygame.KEYUP):
-                down = ev.type == pygame.KEYDOWN
-                if ev.key in keys:
-                    channel.keys[keys.index(ev.key)] = 1 if down else 0
-                if down:
-                    name = pygame.key.name(ev.key)
-                    if name in (
-                        "1",
-                        "2",
-                        "3",
-                        "4",
-                        "5",
-                        "6",
-                        "7",
-                        "return",
-                        "escape",
-                        "left",
-                        "right",
-                        "enter",
-                    ):
-                        channel.presses.put(name)
-        while True:
-            try:
-                kind, payload = channel.messages.get_nowait()
-            except queue.Empty:
-                break
-            if kind == "quit":
-                pygame.display.quit()
-                return
-            if kind == "course":
-                path = make_path(payload["path"], **payload["params"])
-                scene = Scene.for_path(path, size_px, payload["gates"])
-                trail.clear()
-            elif kind == "hud":
-                hud.update(payload)
-            elif kind == "clear_trail":
-                trail.clear()
-            elif kind == "screenshot":
-                _draw(screen, scene, _frame_from(channel.snapshot(), hud, trail))
-                pygame.image.save(screen, payload["path"])
-                channel.presses.put("screenshot_saved")
-        state = channel.snapshot()
-        if state["has_origin"] > 0.5 and state["seq"] != last_seq:
-            last_seq = state["seq"]
-            point = (state["north_m"], state["east_m"])
-            if not trail or trail[-1] != point:
-                trail.append(point)
-        frame = _frame_from(state, hud, trail)
+        _forward_events(pygame, channel, keys)
+        if not _take_messages(pygame, channel, screen, win, size_px):
+            pygame.display.quit()
+            return
+        frame = win.frame(channel.snapshot())
         frame.fps = channel.fps.value
-        _draw(screen, scene, frame)
+        now = time.monotonic()
+        _draw(screen, win.look(frame, now - last_frame_s), frame)
+        last_frame_s = now
         pygame.display.flip()
         clock.tick(MAX_FPS)
         channel.frames.value += 1

@@ -3,6 +3,7 @@ pixels (the course where the path is, the vehicle where and as the state puts it
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -100,3 +101,117 @@ def test_the_shared_state_reads_back_whole() -> None:
     snap = channel.snapshot()
     assert snap["seq"] == 2.0 and int(snap["seq"]) % 2 == 0
     assert (snap["north_m"], snap["east_m"], snap["yaw_rad"]) == (1.5, -2.0, 0.5)
+
+
+def _settle(camera, at, seconds: float, fps: float = 60.0) -> list[float]:
+    """Run the camera ``seconds`` of frames towards ``at``; the scale after each frame."""
+    scales = []
+    for _ in range(int(seconds * fps)):
+        camera.update(at, 1.0 / fps)
+        scales.append(camera.scale_px_m)
+    return scales
+
+
+def test_the_view_zooms_out_smoothly_to_keep_the_vehicle_and_the_course_and_comes_back(
+    surface: pygame.Surface,
+) -> None:
+    from lab.study.camera import MAX_ZOOM_RATE_PER_S
+
+    path = make_path("lemniscate", a_m=0.95)
+    scene = Scene.for_path(path, SIZE, n_gates=4)
+    camera = scene.camera()
+    inside = tuple(path.point_at(0.3))
+    assert _settle(camera, inside, 1.0)[-1] == scene.scale_px_m  # on the course: no zoom
+    # the overshoot of the issue: 1.9 m north of the start, off the course's box
+    far = (1.9, 0.0)
+    x, y = scene.to_screen(*far)
+    assert not (0 <= x < SIZE[0] and HUD_HEIGHT_PX <= y < SIZE[1])  # the home view misses it
+    scales = _settle(camera, far, 3.0)
+    steps = np.abs(np.diff(np.log([scene.scale_px_m, *scales])))
+    assert steps.max() <= MAX_ZOOM_RATE_PER_S / 60.0 + 1e-12  # never a jump
+    assert scales[-1] < 0.9 * scene.scale_px_m
+    viewed = scene.viewed(camera)
+    draw_frame(surface, viewed, Frame(has_vehicle=True, north_m=far[0], east_m=far[1]))
+    vx, vy = viewed.to_screen(*far)
+    assert _at(surface, (vx, vy)) == VEHICLE_COLOUR
+    # the vehicle is kept off the edge, and the whole course is still in the picture
+    assert 0.1 * SIZE[0] < vx < 0.9 * SIZE[0] and HUD_HEIGHT_PX + 20 < vy < SIZE[1] - 20
+    xs, ys = zip(*(viewed.to_screen(n, e) for n, e in path.points_m), strict=True)
+    assert 0 <= min(xs) and max(xs) < SIZE[0] and HUD_HEIGHT_PX <= min(ys) and max(ys) < SIZE[1]
+    # back on the course: back to the course's own view, smoothly
+    back = _settle(camera, inside, 4.0)
+    assert np.all(np.diff(back) >= 0) and back[-1] == scene.scale_px_m
+    assert np.array_equal(camera.centre_ne_m, scene.centre_ne_m)
+
+
+def test_far_away_an_arrow_at_the_edge_points_at_the_vehicle_with_its_distance(
+    surface: pygame.Surface,
+) -> None:
+    from lab.study.camera import MIN_ZOOM
+    from lab.study.view import ARROW_COLOUR
+
+    path = make_path("circle", radius_m=0.8)
+    scene = Scene.for_path(path, SIZE, n_gates=4)
+    camera = scene.camera()
+    far = (0.0, 40.0)  # 40 m east: past the widest view
+    _settle(camera, far, 6.0)
+    assert camera.zoom == pytest.approx(MIN_ZOOM)
+    viewed = scene.viewed(camera)
+    draw_frame(surface, viewed, Frame(has_vehicle=True, north_m=far[0], east_m=far[1]))
+    pixels = pygame.surfarray.pixels3d(surface)
+    arrow = np.argwhere(np.all(pixels == ARROW_COLOUR, axis=-1))
+    vehicle = np.argwhere(np.all(pixels == VEHICLE_COLOUR, axis=-1))
+    del pixels
+    assert vehicle.size == 0 and arrow.size > 0
+    # at the right-hand edge (east), level with the picture's middle
+    assert arrow[:, 0].min() > 0.75 * SIZE[0]
+    middle = HUD_HEIGHT_PX + (SIZE[1] - HUD_HEIGHT_PX) / 2
+    assert abs(arrow[:, 1].mean() - middle) < 40
+    # the course stays in the picture
+    xs, _ = zip(*(viewed.to_screen(n, e) for n, e in path.points_m), strict=True)
+    assert 0 <= min(xs) and max(xs) < SIZE[0]
+
+
+def test_the_header_says_the_phase_never_engaged_while_landing() -> None:
+    from lab.study.view import header_state
+
+    assert header_state(Frame(phase="flying", engaged=True))[0] == "ENGAGED"
+    assert header_state(Frame(phase="flying", engaged=False))[0] == "not engaged"
+    for phase, word in (("landing", "LANDING"), ("rating", "RATING"), ("rest", "REST")):
+        # the last offboard tick still says engaged: the phase wins
+        assert header_state(Frame(phase=phase, engaged=True))[0] == word
+
+
+def test_the_rating_screen_says_which_question_the_cursor_and_how_to_answer(
+    surface: pygame.Surface,
+) -> None:
+    from daemon.joystick import StickSample
+    from lab.study.ratings import RatingPrompt
+    from lab.study.view import GATE_COLOUR, RATING_BOX_PX, RATING_PANEL_PX
+
+    prompt = RatingPrompt()
+    view = prompt.view()
+    assert view["which"] == "question 1 of 2" and view["cursor"] == 4
+    assert "stick" in view["hints"][0] and "Enter" in view["hints"][1]
+    prompt.on_key("6")
+    prompt.on_key("return")
+    assert prompt.view()["which"] == "question 2 of 2" and prompt.answers == {"smooth": 6}
+    frame = Frame(phase="rating", rating=prompt.view())
+    draw_frame(surface, Scene.for_path(make_path("circle"), SIZE, 4), frame)
+    # the cursor's box (4 again) is filled; its neighbours are not
+    ph = RATING_PANEL_PX[1]
+    left = SIZE[0] // 2 - (7 * RATING_BOX_PX - 8) // 2
+    top = SIZE[1] // 2 - ph // 2 + 80
+    corner = (left + 3 * RATING_BOX_PX + 4, top + 4)
+    assert _at(surface, corner) == GATE_COLOUR
+    assert _at(surface, (corner[0] + RATING_BOX_PX, corner[1])) != GATE_COLOUR
+    # the keyboard's stick answers with space held; its arrows move the cursor as presses only
+    keys = RatingPrompt(input_kind="keyboard")
+    assert "Enter" in keys.view()["hints"][0]
+    held = StickSample(0.0, True, True, False, (0.0, 1.0, 0.0), (), "keyboard")
+    keys.on_stick(StickSample(0.0, True, True, True, (0.0, 0.0, 0.0), (), "keyboard"))
+    keys.on_stick(held)
+    assert keys.cursor == 4
+    keys.on_key("right")
+    keys.on_stick(dataclasses.replace(held, events=("engage",)))
+    assert keys.answers == {"smooth": 5}
