@@ -421,27 +421,33 @@ def _table(head: tuple[str, ...], rows: list[tuple[Any, ...]]) -> str:
     return table(head, rows)
 
 
-def render_html(summary: dict[str, Any], figures: list[tuple[str, str]], note: str = "") -> str:
-    """The whole page: tables of the summary and the embedded figures."""
-    conds = summary["conditions"]
-    rows = []
-    for name, c in conds.items():
-        rows.append(
-            (
-                name,
-                c["trials"],
-                f"{_fmt(c['mean_jse_cmd'])} / {_fmt(c['median_jse_cmd'])}",
-                f"{_fmt(c['mean_jse_stick'])} / {_fmt(c['median_jse_stick'])}",
-                f"{_fmt(c['mean_path_rms_m'])} / {_fmt(c['median_path_rms_m'])}",
-                f"{_fmt(c['mean_latency_ticks'], 1)} / {_fmt(c['median_latency_ticks'], 1)}",
-                f"{_fmt(c['mean_lap_time_s'], 1)} / {_fmt(c['median_lap_time_s'], 1)}",
-            )
+def _condition_rows(conds: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """Per condition: trials, then mean / median of each figure."""
+
+    def both(c: dict[str, Any], key: str, digits: int = 3) -> str:
+        return f"{_fmt(c['mean_' + key], digits)} / {_fmt(c['median_' + key], digits)}"
+
+    return [
+        (
+            name,
+            c["trials"],
+            both(c, "jse_cmd"),
+            both(c, "jse_stick"),
+            both(c, "path_rms_m"),
+            both(c, "latency_ticks", 1),
+            both(c, "lap_time_s", 1),
         )
-    paired = []
-    for pairing, by_key in summary["paired"].items():
+        for name, c in conds.items()
+    ]
+
+
+def _paired_rows(paired: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """Per pairing and figure: wins, ratio of means and its interval."""
+    rows = []
+    for pairing, by_key in paired.items():
         for key, p in by_key.items():
             ci = p.get("ci95")
-            paired.append(
+            rows.append(
                 (
                     pairing,
                     key,
@@ -450,25 +456,28 @@ def render_html(summary: dict[str, Any], figures: list[tuple[str, str]], note: s
                     "n/a" if not ci else f"[{ci[0]:.3f}, {ci[1]:.3f}]",
                 )
             )
-    ratings = [
-        (name, q, _fmt(r["mean"], 2), _fmt(r["median"], 1), len(r["values"]))
-        for name, c in conds.items()
-        for q, r in c["ratings"].items()
+    return rows
+
+
+def _replay_rows(replay: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """Per person and condition: the open-loop replay of that person's sticks."""
+    return [
+        (
+            person,
+            name,
+            _fmt(c["mean_jse"]),
+            _fmt(c["mean_rms_deviation"]),
+            f"{c['jse_below_raw']} of {rep['logs']}",
+            len(c.get("dominated_by", [])),
+        )
+        for person, rep in replay.items()
+        for name, c in rep["conditions"].items()
     ]
-    replay_rows = []
-    for person, rep in summary.get("replay", {}).items():
-        for name, c in rep["conditions"].items():
-            replay_rows.append(
-                (
-                    person,
-                    name,
-                    _fmt(c["mean_jse"]),
-                    _fmt(c["mean_rms_deviation"]),
-                    f"{c['jse_below_raw']} of {rep['logs']}",
-                    len(c.get("dominated_by", [])),
-                )
-            )
-    trials = [
+
+
+def _trial_rows(trials: list[dict[str, Any]]) -> list[tuple[Any, ...]]:
+    """Every trial's own figures and ratings."""
+    return [
         (
             r["participant"],
             r["trial"],
@@ -481,8 +490,22 @@ def render_html(summary: dict[str, Any], figures: list[tuple[str, str]], note: s
             _fmt(r["lap_time_s"], 1),
             ", ".join(f"{k} {v}" for k, v in r["ratings"].items()),
         )
-        for r in summary["trials"]
+        for r in trials
     ]
+
+
+def render_html(summary: dict[str, Any], figures: list[tuple[str, str]], note: str = "") -> str:
+    """The whole page: tables of the summary and the embedded figures."""
+    conds = summary["conditions"]
+    rows = _condition_rows(conds)
+    paired = _paired_rows(summary["paired"])
+    ratings = [
+        (name, q, _fmt(r["mean"], 2), _fmt(r["median"], 1), len(r["values"]))
+        for name, c in conds.items()
+        for q, r in c["ratings"].items()
+    ]
+    replay_rows = _replay_rows(summary.get("replay", {}))
+    trials = _trial_rows(summary["trials"])
     figs = "".join(
         f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}">'
         f"<figcaption>{html.escape(title)}</figcaption></figure>"
