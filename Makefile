@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv sim test test-sitl test-install test-fast bench soak soak-short lint clean
+.PHONY: venv sim test test-sitl test-install test-desktop test-fast bench soak soak-short lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -23,7 +23,7 @@ PYTEST_ARGS ?=
 
 # two workers (pytest-xdist); the real-time tests share one of them (tests/conftest.py)
 test: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install" $(PYTEST_ARGS)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install and not desktop" $(PYTEST_ARGS)
 
 # the real autopilots (PX4 and ArduCopter SITL from ../shared/sitl or $$TELEOPD_SITL_DIR; skips
 # without them): one worker per autopilot, each on its own SITL instance (tests/sitl/conftest.py)
@@ -35,8 +35,15 @@ test-sitl: $(STAMP)
 test-install: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 0 -m field_install tests/test_field_install.py
 
+# the study as a person flies it: a real X server (Xvfb), key events from xdotool, the window
+# read back by pixels (ImageMagick's import), and an SDL virtual joystick as the person's stick
+# (tests/desktop; skips with one line without Xvfb, xdotool, import or xwininfo). One worker:
+# the flights run on the wall clock.
+test-desktop: $(STAMP)
+	$(PY) -m pytest -q -n 0 -m desktop tests/desktop $(PYTEST_ARGS)
+
 test-fast: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install"
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install and not desktop"
 
 bench: $(STAMP)
 	$(VENV)/bin/teleopd bench lwpr --case cross --json
