@@ -26,6 +26,7 @@ import os
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -452,8 +453,11 @@ def _take_messages(pygame: Any, channel: Any, screen: Any, win: _Window, size_px
         elif kind == "screenshot":
             frame = win.frame(channel.snapshot())
             _draw(screen, win.look(frame, 0.0), frame)
-            pygame.image.save(screen, payload["path"])
-            channel.presses.put("screenshot_saved")
+            # written aside, then renamed: the caller waits for the file, whole
+            final = Path(payload["path"])
+            partial = final.with_name(f".{final.stem}.partial{final.suffix or '.png'}")
+            pygame.image.save(screen, str(partial))
+            os.replace(partial, final)
 
 
 def run_view(channel: Any, size_px: tuple[int, int], title: str) -> None:
@@ -523,10 +527,12 @@ class ViewProcess:
 
     def screenshot(self, path: str, timeout_s: float = 10.0) -> bool:
         """Save the window as a PNG (True once written)."""
-        self.channel.send("screenshot", path=str(path))
+        target = Path(path)
+        target.unlink(missing_ok=True)
+        self.channel.send("screenshot", path=str(target))
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
-            if "screenshot_saved" in self.channel.take_presses():
+            if target.exists():  # (the presses' queue belongs to the prompts: not used here)
                 return True
             time.sleep(0.02)
         return False

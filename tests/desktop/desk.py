@@ -125,7 +125,7 @@ class Study:
             found = re.search(r"(0x[0-9a-f]+) \"teleopd study", tree)
             if found:
                 self.window = str(int(found.group(1), 16))
-                self.xdotool("windowfocus", "--sync", self.window)
+                self.xdotool("windowfocus", self.window)
                 return self.window
             time.sleep(0.2)
         pytest.fail(f"no study window in {timeout_s} s:\n{self.terminal[-2000:]}")
