@@ -179,16 +179,23 @@ class Study:
         """SIGKILL the study's whole session (the study, its window, its mock)."""
         os.killpg(self.proc.pid, signal.SIGKILL)
         self.proc.wait(10)
+        self._close()
 
     def finish(self, timeout_s: float) -> int:
         """The exit code (killing the session if it has not ended in ``timeout_s``)."""
         try:
-            self.out, _ = self.proc.communicate(timeout=timeout_s)
+            self.proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             self.kill()
             pytest.fail(f"the study did not end in {timeout_s} s:\n{self.terminal[-3000:]}")
-        self._reader.join(5.0)
+        self.out = self.proc.stdout.read()
+        self._close()
         return self.proc.returncode
+
+    def _close(self) -> None:
+        self._reader.join(10.0)
+        self.proc.stdout.close()
+        self.proc.stderr.close()
 
 
 # ---------------------------------------------------------------- what the window shows

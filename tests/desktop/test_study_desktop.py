@@ -53,6 +53,21 @@ def xserver():
     x.close()
 
 
+@pytest.fixture
+def start(xserver):
+    """Start `teleopd study ARGS` on the X server; any still running at the end is killed."""
+    started: list[Study] = []
+
+    def study(*args: str) -> Study:
+        started.append(Study(xserver, *args))
+        return started[-1]
+
+    yield study
+    for running in started:
+        if running.proc.poll() is None:
+            running.kill()
+
+
 def _engage(study: Study) -> float:
     """Hold space until the header says ENGAGED; the time it did."""
     for _ in range(6):
@@ -100,11 +115,11 @@ def _fly_trial(study: Study, number: int, overshoot: bool, kill: bool = False) -
     study.until(lambda img: not rating_up(img), 5, "the end of the rating screen")
 
 
-def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, xserver) -> None:
+def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start) -> None:
     study_file = tmp_path / "study.yaml"
     study_file.write_text(STUDY)
     folder = tmp_path / "studies" / "P01"
-    first = Study(xserver, str(study_file), "--participant", "P01", "--index", "0",
+    first = start(str(study_file), "--participant", "P01", "--index", "0",
                   "--out", str(tmp_path / "studies"))  # fmt: skip
     first.find_window()
     for number in (1, 2, 3):
@@ -119,7 +134,7 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, xserv
     _fly_trial(first, 4, overshoot=False, kill=True)  # a crash in the last trial
     assert json.loads((folder / "manifest.json").read_text())["trials"][3]["status"] == "running"
 
-    resumed = Study(xserver, "--resume", str(folder))
+    resumed = start("--resume", str(folder))
     resumed.find_window()
     _fly_trial(resumed, 4, overshoot=False)
     assert resumed.finish(120) == 0, resumed.terminal[-3000:]
@@ -150,7 +165,7 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, xserv
     assert "adaptive" not in first.terminal and " raw" not in first.terminal
 
     # a third run, stopped with Escape during its first trial
-    third = Study(xserver, str(study_file), "--participant", "P02", "--index", "1",
+    third = start(str(study_file), "--participant", "P02", "--index", "1",
                   "--out", str(tmp_path / "studies"))  # fmt: skip
     third.find_window()
     third.wait_line("trial 1 of 4: taking off", 120)
