@@ -142,7 +142,7 @@ def test_only_a_tick_the_pilot_flew_is_handed_to_the_worker_with_its_vehicle_sta
     pilot flew (with the vehicle's state as context), never from a hover."""
     cfg = load_config(SIM_CONFIG_PATH)
     worker_cfg = dataclasses.replace(cfg.worker, mode="inline")
-    worker = InferenceWorker(cfg.engine, worker_cfg, cfg.faults, cfg.control.period_s)
+    worker = InferenceWorker(cfg.engine, worker_cfg, cfg.control.period_s)
     worker.start()
     try:
         worker.poll(0.0, 1.0)  # the inline engine says it is ready, as the loop's first poll hears
