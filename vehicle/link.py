@@ -31,6 +31,9 @@ Public API
   announces as an onboard computer: MAV_TYPE_ONBOARD_CONTROLLER, component 191);
   ``emergency_stop(hover)`` (hover then stop offboard, synchronously from any thread);
   ``arm/disarm/takeoff(altitude_m)/land/hold``; ``await wait_for(predicate, timeout_s)``;
+  ``truth -> GroundTruth | None`` (``link.truth_rate_hz`` > 0: a simulator's true state,
+  ``vehicle.truth``; for the lab's pilot and figures, apart from ``telemetry``, which is all the
+  control path reads), ``truth_origin``, ``truth_messages``;
   link loss: ``connected``, ``link_events`` [(monotonic s, "lost"|"restored")],
   ``await wait_link_state(connected, timeout_s)``. Telemetry rates are requested explicitly
   on connect and again after every reconnection (ArduCopter streams nothing unless asked;
@@ -64,6 +67,14 @@ from vehicle.stream_rates import (
     STREAM_CHOICES,
     StreamRates,
     daemon_streams,
+    truth_streams,
+)
+from vehicle.truth import (
+    GPS_GLOBAL_ORIGIN_ID,
+    TRUTH_MESSAGES,
+    GeodeticOrigin,
+    GroundTruth,
+    truth_from_message,
 )
 
 _LINK_RANGES: dict[str, Range] = {
@@ -79,6 +90,8 @@ _LINK_RANGES: dict[str, Range] = {
     # SYSID_THISMAV). PX4 forwards a message addressed to the vehicle (the ground station's
     # MANUAL_CONTROL) onto a link only where it has heard that system id (README, field section)
     "system_id": Range(1, 255, integer=True),
+    # a simulator's ground truth (vehicle.truth), 0: not asked for (the field: no simulator)
+    "truth_rate_hz": Range(0.0, 250.0),
 }
 _STALLED_TELEMETRY_S = 2.0  # heartbeats without telemetry this long: re-request the streams
 _DESTROY_GRACE_S = 30.0  # longest wait for blocking MAVSDK calls before destroying MAVSDK anyway
@@ -91,6 +104,12 @@ _STREAM_COMMAND_TIMEOUT_S = 2.0  # longest wait for one stream-rate command (MAV
 LEGACY_PATHS = frozenset({"telemetry_hops", "setpoint_call"})
 #: streamed at the telemetry rate: handled on MAVSDK's callback thread, never woken into the loop
 _STREAMED_MESSAGES = frozenset({"ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"})
+#: the ground truth and its origin: always handled on MAVSDK's callback thread (their handlers only
+#: keep the fields), never woken into the loop, never counted as the link's telemetry
+_TRUTH_MESSAGES = frozenset({name for name, _ in TRUTH_MESSAGES.values()} | {"GPS_GLOBAL_ORIGIN"})
+_ORIGIN_REQUEST_EVERY_S = 2.0  # GPS_GLOBAL_ORIGIN asked for again while the truth has no origin
+_ORIGIN_REFRESH_S = 10.0  # ... and once known (an estimator reset or a reboot may move it)
+MAV_CMD_REQUEST_MESSAGE = 512
 _ARDUPILOT_GUIDED = 4
 _ARDUPILOT_NOT_ARMABLE = ("LAND", "HOLD", "RETURN_TO_LAUNCH")  # MAVSDK's names for LAND, BRAKE, RTL
 _URL_SCHEMES = ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
@@ -120,6 +139,9 @@ class LinkConfig:
     #: close (vehicle/stream_rates.py); "mavsdk": MAVSDK's rate requests, nothing restored
     streams: str = "daemon"
     system_id: int = 1
+    #: ask a simulator for its ground truth at this rate (``VehicleLink.truth``; 0: not at all).
+    #: For the lab's pilot, figures and flight log only: the control path never reads it
+    truth_rate_hz: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.url, str) or not self.url.startswith(_URL_SCHEMES):
@@ -282,6 +304,11 @@ class VehicleLink:
         self._status_texts: list[str] = []
         self._lost_since_s: float | None = None
         self._last_rate_request_s = -math.inf
+        self._truth_fields: tuple[str, dict, float] | None = None  # (message, fields, arrival s)
+        self._truth_cache: tuple[Any, GroundTruth | None] = (None, None)
+        self._origin: GeodeticOrigin | None = None
+        self._origin_requested_s = -math.inf
+        self.truth_messages = 0  # ground-truth messages received (of the autopilot's own ids)
 
     # ------------------------------------------------------------------ lifecycle
     async def __aenter__(self) -> VehicleLink:
@@ -440,6 +467,7 @@ class VehicleLink:
         if self.config.streams == "daemon":
             await self._request_daemon_streams()
             return
+        await self._request_truth_streams()
         fast, slow = self.config.telemetry_rate_hz, self.config.status_rate_hz
         t = self._telemetry._plugin  # MAVSDK's blocking calls, run by _call_blocking
         requests = (
@@ -470,6 +498,14 @@ class VehicleLink:
             self.autopilot, self.config.telemetry_rate_hz, self.config.status_rate_hz
         )
         self.rate_request_failures.extend(await self._stream_rates.apply(plan))
+        await self._request_truth_streams()
+
+    async def _request_truth_streams(self) -> None:
+        """A simulator's ground truth and its origin (``link.truth_rate_hz`` > 0 only), through
+        the same stream plan, so ``close`` gives those rates back too."""
+        plan = truth_streams(self.autopilot, self.config.truth_rate_hz)
+        if plan:
+            self.rate_request_failures.extend(await self._stream_rates.apply(plan))
 
     async def _send_message_interval(self, msg_id: int, interval_us: float) -> int:
         """One MAV_CMD_SET_MESSAGE_INTERVAL to the autopilot (MAVSDK's MAVLink-direct command,
@@ -594,6 +630,10 @@ class VehicleLink:
             "GLOBAL_POSITION_INT": self._on_autopilot_global_position,
             "EXTENDED_SYS_STATE": self._on_autopilot_extended_state,
         }
+        if self.config.truth_rate_hz > 0 and self.autopilot in TRUTH_MESSAGES:
+            truth_name = TRUTH_MESSAGES[self.autopilot][0]
+            handlers[truth_name] = lambda f, n=truth_name: self._on_autopilot_truth(n, f)
+            handlers["GPS_GLOBAL_ORIGIN"] = self._on_autopilot_origin
         plugin = self._direct._plugin
         for name, handler in handlers.items():
             plugin.subscribe_message(name, self._autopilot_only(loop, name, handler))
@@ -602,6 +642,8 @@ class VehicleLink:
         """Whether message ``name`` is handled on MAVSDK's callback thread: the streamed ones,
         whose handlers only replace tuples (atomic under the GIL), unless the legacy hops are
         asked for; heartbeat-rate messages still go to the loop."""
+        if name in _TRUTH_MESSAGES:
+            return True
         return name in _STREAMED_MESSAGES and "telemetry_hops" not in self.legacy
 
     def _autopilot_only(
@@ -672,6 +714,61 @@ class VehicleLink:
             return
         self._rel_alt = rel_alt_mm * 1e-3
         self._touch()
+
+    def _on_autopilot_truth(self, name: str, f: dict) -> None:
+        """A ground-truth message (MAVSDK's callback thread): kept as it came, parsed only when
+        ``truth`` is read; it touches nothing the daemon acts on (not even the link's liveness).
+        The estimator's origin is asked for (from the loop) every 2 s while it is unknown and
+        every 10 s once known (an estimator may move it: a reset, a reboot)."""
+        now = self._clock()
+        self._truth_fields = (name, f, now)
+        self.truth_messages += 1
+        every_s = _ORIGIN_REQUEST_EVERY_S if self._origin is None else _ORIGIN_REFRESH_S
+        if now - self._origin_requested_s > every_s:
+            self._origin_requested_s = now
+            if self._loop is not None:
+                with contextlib.suppress(RuntimeError):  # the loop may have closed meanwhile
+                    self._loop.call_soon_threadsafe(self._request_origin)
+
+    def _on_autopilot_origin(self, f: dict) -> None:
+        origin = GeodeticOrigin.from_gps_global_origin(f)
+        if origin is not None:
+            self._origin = origin
+
+    def _request_origin(self) -> None:
+        """MAV_CMD_REQUEST_MESSAGE for GPS_GLOBAL_ORIGIN, queued and not waited for."""
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
+
+        if self._direct is None or self._system is None:
+            return
+        fields = _message_interval_fields(self._system_id, GPS_GLOBAL_ORIGIN_ID, 0.0)
+        fields["command"] = MAV_CMD_REQUEST_MESSAGE
+        msg = MavlinkMessage("COMMAND_LONG", 0, 0, self._system_id, 1, json.dumps(fields))
+        with contextlib.suppress(Exception):  # a lost request is asked again in 2 s
+            self._direct._plugin.send_message(msg)
+
+    @property
+    def truth(self) -> GroundTruth | None:
+        """The simulator's latest true state (``vehicle.truth``), None before the first one or
+        without ``link.truth_rate_hz``. For the lab (the simulated pilot, figures, the flight
+        log's ``truth_*`` columns): never part of ``telemetry``, never read by the control path."""
+        raw, origin = self._truth_fields, self._origin
+        key, cached = self._truth_cache
+        if raw is None:
+            return None
+        if key is not None and key[0] is raw and key[1] is origin:
+            return cached
+        name, fields, received_s = raw
+        truth = truth_from_message(name, fields, origin, self.autopilot, received_s)
+        if truth is None:  # a message with a bad field: the last good truth stands
+            truth = cached
+        self._truth_cache = ((raw, origin), truth)
+        return truth
+
+    @property
+    def truth_origin(self) -> GeodeticOrigin | None:
+        """The estimator's origin the truth is placed on (GPS_GLOBAL_ORIGIN), None until known."""
+        return self._origin
 
     def _on_autopilot_extended_state(self, f: dict) -> None:
         self._landed_state = landed_state_name(f.get("landed_state", 0))

@@ -15,7 +15,8 @@ Public API
   and ``thrust`` in the autopilot's meaning (collective in [0, 1] for PX4, or ArduCopter's
   climb-rate demand where 0.5 holds altitude).
 - ``rotation_body_to_ned(roll_rad, pitch_rad, yaw_rad)``: the 3x3 matrix taking FRD body
-  vectors to NED.
+  vectors to NED; ``euler_to_quaternion`` / ``quaternion_to_euler`` between the ZYX angles and a
+  (w, x, y, z) quaternion (MAVLink's order).
 - ``Range`` and ``validate_fields(obj, table)``: the small declarative range table that
   ``QuadrotorParams`` and ``SetpointConfig`` validate against once, at construction (vehicle
   must not import intent, so this is its own tiny equivalent of ``intent.params``).
@@ -102,6 +103,28 @@ def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> n
             [-sp, cp * sr, cp * cr],
         ]
     )
+
+
+def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """ZYX Euler angles to a (w, x, y, z) quaternion."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def quaternion_to_euler(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """(w, x, y, z) quaternion to ZYX Euler angles."""
+    w, x, y, z = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def ned_to_body(

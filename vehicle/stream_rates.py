@@ -88,6 +88,22 @@ def daemon_streams(
     return tuple(wanted + off)
 
 
+def truth_streams(autopilot: str, truth_rate_hz: float) -> tuple[StreamRequest, ...]:
+    """The ground-truth stream of a simulator (``vehicle.truth.TRUTH_MESSAGES``: PX4 SIH's
+    HIL_STATE_QUATERNION, ArduPilot SITL's SIM_STATE) at ``truth_rate_hz``; nothing for an
+    autopilot without one or a rate of 0. Read by the lab (simulated pilot, figures, flight log),
+    never by the control path. (Its origin, GPS_GLOBAL_ORIGIN, is asked for by
+    MAV_CMD_REQUEST_MESSAGE: the link, ``VehicleLink.truth``.)"""
+    from vehicle.truth import TRUTH_MESSAGES
+
+    if not (isinstance(truth_rate_hz, (int, float)) and math.isfinite(truth_rate_hz)):
+        raise ValueError(f"truth_rate_hz={truth_rate_hz!r} is not allowed: expected a number >= 0")
+    if truth_rate_hz <= 0 or autopilot not in TRUTH_MESSAGES:
+        return ()
+    name, msg_id = TRUTH_MESSAGES[autopilot]
+    return (StreamRequest(msg_id, name, float(truth_rate_hz), "lab: ground truth (vehicle.truth)"),)
+
+
 SendInterval = Callable[[int, float], Awaitable[int]]
 
 

@@ -88,6 +88,7 @@ class ArduCopterAutopilot(AutopilotCore):
     def _build_generators(self):
         gens = super()._build_generators()
         gens[193] = self._msg_ekf_status_report
+        gens[108] = self._msg_sim_state  # SITL's ground truth, only when asked for
         del gens[331]  # ArduCopter does not send ODOMETRY over this link
         del gens[105]
         return gens

@@ -23,7 +23,7 @@ from vehicle.mock import controller as nav
 from vehicle.mock.config import MockConfig
 from vehicle.mock.faults import FaultState
 from vehicle.mock.record import ReceivedSetpoint, ReceivedText, SetpointRecord
-from vehicle.state import RateSetpoint
+from vehicle.state import RateSetpoint, euler_to_quaternion, quaternion_to_euler
 
 EARTH_RADIUS_M = 6_378_137.0
 
@@ -45,28 +45,6 @@ IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE, IGNORE_THRUST, IGNORE_ATTI
 
 # MAV_PARAM_TYPE
 PARAM_INT8, PARAM_INT32, PARAM_REAL32 = 2, 6, 9
-
-
-def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """ZYX Euler angles to a (w, x, y, z) quaternion."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def quaternion_to_euler(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """(w, x, y, z) quaternion to ZYX Euler angles."""
-    w, x, y, z = q
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class Param:
@@ -539,8 +517,10 @@ class AutopilotCore:
     def _msg_autopilot_version(self, now_s: float):
         raise NotImplementedError
 
-    def _geodetic(self) -> tuple[int, int, int]:
-        n, e, d = (float(x) for x in self.state.pos_ned_m)
+    def _geodetic(self, state=None) -> tuple[int, int, int]:
+        """Latitude, longitude (degE7) and altitude (mm above mean sea level) of ``state``'s
+        position (the estimate by default), from home on a sphere of ``EARTH_RADIUS_M``."""
+        n, e, d = (float(x) for x in (self.state if state is None else state).pos_ned_m)
         lat0 = self.config.home_lat_deg
         lat = lat0 + math.degrees(n / EARTH_RADIUS_M)
         lon = self.config.home_lon_deg + math.degrees(
@@ -594,6 +574,63 @@ class AutopilotCore:
             int(round(v[1] * 100)),
             int(round(v[2] * 100)),
             hdg,
+        )
+
+    def _msg_hil_state_quaternion(self, now_s: float):
+        """PX4 SIH's ground truth (its HIL_STATE_QUATERNION stream): the simulated vehicle's
+        own state, whatever the estimate streams (``vehicle.truth``)."""
+        s = self.true_state
+        lat, lon, alt = self._geodetic(s)
+        vn, ve, vd = (int(round(float(v) * 100)) for v in s.vel_ned_m_s)
+        return self._mav.hil_state_quaternion_encode(
+            int((now_s - self.boot_time_s) * 1e6),
+            list(self.vehicle.quaternion_wxyz),
+            s.roll_rate_rad_s,
+            s.pitch_rate_rad_s,
+            s.yaw_rate_rad_s,
+            lat,
+            lon,
+            alt,
+            vn,
+            ve,
+            vd,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def _msg_sim_state(self, now_s: float):
+        """ArduPilot SITL's ground truth (SIM_STATE): the simulated vehicle's own state."""
+        s = self.true_state
+        lat, lon, alt_mm = self._geodetic(s)
+        w, x, y, z = self.vehicle.quaternion_wxyz
+        vn, ve, vd = (float(v) for v in s.vel_ned_m_s)
+        return self._mav.sim_state_encode(
+            w,
+            x,
+            y,
+            z,
+            s.roll_rad,
+            s.pitch_rad,
+            s.yaw_rad,
+            0.0,
+            0.0,
+            -9.80665,
+            s.roll_rate_rad_s,
+            s.pitch_rate_rad_s,
+            s.yaw_rate_rad_s,
+            lat * 1e-7,
+            lon * 1e-7,
+            alt_mm * 1e-3,
+            0.0,
+            0.0,
+            vn,
+            ve,
+            vd,
+            lat,
+            lon,
         )
 
     def _msg_gps_raw_int(self, now_s: float):

@@ -117,6 +117,7 @@ class Px4Autopilot(AutopilotCore):
     def _build_generators(self):
         gens = super()._build_generators()
         gens[230] = self._msg_estimator_status
+        gens[115] = self._msg_hil_state_quaternion  # SIH's ground truth, only when asked for
         return gens
 
     def _encode_param_value(self, p: Param) -> float:
