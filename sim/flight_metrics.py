@@ -116,3 +116,37 @@ def turning_figures(vel_ned_m_s: np.ndarray, yaw_rad: np.ndarray) -> dict[str, f
         "forward_speed_sd_m_s": float(np.std(forward)),
         "side_slip_rms_m_s": float(np.sqrt(np.mean(lateral**2))),
     }
+
+
+def estimate_error_figures(
+    truth_pos_ned_m: np.ndarray,
+    estimate_pos_ned_m: np.ndarray,
+    truth_vel_ned_m_s: np.ndarray,
+    estimate_vel_ned_m_s: np.ndarray,
+    truth_yaw_rad: np.ndarray,
+    estimate_yaw_rad: np.ndarray,
+) -> dict[str, float]:
+    """How far the autopilot's estimate was from the simulator's truth, tick by tick:
+    ``estimate_pos_rms_m`` (horizontal ``|truth - estimate|``), ``estimate_height_rms_m``,
+    ``estimate_vel_rms_m_s`` (horizontal) and ``estimate_yaw_rms_deg`` (wrapped to +-180 deg).
+
+    Arrays (N, 3) and (N,), one row per tick; ticks without a truth (NaN) are left out, and a
+    figure with no tick left is NaN. Beside the course error on the truth, this says which of
+    the two made a bad flight: the estimate the daemon flew on, or the flying.
+    """
+    tp = np.asarray(truth_pos_ned_m, dtype=float).reshape(-1, 3)
+    ep = np.asarray(estimate_pos_ned_m, dtype=float).reshape(-1, 3)
+    tv = np.asarray(truth_vel_ned_m_s, dtype=float).reshape(-1, 3)
+    ev = np.asarray(estimate_vel_ned_m_s, dtype=float).reshape(-1, 3)
+    yaw_err = np.angle(np.exp(1j * (np.asarray(estimate_yaw_rad) - np.asarray(truth_yaw_rad))))
+
+    def rms(values: np.ndarray) -> float:
+        v = values[np.isfinite(values)]
+        return float(np.sqrt(np.mean(v**2))) if v.size else math.nan
+
+    return {
+        "estimate_pos_rms_m": rms(np.hypot(*(tp[:, :2] - ep[:, :2]).T)),
+        "estimate_height_rms_m": rms(tp[:, 2] - ep[:, 2]),
+        "estimate_vel_rms_m_s": rms(np.hypot(*(tv[:, :2] - ev[:, :2]).T)),
+        "estimate_yaw_rms_deg": math.degrees(rms(yaw_err)),
+    }
