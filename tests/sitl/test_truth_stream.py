@@ -1,0 +1,102 @@
+"""The simulator's ground truth from the real autopilots (vehicle/truth.py): PX4 SIH's
+HIL_STATE_QUATERNION and ArduCopter SITL's SIM_STATE arrive at the asked rate, and while the
+vehicle hovers they agree with the estimate in every frame and unit (position NED from the
+estimator's origin, velocity, yaw) to within what an estimator is off by: 0.5 m and 5 degrees.
+The truth stream changes nothing the daemon acts on: the telemetry snapshot has no truth in it,
+and the link's liveness is the estimate's alone.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import numpy as np
+import pytest
+
+from bench.sitl import SitlAutopilot
+from daemon.firstrun import arm_or_explain
+from vehicle.link import LinkConfig, LinkTelemetry, VehicleLink
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(240)]
+
+TRUTH_RATE_HZ = 50.0
+SAMPLE_S = 3.0
+
+
+async def _hover(link: VehicleLink, kind: str) -> None:
+    await link.wait_healthy(timeout_s=90.0)
+    for attempt in range(3):  # a just-landed ArduCopter refuses for a moment
+        try:
+            await arm_or_explain(link)
+            break
+        except Exception:
+            if attempt == 2:
+                raise
+            await asyncio.sleep(2.0)
+    await link.takeoff(2.0)
+    await link.wait_for(
+        lambda t: (
+            t.in_air and abs(t.relative_altitude_m - 2.0) < 0.3 and t.flight_mode != "TAKEOFF"
+        ),
+        timeout_s=60.0,
+        what="hover at 2 m",
+    )
+    await asyncio.sleep(2.0)  # the climb's transient settles
+
+
+async def _sample(link: VehicleLink) -> tuple[list, list, float]:
+    """Pairs (truth, estimate) at 20 Hz for SAMPLE_S, and the truth's rate over that time."""
+    pairs_truth, pairs_estimate = [], []
+    count0, t0 = link.truth_messages, time.monotonic()
+    while time.monotonic() - t0 < SAMPLE_S:
+        truth = link.truth
+        if truth is not None and truth.position_known:
+            pairs_truth.append(truth.state)
+            pairs_estimate.append(link.telemetry.state)
+        await asyncio.sleep(0.05)
+    rate_hz = (link.truth_messages - count0) / (time.monotonic() - t0)
+    return pairs_truth, pairs_estimate, rate_hz
+
+
+async def _fly(ap: SitlAutopilot) -> tuple[list, list, float, VehicleLink]:
+    cfg = LinkConfig(url=ap.client_url, connect_timeout_s=20.0, truth_rate_hz=TRUTH_RATE_HZ)
+    link = VehicleLink(cfg)
+    await link.connect()
+    try:
+        assert link.rate_request_failures == [], link.rate_request_failures
+        await _hover(link, ap.kind)
+        await link.wait_for(lambda t: link.truth_origin is not None, 10.0, "GPS_GLOBAL_ORIGIN")
+        truths, estimates, rate_hz = await _sample(link)
+        await link.land()
+        return truths, estimates, rate_hz, link
+    finally:
+        await link.close()
+
+
+def test_truth_arrives_and_agrees_with_the_estimate_while_hovering(
+    autopilot: SitlAutopilot, kind: str
+) -> None:
+    truths, estimates, rate_hz, link = asyncio.run(_fly(autopilot))
+    assert rate_hz >= 0.8 * TRUTH_RATE_HZ, f"{kind}: the truth came at {rate_hz:.1f} Hz"
+    assert len(truths) >= 40
+    pos_t = np.array([s.pos_ned_m for s in truths])
+    pos_e = np.array([s.pos_ned_m for s in estimates])
+    gap_m = np.linalg.norm(pos_t - pos_e, axis=1)
+    assert gap_m.max() < 0.5, f"{kind}: truth - estimate up to {gap_m.max():.2f} m"
+    # both at the take-off height, metres down from the same origin (not AMSL, not mm)
+    assert -2.6 < float(np.median(pos_t[:, 2])) < -1.4
+    vel_gap = np.linalg.norm(
+        np.array([s.vel_ned_m_s for s in truths]) - np.array([s.vel_ned_m_s for s in estimates]),
+        axis=1,
+    )
+    assert vel_gap.max() < 0.5, f"{kind}: velocity apart by up to {vel_gap.max():.2f} m/s"
+    yaw_gap = [
+        abs(math.degrees(math.remainder(t.yaw_rad - e.yaw_rad, 2 * math.pi)))
+        for t, e in zip(truths, estimates, strict=True)
+    ]
+    assert max(yaw_gap) < 5.0, f"{kind}: yaw apart by up to {max(yaw_gap):.1f} deg"
+    # the control path's snapshot carries the estimate only
+    assert "truth" not in {f for f in LinkTelemetry.__dataclass_fields__}
+    assert link.streams_touched == frozenset()  # the truth's rate given back on close too
