@@ -16,7 +16,14 @@ an x86_64 Linux), which a test tier turns into a skip; an autopilot that is ther
 not start or answer raises ``SitlError``, which is a failure.
 
 ``teleopd bench sitl --json``: ``teleopd sim`` flown against the mock and against each SITL,
-one after the other in one run, and their summaries side by side.
+one after the other in one run, and their summaries side by side: among them the two figures
+apart, the course error on the simulator's truth (``path_rms_m``, what the pilot sees) and the
+estimate's error (``estimate_pos_rms_m``, ``estimate_yaw_rms_deg``; ``lab.flight_trace``).
+
+``teleopd bench sitl --arcs --json``: the arc test (``lab.arcs``: a held stick per arc, judged on
+the truth) against the mock and each SITL, with the targets: every arc's radius within
+``ARC_RADIUS_TOLERANCE`` of the selected arc's and its centre drifting less than
+``ARC_DRIFT_M_PER_LAP`` a lap.
 """
 
 from __future__ import annotations
@@ -340,6 +347,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=[],
         help="only this autopilot, mock and SITL (repeatable)",
     )
+    parser.add_argument(
+        "--arcs",
+        action="store_true",
+        help="the arc test instead of the sim: a held stick per arc, radius, drift and side-slip "
+        "on the truth (lab.arcs)",
+    )
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
@@ -359,6 +372,61 @@ def _sim(argv: list[str], timeout_s: float) -> dict[str, Any]:
     if proc.returncode != 0:
         return {"error": proc.stderr.strip()[-600:], "exit_code": proc.returncode, "wall_s": wall_s}
     return {**json.loads(proc.stdout.strip().splitlines()[-1]), "wall_s": wall_s}
+
+
+#: the arc test's targets: radius within 5 % of the selected arc's, drift under 0.1 m a lap
+ARC_RADIUS_TOLERANCE = 0.05
+ARC_DRIFT_M_PER_LAP = 0.1
+
+
+def _arcs(argv: list[str], timeout_s: float) -> dict[str, Any]:
+    """One ``python -m lab.arcs`` child: its JSON and wall time, or the error."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "lab.arcs", "--json", *argv],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+    wall_s = round(time.monotonic() - t0, 1)
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip()[-600:], "exit_code": proc.returncode, "wall_s": wall_s}
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {**result, "targets_met": arc_targets_met(result["arcs"]), "wall_s": wall_s}
+
+
+def arc_targets_met(arcs: list[dict[str, Any]]) -> bool:
+    """Every arc within ``ARC_RADIUS_TOLERANCE`` of its radius and under the drift target."""
+
+    def ok(a: dict[str, Any]) -> bool:
+        err, drift = a.get("radius_error_fraction"), a.get("centre_drift_m_per_lap")
+        if err is None or drift is None:
+            return False
+        return abs(err) <= ARC_RADIUS_TOLERANCE and drift < ARC_DRIFT_M_PER_LAP
+
+    return bool(arcs) and all(ok(a) for a in arcs)
+
+
+def compare_arcs(kinds: list[str], instance: int) -> dict[str, Any]:
+    """The arc test against the mock and the SITL of each kind, side by side (SITLs boot first,
+    all at once, as ``compare``)."""
+    flights: dict[str, Any] = {}
+    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
+    try:
+        for ap in started:
+            ap.wait_heartbeat()
+        for ap in started:
+            flights[f"mock-{ap.kind}"] = _arcs(["--autopilot", ap.kind], 400.0)
+            flights[f"sitl-{ap.kind}"] = _arcs(
+                ["--autopilot", ap.kind, "--external", ap.client_url], 500.0
+            )
+    finally:
+        for ap in started:
+            ap.stop()
+    return flights
 
 
 def compare(kinds: list[str], duration_s: float, instance: int) -> dict[str, Any]:
@@ -387,14 +455,20 @@ def run(args: argparse.Namespace) -> int:
     """Print the summaries side by side (JSON with --json); 1 if no SITL can run here."""
     try:
         find_sitl_dir()
-        flights = compare(args.only or list(KINDS), args.duration, args.instance)
+        load_before = [round(x, 2) for x in os.getloadavg()]
+        kinds = args.only or list(KINDS)
+        if getattr(args, "arcs", False):
+            flights = compare_arcs(kinds, args.instance)
+        else:
+            flights = compare(kinds, args.duration, args.instance)
     except (SitlUnavailable, SitlError) as exc:
         print(f"teleopd bench sitl: {exc}", file=sys.stderr)
         return 1
     result = {
-        "benchmark": "sitl",
-        "duration_s": args.duration,
+        "benchmark": "sitl-arcs" if getattr(args, "arcs", False) else "sitl",
+        "duration_s": None if getattr(args, "arcs", False) else args.duration,
         "flights": flights,
+        "load_average_before": load_before,
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))

@@ -15,6 +15,12 @@ of the runs without a stall, against issue 23's targets: path RMS <= 1.5x the
 mock's + 2 cm; speed ratio 0.95-1.05; forward-speed sd <= 1.3x and side-slip RMS <= 1.3x the
 mock's; yaw-rate gain within 0.1 and delay within 60 ms of the mock's.
 
+The path RMS is the course error on the simulator's ground truth, what the pilot sees
+(``lab.flight_trace``: ``path_rms_m``, ``pilot_view``), beside the estimate's own error
+(``estimate_pos_rms_m``, ``estimate_yaw_rms_deg``). ``--raw`` flies the raw stick (assistance
+off), ``--mock-estimate-errors px4_ekf2`` gives the mock PX4's estimate errors, ``--sides sitl``
+or ``mock`` flies one side only.
+
 Run from the worktree: ``python -m bench.sitl_fidelity --autopilot px4 --instance 4 --rounds 2``.
 Prints one JSON object per run and a last one with the medians, the verdicts and the load
 averages (``os.getloadavg``) before and after.
@@ -37,10 +43,13 @@ from typing import Any
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_SITL = Path(os.environ.get("TELEOPD_SITL_DIR", REPO.parent.parent / "shared" / "sitl"))
+SHARED_SITL = Path(os.environ.get("TELEOPD_SITL_DIR", REPO.parent / "shared" / "sitl"))
 
 FIGURES = (
     "path_rms_m",
+    "path_rms_estimate_m",
+    "estimate_pos_rms_m",
+    "estimate_yaw_rms_deg",
     "speed_ratio",
     "forward_speed_sd_m_s",
     "side_slip_rms_m_s",
@@ -163,9 +172,13 @@ def fly(args: argparse.Namespace, external: bool, work: Path, tag: str) -> dict[
         "--quiet",
     ]
     sitl = None
+    if args.raw:
+        cmd.append("--raw")
     if external:
         sitl = start_sitl(args.autopilot, args.instance, work / f"{tag}-sitl.log")
         cmd += ["--external", link_url(args.autopilot, args.instance)]
+    elif args.mock_estimate_errors != "none":
+        cmd += ["--estimate-errors", args.mock_estimate_errors]
     load_before = os.getloadavg()[0]
     try:
         done = subprocess.run(
@@ -246,13 +259,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="offboard seconds per run")
     parser.add_argument("--config", type=Path, default=None, help="default: the embedded sim")
     parser.add_argument("--keep", default=None, help="copy the flight logs into this folder")
+    parser.add_argument("--raw", action="store_true", help="fly the raw stick (assistance off)")
+    parser.add_argument(
+        "--mock-estimate-errors",
+        choices=("none", "px4_ekf2"),
+        default="none",
+        help="the mock's estimate: the truth, or PX4 EKF2's errors over it",
+    )
+    parser.add_argument(
+        "--sides",
+        choices=("both", "sitl", "mock"),
+        default="both",
+        help="fly the SITL and the mock alternately (both), or one side only",
+    )
     args = parser.parse_args(argv)
     load = os.getloadavg()
     sitl: list[dict[str, Any]] = []
     mock: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="sitl-fidelity-") as tmp:
+        sides = {"both": (True, False), "sitl": (True,), "mock": (False,)}[args.sides]
         for i in range(args.rounds):
-            for external in (True, False):
+            for external in sides:
                 tag = f"{'sitl' if external else 'mock'}{i}"
                 r = fly(args, external, Path(tmp), tag)
                 (sitl if external else mock).append(r)
@@ -261,6 +288,8 @@ def main(argv: list[str] | None = None) -> int:
         "autopilot": args.autopilot,
         "rounds": args.rounds,
         "duration_s": args.duration,
+        "raw": args.raw,
+        "mock_estimate_errors": args.mock_estimate_errors,
         "loadavg_before": [round(x, 2) for x in load],
         "loadavg_after": [round(x, 2) for x in os.getloadavg()],
         **verdict([r for r in sitl if "error" not in r], [r for r in mock if "error" not in r]),

@@ -317,6 +317,8 @@ link:
   streams: daemon
   # an integer in [1, 255]
   system_id: 1
+  # a finite number in [0, 250]
+  truth_rate_hz: 0.0
 
 sim:
   # length of `teleopd sim` in seconds; a finite number in [1, 86400]

@@ -26,6 +26,9 @@ link:
   # `teleopd sim` replaces the url with the mock's (or --external URL)
   url: udpin://127.0.0.1:14540
   connect_timeout_s: 15.0
+  # the simulator's ground truth (PX4 SIH, ArduCopter SITL, the mock) for the simulated pilot,
+  # the summary and the flight log's truth_* columns; the daemon flies on the estimate alone
+  truth_rate_hz: 50.0
 sim:
   duration_s: 60.0
   autopilot: px4

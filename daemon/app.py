@@ -42,7 +42,13 @@ import numpy as np
 from daemon.config import DaemonConfig
 from daemon.control import KIND_NONE, PreparedTracker, control_step
 from daemon.engage import EngageSettle
-from daemon.flightlog import ENGINE_PREFIX, FlightLog, selection_columns, setpoint_columns
+from daemon.flightlog import (
+    ENGINE_PREFIX,
+    FlightLog,
+    selection_columns,
+    setpoint_columns,
+    truth_columns,
+)
 from daemon.gcstext import GcsAnnouncer
 from daemon.joystick import StickSample
 from daemon.livestatus import LiveStatus
@@ -617,6 +623,8 @@ class Service:
             "veh_q_rad_s": state.pitch_rate_rad_s,
             "veh_r_rad_s": state.yaw_rate_rad_s,
         }
+        # a simulator's truth, for the log and the lab's listeners: the setpoint has gone out
+        row.update(truth_columns(getattr(self.link, "truth", None)))
         if sel is not None:
             row.update(selection_columns(sel))
         if sp is not None:

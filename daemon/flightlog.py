@@ -81,6 +81,16 @@ COLUMN_DOCS: dict[str, str] = {
     "veh_p_rad_s": "vehicle body roll rate (FRD)",
     "veh_q_rad_s": "vehicle body pitch rate (FRD)",
     "veh_r_rad_s": "vehicle body yaw rate (FRD)",
+    # a simulator's ground truth beside the estimate above (the veh_* columns)
+    "truth_roll_rad": "true roll (a simulator's ground truth, vehicle.truth; nan without one)",
+    "truth_pitch_rad": "true pitch",
+    "truth_yaw_rad": "true yaw",
+    "truth_n_m": "true position north, from the estimator's origin (nan until it is known)",
+    "truth_e_m": "true position east",
+    "truth_d_m": "true position down",
+    "truth_vn_m_s": "true velocity north",
+    "truth_ve_m_s": "true velocity east",
+    "truth_vd_m_s": "true velocity down",
     "flight_mode": "autopilot flight mode",
     "armed": "vehicle armed (0/1)",
     "link_ok": "autopilot heartbeat fresh (0/1)",
@@ -114,6 +124,34 @@ def setpoint_columns(sp: Any) -> dict[str, float]:
         "sp_pitch_rate_rad_s": sp.pitch_rate_rad_s,
         "sp_yaw_rate_rad_s": sp.yaw_rate_rad_s,
         "sp_thrust": sp.thrust,
+    }
+
+
+#: the ``truth_*`` columns, all NaN: a tick without a simulator's truth
+_NO_TRUTH: dict[str, float] = {
+    name: float("nan") for name in COLUMN_DOCS if name.startswith("truth_")
+}
+
+
+def truth_columns(truth: Any) -> dict[str, float]:
+    """A simulator's ground truth (``vehicle.truth.GroundTruth``, or None) as the log's
+    ``truth_*`` columns, NaN where there is none. Read for the log and the lab's
+    listeners only, after the tick's setpoint has gone out: never by the control path."""
+    if truth is None:
+        return dict(_NO_TRUTH)
+    s = truth.state
+    pn, pe, pd = s.pos_ned_m.tolist()
+    vn, ve, vd = s.vel_ned_m_s.tolist()
+    return {
+        "truth_roll_rad": s.roll_rad,
+        "truth_pitch_rad": s.pitch_rad,
+        "truth_yaw_rad": s.yaw_rad,
+        "truth_n_m": pn,
+        "truth_e_m": pe,
+        "truth_d_m": pd,
+        "truth_vn_m_s": vn,
+        "truth_ve_m_s": ve,
+        "truth_vd_m_s": vd,
     }
 
 

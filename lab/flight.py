@@ -54,6 +54,36 @@ class SimulatedHand(Protocol):
         """Start flying the course from ``origin_ned_m``."""
 
 
+class PilotView:
+    """What a simulated pilot sees of the vehicle: the simulator's ground truth (``link.truth``,
+    ``vehicle.truth``) wherever the link has one placed on the estimator's origin, the estimate
+    (``link.telemetry``) where it has none. A person watches the vehicle, not its estimate; the
+    daemon flies on the estimate alone. Called like the telemetry callable it replaces: the
+    returned object has the ``state`` the pilot steers by. Counts which one each call gave.
+    """
+
+    def __init__(self, link: Any) -> None:
+        self.link = link
+        self.truth_polls = 0
+        self.estimate_polls = 0
+
+    def __call__(self) -> Any:
+        truth = getattr(self.link, "truth", None)
+        if truth is not None and truth.position_known:
+            self.truth_polls += 1
+            return truth
+        self.estimate_polls += 1
+        return self.link.telemetry
+
+
+def true_position_ned_m(link: Any) -> np.ndarray | None:
+    """The simulator's true NED position now (None without a placed truth)."""
+    truth = getattr(link, "truth", None)
+    if truth is None or not truth.position_known:
+        return None
+    return truth.state.pos_ned_m.copy()
+
+
 def resolve_config(args: argparse.Namespace) -> DaemonConfig:
     """The config for this sim run (the file, with the command-line overrides applied)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
@@ -93,6 +123,7 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
             raise ConfigError(f"--external: {exc}") from None
     return dataclasses.replace(cfg, sim=sim, control=control, setpoints=setpoints, link=link)
 
+
 #: ArduCopter SITL's drag per kg at the sim's speeds (vehicle.dynamics.arducopter_sitl:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
 ARDUCOPTER_SITL_DRAG_FF_1_S = 0.22
@@ -126,12 +157,14 @@ def thrust_meaning_for(autopilot: str, setpoints: SetpointConfig) -> SetpointCon
     return setpoints
 
 
-def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
+def start_mock(autopilot: str, gcs: bool = False, estimate_errors: str = "none") -> MockProcess:
     """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
-    ground-station port it forwards to the companion link)."""
+    ground-station port it forwards to the companion link; ``estimate_errors``: what its
+    estimate streams, the truth or ``px4_ekf2``'s errors over it)."""
     from lab.mockproc import MockProcess
 
-    return MockProcess(autopilot, gcs=gcs)
+    return MockProcess(autopilot, gcs=gcs, estimate_errors=estimate_errors)
+
 
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
     """The simulated pilot of ``cfg.sim`` on ``path``."""
@@ -147,9 +180,8 @@ def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
         climb_rate_max_m_s=cfg.setpoints.max_climb_rate_m_s,
     )
 
-def not_ready_reason(
-    cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink
-) -> str | None:
+
+def not_ready_reason(cfg: DaemonConfig, row: dict[str, Any], link: VehicleLink) -> str | None:
     """Why the daemon did not become READY (link up, armed, stick usable), in words."""
     from daemon.firstrun import never_centred_message, no_joystick_message
 
@@ -375,6 +407,7 @@ async def fly(
     finished: Callable[[], bool] | None = None,
     engage_timeout_s: float = 120.0,
     worker: InferenceWorker | None = None,
+    assist: bool = True,
 ) -> Service:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -386,7 +419,8 @@ async def fly(
     the daemon is READY: the moment a pilot may engage. ``finished`` (a callable) ends the
     offboard flight early once it returns True (`teleopd study`: the laps are flown), and
     ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
-    worker already started (it loads its kernels while the vehicle takes off).
+    worker already started (it loads its kernels while the vehicle takes off). ``assist``
+    False: the simulated pilot switches the assistance off once engaged (the raw stick flown).
     """
     from daemon.app import Service
 
@@ -404,15 +438,21 @@ async def fly(
         if hovering is not None:
             hovering.set()
         await flight.engage(simulated, engage_timeout_s)
-        # the course starts where offboard did (the vehicle may have drifted before it settled)
+        if not assist and simulated is not None:
+            simulated.press("assist_toggle")
+            await flight.until(lambda: not service.sm.mode.assist, 5.0, "assistance off")
+        # the course starts where offboard did (the vehicle may have drifted before it settled),
+        # for the daemon's estimate and for the simulator's truth alike
         origin = link.telemetry.state.pos_ned_m.copy()
+        truth_origin = true_position_ned_m(link)
         if simulated is not None:
-            simulated.fly_from(origin)
+            sees = getattr(simulated, "telemetry", None)  # a pilot that sees the truth: its own
+            simulated.fly_from(sees().state.pos_ned_m.copy() if sees is not None else origin)
         if trace is not None:
-            trace.origin = origin
+            trace.origin, trace.truth_origin = origin, truth_origin
         await flight.fly_offboard(simulated, finished)
         if trace is not None:
-            trace.origin = None
+            trace.origin = trace.truth_origin = None
         await flight.disengage_and_land(simulated)
     finally:
         await flight.finish()

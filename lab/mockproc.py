@@ -4,7 +4,8 @@ In-process, the mock's 250 Hz physics thread would share the daemon's GIL and sh
 tick jitter that a real autopilot would never cause. ``MockProcess(autopilot)`` starts
 ``vehicle.mock.MockAutopilot`` in a child process on a free loopback endpoint, offers its
 MAVSDK ``client_url`` (with ``gcs=True`` also a ground-station UDP port, ``gcs_port``, whose
-messages it forwards to the companion link), a ``setpoints()`` snapshot of what it received
+messages it forwards to the companion link; ``estimate_errors``: the mock's estimate, ``none``
+or ``px4_ekf2``, ``vehicle.estimate``), a ``setpoints()`` snapshot of what it received
 (with receive times on the system-wide monotonic clock) and ``stop()``.
 """
 
@@ -25,12 +26,18 @@ def _url(autopilot: str) -> str:
     return "tcpin://127.0.0.1:0"
 
 
-def _serve(conn: Any, autopilot: str, url: str, gcs: bool = False) -> None:
+def _serve(
+    conn: Any, autopilot: str, url: str, gcs: bool = False, estimate_errors: str = "none"
+) -> None:
     """Child process: run the mock and answer "snapshot" / "stop" requests."""
     from vehicle.mock import MockAutopilot, MockConfig
 
     config = MockConfig(
-        autopilot=autopilot, url=url, ekf_ready_s=0.5, gcs_port=0 if gcs else None
+        autopilot=autopilot,
+        url=url,
+        ekf_ready_s=0.5,
+        gcs_port=0 if gcs else None,
+        estimate_errors=estimate_errors,
     )
     mock = MockAutopilot(config).start()
     conn.send(("ready", mock.client_url, mock.gcs_port))
@@ -51,12 +58,14 @@ def _serve(conn: Any, autopilot: str, url: str, gcs: bool = False) -> None:
 class MockProcess:
     """A running mock autopilot in a child process."""
 
-    def __init__(self, autopilot: str = "px4", gcs: bool = False) -> None:
+    def __init__(
+        self, autopilot: str = "px4", gcs: bool = False, estimate_errors: str = "none"
+    ) -> None:
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(
             target=_serve,
-            args=(child, autopilot, _url(autopilot), gcs),
+            args=(child, autopilot, _url(autopilot), gcs, estimate_errors),
             name="teleopd-mock",
             daemon=True,
         )

@@ -12,11 +12,20 @@ button, or ``--auto-engage``). A live status line goes to stderr; the closing su
 flown on the stick's alpha, as the flight report gives them, so the summary shows what the
 assistance did, how well the vehicle held the selected speed, height and yaw rate, and how long
 the engage press waited for a settled vehicle) too, and ``--json`` prints it as the last stdout
-line: ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "jse_stick",
-"jse_command", "speed_ratio", "height_std_m", "yaw_rate_gain", "yaw_rate_delay_ms",
-"engage_wait_s"}`` (``SUMMARY_KEYS``; speed ratio to yaw-rate delay from the offboard pilot
-ticks, ``sim.flight_metrics``, null when a flight gives no value, e.g. no turn; the wait from
-``daemon.engage``), the same against the mock and an external autopilot.
+line: ``{"ticks", "setpoints_sent", "deadline_misses", "path_rms_m", "pilot_view",
+"path_rms_estimate_m", "estimate_pos_rms_m", "estimate_height_rms_m", "estimate_vel_rms_m_s",
+"estimate_yaw_rms_deg", "jse_stick", "jse_command", "speed_ratio", "height_std_m",
+"yaw_rate_gain", "yaw_rate_delay_ms", "engage_wait_s"}`` (``SUMMARY_KEYS``; speed ratio to
+yaw-rate delay from the offboard pilot ticks, ``sim.flight_metrics``, null when a flight gives no
+value, e.g. no turn; the wait from ``daemon.engage``), the same against the mock and an external
+autopilot.
+
+What the pilot sees: the simulator's ground truth (``link.truth_rate_hz``, on in the embedded
+config: PX4 SIH's HIL_STATE_QUATERNION, ArduCopter SITL's SIM_STATE, the mock's own dynamics
+state; ``vehicle.truth``), as a person watches the vehicle; the daemon flies on the autopilot's
+estimate alone. ``path_rms_m`` is the course error on that truth, ``path_rms_estimate_m`` on the
+estimate, and ``estimate_*`` the estimate's own error (``lab.flight_trace``). ``--estimate-errors
+px4_ekf2`` gives the mock PX4 EKF2's estimate errors (``vehicle.estimate``).
 
 ``--autopilot`` (or ``sim.autopilot``) sets what depends on the flavour: the thrust meaning
 of the setpoints is ``collective`` for PX4 and ``climb_rate`` for ArduCopter (GUID_OPTIONS 0,
@@ -101,6 +110,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "default, the drag feed-forward",
     )
     parser.add_argument(
+        "--estimate-errors",
+        choices=("none", "px4_ekf2"),
+        default="none",
+        help="the mock's estimate: the truth (none, the default) or the truth with PX4 EKF2's "
+        "errors on SIH (px4_ekf2, vehicle/estimate.py); the simulated pilot sees the truth, the "
+        "daemon flies on the estimate. Not with --external",
+    )
+    parser.add_argument(
+        "--raw",
+        action="store_true",
+        help="the simulated pilot switches the assistance off once engaged: the raw stick flown",
+    )
+    parser.add_argument(
         "--auto-engage",
         action="store_true",
         help="engage offboard without a button once ready and centred",
@@ -123,7 +145,7 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
 
     from daemon.app import install_signal_handlers, route_mavsdk_logs
     from daemon.commands.status import status_dir
-    from lab.flight import fly, make_pilot, start_mock
+    from lab.flight import PilotView, fly, make_pilot, start_mock
     from lab.flight_trace import FlightTrace, summary
     from lab.simpilot import SimulatedPilotStick
     from sim.paths import make_path
@@ -136,6 +158,11 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
     try:
         ground = args.stick == "mavlink"
         gcs_link = None
+        errors = getattr(args, "estimate_errors", "none")
+        if args.external is not None and errors != "none":
+            raise RuntimeError(
+                "--estimate-errors is the mock's: an external autopilot has its own estimator"
+            )
         if args.external is not None:  # resolve_config has set (and checked) the link's URL
             if ground:
                 from lab.simgcs import GroundLink
@@ -148,7 +175,7 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
                 # before the link: ArduCopter SITL boots only once its serial 0 has a client
                 gcs_link = GroundLink(args.gcs_url)
         else:
-            mock = start_mock(cfg.sim.autopilot, gcs=ground)
+            mock = start_mock(cfg.sim.autopilot, gcs=ground, estimate_errors=errors)
             cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
             if ground:
                 from lab.simgcs import GroundLink
@@ -186,7 +213,7 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
                 simulated = None
             else:
                 pilot = make_pilot(cfg, path)
-                simulated = stick = SimulatedPilotStick(pilot, lambda: link.telemetry)
+                simulated = stick = SimulatedPilotStick(pilot, PilotView(link))
             service = await fly(
                 cfg,
                 link,
@@ -196,6 +223,7 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
                 stop=stop,
                 status=not args.quiet,
                 status_dir=status_dir(dict(os.environ)),
+                assist=not getattr(args, "raw", False),
             )
         return summary(service.stats, trace, cfg.control.period_s)
     finally:
