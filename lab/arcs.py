@@ -162,8 +162,9 @@ class ArcRecorder:
         return "truth" if not self.estimate_ticks else "mixed"
 
 
-async def fly_arcs(cfg: Any, external: str | None) -> dict[str, Any]:
-    """Fly the arcs against the mock (``external`` None) or the autopilot at ``external``."""
+async def fly_arcs(cfg: Any, external: str | None, estimate_errors: str = "none") -> dict[str, Any]:
+    """Fly the arcs against the mock (``external`` None; its estimate with ``estimate_errors``)
+    or the autopilot at ``external``."""
     from daemon.app import route_mavsdk_logs
     from lab.flight import fly, start_mock
     from vehicle.link import VehicleLink
@@ -176,7 +177,7 @@ async def fly_arcs(cfg: Any, external: str | None) -> dict[str, Any]:
     mock = None
     try:
         if external is None:
-            mock = start_mock(cfg.sim.autopilot)
+            mock = start_mock(cfg.sim.autopilot, estimate_errors=estimate_errors)
             cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, url=mock.client_url))
         stick = HeldStick(arcs)
         recorder = ArcRecorder(stick)
@@ -193,6 +194,7 @@ async def fly_arcs(cfg: Any, external: str | None) -> dict[str, Any]:
         return {
             "autopilot": cfg.sim.autopilot,
             "against": "sitl" if external else "mock",
+            "estimate_errors": None if external else estimate_errors,
             "view": recorder.view,
             "deadline_misses": service.stats.deadline_misses,
             "arcs": recorder.figures(),
@@ -207,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--external", default=None, metavar="URL")
     parser.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4")
     parser.add_argument("--config", default=None)
+    parser.add_argument("--estimate-errors", choices=("none", "px4_ekf2"), default="none")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     from lab.flight import resolve_config
@@ -220,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         gcs_url=None,
     )
     cfg = resolve_config(ns)
-    result = asyncio.run(fly_arcs(cfg, args.external))
+    result = asyncio.run(fly_arcs(cfg, args.external, args.estimate_errors))
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
 
