@@ -356,12 +356,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
-def _sim(argv: list[str], timeout_s: float) -> dict[str, Any]:
-    """One `teleopd sim` child: its summary (the last stdout line) and wall time, or the error."""
+def _child(argv: list[str], timeout_s: float) -> dict[str, Any]:
+    """One ``python -m ...`` child of the repository: its last stdout line's JSON and wall time,
+    or the error."""
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
     t0 = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, "-m", "daemon.cli", "sim", "--json", "--quiet", *argv],
+        [sys.executable, "-m", *argv],
         cwd=REPO,
         env=env,
         capture_output=True,
@@ -374,28 +375,22 @@ def _sim(argv: list[str], timeout_s: float) -> dict[str, Any]:
     return {**json.loads(proc.stdout.strip().splitlines()[-1]), "wall_s": wall_s}
 
 
+def _sim(argv: list[str], timeout_s: float) -> dict[str, Any]:
+    """One `teleopd sim` child: its summary (the last stdout line) and wall time, or the error."""
+    return _child(["daemon.cli", "sim", "--json", "--quiet", *argv], timeout_s)
+
+
 #: the arc test's targets: radius within 5 % of the selected arc's, drift under 0.1 m a lap
 ARC_RADIUS_TOLERANCE = 0.05
 ARC_DRIFT_M_PER_LAP = 0.1
 
 
 def _arcs(argv: list[str], timeout_s: float) -> dict[str, Any]:
-    """One ``python -m lab.arcs`` child: its JSON and wall time, or the error."""
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
-    t0 = time.monotonic()
-    proc = subprocess.run(
-        [sys.executable, "-m", "lab.arcs", "--json", *argv],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-    )
-    wall_s = round(time.monotonic() - t0, 1)
-    if proc.returncode != 0:
-        return {"error": proc.stderr.strip()[-600:], "exit_code": proc.returncode, "wall_s": wall_s}
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
-    return {**result, "targets_met": arc_targets_met(result["arcs"]), "wall_s": wall_s}
+    """One ``python -m lab.arcs`` child: its JSON, wall time and verdict, or the error."""
+    result = _child(["lab.arcs", "--json", *argv], timeout_s)
+    if "error" in result:
+        return result
+    return {**result, "targets_met": arc_targets_met(result["arcs"])}
 
 
 def arc_targets_met(arcs: list[dict[str, Any]]) -> bool:
