@@ -73,6 +73,36 @@ def check_sim_section(sim: Any) -> None:
         raise ConfigError(str(exc)) from None
 
 
+class PilotView:
+    """What a simulated pilot sees of the vehicle: the simulator's ground truth (``link.truth``,
+    ``vehicle.truth``) wherever the link has one placed on the estimator's origin, the estimate
+    (``link.telemetry``) where it has none. A person watches the vehicle, not its estimate; the
+    daemon flies on the estimate alone. Called like the telemetry callable it replaces: the
+    returned object has the ``state`` the pilot steers by. Counts which one each call gave.
+    """
+
+    def __init__(self, link: Any) -> None:
+        self.link = link
+        self.truth_polls = 0
+        self.estimate_polls = 0
+
+    def __call__(self) -> Any:
+        truth = getattr(self.link, "truth", None)
+        if truth is not None and truth.position_known:
+            self.truth_polls += 1
+            return truth
+        self.estimate_polls += 1
+        return self.link.telemetry
+
+
+def true_position_ned_m(link: Any) -> np.ndarray | None:
+    """The simulator's true NED position now (None without a placed truth)."""
+    truth = getattr(link, "truth", None)
+    if truth is None or not truth.position_known:
+        return None
+    return truth.state.pos_ned_m.copy()
+
+
 def resolve_config(args: argparse.Namespace) -> DaemonConfig:
     """The config for this sim run (the file, with the command-line overrides applied)."""
     from daemon.config import SIM_CONFIG_PATH, load_config
@@ -147,7 +177,7 @@ def thrust_meaning_for(autopilot: str, setpoints: SetpointConfig) -> SetpointCon
     return setpoints
 
 
-def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
+def start_mock(autopilot: str, gcs: bool = False, estimate_errors: str = "none") -> MockProcess:
     """Start the mock autopilot in its own process on a free loopback endpoint (``gcs``: with a
     ground-station port it forwards to the companion link).
 
@@ -162,6 +192,7 @@ def start_mock(autopilot: str, gcs: bool = False) -> MockProcess:
         url=_free_mock_url(autopilot),
         ekf_ready_s=0.5,
         gcs_port=0 if gcs else None,
+        estimate_errors=estimate_errors,
     )
     return MockProcess(config).start()
 
@@ -424,6 +455,7 @@ async def fly(
     engage_timeout_s: float = 120.0,
     worker: InferenceWorker | None = None,
     faults: FaultPlan | None = None,
+    assist: bool = True,
 ) -> Service:
     """Arm, take off, engage, fly ``cfg.sim.duration_s`` in offboard, disengage, land; returns the
     Service.
@@ -436,7 +468,8 @@ async def fly(
     offboard flight early once it returns True (`teleopd study`: the laps are flown), and
     ``engage_timeout_s`` is how long a pilot may take to engage; ``worker``, an inference
     worker already started (it loads its kernels while the vehicle takes off); ``faults``, the
-    lab's fault plan for the service (``lab.faultplan``).
+    lab's fault plan for the service (``lab.faultplan``). ``assist``
+    False: the simulated pilot switches the assistance off once engaged (the raw stick flown).
     """
     from daemon.app import Service
 
@@ -454,15 +487,21 @@ async def fly(
         if hovering is not None:
             hovering.set()
         await flight.engage(simulated, engage_timeout_s)
-        # the course starts where offboard did (the vehicle may have drifted before it settled)
+        if not assist and simulated is not None:
+            simulated.press("assist_toggle")
+            await flight.until(lambda: not service.sm.mode.assist, 5.0, "assistance off")
+        # the course starts where offboard did (the vehicle may have drifted before it settled),
+        # for the daemon's estimate and for the simulator's truth alike
         origin = link.telemetry.state.pos_ned_m.copy()
+        truth_origin = true_position_ned_m(link)
         if simulated is not None:
-            simulated.fly_from(origin)
+            sees = getattr(simulated, "telemetry", None)  # a pilot that sees the truth: its own
+            simulated.fly_from(sees().state.pos_ned_m.copy() if sees is not None else origin)
         if trace is not None:
-            trace.origin = origin
+            trace.origin, trace.truth_origin = origin, truth_origin
         await flight.fly_offboard(simulated, finished)
         if trace is not None:
-            trace.origin = None
+            trace.origin = trace.truth_origin = None
         await flight.disengage_and_land(simulated)
     finally:
         await flight.finish()
