@@ -183,7 +183,7 @@ def test_truth_streams_plan() -> None:
     assert [r.msg_id for r in truth_streams("ardupilot", 25.0)] == [108]
     with pytest.raises(ValueError, match="truth_rate_hz"):
         truth_streams("px4", float("nan"))
-    with pytest.raises(ValueError, match=r"link\.truth_rate_hz=-1"):
+    with pytest.raises(ValueError, match=r"link\.truth_rate_hz: value -1"):
         LinkConfig(truth_rate_hz=-1.0)
 
 
