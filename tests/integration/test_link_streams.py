@@ -63,5 +63,5 @@ async def test_mavsdk_streams_leave_the_rest_on_and_restore_nothing() -> None:
 
 
 def test_streams_key_names_its_choices() -> None:
-    with pytest.raises(ValueError, match=r"link\.streams=.*'daemon', 'mavsdk'"):
+    with pytest.raises(ValueError, match=r"link\.streams: value .*'daemon', 'mavsdk'"):
         LinkConfig(streams="none")

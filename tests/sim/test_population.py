@@ -150,7 +150,7 @@ def test_bad_population_files_exit_2_naming_the_key(tmp_path, capsys):
         "trails": ({"trails": 3}, "population.trails"),
         "streams": ({"seed_streams": [1, 1]}, "seed_streams"),
         "pilot": ({"pilots": ["nobody"]}, "profile='nobody'"),
-        "course": ({"courses": {"x": {"name": "spiral"}}}, "path='spiral'"),
+        "course": ({"courses": {"x": {"name": "spiral"}}}, "path: value 'spiral'"),
         "laps": ({"laps": 0}, "population.laps"),
     }
     for name, (change, message) in cases.items():
