@@ -25,6 +25,7 @@ against ``ENGINE_SPECS`` (unknown keys and out-of-range values raise
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -220,6 +221,52 @@ ENGINE_SPECS: dict[str, Spec] = {
     "strength_tau_s": Spec(
         float, 0.0, 100.0, doc="time constant with which the strength follows its choice [s]"
     ),
+    # route memory (intent.route_memory): where this pilot went from here on earlier passes
+    "memory_enabled": Spec(
+        bool, doc="remember the route: earlier passes move the belief's centre (predictive belief)"
+    ),
+    "memory_radius_m": Spec(
+        float, 0.0, 10.0, lo_open=True, doc="remembered samples within this distance match [m]"
+    ),
+    "memory_heading_tol_rad": Spec(
+        float, 0.0, math.pi, lo_open=True, doc="and within this heading difference [rad]"
+    ),
+    "memory_lookahead_m": Spec(
+        float, 0.0, 10.0, lo_open=True, doc="window ahead whose shape the suggestion follows [m]"
+    ),
+    "memory_spacing_m": Spec(
+        float, 0.0, 1.0, lo_open=True, doc="flown distance between two remembered samples [m]"
+    ),
+    "memory_max_samples": Spec(
+        int, 16, 1000000, doc="samples the memory holds; the newest replaces the oldest"
+    ),
+    "memory_exclude_s": Spec(
+        float, 0.0, 3600.0, doc="samples younger than this (the current pass) never match [s]"
+    ),
+    "memory_half_life_s": Spec(
+        float, 0.0, 1e6, lo_open=True, doc="a pass's weight halves with this age [s]"
+    ),
+    "memory_min_passes": Spec(
+        float, 1.0, 100.0, doc="matching passes (faded) that give full confidence"
+    ),
+    "memory_spread": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="spread of the passes' suggestions halving it [stick]"
+    ),
+    "memory_track_m": Spec(
+        float, 0.0, 10.0, doc="length of the return to the remembered route [m]; 0 = shape only"
+    ),
+    "memory_agree": Spec(
+        float, 0.0, 2.0, lo_open=True, doc="stick off the remembered sticks that mutes it [stick]"
+    ),
+    "memory_agree_tau_s": Spec(
+        float, 0.0, 10.0, doc="time constant of that disagreement's forgetting mean [s]"
+    ),
+    "memory_pull": Spec(
+        float, 0.0, 1.0, doc="share of the way to the suggestion the centre moves at weight 1"
+    ),
+    "memory_narrow": Spec(
+        float, 0.0, 0.95, doc="share by which the prior narrows around it at weight 1"
+    ),
 }
 
 
@@ -293,6 +340,21 @@ class EngineConfig:
     strength_forgetting: float = 0.998
     strength_warmup: int = 100
     strength_tau_s: float = 2.0
+    memory_enabled: bool = False
+    memory_radius_m: float = 0.35
+    memory_heading_tol_rad: float = 1.0
+    memory_lookahead_m: float = 0.4
+    memory_spacing_m: float = 0.05
+    memory_max_samples: int = 4096
+    memory_exclude_s: float = 6.0
+    memory_half_life_s: float = 900.0
+    memory_min_passes: float = 2.0
+    memory_spread: float = 0.15
+    memory_track_m: float = 0.5
+    memory_agree: float = 0.35
+    memory_agree_tau_s: float = 0.1
+    memory_pull: float = 0.7
+    memory_narrow: float = 0.0
 
     def __post_init__(self) -> None:
         values = validate(ENGINE_SPECS, dataclasses.asdict(self), where="engine.")
@@ -302,6 +364,12 @@ class EngineConfig:
                     f"engine.{name}={values[name]!r} is not allowed: expected an odd integer "
                     "(so that the zero action is a member)"
                 )
+        if values["memory_enabled"] and values["belief_model"] != "predictive":
+            raise ValueError(
+                "engine.memory_enabled=True is not allowed with engine.belief_model="
+                f"{values['belief_model']!r}: expected belief_model 'predictive' (the memory "
+                "moves the predictive belief's centre)"
+            )
         for name, value in values.items():
             object.__setattr__(self, name, value)
 

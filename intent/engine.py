@@ -59,6 +59,7 @@ from intent.predictive import (
     prior_width,
 )
 from intent.reward import RewardModel, merge_dimension_states
+from intent.route_memory import RouteMemory, Suggestion
 from intent.selector import PreparedSet, Selection, Selector, checked_raw
 from intent.strength import STRENGTHS, StrengthEstimator
 
@@ -166,6 +167,8 @@ class IntentEngine:
         self._centre_models = self._new_centre_models()
         self._strength_models = self._new_strength_models()
         self._strength = [cfg.assist_strength] * len(self._dims)
+        self._memory = RouteMemory(cfg) if cfg.memory_enabled else None
+        self._suggestion: Suggestion | None = None
         self._prepared = self._cold_set()
 
     def _new_strength_models(self) -> list[StrengthEstimator]:
@@ -245,6 +248,17 @@ class IntentEngine:
         return tuple((float(sel[d]), float(lo[d]), float(hi[d])) for d in self._dims)
 
     @property
+    def route_memory(self) -> RouteMemory | None:
+        """The route memory (``memory_enabled``), for inspection; the engine owns it."""
+        return self._memory
+
+    @property
+    def memory_weight(self) -> tuple[float, ...]:
+        """The route memory's weight on each adapted dimension at the last tick (0 without one)."""
+        s = self._suggestion
+        return tuple(0.0 if s is None else s.weight[d] for d in self._dims)
+
+    @property
     def tick(self) -> int:
         """Number of ticks observed so far (the tick the prepared set is for)."""
         return self._tick
@@ -309,6 +323,8 @@ class IntentEngine:
         values: list[np.ndarray] = []
         logbs: list[np.ndarray] = []
         if cfg.belief_model == "predictive":
+            if self._memory is not None:
+                self._suggestion = self._memory.observe(u, context, self._tick / cfg.rate_hz)
             self._prepare_predictive(
                 u, sel, bool(selection.authority), values, logbs, (mean3, lower3, upper3)
             )
@@ -479,6 +495,8 @@ class IntentEngine:
                 self._noise_now.append((noise, n_rfs))
                 width = prior_width(cfg, noise)
             self._width[i] = width
+            if self._suggestion is not None:
+                nxt, width = self._remembered(d, nxt, width)
             if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
                 log_w = np.zeros(dense.shape[0])
             else:
@@ -494,6 +512,22 @@ class IntentEngine:
             mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
         if noise_used:
             self._noise.rotate()
+
+    def _remembered(self, d: int, centre: float, width: float) -> tuple[float, float]:
+        """The prior's centre moved towards the route memory's suggestion on dimension ``d``
+        and its width narrowed, both by the memory's weight (unchanged at weight 0: the engine
+        without memory, exactly). Only the belief of the coming tick moves: the recurrence and
+        the learned centre go on from their own state."""
+        s = self._suggestion
+        weight = s.weight[d] if s is not None else 0.0
+        if weight <= 0.0:
+            return centre, width
+        cfg = self.config
+        centre += cfg.memory_pull * weight * (s.stick[d] - centre)
+        if cfg.memory_narrow > 0.0:
+            narrowed = width * (1.0 - cfg.memory_narrow * weight)
+            width = max(narrowed, min(width, cfg.predict_std_min))
+        return min(1.0, max(-1.0, centre)), width
 
     def _predictive_coverage(
         self, values: list[np.ndarray]
@@ -538,6 +572,7 @@ class IntentEngine:
                     "strength_models": [m.state_dict() for m in self._strength_models],
                     "strength": list(self._strength),
                 },
+                "memory": None if self._memory is None else self._memory.state_dict(),
                 "prepared": {
                     "tick": p.tick,
                     "values": list(p.values),
@@ -605,6 +640,10 @@ class IntentEngine:
             self._rate = [0.0] * len(self._dims)
             self._width = [self.config.predict_std] * len(self._dims)
         self._noise = noise
+        self._memory = RouteMemory(self.config) if self.config.memory_enabled else None
+        self._suggestion = None
+        if self._memory is not None and state.get("memory") is not None:
+            self._memory.load_state_dict(state["memory"])
         p = state["prepared"]
         self._prepared = self._build(
             int(p["tick"]), tuple(p["values"]), tuple(p["log_belief"]), p["hold"]
