@@ -7,6 +7,11 @@ stdout (``--json``) with p50/p99/max in microseconds of each half and of the
 whole tick (wall clock, and thread CPU time for a shared machine), RSS growth
 over the timed ticks, the front model's coverage
 (trusted fraction, confidence, receptive fields) and the issue's targets.
+With ``--sim-seconds S`` (the route memory, ``memory_enabled``) the engine's memory first
+flies S seconds of a synthetic course (a lemniscate, lap after lap, fed to the memory
+directly: each tick timed), and the timed engine ticks then fly that course with the memory
+full; ``route_memory`` reports the memory's per-tick cost (whole flight, and its last 600 s),
+the samples it holds against its cap, its RSS growth and how often it was used.
 Human-readable progress goes to stderr.
 """
 
@@ -25,6 +30,9 @@ from bench import print_result
 TARGET_SELECT_P99_US = 50.0
 TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # issue 11 (compiled LWPR kernel)
 TARGET_RSS_GROWTH_MB = 2.0
+#: the route memory after an hour of flight: a whole tick's p99 for one axis, RSS an hour
+TARGET_MEMORY_TICK_P99_US = 1000.0
+TARGET_MEMORY_RSS_MB_PER_HOUR = 5.0
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -42,6 +50,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=("numba", "numpy"),
         default=None,
         help="LWPR backend (engine.lwpr_backend; default: the config's, numba)",
+    )
+    parser.add_argument(
+        "--sim-seconds",
+        type=float,
+        default=0.0,
+        help="route memory: first fly this many seconds of a repeated synthetic course into the "
+        "engine's route memory (memory_enabled; fed directly, timed per tick), then time the "
+        "engine's ticks on that course with the memory full (0 = no memory, the default)",
     )
     parser.add_argument(
         "--set",
@@ -92,6 +108,80 @@ def pilot_signal(n_ticks: int, rate_hz: float, seed: int, dims: int) -> Any:
     return np.clip(np.stack([speed, yaw, climb], axis=1), -1.0, 1.0)
 
 
+#: the route memory's synthetic course: a lemniscate flown at this speed, and its size
+COURSE_SPEED_M_S = 0.5
+COURSE_A_M = 0.9
+
+
+def course_flight(n_ticks: int, rate_hz: float, seed: int, yaw_rate_max_rad_s: float) -> Any:
+    """A synthetic course flown again and again: per tick the vehicle's context on a
+    lemniscate at ``COURSE_SPEED_M_S`` and a stick (3,) that flies it (its curvature's yaw
+    stick plus noise). Returns (contexts, sticks); deterministic given ``seed``."""
+    import numpy as np
+
+    from intent.context import VehicleContext
+    from sim.paths import make_path
+
+    path = make_path("lemniscate", a_m=COURSE_A_M)
+    rng = np.random.default_rng(seed + 2)
+    s = (np.arange(n_ticks) * COURSE_SPEED_M_S / rate_hz) % path.length_m
+    # a wander of a few centimetres across the course, lap to lap (no two passes the same)
+    offset = 0.03 * np.sin(2 * np.pi * 0.013 * np.arange(n_ticks) / rate_hz)
+    pts = path.point_at(s)
+    heading = np.asarray(path.heading_at(s))
+    north = pts[:, 0] - offset * np.sin(heading)
+    east = pts[:, 1] + offset * np.cos(heading)
+    yaw_stick = COURSE_SPEED_M_S * np.asarray(path.curvature_at(s)) / yaw_rate_max_rad_s
+    sticks = np.zeros((n_ticks, 3))
+    sticks[:, 0] = 0.4
+    sticks[:, 1] = np.clip(yaw_stick + 0.03 * rng.standard_normal(n_ticks), -1.0, 1.0)
+    vel = COURSE_SPEED_M_S * np.column_stack([np.cos(heading), np.sin(heading)])
+    contexts = [
+        VehicleContext((float(n), float(e), -2.0), (float(vn), float(ve), 0.0), float(h))
+        for n, e, (vn, ve), h in zip(north, east, vel, heading, strict=True)
+    ]
+    return contexts, sticks
+
+
+def _fill_memory(engine: Any, seconds: float, seed: int) -> tuple[dict[str, Any], list, Any]:
+    """Feed ``seconds`` of the synthetic course to the engine's route memory (directly: its
+    ``observe``, the memory's whole per-tick work), timing every tick, on a clock that ends
+    at the engine's 0; the figures, and the contexts and sticks flown."""
+    import numpy as np
+
+    cfg = engine.config
+    memory = engine.route_memory
+    n = int(round(seconds * cfg.rate_hz))
+    contexts, sticks = course_flight(n, cfg.rate_hz, seed, cfg.yaw_rate_max_rad_s)
+    observe_ns = np.full(n, 0.0)
+    weights = np.full(n, 0.0)
+    perf = time.perf_counter_ns
+    rss_start = _rss_mb()
+    for k in range(n):
+        t0 = perf()
+        # the memory's clock ends at 0, where the engine's timed ticks begin
+        suggestion = memory.observe(sticks[k], contexts[k], (k - n) / cfg.rate_hz)
+        observe_ns[k] = perf() - t0
+        weights[k] = 0.0 if suggestion is None else suggestion.weight[1]
+    rss_end = _rss_mb()
+    tail_s = min(seconds, 600.0)  # the cost at the end of the flight, the memory full
+    tail = observe_ns[-int(round(tail_s * cfg.rate_hz)) :] / 1e3
+    figures = {
+        "sim_seconds": seconds,
+        "ticks": n,
+        "samples_held": memory.size,
+        "samples_stored": memory.n_stored,
+        "max_samples": memory.capacity,
+        "under_cap": memory.size <= memory.capacity,
+        "observe_us": _stats(observe_ns / 1e3),
+        "observe_us_last_600_s": _stats(tail),
+        "weight_mean": round(float(weights.mean()), 4),
+        "weight_used_share": round(float((weights > 0.0).mean()), 4),
+        "rss_growth_mb": round(rss_end - rss_start, 3),
+    }
+    return figures, contexts, sticks
+
+
 def _stats(us) -> dict[str, float]:
     import numpy as np
 
@@ -121,9 +211,13 @@ def run(args: argparse.Namespace) -> int:
             **({"lwpr_backend": args.backend} if args.backend else {}),
             **overrides,
         }
+        if args.sim_seconds > 0.0:
+            mapping.setdefault("memory_enabled", True)
         cfg = EngineConfig.from_mapping(mapping)
-        if args.ticks < 1 or args.warmup < 0 or args.seed < 0:
-            raise ValueError("--ticks must be >= 1, --warmup and --seed >= 0")
+        if args.ticks < 1 or args.warmup < 0 or args.seed < 0 or args.sim_seconds < 0.0:
+            raise ValueError("--ticks must be >= 1, --warmup, --seed and --sim-seconds >= 0")
+        if args.sim_seconds > 0.0 and not cfg.memory_enabled:
+            raise ValueError("--sim-seconds needs the route memory (memory_enabled=true)")
     except ValueError as exc:
         print(f"teleopd bench engine: {exc}", file=sys.stderr)
         return 2
@@ -134,13 +228,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"teleopd bench engine: backend {cfg.lwpr_backend} is unavailable", file=sys.stderr)
         return 1
     raws = pilot_signal(args.warmup + args.ticks, cfg.rate_hz, args.seed, args.dims)
+    contexts = [None] * raws.shape[0]
+    memory_figures = None
+    if args.sim_seconds > 0.0:
+        print(f"bench engine: {args.sim_seconds:g} s of course into the memory", file=sys.stderr)
+        memory_figures, _, _ = _fill_memory(engine, args.sim_seconds, args.seed)
+        # the timed ticks fly the course again from its start (the memory's first lap)
+        contexts, course_sticks = course_flight(
+            raws.shape[0], cfg.rate_hz, args.seed, cfg.yaw_rate_max_rad_s
+        )
+        raws = course_sticks
+        if args.dims == 3:
+            raws[:, 2] = pilot_signal(raws.shape[0], cfg.rate_hz, args.seed, 3)[:, 2]
     print(
         f"bench engine: N={cfg.n_primitives} k={cfg.queue_length} m={cfg.window} "
         f"dims={args.dims}, {args.warmup} warm-up + {args.ticks} timed ticks",
         file=sys.stderr,
     )
-    for u in raws[: args.warmup]:
-        engine.observe_and_prepare(u, engine.select(u))
+    for u, ctx in zip(raws[: args.warmup], contexts[: args.warmup], strict=True):
+        engine.observe_and_prepare(u, engine.select(u), ctx)
 
     n = args.ticks
     dims = cfg.adapted_dims
@@ -154,9 +260,11 @@ def run(args: argparse.Namespace) -> int:
     trusted = np.full((n, len(dims)), 0.0)
     conf = np.full((n, len(dims)), 0.0)
     n_rfs = np.full((n, len(dims)), 0.0)
+    memory_weights = np.full(n, 0.0)
     perf = time.perf_counter_ns
     cpu = time.thread_time_ns
     rss_start = _rss_mb()
+    timed_contexts = contexts[args.warmup :]
     for i, u in enumerate(raws[args.warmup :]):
         c0, t0 = cpu(), perf()
         sel = engine.select(u)  # first call on the set just prepared, caches cold
@@ -165,12 +273,13 @@ def run(args: argparse.Namespace) -> int:
         t1b = perf()
         select_again_ns[i] = t1b - t1
         c1b = cpu()
-        rec = engine.observe_and_prepare(u, sel)
+        rec = engine.observe_and_prepare(u, sel, timed_contexts[i])
         t2, c2 = perf(), cpu()
         select_ns[i] = t1 - t0
         observe_ns[i] = t2 - t1b
         select_cpu_ns[i] = c1 - c0
         observe_cpu_ns[i] = c2 - c1b
+        memory_weights[i] = max(engine.memory_weight)
         trusted[i] = rec.trusted_fraction[list(dims)]
         conf[i] = rec.conf_median[list(dims)]
         n_rfs[i] = rec.front_n_rfs[list(dims)]
@@ -221,6 +330,16 @@ def run(args: argparse.Namespace) -> int:
         "rss_end_mb": round(rss_end, 2),
         "rss_growth_mb": round(rss_growth, 3),
         "coverage": coverage,
+        # with --sim-seconds: the route memory over the long flight (fed directly), and its
+        # weight over the timed engine ticks that follow it on the same course
+        "route_memory": None
+        if memory_figures is None
+        else {
+            **memory_figures,
+            "p99_target_us": TARGET_MEMORY_TICK_P99_US,
+            "rss_target_mb_per_hour": TARGET_MEMORY_RSS_MB_PER_HOUR,
+            "timed_ticks_weight_mean": round(float(np.mean(memory_weights)), 4),
+        },
         "targets": {
             "select_p99_us": TARGET_SELECT_P99_US,
             "observe_and_prepare_p99_us": observe_target,

@@ -346,7 +346,7 @@ class EngineConfig:
     memory_lookahead_m: float = 0.4
     memory_spacing_m: float = 0.05
     memory_max_samples: int = 4096
-    memory_exclude_s: float = 6.0
+    memory_exclude_s: float = 4.0
     memory_half_life_s: float = 900.0
     memory_min_passes: float = 2.0
     memory_spread: float = 0.15

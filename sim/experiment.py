@@ -25,7 +25,9 @@ Sweep rows also give ``jse_cmd_median`` and ``path_rms_m_median`` (over the tria
 Sessions (``laps`` > 1 laps of a closed path per trial, ``carry_state``: each condition's
 state carried from trial to trial) add per trial ``jse_cmd_first_lap``,
 ``path_rms_m_first_lap``, ``jse_cmd_later_laps``, ``path_rms_m_later_laps`` (null where the
-trial has none), and to sweep rows their means and medians. ``run_experiment(..., jobs=N)``
+trial has none), to sweep rows their means and medians, and ``sessions``: per condition the
+first lap (trial 1 of a carried session) and the later laps (trials 2..N), mean and median
+of each figure beside its ratio to raw's. ``run_experiment(..., jobs=N)``
 flies the trials on N processes (``sim.parallel``) with the same summary for every N.
 
 ``lap_s`` is null for a trial that timed out. Pure computation on a simulated
@@ -277,6 +279,30 @@ def _lap_split_row(ms: list[dict[str, Any]]) -> dict[str, float | None]:
     return out
 
 
+def session_split(conditions: Mapping[str, Any]) -> dict[str, Any]:
+    """Per condition, the session's first lap (trial 1 under ``carry_state``) and its later
+    laps (trials 2..N): the mean and median over the trials of JSE and path RMS, and each as
+    a ratio to ``raw``'s same statistic."""
+    out: dict[str, Any] = {}
+    raw = conditions.get("raw")
+    for name, c in conditions.items():
+        parts = {}
+        for part in ("first_lap", "later_laps"):
+            row: dict[str, float | None] = {}
+            for key in (f"jse_cmd_{part}", f"path_rms_m_{part}"):
+                short = key.removesuffix(f"_{part}")
+                for stat, fn in (("mean", _mean_of_present), ("median", _median_of_present)):
+                    value = fn(c[key])
+                    base = None if raw is None else fn(raw[key])
+                    row[f"{short}_{stat}"] = value
+                    row[f"{short}_{stat}_ratio_to_raw"] = (
+                        None if value is None or not base else value / base
+                    )
+            parts[part] = row
+        out[name] = parts
+    return out
+
+
 def _median_of_present(values) -> float | None:
     present = [v for v in values if v is not None]
     return float(np.median(present)) if present else None
@@ -479,6 +505,8 @@ def summarise_experiment(
             for c in conditions
             if c.kind in ("raw", "engine")
         }
+    if sessions:
+        summary["sessions"] = session_split(summary["conditions"])
     summary["paired"] = _paired(summary["conditions"])
     summary["targets"] = _targets(summary)
     summary["targets_3d"] = targets_3d(summary)
@@ -500,6 +528,20 @@ def summarise_experiment(
         "conditions": {c.name: c.describe() for c in conditions},
     }
     return Experiment(cfg, results, sweep_results, summary)
+
+
+def _split_cell(row: Mapping[str, float | None]) -> str:
+    """One part of a session: mean and median JSE / path RMS with their ratios to raw."""
+
+    def one(stat: str) -> str:
+        jse, rms = row[f"jse_cmd_{stat}"], row[f"path_rms_m_{stat}"]
+        if jse is None or rms is None:
+            return "-"
+        rj, rr = row[f"jse_cmd_{stat}_ratio_to_raw"], row[f"path_rms_m_{stat}_ratio_to_raw"]
+        ratio = "" if rj is None or rr is None else f" (x{rj:.2f} / x{rr:.2f})"
+        return f"{jse:.3f} / {rms:.3f}{ratio}"
+
+    return f"{one('mean')} | {one('median')}"
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -535,17 +577,11 @@ def format_table(summary: dict[str, Any]) -> str:
             lines.append(f"   {fam:<10} {params:<24} {r['path_rms_m']:.3f} m  {r['jse_cmd']:.3f}")
     if summary["setup"].get("laps", 1) > 1 or summary["setup"].get("carry_state"):
         lines.append(
-            "-- sessions: the first lap apart from the later laps (mean JSE cmd, path RMS m) --"
+            "-- sessions: the first lap (trial 1) apart from the later laps (JSE cmd, path RMS "
+            "m; mean (x raw) | median (x raw)) --"
         )
-        for name, c in summary["conditions"].items():
-            cells = []
-            for part in ("first_lap", "later_laps"):
-                jse = _mean_of_present(c[f"jse_cmd_{part}"])
-                rms = _mean_of_present(c[f"path_rms_m_{part}"])
-                cells.append(
-                    f"{part.replace('_', ' ')} "
-                    + ("-" if jse is None else f"{jse:.3f} / {rms:.3f} m")
-                )
+        for name, parts in (summary.get("sessions") or {}).items():
+            cells = [f"{part.replace('_', ' ')} {_split_cell(row)}" for part, row in parts.items()]
             lines.append(f"   {name:<20} " + "; ".join(cells))
     for pair, by_key in (summary.get("paired") or {}).items():
         cells = []

@@ -67,6 +67,8 @@ _LISTS = ("courses", "pilots", "seed_streams")
 _PASSED = ("engine", "setpoints", "dynamics", "conditions", "condition_defs", "sweep")
 #: the two statistics over a set's trials, and the summary keys of each view
 STATS = ("mean", "median")
+#: how far under the union front a set's JSE must be to count in ``sets_under_front``
+UNDER_FRONT_SHARE = 0.10
 VIEWS = {
     "all": ("jse_cmd", "path_rms_m"),
     "first_lap": ("jse_cmd_first_lap", "path_rms_m_first_lap"),
@@ -240,6 +242,8 @@ def judge_set(summary: dict[str, Any], view: str, stat: str) -> dict[str, Any] |
         ],
         "conditions": {},
     }
+    raw = summary["conditions"]["raw"]
+    raw_jse, raw_rms = _stat(raw[jse_key], stat), _stat(raw[rms_key], stat)
     for name in ["raw", *_engine_conditions(summary)]:
         c = summary["conditions"][name]
         jse, rms = _stat(c[jse_key], stat), _stat(c[rms_key], stat)
@@ -251,6 +255,8 @@ def judge_set(summary: dict[str, Any], view: str, stat: str) -> dict[str, Any] |
         out["conditions"][name] = {
             "jse_cmd": jse,
             "path_rms_m": rms,
+            "jse_ratio_to_raw": jse / raw_jse if raw_jse else None,
+            "path_rms_ratio_to_raw": rms / raw_rms if raw_rms else None,
             "dominated_by": [_setting_name(f, pr) for f, pr, r, j in points if j < jse and r < rms],
             "front_jse_at_path_rms": front_jse,
             "jse_excess_over_front": excess,
@@ -326,6 +332,17 @@ def verdict(
         "sets_dominated": sum(1 for r in rows if r["dominated_by"]),
         "sets_below_every_setting_path_rms": sum(
             1 for r in rows if r["front_jse_at_path_rms"] is None
+        ),
+        # at least UNDER_FRONT_SHARE under the front at its own path RMS, or below every
+        # setting's path RMS (no filter flies a path that small)
+        "sets_under_front": sum(
+            1
+            for r in rows
+            if r["front_jse_at_path_rms"] is None
+            or (
+                r["jse_excess_over_front"] is not None
+                and r["jse_excess_over_front"] <= -UNDER_FRONT_SHARE
+            )
         ),
         "median_jse_excess_over_front": float(np.median(excess)) if excess else None,
         "mean_jse_excess_over_front": float(np.mean(excess)) if excess else None,
@@ -447,7 +464,9 @@ def format_population_table(summary: dict[str, Any]) -> str:
             v = pop["verdict"][name]["mean"]
             med = pop["verdict"][name]["median"]["median_jse_excess_over_front"]
             lines.append(
-                f"{name}: dominated on {v['sets_dominated']}/{v['sets']} sets; median JSE excess "
+                f"{name}: dominated on {v['sets_dominated']}/{v['sets']} sets, "
+                f"{UNDER_FRONT_SHARE:.0%} under the front on {v['sets_under_front']}; "
+                "median JSE excess "
                 f"over the front {_pct(v['median_jse_excess_over_front'])} (mean "
                 f"{_pct(v['mean_jse_excess_over_front'])}; on medians {_pct(med)}); "
                 f"{len(v['settings_better_in_both_geomeans'])} settings better in both geomeans"

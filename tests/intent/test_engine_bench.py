@@ -47,3 +47,31 @@ def test_bench_engine_bad_workload_is_a_usage_error(capsys):
     assert main(["bench", "engine", "--primitives", "100"]) == 2
     assert "engine.n_primitives" in capsys.readouterr().err
     assert main(["bench", "engine", "--set", "nonsense=1"]) == 2
+
+
+def test_bench_engine_reports_the_route_memory_after_a_long_flight(capsys):
+    code = main(
+        [
+            "bench",
+            "engine",
+            "--json",
+            "--ticks",
+            "40",
+            "--warmup",
+            "5",
+            "--k",
+            "4",
+            "--sim-seconds",
+            "120",
+            "--set",
+            "memory_max_samples=400",
+        ]
+    )
+    out = capsys.readouterr()
+    assert code == 0
+    memory = json.loads(out.out)["route_memory"]
+    assert memory["ticks"] == 6000 and memory["samples_stored"] > 400
+    assert memory["samples_held"] == memory["max_samples"] == 400 and memory["under_cap"]
+    assert 0 < memory["observe_us"]["p50"] <= memory["observe_us"]["p99"]
+    assert memory["weight_used_share"] > 0.5  # a repeated course: the memory is used
+    assert memory["timed_ticks_weight_mean"] > 0.0
