@@ -252,6 +252,11 @@ ENGINE_SPECS: dict[str, Spec] = {
     "memory_spread": Spec(
         float, 0.0, 2.0, lo_open=True, doc="spread of the passes' suggestions halving it [stick]"
     ),
+    "memory_yaw": Spec(
+        "choice",
+        choices=("shape", "stick"),
+        doc="yaw suggestion: the route's shape ahead, or the yaw sticks flown over it",
+    ),
     "memory_track_m": Spec(
         float, 0.0, 10.0, doc="length of the return to the remembered route [m]; 0 = shape only"
     ),
@@ -350,6 +355,7 @@ class EngineConfig:
     memory_half_life_s: float = 900.0
     memory_min_passes: float = 2.0
     memory_spread: float = 0.15
+    memory_yaw: str = "shape"
     memory_track_m: float = 0.5
     memory_agree: float = 0.35
     memory_agree_tau_s: float = 0.1

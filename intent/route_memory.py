@@ -55,6 +55,8 @@ _MAX_CANDIDATES = 512
 _MIN_SPEED_M_S = 0.1
 #: a step between two ticks longer than this many spacings starts a new segment (a jump)
 _JUMP_SPACINGS = 10.0
+#: a pass's sample is abreast of the vehicle within this many spacings behind it
+_ABREAST_SPACINGS = 1.5
 #: matches more than this share of ``memory_exclude_s`` apart in time are different passes
 _PASS_GAP_SHARE = 0.5
 
@@ -187,6 +189,11 @@ class RouteMemory:
         age = time_s - self.time_s[slots]
         ok = (dist2 <= cfg.memory_radius_m**2) & (dpsi <= cfg.memory_heading_tol_rad)
         ok &= age >= cfg.memory_exclude_s
+        # of each pass only the sample abreast of the vehicle (just behind it along the pass's
+        # own tangent), so a pass counts once and its window ahead starts where the vehicle is
+        psi = self.heading[slots]
+        along = -(np.cos(psi) * d[:, 0] + np.sin(psi) * d[:, 1])
+        ok &= (along >= 0.0) & (along < _ABREAST_SPACINGS * cfg.memory_spacing_m)
         slots = slots[ok]
         if slots.size == 0:
             return None
@@ -219,7 +226,7 @@ class RouteMemory:
         # the route's shape: the curvature each pass flew over the window ahead
         arc = np.maximum(self.arc_m[ahead] - self.arc_m[slots], 1e-6)
         curv = wrap_rad(self.heading[ahead] - self.heading[slots]) / arc
-        if cfg.memory_track_m > 0.0:
+        if cfg.memory_track_m > 0.0 and cfg.memory_yaw == "shape":
             # return to the pass: heading error and lateral offset (right of it positive)
             # (each pass's tangent carried along its own curvature to the vehicle's abreast point)
             psi = self.heading[slots]
@@ -229,12 +236,15 @@ class RouteMemory:
             h_err = wrap_rad(psi + curv * along - heading)
             length = cfg.memory_track_m
             curv = curv + 1.6 * h_err / length - lateral / (length * length)
-        yaw = np.clip(curv * speed / cfg.yaw_rate_max_rad_s, -1.0, 1.0)
+        window = (slots[:, None] + np.arange(self.n_ahead + 1)) % self.capacity
+        ahead_sticks = self.sticks[window].mean(axis=1)  # (m, 3)
+        if cfg.memory_yaw == "stick":
+            yaw = ahead_sticks[:, 1]
+        else:
+            yaw = np.clip(curv * speed / cfg.yaw_rate_max_rad_s, -1.0, 1.0)
         wsum = float(w.sum())
         yaw_mean = float(w @ yaw) / wsum
         spread = math.sqrt(max(0.0, float(w @ (yaw - yaw_mean) ** 2) / wsum))
-        window = (slots[:, None] + np.arange(self.n_ahead + 1)) % self.capacity
-        ahead_sticks = self.sticks[window].mean(axis=1)  # (m, 3)
         stick = (w @ ahead_sticks) / wsum
         stick[1] = yaw_mean
         here = (w @ self.sticks[slots]) / wsum  # what the passes flew at this place

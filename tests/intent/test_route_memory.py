@@ -66,9 +66,9 @@ LAP_TICKS = int(round(2.0 * math.pi * 1.0 / SPEED_M_S * RATE_HZ))  # ~628
 
 
 def test_a_first_pass_is_the_engine_without_memory_bit_for_bit():
-    # a first lap of a circle and a place never flown (a straight line on from it): the
+    # most of a first lap of a circle and a place never flown (a straight line on from it): the
     # memory has nothing there, so every record and prepared set equals the engine's without
-    raws = circle_stick(LAP_TICKS, seed=1)
+    raws = circle_stick(int(0.8 * LAP_TICKS), seed=1)
     straight = circle_stick(300, seed=2, yaw=0.0)
     raws = np.vstack([raws, straight])
     on, off = IntentEngine(MEM, seed=4), IntentEngine(OFF, seed=4)
