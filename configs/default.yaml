@@ -250,7 +250,7 @@ engine:
   # and within this heading difference [rad]; a finite number in (0, 3.14159]
   memory_heading_tol_rad: 1.0
   # window ahead whose shape the suggestion follows [m]; a finite number in (0, 10]
-  memory_lookahead_m: 0.4
+  memory_lookahead_m: 0.6
   # flown distance between two remembered samples [m]; a finite number in (0, 1]
   memory_spacing_m: 0.05
   # samples the memory holds; the newest replaces the oldest; an integer in [16, 1e+06]
@@ -260,7 +260,7 @@ engine:
   # a pass's weight halves with this age [s]; a finite number in (0, 1e+06]
   memory_half_life_s: 900.0
   # matching passes (faded) that give full confidence; a finite number in [1, 100]
-  memory_min_passes: 2.0
+  memory_min_passes: 1.0
   # spread of the passes' suggestions halving it [stick]; a finite number in (0, 2]
   memory_spread: 0.15
   # yaw suggestion: the route's shape ahead, or the yaw sticks flown over it; one of 'shape', 'stick'
@@ -272,7 +272,7 @@ engine:
   # time constant of that disagreement's forgetting mean [s]; a finite number in [0, 10]
   memory_agree_tau_s: 0.1
   # share of the way to the suggestion the centre moves at weight 1; a finite number in [0, 1]
-  memory_pull: 0.7
+  memory_pull: 0.9
   # share by which the prior narrows around it at weight 1; a finite number in [0, 0.95]
   memory_narrow: 0.0
 

@@ -348,18 +348,18 @@ class EngineConfig:
     memory_enabled: bool = False
     memory_radius_m: float = 0.35
     memory_heading_tol_rad: float = 1.0
-    memory_lookahead_m: float = 0.4
+    memory_lookahead_m: float = 0.6
     memory_spacing_m: float = 0.05
     memory_max_samples: int = 4096
     memory_exclude_s: float = 4.0
     memory_half_life_s: float = 900.0
-    memory_min_passes: float = 2.0
+    memory_min_passes: float = 1.0
     memory_spread: float = 0.15
     memory_yaw: str = "shape"
     memory_track_m: float = 0.5
     memory_agree: float = 0.35
     memory_agree_tau_s: float = 0.1
-    memory_pull: float = 0.7
+    memory_pull: float = 0.9
     memory_narrow: float = 0.0
 
     def __post_init__(self) -> None:
