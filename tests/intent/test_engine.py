@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from intent.config import EngineConfig
 from intent.engine import IntentEngine, TickRecord
 from intent.selector import Selector
-from tests.support.engine_flight import fly
+from tests.support.engine_flight import assert_full_authority, fly
 
 CFG = EngineConfig()
 FAST = EngineConfig(
@@ -94,13 +94,7 @@ def test_full_authority_for_any_history(raws, selector, beta, belief):
     cfg = dataclasses.replace(FAST, selector=selector, beta=beta, belief_model=belief)
     engine = IntentEngine(cfg, seed=1)
     fly(engine, raws)
-    half = 1.0 / (cfg.n_primitives - 1)
-    for side in (-1.0, 1.0):
-        for u in (side, side * (1.0 - 0.9 * half)):
-            s = engine.select(np.array([0.2, u, 0.0]))
-            assert s.stick[1] == side and s.action[1] == side * cfg.yaw_rate_max_rad_s
-    assert engine.select(np.array([0.2, 0.4 * half, 0.0])).stick[1] == 0.0
-    assert engine.select(np.array([0.2, 0.0, 0.0])).action[1] == 0.0
+    assert_full_authority(engine)
 
 
 @settings(max_examples=10, deadline=None)

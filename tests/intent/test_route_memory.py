@@ -12,6 +12,7 @@ from intent.config import EngineConfig
 from intent.context import VehicleContext
 from intent.engine import IntentEngine
 from intent.route_memory import RouteMemory
+from tests.support.engine_flight import assert_full_authority
 
 #: the memory on, with the engine's cheaper learner settings (same code paths)
 MEM = EngineConfig(memory_enabled=True, queue_length=4, train_samples=6, label_delay=3)
@@ -140,14 +141,8 @@ def test_memory_stays_under_its_cap_over_an_hour_of_flight():
 def test_full_authority_holds_with_the_memory_on():
     engine = IntentEngine(MEM, seed=3)
     _, weights = fly(engine, circle_stick(3 * LAP_TICKS, seed=7), Unicycle())
-    assert weights[-1] > 0.3
-    half = 1.0 / (MEM.n_primitives - 1)
-    for side in (-1.0, 1.0):
-        for u in (side, side * (1.0 - 0.9 * half)):
-            s = engine.select(np.array([0.4, u, 0.0]))
-            assert s.stick[1] == side and s.action[1] == side * MEM.yaw_rate_max_rad_s
-    assert engine.select(np.array([0.4, 0.4 * half, 0.0])).stick[1] == 0.0
-    assert engine.select(np.array([0.4, 0.0, 0.0])).action[1] == 0.0
+    assert weights[-1] > 0.3  # the memory is moving the belief now
+    assert_full_authority(engine, speed_stick=0.4)
 
 
 def test_a_uniform_belief_stays_raw_input_with_the_memory_on():
