@@ -3,9 +3,10 @@
 # to trial (carry_state), so trial 1 is the first lap (view first_lap) and trials 2-10 the
 # later ones (view later_laps). 5 courses (4 closed, 1 open) x 4 pilots x 2 seed streams = 40
 # sets, each with raw, today's engine (adaptive), the engine with the route memory (memory)
-# and the filters' full grid (sim.experiment.DEFAULT_SWEEP, 45 settings): 48 conditions x 10
-# trials x 40 sets = 19200 trials. The courses are short (3-5 m, laps of 6-10 s at the
-# pilots' 0.5 m/s) so that one seed stream flies in about 20 min of one core:
+# and the filters' full grid (sim.experiment.DEFAULT_SWEEP, 42 settings): 45 sessions of 10
+# trials per set, 18000 trials in all. The courses are short
+# (3.5-4.7 m, laps of 7-10 s at the pilots' 0.5 m/s) to keep the run's time down; one seed
+# stream (20 sets) took about 35 min of one core at load 2-3. Run:
 #   heavy teleopd experiment --population configs/population-memory.yaml --jobs 1 --json
 # The courses and pilots were chosen, and their sizes set, before the memory was flown on
 # any of them (sized for the run's time and the stick's yaw range only); the pilots are the
