@@ -44,7 +44,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print JSON (always printed; kept for symmetry)"
     )
-    # ---- the load rig (issue 16)
+    # ---- the load rig
     parser.add_argument(
         "--load",
         type=int,

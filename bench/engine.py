@@ -28,7 +28,7 @@ from typing import Any
 from bench import print_result
 
 TARGET_SELECT_P99_US = 50.0
-TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # issue 11 (compiled LWPR kernel)
+TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # the compiled LWPR kernel's target
 TARGET_RSS_GROWTH_MB = 2.0
 #: the route memory after an hour of flight: a whole tick's p99 for one axis, RSS an hour
 TARGET_MEMORY_TICK_P99_US = 1000.0

@@ -39,7 +39,7 @@ REFERENCE = {  # C library v1.2.6, measured on this machine (reference-figures.j
     "cross6d": {"nmse": 0.9108589058818435, "n_rfs": 485.5, "target_nmse": 0.1},
 }
 
-#: the C library v1.2.6 from C alone on this kind of machine (issue 11): about 1.5 us per update
+#: the C library v1.2.6 from C alone on this kind of machine: about 1.5 us per update
 REFERENCE_US = {"us_per_update": 1.5}
 
 CROSS_META = {

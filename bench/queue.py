@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-TARGET_P99_US = 250.0  # issue 11: at or below the reference C library's median through ctypes
+TARGET_P99_US = 250.0  # at or below the reference C library's median through ctypes
 REFERENCE_C_US = {"p50": 261.0, "p99": 480.0}  # C library called per sample via ctypes, here
 TARGET_RSS_GROWTH_KB = 1024.0
 

@@ -11,7 +11,7 @@ From each run's summary (``--json``) and flight log (offboard ticks with ``sp_ki
 heading-frame ``forward_speed_sd_m_s`` and ``side_slip_rms_m_s`` (``sim.flight_metrics``).
 A run whose telemetry stalled (the SITL process starved on a loaded machine, see
 ``telemetry_stalls``) is counted; the closing object compares the medians of all runs, and again
-of the runs without a stall, against issue 23's targets: path RMS <= 1.5x the
+of the runs without a stall, against the PX4 fidelity work's targets: path RMS <= 1.5x the
 mock's + 2 cm; speed ratio 0.95-1.05; forward-speed sd <= 1.3x and side-slip RMS <= 1.3x the
 mock's; yaw-rate gain within 0.1 and delay within 60 ms of the mock's.
 
@@ -213,7 +213,7 @@ def _median(runs: list[dict[str, Any]], key: str) -> float | None:
 
 
 def verdict(sitl: list[dict[str, Any]], mock: list[dict[str, Any]]) -> dict[str, Any]:
-    """Medians per side and issue 23's targets, each with its numbers."""
+    """Medians per side and the PX4 fidelity work's targets, each with its numbers."""
     s = {k: _median(sitl, k) for k in FIGURES}
     m = {k: _median(mock, k) for k in FIGURES}
 

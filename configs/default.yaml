@@ -227,7 +227,7 @@ engine:
   centre_width: error
   # prior std per learned error std (centre_width error, ratio); a finite number in (0, 100]
   centre_width_scale: 0.5
-  # assist_strength sets the prior width and the extrapolation's gain together (False: predict_std and centre_width_scale, the engine before issue 22); true or false
+  # assist_strength sets the prior width and the extrapolation's gain together (False: predict_std and centre_width_scale, the engine without the knob); true or false
   strength_knob: false
   # how much assistance: 0 = raw input, 1 = the heaviest smoothing; a finite number in [0, 1]
   assist_strength: 0.5

@@ -1,6 +1,6 @@
 """EngineConfig: every parameter of the intent engine, documented defaults, one range table.
 
-Since issue 13 the default belief is ``predictive`` (``intent.predictive``): the prior is
+The default belief is ``predictive`` (``intent.predictive``): the prior is
 centred on the learned prediction of the intention (``intent.centre``: an online linear
 predictor trained from hindsight on top of the constant-velocity extrapolation) and its
 width follows that predictor's learned error (``centre_width=error``; ``noise``: the
@@ -134,7 +134,7 @@ ENGINE_SPECS: dict[str, Spec] = {
         choices=("numba", "numpy"),
         doc="LWPR backend: compiled (numba; numpy if it is unavailable) or the numpy reference",
     ),
-    # predictive belief (intent.predictive; issue 13)
+    # predictive belief (intent.predictive)
     "belief_model": Spec(
         "choice",
         choices=("predictive", "reward"),
@@ -166,7 +166,7 @@ ENGINE_SPECS: dict[str, Spec] = {
     "noise_init_d": Spec(
         float, 0.0, 1e6, lo_open=True, doc="init_D of the noise queue's receptive fields"
     ),
-    # learned centre of the predictive belief (intent.centre; issue 13)
+    # learned centre of the predictive belief (intent.centre)
     "predict_centre": Spec(
         "choice",
         choices=("learned", "extrapolated"),
@@ -194,11 +194,11 @@ ENGINE_SPECS: dict[str, Spec] = {
         lo_open=True,
         doc="prior std per learned error std (centre_width error, ratio)",
     ),
-    # the one "how much assistance" knob (issue 22; docs/evaluation.md, "The strength knob")
+    # the one "how much assistance" knob (docs/evaluation.md, "The strength knob")
     "strength_knob": Spec(
         bool,
         doc="assist_strength sets the prior width and the extrapolation's gain together "
-        "(False: predict_std and centre_width_scale, the engine before issue 22)",
+        "(False: predict_std and centre_width_scale, the engine without the knob)",
     ),
     "assist_strength": Spec(
         float, 0.0, 1.0, doc="how much assistance: 0 = raw input, 1 = the heaviest smoothing"

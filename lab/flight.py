@@ -148,7 +148,7 @@ def resolve_config(args: argparse.Namespace) -> DaemonConfig:
 #: 0.175 + 0.051 |v| at about 0.5-1 m/s)
 ARDUCOPTER_SITL_DRAG_FF_1_S = 0.22
 #: ArduCopter's speed and side-slip P (1/s): its estimate is clean, so the 2/s that PX4's estimate
-#: errors call for (issue 23) only made the ArduPilot mock's side-slip cleaner than SITL's
+#: errors call for only made the ArduPilot mock's side-slip cleaner than SITL's
 ARDUCOPTER_SPEED_P_1_S = 1.0
 
 

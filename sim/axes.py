@@ -1,4 +1,4 @@
-"""Per-axis figures of a closed-loop trial set (issue 14): speed, yaw rate and climb.
+"""Per-axis figures of a closed-loop trial set: speed, yaw rate and climb.
 
 The experiment's yaw-only figures (``sim.experiment``) stay as they are; this module adds,
 from the per-axis records of ``sim.runner.TrialResult``:

@@ -145,11 +145,11 @@ BUILTIN_CONDITIONS: dict[str, Condition] = {
             "hold_ticks": 0,
         },
     ),
-    # the reward-likelihood belief of the paper's Eq. 2 with the previous defaults (issue 4)
+    # the reward-likelihood belief of the paper's Eq. 2 with the previous defaults
     "adaptive_reward": Condition("adaptive_reward", "engine", params={"belief_model": "reward"}),
     "prior_only": Condition("prior_only", "engine", params={"beta": 0.0}),
     # the same engine adapting yaw only, flown beside ``adaptive`` under ``engine.adapt: all``
-    # (issue 14): what the extra axes' adaptation changes, on the same raw baseline
+    # three axes: what the extra axes' adaptation changes, on the same raw baseline
     "adaptive_yaw": Condition("adaptive_yaw", "engine", params={"adapt": "yaw"}),
 }
 #: the conditions flown when none are named (``adaptive_yaw`` only when asked for)

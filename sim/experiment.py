@@ -84,7 +84,7 @@ _TOP_KEYS: dict[str, Spec] = {
     "altitude_m": Spec(float, 0.5, 100.0),
     "timeout_factor": Spec(float, 1.1, 20.0),
     "latency_min_step": Spec(float, 0.01, 2.0, doc="intended-yaw step that counts (stick units)"),
-    # sessions (issue 22): laps of a closed course per trial, and one engine through every trial
+    # sessions: laps of a closed course per trial, and one engine through every trial
     "laps": Spec(int, 1, 100, doc="laps of a closed path flown in one trial"),
     "carry_state": Spec(bool, doc="each condition's state carried from trial to trial"),
 }
@@ -115,7 +115,7 @@ DEFAULT_SWEEP: dict[str, tuple[float, ...]] = {
     "alpha_beta_alpha": (0.05, 0.1, 0.2, 0.4, 0.7),
     "alpha_beta_beta": (0.002, 0.005, 0.01, 0.03),
 }
-#: the per-axis figures a sweep row also averages (issue 14, ``sim.axes``)
+#: the per-axis figures a sweep row also averages (three axes, ``sim.axes``)
 _AXIS_SWEEP_KEYS = ("jse_speed", "jse_climb", "jse_sum", "path_rms_3d_m", "height_rms_m")
 #: the engine range the experiment uses: 0.5 m/s is a speed level (stick 0.4 of 11 levels)
 DEFAULT_ENGINE = {"speed_max_m_s": 1.25}

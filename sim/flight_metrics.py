@@ -15,7 +15,7 @@ way for the mock and for a real autopilot, so ``teleopd sim`` prints comparable 
 ``turning_figures`` adds what a turn does to the horizontal velocity, in the heading frame
 (the body frame levelled by the measured yaw): the forward speed ``vn cos(psi) + ve sin(psi)``
 (mean and population standard deviation) and the side-slip ``-vn sin(psi) + ve cos(psi)``
-(RMS), the figures of issue 23's PX4-against-mock comparison.
+(RMS), the figures of the PX4 fidelity work's PX4-against-mock comparison.
 
 Pure: arrays in, a dict out. ``tracking_figures`` returns NaN for a figure whose inputs are
 too short or constant (a flight without turns has no yaw-rate gain).

@@ -19,7 +19,7 @@ Shapes (``make_path(name, **params)``):
   ``turn_length_m`` (the vehicle starts moving along the start tangent). Where no memory
   of earlier laps can help: the population's check that an engine does no harm.
 
-3-D courses (issue 14) add a height profile ``height_m`` (m above the trial's altitude, up
+3-D courses add a height profile ``height_m`` (m above the trial's altitude, up
 positive) over the same horizontal arc length ``s`` (the 2-D paths above keep height 0):
 - ``climbing_lemniscate``: the lemniscate with a height sine, ``climb_amplitude_m`` x
   ``sin(2π climb_waves s / L)`` (one wave: the north lobe above, the south lobe below, the
@@ -390,7 +390,7 @@ _SHAPES = {
             "turn_length_m": Spec(float, 0.1, 20.0, doc="about how long a turn is"),
         },
     ),
-    # 3-D courses (issue 14)
+    # 3-D courses
     "climbing_lemniscate": (
         climbing_lemniscate,
         {

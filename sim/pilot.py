@@ -39,7 +39,7 @@ is defensible on its own (nothing here was tuned to make any condition win):
   Brain 123:1545), larger when fatigued (Lippold 1981, J. Physiol. 318:29).
 - Stick quantization to ``stick_resolution`` (a joystick's ADC steps).
 
-Speed and height (issue 14). ``axes: yaw`` is the original pilot: altitude held with a
+Speed and height. ``axes: yaw`` is the original pilot: altitude held with a
 proportional climb stick, a constant speed stick, intent on yaw only. ``axes: all`` flies
 all three sticks with intent, each through the same pieces as yaw (the perception delay,
 an intermittent revision of its own held intention, its own band-limited signal-dependent
@@ -67,7 +67,7 @@ noise and tremor, the shared neuromuscular lag and quantization):
 ``yaw`` on the 2-D paths, whose trials therefore stay exactly as before (a 2-D path keeps
 its height, and its speed stick stays constant); ``axes: all`` on a 2-D path gives a pilot
 who slows into its corners. Profiles ``expert``, ``novice``, ``fatigued`` and, for the
-populations (issue 22), ``shaky``, ``hurried``, ``cautious``, ``lapsing``; every field can
+populations, ``shaky``, ``hurried``, ``cautious``, ``lapsing``; every field can
 be set from YAML (``PilotProfile.from_mapping``). Seeded and deterministic; pure numpy.
 
 API: ``PilotModel(profile, seed, path=..., speed_max_m_s=..., yaw_rate_max_rad_s=...)``,
@@ -110,7 +110,7 @@ PILOT_PARAMS: dict[str, Spec] = {
     "tremor_hz": Spec(float, 1.0, 20.0),
     "stick_resolution": Spec(float, 0.0, 0.2, doc="quantization step (0 = none)"),
     "altitude_gain_1_m": Spec(float, 0.0, 10.0, doc="climb stick per metre of height error"),
-    # the three-axis pilot (issue 14; see the module docstring)
+    # the three-axis pilot (see the module docstring)
     "axes": Spec("choice", choices=("auto", "yaw", "all"), doc="axes that carry intent"),
     "speed_law_exponent": Spec(float, 0.0, 1.0, doc="beta of v = K kappa^-beta (1/3)"),
     "speed_noise_scale": Spec(float, 0.0, 5.0, doc="speed-axis noise / yaw-axis noise"),
@@ -205,7 +205,7 @@ PROFILES: dict[str, PilotProfile] = {
         tremor_hz=9.0,
         stick_resolution=2.0 / 256.0,
     ),
-    # issue 22: more pilots for the populations, each a point of the same model's parameters
+    # more pilots for the populations, each a point of the same model's parameters
     # within the ranges its sources give (set before any engine was judged on them):
     # a novice with a strong, slower tremor (essential tremor, 4-8 Hz; Elble 2000, Neurology
     # 54:S2), everything else the novice's

@@ -7,12 +7,12 @@
   the LPF (0.9) of that same input, the belief's mean with its bounds and the
   selected input.
 - ``fig2_axes.png``: the Fig. 2 analogue with one panel per axis (speed, yaw rate, climb)
-  for one trial of ``adaptive`` (issue 14): the pilot's held intention, the raw input, the
+  for one trial of ``adaptive``: the pilot's held intention, the raw input, the
   LPF (0.9) of it, the belief's mean with its bounds and the selection.
 - ``pareto.png``: the filters' sweep in the (path RMS, JSE) plane with their
   Pareto front and every condition's mean.
 - ``pareto_3d.png``: the same in (3-D path RMS, JSE summed over the three commanded axes),
-  the plane of the three-axis verdict (issue 14).
+  the plane of the three-axis verdict.
 - ``replay_<name>.png``: a replayed log's input, LPF, belief and selection,
   and JSE per condition.
 

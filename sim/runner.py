@@ -23,7 +23,7 @@ nominal lap time. ``check_feasible`` refuses a path whose tightest turn needs
 more yaw rate than the stick's range gives at the pilot's speed (a three-axis pilot's
 speed law keeps inside the range by construction, so only its pace is checked).
 
-Every axis is recorded (issue 14): the pilot's held intention per axis, the commanded
+Every axis is recorded: the pilot's held intention per axis, the commanded
 forward speed (m/s), yaw rate (rad/s) and climb rate (m/s), the belief on every axis,
 the 3-D distance to the path and the height error (height above the trial's altitude
 against the path's height at the vehicle's progress).
@@ -133,7 +133,7 @@ class TrialResult:
     belief_mode: np.ndarray  # (n,) yaw value of highest belief in the prepared set
     events: dict[str, int]
     path_length_m: float
-    # every axis (speed, yaw, climb), issue 14; None where a caller built a yaw-only record
+    # every axis (speed, yaw, climb); None where a caller built a yaw-only record
     intended_stick: np.ndarray | None = None  # (n, 3) held intentions
     cmd_axes: np.ndarray | None = None  # (n, 3) forward speed m/s, yaw rate rad/s, climb m/s
     belief_axes: np.ndarray | None = None  # (n, 3, 3) [tick, axis, (mean, lower, upper)]

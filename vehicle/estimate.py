@@ -1,7 +1,7 @@
 """What the autopilot's estimator reports instead of the truth: PX4 EKF2's errors, as a small model.
 
 A real autopilot flies on its state estimate, and what it streams (ATTITUDE, LOCAL_POSITION_NED)
-is that estimate. On PX4 v1.16 SIH (issue 23: the ULog of a 60 s `teleopd sim --external`
+is that estimate. On PX4 v1.16 SIH (the ULog of a 60 s `teleopd sim --external`
 flight, estimate against SIH's own ground truth, 50 Hz, offboard only) the estimate is off by:
 
 | | error sd | correlation |
@@ -84,7 +84,7 @@ class EstimateErrorParams:
 
     @classmethod
     def none(cls) -> EstimateErrorParams:
-        """The truth (ArduCopter SITL's estimate is close enough to it: issue 23)."""
+        """The truth (ArduCopter SITL's estimate is close enough to it)."""
         return cls()
 
     @classmethod

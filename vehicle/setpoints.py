@@ -144,7 +144,7 @@ class SetpointConfig:
     climb_rate_up_max_m_s: float = 2.5
     climb_rate_down_max_m_s: float = 1.5
     attitude_p_gain_1_s: float = 5.0
-    #: 2/s each (issue 23): on PX4 the estimate's velocity corrections, chased by a 1/s loop,
+    #: 2/s each: on PX4 the estimate's velocity corrections, chased by a 1/s loop,
     #: doubled the side-slip; 2/s holds it as ArduCopter holds it, with margin for 0.08 s delay
     speed_p_gain_1_s: float = 2.0
     lateral_speed_p_gain_1_s: float = 2.0

@@ -9,7 +9,7 @@ may reach it, but the setpoints built from it stay finite and inside the envelop
 setpoint stream keeps flowing, and the link stays up. Foreign heartbeats do not mask a
 frozen autopilot.
 
-Other components of the autopilot's own system (issue 16: a gimbal, a camera, a companion
+Other components of the autopilot's own system (a gimbal, a camera, a companion
 computer, compid 0) are told apart by their component id: on both mock flavours (through
 the mock's radio, ``mock.inject``) a random mix of their plausible and non-finite ATTITUDE,
 LOCAL_POSITION_NED, GLOBAL_POSITION_INT, EXTENDED_SYS_STATE and HEARTBEATs of every mode and

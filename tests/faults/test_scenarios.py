@@ -1,4 +1,4 @@
-"""The fault scenarios 1-11 of issue 7 and 13 of issue 16 against the real daemon, real MAVSDK
+"""The fault scenarios 1-11 and 13 against the real daemon, real MAVSDK
 and the PX4 mock.
 
 Each test runs the scenario function of ``bench.faults`` (the same code

@@ -1,5 +1,5 @@
 """`teleopd sim --config configs/sim-adapt-all.yaml` flies the mock end to end with the engine
-adapting all three axes (issue 14): real daemon, real MAVSDK, the mock autopilot over loopback,
+adapting all three axes: real daemon, real MAVSDK, the mock autopilot over loopback,
 the simulated three-axis pilot on the climbing figure-eight. One short flight (2 s offboard)."""
 
 from __future__ import annotations

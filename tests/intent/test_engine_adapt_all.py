@@ -1,4 +1,4 @@
-"""``adapt: all`` keeps the axes apart (issue 14): a centred climb stick, whose value the
+"""``adapt: all`` keeps the axes apart: a centred climb stick, whose value the
 full-authority rule decides, must not reset the yaw belief; the yaw axis then selects as it
 does when yaw alone is adapted."""
 

@@ -1,4 +1,4 @@
-"""Per-axis figures (issue 14) on synthetic signals, the three-axis verdict, and the CLI flag."""
+"""Per-axis figures on synthetic signals, the three-axis verdict, and the CLI flag."""
 
 from __future__ import annotations
 

@@ -62,7 +62,7 @@ def test_short_experiment_writes_json_and_figures(tmp_path, capsys):
     for rows in summary["sweeps"].values():
         assert all(_finite(r["jse_cmd"]) and _finite(r["path_rms_m"]) for r in rows)
     assert "adaptive" in summary["pareto"] and summary["targets"]["trials"] == 2
-    for c in summary["conditions"].values():  # the per-axis figures too (issue 14)
+    for c in summary["conditions"].values():  # the per-axis figures too
         for key in ("jse_speed", "jse_climb", "jse_sum", "path_rms_3d_m", "height_rms_m"):
             assert len(c[key]) == 2 and all(_finite(v) for v in c[key])
     assert "adaptive" in summary["pareto_3d"] and summary["targets_3d"]["trials"] == 2

@@ -1,4 +1,4 @@
-"""3-D courses (issue 14): the height profiles, their slopes, and the 3-D distance."""
+"""3-D courses: the height profiles, their slopes, and the 3-D distance."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The three-axis pilot (issue 14): the speed law, the height intent, 2-D paths unchanged, and a
+"""The three-axis pilot: the speed law, the height intent, 2-D paths unchanged, and a
 short three-axis trial that is deterministic given its seed."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The mock's physics against closed-loop teleopd flights on the real autopilots (issue 23).
+"""The mock's physics against closed-loop teleopd flights on the real autopilots.
 
 The daemon's own flight logs of ``teleopd sim --external ... --duration 60`` against PX4 v1.16
 SITL (SIH) and ArduCopter 4.7-dev SITL, trimmed (``tests/vehicle/data/README.md``), are cut into
@@ -9,7 +9,7 @@ is compared with the capture's.
 
 What is held: the RMS of model minus capture within a bound (the replay's figures with about
 25 % margin), and well below the capture's own change (the model explains most of what the
-vehicle did); and the physics before issue 12's refit (drag 0.2 /s) is told apart on PX4.
+vehicle did); and the physics before the physics refit (drag 0.2 /s) is told apart on PX4.
 """
 
 from __future__ import annotations

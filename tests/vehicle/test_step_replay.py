@@ -5,8 +5,8 @@ attitude-rate mode; trimmed copies of ``shared/data/*-sitl/*-steps.jsonl.gz``, s
 ``tests/vehicle/data/README.md``) are replayed through ``vehicle.dynamics.Quadrotor`` with
 each flavour's parameter set, and the model's telemetry is compared with the captured one.
 
-Bounds (issue 12's targets, and RMS bounds with about 30 % margin over the fit's residuals in
-docs/vehicle-math.md):
+Bounds (the physics refit's targets, and RMS bounds with about 30 % margin over the fit's
+residuals in docs/vehicle-math.md):
 
 - forward speed at the end of the first 4 s of each tilt hold within 10 % of the capture;
 - yaw-rate t63 of the 30 and 60 deg/s steps within 40 ms of the capture;

@@ -85,7 +85,7 @@ class MockConfig:
     ekf_ready_s: float = 1.0
     #: what the streamed state estimate carries beside the truth (``vehicle.estimate.PRESETS``):
     #: ``none`` (the truth, the default, as the closed-loop experiments fly) or ``px4_ekf2``
-    #: (PX4 v1.16 EKF2's errors on SIH, as its ULog shows them; issue 23)
+    #: (PX4 v1.16 EKF2's errors on SIH, as its ULog shows them)
     estimate_errors: str = "none"
     battery_cells: int = 4
     seed: int = 0

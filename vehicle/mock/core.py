@@ -101,7 +101,7 @@ class AutopilotCore:
 
     def estimate_params(self) -> EstimateErrorParams:
         """How far the streamed estimate strays from the truth: ``config.estimate_errors``
-        (the truth by default; ``px4_ekf2`` streams what PX4's EKF2 on SIH reports, issue 23)."""
+        (the truth by default; ``px4_ekf2`` streams what PX4's EKF2 on SIH reports)."""
         return EstimateErrorParams.from_mapping({"preset": self.config.estimate_errors})
 
     # ------------------------------------------------------------------ lifecycle
