@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv sim test test-sitl test-install test-study test-desktop test-fast bench soak soak-short lint clean
+.PHONY: venv sim test test-sitl test-install test-study test-desktop test-commands test-fast bench soak soak-short lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -23,12 +23,16 @@ PYTEST_ARGS ?=
 
 # two workers (pytest-xdist); the real-time tests share one of them (tests/conftest.py)
 test: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install and not study and not desktop" $(PYTEST_ARGS)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not sitl and not field_install and not study and not desktop and not commands" $(PYTEST_ARGS)
 
 # the real autopilots (PX4 and ArduCopter SITL from ../shared/sitl or $$TELEOPD_SITL_DIR; skips
 # without them): one worker per autopilot, each on its own SITL instance (tests/sitl/conftest.py)
 test-sitl: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m sitl tests/sitl $(PYTEST_ARGS)
+
+# every teleopd command and benchmark run with the flags the docs show (short durations)
+test-commands: $(STAMP)
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 0 -m commands tests/test_commands_smoke.py $(PYTEST_ARGS)
 
 # a whole study flown end to end: headless (the simulated pilot through an SDL virtual joystick,
 # its report in chromium) and by a person's keys on a real X server (Xvfb, xdotool)
@@ -48,7 +52,7 @@ test-desktop: $(STAMP)
 	$(PY) -m pytest -q -n 0 -m desktop tests/desktop $(PYTEST_ARGS)
 
 test-fast: $(STAMP)
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install and not study and not desktop"
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not integration and not sitl and not field_install and not study and not desktop and not commands"
 
 bench: $(STAMP)
 	$(VENV)/bin/teleopd bench lwpr --case cross --json

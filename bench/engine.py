@@ -199,30 +199,189 @@ def _stats(us) -> dict[str, float]:
     }
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the workload; 0 on success, 2 for a bad workload or config."""
+def _config_from_args(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    """The engine's config of the workload (and the ``--set`` overrides); ValueError if bad."""
+    from intent.config import EngineConfig
+
+    overrides = _parse_overrides(args.set)
+    mapping = {
+        "n_primitives": args.primitives,
+        "queue_length": args.k,
+        "window": args.window,
+        "adapt": "all" if args.dims == 3 else "yaw",
+        **({"lwpr_backend": args.backend} if args.backend else {}),
+        **overrides,
+    }
+    if args.sim_seconds > 0.0:
+        mapping.setdefault("memory_enabled", True)
+    cfg = EngineConfig.from_mapping(mapping)
+    if args.ticks < 1 or args.warmup < 0 or args.seed < 0 or args.sim_seconds < 0.0:
+        raise ValueError("--ticks must be >= 1, --warmup, --seed and --sim-seconds >= 0")
+    if args.sim_seconds > 0.0 and not cfg.memory_enabled:
+        raise ValueError("--sim-seconds needs the route memory (memory_enabled=true)")
+    return cfg, overrides
+
+
+def _timed_ticks(engine: Any, raws: Any, contexts: list[Any], n: int, dims: Any) -> dict[str, Any]:
+    """Time ``select`` (cold and warm) and ``observe_and_prepare`` over ``n`` ticks, with the
+    model's coverage and the memory's weight per tick, and the RSS before and after."""
     import numpy as np
 
-    from intent.config import DIMENSIONS, EngineConfig
+    # the bookkeeping is written (so its pages are resident) before RSS is first read,
+    # so that the reported growth is the engine's, not this loop's arrays filling up
+    select_ns = np.full(n, 0.0)
+    observe_ns = np.full(n, 0.0)
+    select_cpu_ns = np.full(n, 0.0)
+    select_again_ns = np.full(n, 0.0)
+    observe_cpu_ns = np.full(n, 0.0)
+    trusted = np.full((n, len(dims)), 0.0)
+    conf = np.full((n, len(dims)), 0.0)
+    n_rfs = np.full((n, len(dims)), 0.0)
+    memory_weights = np.full(n, 0.0)
+    perf = time.perf_counter_ns
+    cpu = time.thread_time_ns
+    rss_start = _rss_mb()
+    for i, u in enumerate(raws):
+        c0, t0 = cpu(), perf()
+        sel = engine.select(u)  # first call on the set just prepared, caches cold
+        t1, c1 = perf(), cpu()
+        engine.select(u)  # the same call again: warm caches, cached score terms
+        t1b = perf()
+        select_again_ns[i] = t1b - t1
+        c1b = cpu()
+        rec = engine.observe_and_prepare(u, sel, contexts[i])
+        t2, c2 = perf(), cpu()
+        select_ns[i] = t1 - t0
+        observe_ns[i] = t2 - t1b
+        select_cpu_ns[i] = c1 - c0
+        observe_cpu_ns[i] = c2 - c1b
+        memory_weights[i] = max(engine.memory_weight)
+        trusted[i] = rec.trusted_fraction[list(dims)]
+        conf[i] = rec.conf_median[list(dims)]
+        n_rfs[i] = rec.front_n_rfs[list(dims)]
+        if (i + 1) % 5000 == 0:
+            print(f"  {i + 1} ticks, rss {_rss_mb():.1f} MB", file=sys.stderr)
+    rss_end = _rss_mb()
+
+    return {
+        "select_ns": select_ns,
+        "observe_ns": observe_ns,
+        "select_cpu_ns": select_cpu_ns,
+        "select_again_ns": select_again_ns,
+        "observe_cpu_ns": observe_cpu_ns,
+        "trusted": trusted,
+        "conf": conf,
+        "n_rfs": n_rfs,
+        "memory_weights": memory_weights,
+        "rss_start": rss_start,
+        "rss_end": rss_end,
+    }
+
+
+def _coverage(timed: dict[str, Any], dims: Any) -> dict[str, Any]:
+    """Per adapted dimension: how much of the dense set the front model covers, over the run."""
+    import numpy as np
+
+    from intent.config import DIMENSIONS
+
+    trusted, conf, n_rfs = timed["trusted"], timed["conf"], timed["n_rfs"]
+    return {
+        DIMENSIONS[d]: {
+            "trusted_fraction_mean": round(float(trusted[:, j].mean()), 4),
+            "trusted_fraction_min": round(float(trusted[:, j].min()), 4),
+            "conf_median": round(float(np.median(conf[:, j])), 4),
+            "front_n_rfs_mean": round(float(n_rfs[:, j].mean()), 2),
+            "front_n_rfs_max": int(n_rfs[:, j].max()),
+        }
+        for j, d in enumerate(dims)
+    }
+
+
+def _result(
+    args: argparse.Namespace,
+    cfg: Any,
+    backend: str,
+    overrides: dict[str, Any],
+    timed: dict[str, Any],
+    memory_figures: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """The benchmark's JSON: the workload, the per-tick figures, the coverage, the targets."""
+    import numpy as np
+
+
+    n = args.ticks
+    dims = cfg.adapted_dims
+    select_ns, observe_ns = timed["select_ns"], timed["observe_ns"]
+    rss_start, rss_end = timed["rss_start"], timed["rss_end"]
+    select_us = _stats(select_ns / 1e3)
+    observe_us = _stats(observe_ns / 1e3)
+    tick_us = _stats((select_ns + observe_ns) / 1e3)
+    coverage = _coverage(timed, dims)
+    observe_target = TARGET_OBSERVE_P99_US[args.dims]
+    rss_growth = rss_end - rss_start
+    return {
+        "benchmark": "engine",
+        "workload": {
+            "primitives": cfg.n_primitives,
+            "k": cfg.queue_length,
+            "window": cfg.window,
+            "dims": args.dims,
+            "ticks": n,
+            "warmup": args.warmup,
+            "seed": args.seed,
+            "train_samples": cfg.train_samples,
+            "backend": backend,
+            "overrides": overrides,
+        },
+        "select_us": select_us,
+        "observe_and_prepare_us": observe_us,
+        "tick_us": tick_us,
+        # thread CPU time: what the tick costs when the shared box preempts us (wall >= cpu)
+        "select_cpu_us": _stats(timed["select_cpu_ns"] / 1e3),
+        # select_us is the first call on a freshly prepared set, right after the model update
+        # ran in this same thread (caches cold); select_repeat_us repeats it with warm caches
+        "select_repeat_us": _stats(timed["select_again_ns"] / 1e3),
+        "observe_and_prepare_cpu_us": _stats(timed["observe_cpu_ns"] / 1e3),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "rss_start_mb": round(rss_start, 2),
+        "rss_end_mb": round(rss_end, 2),
+        "rss_growth_mb": round(rss_growth, 3),
+        "coverage": coverage,
+        # with --sim-seconds: the route memory over the long flight (fed directly), and its
+        # weight over the timed engine ticks that follow it on the same course
+        "route_memory": None
+        if memory_figures is None
+        else {
+            **memory_figures,
+            "p99_target_us": TARGET_MEMORY_TICK_P99_US,
+            "rss_target_mb_per_hour": TARGET_MEMORY_RSS_MB_PER_HOUR,
+            "timed_ticks_weight_mean": round(float(np.mean(timed["memory_weights"])), 4),
+        },
+        "targets": {
+            "select_p99_us": TARGET_SELECT_P99_US,
+            "observe_and_prepare_p99_us": observe_target,
+            "rss_growth_mb": TARGET_RSS_GROWTH_MB,
+            "select_met": select_us["p99"] <= TARGET_SELECT_P99_US,
+            "observe_and_prepare_met": observe_us["p99"] <= observe_target,
+            "rss_met": rss_growth <= TARGET_RSS_GROWTH_MB,
+        },
+        "machine": {
+            "platform": platform.platform(),
+            "machine": platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the workload; 0 on success, 2 for a bad workload or config."""
+
     from intent.engine import IntentEngine
 
     try:
-        overrides = _parse_overrides(args.set)
-        mapping = {
-            "n_primitives": args.primitives,
-            "queue_length": args.k,
-            "window": args.window,
-            "adapt": "all" if args.dims == 3 else "yaw",
-            **({"lwpr_backend": args.backend} if args.backend else {}),
-            **overrides,
-        }
-        if args.sim_seconds > 0.0:
-            mapping.setdefault("memory_enabled", True)
-        cfg = EngineConfig.from_mapping(mapping)
-        if args.ticks < 1 or args.warmup < 0 or args.seed < 0 or args.sim_seconds < 0.0:
-            raise ValueError("--ticks must be >= 1, --warmup, --seed and --sim-seconds >= 0")
-        if args.sim_seconds > 0.0 and not cfg.memory_enabled:
-            raise ValueError("--sim-seconds needs the route memory (memory_enabled=true)")
+        cfg, overrides = _config_from_args(args)
     except ValueError as exc:
         print(f"teleopd bench engine: {exc}", file=sys.stderr)
         return 2
@@ -255,112 +414,11 @@ def run(args: argparse.Namespace) -> int:
 
     n = args.ticks
     dims = cfg.adapted_dims
-    # the bookkeeping is written (so its pages are resident) before RSS is first read,
-    # so that the reported growth is the engine's, not this loop's arrays filling up
-    select_ns = np.full(n, 0.0)
-    observe_ns = np.full(n, 0.0)
-    select_cpu_ns = np.full(n, 0.0)
-    select_again_ns = np.full(n, 0.0)
-    observe_cpu_ns = np.full(n, 0.0)
-    trusted = np.full((n, len(dims)), 0.0)
-    conf = np.full((n, len(dims)), 0.0)
-    n_rfs = np.full((n, len(dims)), 0.0)
-    memory_weights = np.full(n, 0.0)
-    perf = time.perf_counter_ns
-    cpu = time.thread_time_ns
-    rss_start = _rss_mb()
-    timed_contexts = contexts[args.warmup :]
-    for i, u in enumerate(raws[args.warmup :]):
-        c0, t0 = cpu(), perf()
-        sel = engine.select(u)  # first call on the set just prepared, caches cold
-        t1, c1 = perf(), cpu()
-        engine.select(u)  # the same call again: warm caches, cached score terms
-        t1b = perf()
-        select_again_ns[i] = t1b - t1
-        c1b = cpu()
-        rec = engine.observe_and_prepare(u, sel, timed_contexts[i])
-        t2, c2 = perf(), cpu()
-        select_ns[i] = t1 - t0
-        observe_ns[i] = t2 - t1b
-        select_cpu_ns[i] = c1 - c0
-        observe_cpu_ns[i] = c2 - c1b
-        memory_weights[i] = max(engine.memory_weight)
-        trusted[i] = rec.trusted_fraction[list(dims)]
-        conf[i] = rec.conf_median[list(dims)]
-        n_rfs[i] = rec.front_n_rfs[list(dims)]
-        if (i + 1) % 5000 == 0:
-            print(f"  {i + 1} ticks, rss {_rss_mb():.1f} MB", file=sys.stderr)
-    rss_end = _rss_mb()
+    timed = _timed_ticks(engine, raws[args.warmup :], contexts[args.warmup :], n, dims)
 
-    select_us = _stats(select_ns / 1e3)
-    observe_us = _stats(observe_ns / 1e3)
-    tick_us = _stats((select_ns + observe_ns) / 1e3)
-    coverage = {
-        DIMENSIONS[d]: {
-            "trusted_fraction_mean": round(float(trusted[:, j].mean()), 4),
-            "trusted_fraction_min": round(float(trusted[:, j].min()), 4),
-            "conf_median": round(float(np.median(conf[:, j])), 4),
-            "front_n_rfs_mean": round(float(n_rfs[:, j].mean()), 2),
-            "front_n_rfs_max": int(n_rfs[:, j].max()),
-        }
-        for j, d in enumerate(dims)
-    }
-    observe_target = TARGET_OBSERVE_P99_US[args.dims]
-    rss_growth = rss_end - rss_start
-    result = {
-        "benchmark": "engine",
-        "workload": {
-            "primitives": cfg.n_primitives,
-            "k": cfg.queue_length,
-            "window": cfg.window,
-            "dims": args.dims,
-            "ticks": n,
-            "warmup": args.warmup,
-            "seed": args.seed,
-            "train_samples": cfg.train_samples,
-            "backend": backend,
-            "overrides": overrides,
-        },
-        "select_us": select_us,
-        "observe_and_prepare_us": observe_us,
-        "tick_us": tick_us,
-        # thread CPU time: what the tick costs when the shared box preempts us (wall >= cpu)
-        "select_cpu_us": _stats(select_cpu_ns / 1e3),
-        # select_us is the first call on a freshly prepared set, right after the model update
-        # ran in this same thread (caches cold); select_repeat_us repeats it with warm caches
-        "select_repeat_us": _stats(select_again_ns / 1e3),
-        "observe_and_prepare_cpu_us": _stats(observe_cpu_ns / 1e3),
-        "load_average": [round(x, 2) for x in os.getloadavg()],
-        "rss_start_mb": round(rss_start, 2),
-        "rss_end_mb": round(rss_end, 2),
-        "rss_growth_mb": round(rss_growth, 3),
-        "coverage": coverage,
-        # with --sim-seconds: the route memory over the long flight (fed directly), and its
-        # weight over the timed engine ticks that follow it on the same course
-        "route_memory": None
-        if memory_figures is None
-        else {
-            **memory_figures,
-            "p99_target_us": TARGET_MEMORY_TICK_P99_US,
-            "rss_target_mb_per_hour": TARGET_MEMORY_RSS_MB_PER_HOUR,
-            "timed_ticks_weight_mean": round(float(np.mean(memory_weights)), 4),
-        },
-        "targets": {
-            "select_p99_us": TARGET_SELECT_P99_US,
-            "observe_and_prepare_p99_us": observe_target,
-            "rss_growth_mb": TARGET_RSS_GROWTH_MB,
-            "select_met": select_us["p99"] <= TARGET_SELECT_P99_US,
-            "observe_and_prepare_met": observe_us["p99"] <= observe_target,
-            "rss_met": rss_growth <= TARGET_RSS_GROWTH_MB,
-        },
-        "machine": {
-            "platform": platform.platform(),
-            "machine": platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-        },
-    }
+    result = _result(args, cfg, backend, overrides, timed, memory_figures)
+    select_us, observe_us = result["select_us"], result["observe_and_prepare_us"]
+    rss_growth = result["rss_growth_mb"]
     print(
         f"select p50/p99 {select_us['p50']}/{select_us['p99']} us, observe_and_prepare "
         f"p50/p99 {observe_us['p50']}/{observe_us['p99']} us, rss growth {rss_growth:.2f} MB",

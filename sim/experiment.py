@@ -478,22 +478,8 @@ def summarise_experiment(
         for fam, pairs in sweep_results.items():
             rows = []
             for cond, rs in pairs:
-                ms = metrics(rs)
-                laps = [m["lap_s"] for m in ms if m["lap_s"] is not None]
-                lat = _latency(rs, cfg.latency_min_step)
                 rows.append(
-                    {
-                        "params": dict(cond.params),
-                        "jse_cmd": float(np.mean([m["jse_cmd"] for m in ms])),
-                        "jse_stick": float(np.mean([m["jse_stick"] for m in ms])),
-                        "path_rms_m": float(np.mean([m["path_rms_m"] for m in ms])),
-                        "jse_cmd_median": float(np.median([m["jse_cmd"] for m in ms])),
-                        "path_rms_m_median": float(np.median([m["path_rms_m"] for m in ms])),
-                        "lap_s": float(np.mean(laps)) if laps else None,
-                        "latency_ticks": lat["median"],
-                        **{key: float(np.mean([m[key] for m in ms])) for key in _AXIS_SWEEP_KEYS},
-                        **_lap_split_row(ms),
-                    }
+                    _sweep_row(cond.params, metrics(rs), _latency(rs, cfg.latency_min_step))
                 )
             summary["sweeps"][fam] = rows
         summary["pareto"] = judge_against_sweeps(summary["conditions"], summary["sweeps"])
@@ -512,7 +498,30 @@ def summarise_experiment(
     summary["targets_3d"] = targets_3d(summary)
     summary["adapt_all_vs_yaw"] = adapt_all_vs_yaw(summary["conditions"])
     summary["alpha"] = {"cmd": alpha_cmd, "stick": alpha_stick, "axes": alpha_axes}
-    summary["setup"] = {
+    summary["setup"] = _setup_summary(cfg, setup, conditions)
+    return Experiment(cfg, results, sweep_results, summary)
+
+
+def _sweep_row(params: Any, ms: list[dict[str, Any]], lat: dict[str, Any]) -> dict[str, Any]:
+    """One sweep setting's row: its trials' means (and medians) of the figures."""
+    laps = [m["lap_s"] for m in ms if m["lap_s"] is not None]
+    return {
+        "params": dict(params),
+        "jse_cmd": float(np.mean([m["jse_cmd"] for m in ms])),
+        "jse_stick": float(np.mean([m["jse_stick"] for m in ms])),
+        "path_rms_m": float(np.mean([m["path_rms_m"] for m in ms])),
+        "jse_cmd_median": float(np.median([m["jse_cmd"] for m in ms])),
+        "path_rms_m_median": float(np.median([m["path_rms_m"] for m in ms])),
+        "lap_s": float(np.mean(laps)) if laps else None,
+        "latency_ticks": lat["median"],
+        **{key: float(np.mean([m[key] for m in ms])) for key in _AXIS_SWEEP_KEYS},
+        **_lap_split_row(ms),
+    }
+
+
+def _setup_summary(cfg: ExperimentConfig, setup: Any, conditions: list[Any]) -> dict[str, Any]:
+    """What the experiment flew: the course, the pilot, the trials and the engine's axes."""
+    return {
         "path": cfg.path,
         "path_length_m": setup.path.length_m,
         "pilot": cfg.pilot_name,
@@ -527,7 +536,6 @@ def summarise_experiment(
         "pilot_axes": pilot_axes(cfg.pilot, setup.path),
         "conditions": {c.name: c.describe() for c in conditions},
     }
-    return Experiment(cfg, results, sweep_results, summary)
 
 
 def _split_cell(row: Mapping[str, float | None]) -> str:

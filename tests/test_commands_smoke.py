@@ -6,7 +6,8 @@ or output that is not what it promises (JSON where it says JSON, a page where it
 The benchmarks that need a SITL autopilot (`bench sitl`, `bench streams --external`) only show
 their help. The commands run a few at a time (most of their time is a mock taking off, not CPU),
 so the file stays within about a minute and a half; its assertions hold on a loaded box, so it
-runs on the general xdist worker (``load_tolerant``).
+runs as its own tier (``make test-commands``, marker ``commands``): its 28 command lines, four
+at a time, load both cores for a minute, which the main suite's 8-minute budget cannot carry.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import Any
 import pytest
 import yaml
 
-pytestmark = pytest.mark.load_tolerant
+pytestmark = [pytest.mark.load_tolerant, pytest.mark.commands]
 
 REPO = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 240.0

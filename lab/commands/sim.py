@@ -66,6 +66,32 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="seconds of offboard flight (default: sim.duration_s)",
     )
+    _add_stick_options(parser)
+    _add_autopilot_options(parser)
+    parser.add_argument(
+        "--raw",
+        action="store_true",
+        help="the simulated pilot switches the assistance off once engaged: the raw stick flown",
+    )
+    parser.add_argument(
+        "--auto-engage",
+        action="store_true",
+        help="engage offboard without a button once ready and centred",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the summary as JSON on the last stdout line"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no live status line")
+    parser.add_argument(
+        "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
+    )
+    parser.epilog = (
+        "Exit codes: 0 flown, 1 runtime failure, 2 bad config or usage, 130 second SIGINT."
+    )
+
+
+def _add_stick_options(parser: argparse.ArgumentParser) -> None:
+    """Whose stick flies: the simulated pilot's, a real local one, or one at a ground station."""
     parser.add_argument(
         "--joystick",
         action="store_true",
@@ -94,6 +120,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "udp://127.0.0.1:PORT (PX4 SITL instance N: 18570+N) or tcp://127.0.0.1:PORT "
         "(ArduCopter SITL instance N: serial 0, 5760+10N, with the link on serial 1, 5762+10N)",
     )
+
+
+def _add_autopilot_options(parser: argparse.ArgumentParser) -> None:
+    """Which autopilot is flown: the mock (of a flavour, with or without estimate errors) or an
+    external one already running."""
     parser.add_argument(
         "--external",
         metavar="URL",
@@ -116,26 +147,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="the mock's estimate: the truth (none, the default) or the truth with PX4 EKF2's "
         "errors on SIH (px4_ekf2, vehicle/estimate.py); the simulated pilot sees the truth, the "
         "daemon flies on the estimate. Not with --external",
-    )
-    parser.add_argument(
-        "--raw",
-        action="store_true",
-        help="the simulated pilot switches the assistance off once engaged: the raw stick flown",
-    )
-    parser.add_argument(
-        "--auto-engage",
-        action="store_true",
-        help="engage offboard without a button once ready and centred",
-    )
-    parser.add_argument(
-        "--json", action="store_true", help="print the summary as JSON on the last stdout line"
-    )
-    parser.add_argument("--quiet", action="store_true", help="no live status line")
-    parser.add_argument(
-        "--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR")
-    )
-    parser.epilog = (
-        "Exit codes: 0 flown, 1 runtime failure, 2 bad config or usage, 130 second SIGINT."
     )
 
 

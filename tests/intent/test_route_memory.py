@@ -216,7 +216,7 @@ def test_a_memory_state_of_another_capacity_is_refused():
     ],
 )
 def test_bad_memory_values_name_the_key_and_the_allowed_range(key, value, allowed):
-    with pytest.raises(ValueError, match=f"engine.{key}=.*not allowed") as err:
+    with pytest.raises(ValueError, match=f"engine.{key}: value .* is not allowed") as err:
         EngineConfig.from_mapping({key: value})
     assert allowed in str(err.value)
 
