@@ -291,6 +291,19 @@ class IntentEngine:
         Raises ValueError, with no state changed, for a non-finite or misshaped
         raw action or selection, or a context that is not a ``VehicleContext``.
         """
+        u, sel = self._checked_tick(raw_action, selection, context)
+        window = self._remember_selection(sel)
+        if self.config.belief_model == "predictive":
+            return self._observe_predictive(u, sel, selection, context)
+        return self._observe_reward(u, sel, selection, window)
+
+    @staticmethod
+    def _checked_tick(
+        raw_action: np.ndarray, selection: Selection, context: VehicleContext | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The tick's raw stick and its selection's stick clipped to [-1, 1], both (3,) stick
+        units; ValueError for bad input, before any state changes (so a rejected tick is as if
+        it never came)."""
         u = checked_raw(raw_action)
         if not isinstance(selection, Selection):
             raise ValueError(f"selection must be a Selection, got {type(selection).__name__}")
@@ -304,72 +317,94 @@ class IntentEngine:
                 f"selection.stick={sel.tolist()!r} is not allowed: expected 3 finite values"
             )
         np.clip(sel, -1.0, 1.0, out=sel)
+        return u, sel
 
+    def _remember_selection(self, sel: np.ndarray) -> np.ndarray:
+        """Push this tick's selection into the history; the filled part of the window,
+        (n, 3) stick units oldest first (the reward bases read it)."""
         cfg = self.config
         hist = self._history
         hist[:-1] = hist[1:]
         hist[-1] = sel
         self._n_hist = min(self._n_hist + 1, cfg.window)
-        window = hist[cfg.window - self._n_hist :]
-        speeds = window[:, 0]
+        return hist[cfg.window - self._n_hist :]
 
-        mean3 = sel.copy()
-        lower3 = sel.copy()
-        upper3 = sel.copy()
+    def _observe_predictive(
+        self,
+        u: np.ndarray,
+        sel: np.ndarray,
+        selection: Selection,
+        context: VehicleContext | None,
+    ) -> TickRecord:
+        """The predictive belief's tick: the route memory's suggestion from the context, the
+        belief of every adapted dimension and the draw of the set for t+1, the record."""
+        if self._memory is not None:
+            self._suggestion = self._memory.observe(u, context, self._tick / self.config.rate_hz)
+        moments = (sel.copy(), sel.copy(), sel.copy())
+        values: list[np.ndarray] = []
+        logbs: list[np.ndarray] = []
+        self._prepare_predictive(u, sel, bool(selection.authority), values, logbs, moments)
+        coverage = self._predictive_coverage(values)
+        return self._finish(
+            u, sel, selection, values, logbs, moments, coverage, self._noise.n_labelled
+        )
+
+    def _observe_reward(
+        self, u: np.ndarray, sel: np.ndarray, selection: Selection, window: np.ndarray
+    ) -> TickRecord:
+        """The paper's Eq. 2 belief's tick: the reward model learns this tick's sample and
+        predicts over the dense set; per adapted dimension its training draw, the belief
+        (likelihood times the motion prior) and the draw of the set for t+1; the record.
+        The generator's draws come in this order: training, then resampling, per dimension."""
+        cfg = self.config
+        speeds = window[:, 0]
+        summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
+        preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
+        moments = (sel.copy(), sel.copy(), sel.copy())
         n_rfs3 = np.zeros(3, dtype=np.int64)
         trusted3 = np.zeros(3)
         conf3 = np.zeros(3)
         n_avail3 = np.ones(3, dtype=np.int64)
         values: list[np.ndarray] = []
         logbs: list[np.ndarray] = []
-        if cfg.belief_model == "predictive":
-            if self._memory is not None:
-                self._suggestion = self._memory.observe(u, context, self._tick / cfg.rate_hz)
-            self._prepare_predictive(
-                u, sel, bool(selection.authority), values, logbs, (mean3, lower3, upper3)
-            )
-            n_rfs3, trusted3, conf3, n_avail3 = self._predictive_coverage(values)
-            return self._finish(
-                u,
-                sel,
-                selection,
-                values,
-                logbs,
-                (mean3, lower3, upper3),
-                (n_rfs3, trusted3, conf3, n_avail3),
-                self._noise.n_labelled,
-            )
-        summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
-        preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
         for i, d in enumerate(self._dims):
-            dense = self._dense[i]
             pred = preds[i]
             self._reward.draw_training(i, summaries[i], self._rng)
             log_w = log_likelihood(pred.mean, pred.conf, pred.trusted, cfg.beta, cfg.conf_cap)
-            log_w += log_prior(dense, float(sel[d]), cfg.prior, cfg.prior_std)
-            weights, log_weights = normalize_log(log_w)
-            counts = systematic_counts(
-                weights, cfg.available_count, cfg.eps, float(self._rng.random())
-            )
-            idx = available_indices(counts, self._always[i])
-            values.append(dense[idx])
-            logbs.append(log_weights[idx])
-            m, s = belief_moments(dense, weights)
-            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * s, m + 2.0 * s
+            log_w += log_prior(self._dense[i], float(sel[d]), cfg.prior, cfg.prior_std)
+            self._draw_set(i, d, log_w, values, logbs, moments)
             n_rfs3[d] = pred.coverage.n_rfs
             trusted3[d] = pred.coverage.trusted_fraction
             conf3[d] = pred.coverage.conf_median
-            n_avail3[d] = idx.size
+            n_avail3[d] = values[i].size
+        coverage = (n_rfs3, trusted3, conf3, n_avail3)
         return self._finish(
-            u,
-            sel,
-            selection,
-            values,
-            logbs,
-            (mean3, lower3, upper3),
-            (n_rfs3, trusted3, conf3, n_avail3),
-            self._reward.n_labelled,
+            u, sel, selection, values, logbs, moments, coverage, self._reward.n_labelled
         )
+
+    def _draw_set(
+        self,
+        i: int,
+        d: int,
+        log_w: np.ndarray,
+        values: list[np.ndarray],
+        logbs: list[np.ndarray],
+        moments: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        """Normalize the unnormalized log belief ``log_w`` over the ``i``-th adapted dense set
+        (dimension ``d``), draw the available set for t+1 from it (one draw of the generator:
+        the systematic resampling's offset; the extremes and zero always in), append its values
+        and log beliefs, and write the belief's mean and its two-std bounds into ``moments``."""
+        cfg = self.config
+        dense = self._dense[i]
+        weights, log_weights = normalize_log(log_w)
+        counts = systematic_counts(weights, cfg.available_count, cfg.eps, float(self._rng.random()))
+        idx = available_indices(counts, self._always[i])
+        values.append(dense[idx])
+        logbs.append(log_weights[idx])
+        m, sd = belief_moments(dense, weights)
+        mean3, lower3, upper3 = moments
+        mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
 
     def _finish(
         self,
