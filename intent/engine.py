@@ -456,97 +456,138 @@ class IntentEngine:
         update the intention's rate from this tick's residual, extrapolate at constant
         velocity, centre the prior on the learned correction of that extrapolation
         (``intent.centre``; the extrapolation itself with learning off), size it by the
-        learned error (or noise), draw the available set."""
-        cfg = self.config
-        dt_s = 1.0 / cfg.rate_hz
-        learned = self._learned_centre
-        # the noise queue only learns when it sizes the prior (not under the error width)
-        noise_used = (
-            cfg.beta > 0.0
-            and not cfg.strength_knob
-            and not (learned and cfg.centre_width == "error")
-        )
-
+        learned error (or noise), move it towards the route memory's suggestion, draw the
+        available set."""
+        noise_used = self._noise_sizes_prior
         if noise_used:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
-        mean3, lower3, upper3 = moments
         for i, d in enumerate(self._dims):
-            dense = self._dense[i]
-            centre = self._centre[i]
-            knob_w = self._knob_width(i, float(u[d])) if cfg.strength_knob else 0.0
-            base_w2 = knob_w * knob_w  # the rate gain follows the knob, not the centre ramp
-            if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
-                knob_w = centre_ramp_width(
-                    knob_w, float(u[d]), cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
-                )
+            stick = float(u[d])
+            knob_w, knob_base_w2 = self._knob_widths(i, stick)
             # the authority rule decided this dimension (not merely another one: with adapt all a
             # centred climb stick must not reset the yaw belief to the selection every tick)
-            forced = authority and self.selector.authority_value(d, float(u[d])) is not None
-            if centre is None or forced:
-                estimate = float(sel[d])  # no prior yet, or the authority rule decided
-            else:
-                # the posterior mean of the intention given this tick's prior and stick (the
-                # selection is this value on the available grid); its residual drives the rate.
-                # Under a learned centre this recurrence runs with the fixed gain and its
-                # extrapolation is the base that the learned correction moves
-                residual = float(u[d]) - centre
-                if cfg.strength_knob:
-                    w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
-                else:
-                    w2 = (cfg.predict_std if learned else self._width[i]) ** 2
-                estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
-                if cfg.strength_knob:
-                    alpha = base_w2 / (base_w2 + cfg.sigma_sel**2)
-                    rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
-                    self._rate[i] += rate_gain * residual / dt_s
-                else:
-                    self._rate[i] += cfg.predict_rate_gain * residual / dt_s
-            nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
-            self._centre[i] = nxt
-            if learned:
-                # the learned correction of the extrapolation (the extrapolation while cold)
-                model = self._centre_models[i]
-                learned_nxt = model.observe(float(u[d]), nxt)
-                if cfg.strength_knob:
-                    # the heavy end fades the learned correction out: it is trained to undo lag,
-                    # so under heavy smoothing it would make the command rougher again
-                    learned_nxt = nxt + knob_correction_weight(self._strength[i]) * (
-                        learned_nxt - nxt
-                    )
-                nxt = min(1.0, max(-1.0, learned_nxt))
-            noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
-            if cfg.strength_knob:
-                self._noise_now.append((None, 0))
-                width = knob_w
-            elif learned and cfg.centre_width != "noise" and model.n_labelled > 0:
-                error = model.error_std
-                self._noise_now.append((error, 0))
-                width = cfg.centre_width_scale * error
-                if cfg.centre_width == "ratio" and noise is not None:
-                    width *= cfg.noise_ref / noise
-                width = min(max(width, cfg.predict_std_min), cfg.predict_std_max)
-            else:
-                self._noise_now.append((noise, n_rfs))
-                width = prior_width(cfg, noise)
-            self._width[i] = width
-            if self._suggestion is not None:
-                nxt, width = self._remembered(d, nxt, width)
-            if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
-                log_w = np.zeros(dense.shape[0])
-            else:
-                log_w = log_predictive_belief(dense, nxt, width, cfg.predict_tail)
-            weights, log_weights = normalize_log(log_w)
-            counts = systematic_counts(
-                weights, cfg.available_count, cfg.eps, float(self._rng.random())
+            forced = authority and self.selector.authority_value(d, stick) is not None
+            centre = self._extrapolated_centre(
+                i, stick, float(sel[d]), forced, knob_w, knob_base_w2
             )
-            idx = available_indices(counts, self._always[i])
-            values.append(dense[idx])
-            logbs.append(log_weights[idx])
-            m, sd = belief_moments(dense, weights)
-            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
+            if self._learned_centre:
+                centre = self._corrected_centre(i, stick, centre)
+            width = self._predictive_width(i, centre, knob_w, noise_used)
+            if self._suggestion is not None:
+                centre, width = self._remembered(d, centre, width)
+            self._draw_set(i, d, self._predictive_log_w(i, centre, width), values, logbs, moments)
         if noise_used:
             self._noise.rotate()
+
+    @property
+    def _noise_sizes_prior(self) -> bool:
+        """Whether the noise queue sizes the prior this tick, and so learns: not under the
+        strength knob, nor under the learned centre's error width."""
+        cfg = self.config
+        return (
+            cfg.beta > 0.0
+            and not cfg.strength_knob
+            and not (self._learned_centre and cfg.centre_width == "error")
+        )
+
+    def _knob_widths(self, i: int, stick: float) -> tuple[float, float]:
+        """Under the strength knob, the prior width of the ``i``-th adapted dimension in stick
+        units (narrowed towards the centred stick by the centre ramp) and the square of the
+        knob's own width (the rate gain follows the knob, not the ramp); (0, 0) without it."""
+        cfg = self.config
+        knob_w = self._knob_width(i, stick) if cfg.strength_knob else 0.0
+        base_w2 = knob_w * knob_w
+        if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
+            knob_w = centre_ramp_width(
+                knob_w, stick, cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
+            )
+        return knob_w, base_w2
+
+    def _extrapolated_centre(
+        self,
+        i: int,
+        stick: float,
+        selected: float,
+        forced: bool,
+        knob_w: float,
+        knob_base_w2: float,
+    ) -> float:
+        """The constant-velocity recurrence of the ``i``-th adapted dimension: the intention's
+        estimate at this tick (the selection while there is no prior yet or the authority rule
+        decided, else the posterior mean given the prior and the stick), its rate updated from
+        the residual, and the estimate extrapolated to t+1 in [-1, 1] stick units (stored as
+        the next tick's prior centre and returned)."""
+        cfg = self.config
+        dt_s = 1.0 / cfg.rate_hz
+        centre = self._centre[i]
+        if centre is None or forced:
+            estimate = selected  # no prior yet, or the authority rule decided
+        else:
+            # the posterior mean of the intention given this tick's prior and stick (the
+            # selection is this value on the available grid); its residual drives the rate.
+            # Under a learned centre this recurrence runs with the fixed gain and its
+            # extrapolation is the base that the learned correction moves
+            residual = stick - centre
+            if cfg.strength_knob:
+                w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
+            else:
+                w2 = (cfg.predict_std if self._learned_centre else self._width[i]) ** 2
+            estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
+            if cfg.strength_knob:
+                alpha = knob_base_w2 / (knob_base_w2 + cfg.sigma_sel**2)
+                rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
+                self._rate[i] += rate_gain * residual / dt_s
+            else:
+                self._rate[i] += cfg.predict_rate_gain * residual / dt_s
+        nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
+        self._centre[i] = nxt
+        return nxt
+
+    def _corrected_centre(self, i: int, stick: float, extrapolated: float) -> float:
+        """The learned correction of the extrapolation (the extrapolation while cold), in
+        [-1, 1] stick units; the centre model learns this tick's stick."""
+        learned = self._centre_models[i].observe(stick, extrapolated)
+        if self.config.strength_knob:
+            # the heavy end fades the learned correction out: it is trained to undo lag,
+            # so under heavy smoothing it would make the command rougher again
+            learned = extrapolated + knob_correction_weight(self._strength[i]) * (
+                learned - extrapolated
+            )
+        return min(1.0, max(-1.0, learned))
+
+    def _predictive_width(self, i: int, centre: float, knob_w: float, noise_used: bool) -> float:
+        """The prior's width in stick units for the ``i``-th adapted dimension: the knob's, the
+        learned centre's error std (scaled, against the noise under ``centre_width`` ratio,
+        clamped), or the width of the learned noise; it also records what sized it for the
+        tick's record and keeps it for the next tick's gain."""
+        cfg = self.config
+        noise, n_rfs = self._noise.noise_std(i, centre) if noise_used else (None, 0)
+        model = self._centre_models[i]
+        if cfg.strength_knob:
+            self._noise_now.append((None, 0))
+            width = knob_w
+        elif self._learned_centre and cfg.centre_width != "noise" and model.n_labelled > 0:
+            error = model.error_std
+            self._noise_now.append((error, 0))
+            width = cfg.centre_width_scale * error
+            if cfg.centre_width == "ratio" and noise is not None:
+                width *= cfg.noise_ref / noise
+            width = min(max(width, cfg.predict_std_min), cfg.predict_std_max)
+        else:
+            self._noise_now.append((noise, n_rfs))
+            width = prior_width(cfg, noise)
+        self._width[i] = width
+        return width
+
+    def _predictive_log_w(self, i: int, centre: float, width: float) -> np.ndarray:
+        """The unnormalized log belief over the ``i``-th adapted dense set: the predictive prior
+        at ``centre`` of ``width`` (stick units); flat with the uniform prior or the knob at 0."""
+        cfg = self.config
+        dense = self._dense[i]
+        if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
+            return np.zeros(dense.shape[0])
+        return log_predictive_belief(dense, centre, width, cfg.predict_tail)
 
     def _remembered(self, d: int, centre: float, width: float) -> tuple[float, float]:
         """The prior's centre moved towards the route memory's suggestion on dimension ``d``
