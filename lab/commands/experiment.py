@@ -31,13 +31,18 @@ fly), 1 on a runtime failure.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path as FsPath
+from typing import TYPE_CHECKING, Any
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+from daemon.cli import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from lab.commands import write_json
 
+if TYPE_CHECKING:
+    from sim.experiment import ExperimentConfig
+    from sim.population import PopulationConfig
 
 #: `teleopd experiment` in one line, for the command line's help (this module joins the command
 #: line through the plugin table: pyproject's entry points)
@@ -201,7 +206,7 @@ def _run_population(args: argparse.Namespace, jobs: int) -> int:
     """``--population FILE``: every set flown on ``jobs`` processes; JSON and table."""
     import yaml
 
-    from sim.population import PopulationConfig, format_population_table, run_population
+    from sim.population import PopulationConfig
 
     given = [
         {"path_name": "PATH", "path_flag": "--path"}.get(a, "--" + a.replace("_", "-"))
@@ -224,17 +229,30 @@ def _run_population(args: argparse.Namespace, jobs: int) -> int:
     except (ValueError, OSError, yaml.YAMLError) as exc:
         print(f"teleopd experiment: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    return _report(lambda: _fly_population(cfg, jobs), args.json)
+
+
+def _fly_population(cfg: PopulationConfig, jobs: int) -> dict[str, Any]:
+    """Fly every set of the population on ``jobs`` processes; its table on stderr, its summary."""
+    from sim.population import format_population_table, run_population
+
+    started = time.monotonic()
+    population = run_population(cfg, jobs=jobs, progress=_Progress())
+    elapsed = time.monotonic() - started
+    summary = population.summary
+    summary["setup"]["wall_s"] = elapsed
+    print(format_population_table(summary), file=sys.stderr)
+    print(f"wall time {elapsed:.1f} s ({len(cfg.sets)} sets, --jobs {jobs})", file=sys.stderr)
+    return summary
+
+
+def _report(fly: Callable[[], dict[str, Any]], want_json: bool) -> int:
+    """Run ``fly`` (it flies, prints its table and returns the summary) and write the summary
+    JSON with ``--json``; the exit code: interrupted 130, a runtime failure (said) 1, else 0."""
     try:
-        started = time.monotonic()
-        population = run_population(cfg, jobs=jobs, progress=_Progress())
-        elapsed = time.monotonic() - started
-        summary = population.summary
-        summary["setup"]["wall_s"] = elapsed
-        print(format_population_table(summary), file=sys.stderr)
-        print(f"wall time {elapsed:.1f} s ({len(cfg.sets)} sets, --jobs {jobs})", file=sys.stderr)
-        if args.json:
-            json.dump(summary, sys.stdout, indent=1, allow_nan=False)
-            sys.stdout.write("\n")
+        summary = fly()
+        if want_json:
+            write_json(summary)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     except (RuntimeError, ValueError) as exc:
@@ -245,7 +263,6 @@ def _run_population(args: argparse.Namespace, jobs: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; JSON on stdout, human text on stderr."""
-    from sim.experiment import format_table, run_experiment
     from sim.parallel import check_jobs, default_jobs
 
     if args.population is not None:
@@ -263,34 +280,33 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         print(f"teleopd experiment: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    try:
-        started = time.monotonic()
-        experiment = run_experiment(
-            cfg, sweep=args.sweep, diagnose=args.diagnose, progress=_Progress(), jobs=jobs
-        )
-        elapsed = time.monotonic() - started
-        summary = experiment.summary
-        summary["setup"]["wall_s"] = elapsed
-        print(format_table(summary), file=sys.stderr)
-        print(f"wall time {elapsed:.1f} s", file=sys.stderr)
-        if args.plot is not None:
-            from sim import plots
+    return _report(lambda: _fly_experiment(cfg, args, jobs), args.json)
 
-            args.plot.mkdir(parents=True, exist_ok=True)
-            written = [
-                plots.plot_jse_per_trial(summary, args.plot),
-                plots.plot_time_series(experiment, args.plot),
-                plots.plot_pareto(summary, args.plot),
-                plots.plot_time_series_axes(experiment, args.plot),
-                plots.plot_pareto_3d(summary, args.plot),
-            ]
-            print("figures: " + ", ".join(str(p) for p in written), file=sys.stderr)
-        if args.json:
-            json.dump(summary, sys.stdout, indent=1, allow_nan=False)
-            sys.stdout.write("\n")
-    except KeyboardInterrupt:
-        return EXIT_INTERRUPTED
-    except (RuntimeError, ValueError) as exc:
-        print(f"teleopd experiment: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    return EXIT_OK
+
+def _fly_experiment(cfg: ExperimentConfig, args: argparse.Namespace, jobs: int) -> dict[str, Any]:
+    """Fly the experiment on ``jobs`` processes; its table on stderr, the figures with
+    ``--plot``, its summary."""
+    from sim.experiment import format_table, run_experiment
+
+    started = time.monotonic()
+    experiment = run_experiment(
+        cfg, sweep=args.sweep, diagnose=args.diagnose, progress=_Progress(), jobs=jobs
+    )
+    elapsed = time.monotonic() - started
+    summary = experiment.summary
+    summary["setup"]["wall_s"] = elapsed
+    print(format_table(summary), file=sys.stderr)
+    print(f"wall time {elapsed:.1f} s", file=sys.stderr)
+    if args.plot is not None:
+        from sim import plots
+
+        args.plot.mkdir(parents=True, exist_ok=True)
+        written = [
+            plots.plot_jse_per_trial(summary, args.plot),
+            plots.plot_time_series(experiment, args.plot),
+            plots.plot_pareto(summary, args.plot),
+            plots.plot_time_series_axes(experiment, args.plot),
+            plots.plot_pareto_3d(summary, args.plot),
+        ]
+        print("figures: " + ", ".join(str(p) for p in written), file=sys.stderr)
+    return summary

@@ -16,12 +16,11 @@ every condition against their union. Exit 2 on a bad file, column or config.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path as FsPath
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-
+from daemon.cli import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from lab.commands import write_json
 
 #: `teleopd replay` in one line, for the command line's help (this module joins the command
 #: line through the plugin table: pyproject's entry points)
@@ -185,6 +184,5 @@ def run(args: argparse.Namespace) -> int:
         out = summaries[0] if len(summaries) == 1 else {"logs": summaries}
         if len(summaries) > 1:
             out["aggregate"] = aggregate(summaries)
-        json.dump(out, sys.stdout, indent=1, allow_nan=False)
-        sys.stdout.write("\n")
+        write_json(out)
     return EXIT_OK
