@@ -47,6 +47,8 @@ import os
 import sys
 from typing import TYPE_CHECKING, Any
 
+from lab.commands import run_flight
+
 if TYPE_CHECKING:
     from daemon.config import DaemonConfig
 
@@ -265,7 +267,6 @@ async def _main(cfg: DaemonConfig, args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Fly the sim; print the summary (and JSON with --json)."""
-    import asyncio
     import logging
 
     from daemon.config import ConfigError
@@ -280,18 +281,9 @@ def run(args: argparse.Namespace) -> int:
         level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
     logging.getLogger("teleopd").setLevel(args.log_level)
-    try:
-        result = asyncio.run(_main(cfg, args))
-    except (RuntimeError, OSError) as exc:
-        print(f"teleopd sim: {exc}", file=sys.stderr)
+    result = run_flight("sim", _main(cfg, args))
+    if result is None:
         return 1
-    except Exception as exc:
-        from vehicle.link import VehicleError
-
-        if isinstance(exc, VehicleError):
-            print(f"teleopd sim: {exc.reason}", file=sys.stderr)
-            return 1
-        raise
     width = max(len(k) for k in result)
     print("teleopd sim summary", file=sys.stderr)
     for key, value in result.items():

@@ -25,6 +25,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from lab.commands import run_flight
+
 #: `teleopd study` in one line, for the command line's help (this module joins the command
 #: line through the plugin table: pyproject's entry points)
 HELP = "fly the paper's experiment with a person at the stick (blind trials, a window, a report)"
@@ -159,18 +161,9 @@ def _run_study(args: argparse.Namespace) -> int:
         session = StudySession(study, folder, options)
     except ConfigError as exc:
         return _usage(f"invalid daemon config: {exc}")
-    try:
-        outcome = asyncio.run(_sitting(session, args.screenshot))
-    except (RuntimeError, OSError) as exc:
-        print(f"teleopd study: {exc}", file=sys.stderr)
+    outcome = run_flight("study", _sitting(session, args.screenshot))
+    if outcome is None:
         return 1
-    except Exception as exc:
-        from vehicle.link import VehicleError
-
-        if isinstance(exc, VehicleError):
-            print(f"teleopd study: {exc.reason}", file=sys.stderr)
-            return 1
-        raise
     left = len(folder.remaining())
     if outcome == "interrupted" or left:
         print(
