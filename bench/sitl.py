@@ -39,6 +39,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -405,22 +406,37 @@ def arc_targets_met(arcs: list[dict[str, Any]]) -> bool:
     return bool(arcs) and all(ok(a) for a in arcs)
 
 
+@contextlib.contextmanager
+def booted(
+    kinds: list[str],
+    instance: int,
+    folder: Path | None = None,
+    heartbeat_timeout_s: float = FIRST_HEARTBEAT_S,
+) -> Iterator[list[SitlAutopilot]]:
+    """The SITL of each kind started at once (so ArduCopter's EKF settles while another flies)
+    and heard from; every one started is stopped on the way out, whatever happened."""
+    started: list[SitlAutopilot] = []
+    try:
+        for kind in kinds:
+            started.append(SitlAutopilot(kind, instance, folder).start())
+        for ap in started:
+            ap.wait_heartbeat(heartbeat_timeout_s)
+        yield started
+    finally:
+        for ap in started:
+            ap.stop()
+
+
 def compare_arcs(kinds: list[str], instance: int) -> dict[str, Any]:
     """The arc test against the mock and the SITL of each kind, side by side (SITLs boot first,
     all at once, as ``compare``)."""
     flights: dict[str, Any] = {}
-    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
-    try:
-        for ap in started:
-            ap.wait_heartbeat()
+    with booted(kinds, instance) as started:
         for ap in started:
             flights[f"mock-{ap.kind}"] = _arcs(["--autopilot", ap.kind], 400.0)
             flights[f"sitl-{ap.kind}"] = _arcs(
                 ["--autopilot", ap.kind, "--external", ap.client_url], 500.0
             )
-    finally:
-        for ap in started:
-            ap.stop()
     return flights
 
 
@@ -432,17 +448,11 @@ def compare(kinds: list[str], duration_s: float, instance: int) -> dict[str, Any
     """
     timeout_s = duration_s + 240.0
     flights: dict[str, Any] = {}
-    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
-    try:
-        for ap in started:
-            ap.wait_heartbeat()
+    with booted(kinds, instance) as started:
         for ap in started:
             common = ["--autopilot", ap.kind, "--duration", str(duration_s)]
             flights[f"mock-{ap.kind}"] = _sim(common, timeout_s)
             flights[f"sitl-{ap.kind}"] = _sim([*common, "--external", ap.client_url], timeout_s)
-    finally:
-        for ap in started:
-            ap.stop()
     return flights
 
 

@@ -15,6 +15,7 @@ from bench.sitl import (
     SitlAutopilot,
     SitlError,
     SitlUnavailable,
+    booted,
     find_sitl_dir,
     ports,
     process_group_alive,
@@ -105,3 +106,21 @@ def test_stop_ends_the_whole_process_group_and_removes_the_temp_folder(tmp_path)
     with pytest.raises(ProcessLookupError):
         os.kill(child, 0)
     assert not ap.tmp.exists()
+
+
+def test_booted_stops_every_autopilot_it_started_when_one_does_not_answer(tmp_path):
+    """Two stand-ins that never speak (instance 97: ports nobody's real autopilot uses): the
+    heartbeat wait fails, and neither process group nor temp folder is left behind."""
+    started_file = tmp_path / "started"
+    folder = stand_in(tmp_path, f'echo "$$ $TMPDIR" >> "{started_file}"; sleep 60')
+    with pytest.raises(SitlError, match="sent no heartbeat"):
+        with booted(["px4", "px4"], 97, folder, heartbeat_timeout_s=0.5):
+            pytest.fail("the body ran although no autopilot answered")
+    lines = started_file.read_text().splitlines()
+    assert len(lines) == 2  # both were started before the wait
+    groups = [int(line.split()[0]) for line in lines]
+    deadline = time.monotonic() + 5.0
+    while any(process_group_alive(g) for g in groups) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(process_group_alive(g) for g in groups)
+    assert not any(Path(line.split(maxsplit=1)[1]).exists() for line in lines)
