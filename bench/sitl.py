@@ -50,6 +50,8 @@ NOT_THIS_MACHINE_STATUS = 3
 KINDS = ("px4", "ardupilot")
 #: how long a started autopilot may take to speak on its watch port
 FIRST_HEARTBEAT_S = 30.0
+#: what PX4 prints once it can take off
+PX4_READY = "Ready for takeoff"
 STOP_GRACE_S = 10.0  # start-sitl stops its autopilot on SIGTERM in well under this
 #: the watcher's own MAVLink system id (a ground station's; the daemon's MAVSDK is an onboard
 #: computer of the autopilot's system)
@@ -107,11 +109,15 @@ def ports(kind: str, instance: int) -> dict[str, Any]:
 class SitlAutopilot:
     """One running SITL autopilot, watched over MAVLink; ``stop()`` leaves nothing behind."""
 
-    def __init__(self, kind: str, instance: int, folder: Path | None = None) -> None:
+    def __init__(
+        self, kind: str, instance: int, folder: Path | None = None, watch: bool = True
+    ) -> None:
         endpoints = ports(kind, instance)
         self.kind = kind
         self.instance = int(instance)
         self.folder = folder or find_sitl_dir()
+        #: False: no watcher on the ground-station port (a test's own ground station holds it)
+        self.watch = bool(watch)
         self.client_url: str = endpoints["client_url"]
         self.system_id: int = endpoints["system_id"]
         self._watch_url: str = endpoints["watch"]
@@ -139,7 +145,8 @@ class SitlAutopilot:
         with contextlib.suppress(subprocess.TimeoutExpired):
             self.proc.wait(0.3)  # the machine check comes before anything starts
         self._check_running()
-        self.watcher = MavlinkWatcher(self.kind, self._watch_url).start()
+        if self.watch:
+            self.watcher = MavlinkWatcher(self.kind, self._watch_url).start()
         return self
 
     def _check_running(self) -> None:
@@ -172,6 +179,25 @@ class SitlAutopilot:
             f"{self.kind} SITL {self.instance} sent no heartbeat on {self._watch_url} within "
             f"{timeout_s:g} s; its output ends: {self.output()[-600:]!r}"
         )
+
+    def wait_ready(self, timeout_s: float = FIRST_HEARTBEAT_S) -> None:
+        """Block until the autopilot is heard from (with the watcher) and, PX4, its output says
+        it is ready for take-off (about 5 s after start; its first heartbeat comes sooner);
+        SitlError if not. ArduCopter without the watcher is not waited for: it boots once its
+        serial 0 has a client."""
+        if self.watch:
+            self.wait_heartbeat(timeout_s)
+        if self.kind != "px4":
+            return
+        end = time.monotonic() + timeout_s
+        while PX4_READY not in self.output():
+            self._check_running()
+            if time.monotonic() > end:
+                raise SitlError(
+                    f"px4 SITL {self.instance} did not say {PX4_READY!r} within {timeout_s:g} s; "
+                    f"its output ends: {self.output()[-600:]!r}"
+                )
+            time.sleep(0.2)
 
     @property
     def running(self) -> bool:

@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import statistics
 import subprocess
 import sys
@@ -42,8 +41,11 @@ from typing import Any
 
 import numpy as np
 
+from bench.sitl import SitlAutopilot, SitlError, SitlUnavailable
+
 REPO = Path(__file__).resolve().parents[1]
-SHARED_SITL = Path(os.environ.get("TELEOPD_SITL_DIR", REPO.parent / "shared" / "sitl"))
+#: seconds a ready PX4 is left before the flight (as the fidelity runs were measured)
+PX4_SETTLE_S = 2.0
 
 FIGURES = (
     "path_rms_m",
@@ -58,48 +60,6 @@ FIGURES = (
     "height_std_m",
     "jse",
 )
-
-
-def link_url(autopilot: str, instance: int) -> str:
-    """The MAVSDK URL of SITL instance ``instance`` (shared/sitl/README.md)."""
-    if autopilot == "px4":
-        return f"udpin://127.0.0.1:{14540 + instance}"
-    return f"tcpout://127.0.0.1:{5760 + 10 * instance}"
-
-
-def start_sitl(autopilot: str, instance: int, log_path: Path) -> subprocess.Popen:
-    """Boot a fresh SITL in its own process group (so stopping it stops its children)."""
-    script = SHARED_SITL / "start-sitl"
-    if not script.exists():
-        raise SystemExit(f"sitl_fidelity: {script} is not there (set TELEOPD_SITL_DIR)")
-    kind = "px4" if autopilot == "px4" else "ardupilot"
-    out = open(log_path, "wb")  # noqa: SIM115 - closed with the process
-    proc = subprocess.Popen(
-        [str(script), kind, str(instance)],
-        stdout=out,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    proc.log_file = out  # type: ignore[attr-defined]
-    if autopilot == "px4":
-        deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline:
-            if b"Ready for takeoff" in log_path.read_bytes():
-                break
-            time.sleep(0.5)
-        time.sleep(2.0)
-    return proc
-
-
-def stop_sitl(proc: subprocess.Popen) -> None:
-    """SIGTERM the SITL's process group and wait for it."""
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=20.0)
-    except (ProcessLookupError, subprocess.TimeoutExpired):
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    proc.log_file.close()  # type: ignore[attr-defined]
 
 
 def write_config(source: Path | None, log_dir: Path, out: Path) -> None:
@@ -171,22 +131,24 @@ def fly(args: argparse.Namespace, external: bool, work: Path, tag: str) -> dict[
         "--json",
         "--quiet",
     ]
-    sitl = None
     if args.raw:
         cmd.append("--raw")
-    if external:
-        sitl = start_sitl(args.autopilot, args.instance, work / f"{tag}-sitl.log")
-        cmd += ["--external", link_url(args.autopilot, args.instance)]
-    elif args.mock_estimate_errors != "none":
+    if not external and args.mock_estimate_errors != "none":
         cmd += ["--estimate-errors", args.mock_estimate_errors]
-    load_before = os.getloadavg()[0]
+    sitl = SitlAutopilot(args.autopilot, args.instance) if external else None
     try:
+        if sitl is not None:
+            sitl.start().wait_ready()
+            if sitl.kind == "px4":
+                time.sleep(PX4_SETTLE_S)
+            cmd += ["--external", sitl.client_url]
+        load_before = os.getloadavg()[0]
         done = subprocess.run(
             cmd, cwd=REPO, capture_output=True, text=True, timeout=args.duration + 240.0
         )
     finally:
         if sitl is not None:
-            stop_sitl(sitl)
+            sitl.stop()
     result: dict[str, Any] = {
         "run": tag,
         "against": "sitl" if external else "mock",
@@ -281,7 +243,11 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.rounds):
             for external in sides:
                 tag = f"{'sitl' if external else 'mock'}{i}"
-                r = fly(args, external, Path(tmp), tag)
+                try:
+                    r = fly(args, external, Path(tmp), tag)
+                except (SitlUnavailable, SitlError) as exc:
+                    print(f"sitl_fidelity: {exc}", file=sys.stderr)
+                    return 1
                 (sitl if external else mock).append(r)
                 print(json.dumps(r), flush=True)
     result = {

@@ -14,16 +14,14 @@ companion link flies the lemniscate from what the autopilot forwards:
 
 Runs only when the `sitl` marker is selected (``-m sitl``) and the SITL folder is there
 (``TELEOPD_SITL_DIR``, or ``../shared/sitl`` beside the repository); the instance numbers come
-from ``TELEOPD_SITL_INSTANCE`` (default 6). A minimal fixture of its own starts and stops the
-autopilot (its process group).
+from ``TELEOPD_SITL_INSTANCE`` (default 6). ``bench.sitl.SitlAutopilot`` starts and stops the
+autopilot without its watcher: the simulated ground station holds the ports the watcher takes.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -32,64 +30,31 @@ from pathlib import Path
 import pytest
 import yaml
 
+from bench.sitl import SitlAutopilot, SitlUnavailable
+
 pytestmark = pytest.mark.sitl
 
 REPO = Path(__file__).resolve().parents[2]
 FLIGHT_S = 10
 
 
-def sitl_dir() -> Path | None:
-    """The folder holding start-sitl, if any."""
-    candidates = [
-        os.environ.get("TELEOPD_SITL_DIR"),
-        REPO.parent / "shared" / "sitl",
-        REPO.parent.parent / "shared" / "sitl",
-    ]
-    for c in candidates:
-        if c and (Path(c) / "start-sitl").exists():
-            return Path(c)
-    return None
-
-
 @pytest.fixture
-def sitl(request, tmp_path):
-    """Start ``start-sitl KIND INSTANCE`` (request.param = kind); yields the instance number."""
+def sitl(request):
+    """Start ``start-sitl KIND INSTANCE`` (request.param = kind) without ``bench.sitl``'s
+    watcher, whose ports the ground station here holds; yields the instance number."""
     expr = request.config.option.markexpr or ""
     if "sitl" not in expr or "not sitl" in expr:
         pytest.skip("sitl tier: select it with -m sitl")
-    folder = sitl_dir()
-    if folder is None:
-        pytest.skip("no ../shared/sitl (or TELEOPD_SITL_DIR) with start-sitl here")
     kind, instance = request.param, int(os.environ.get("TELEOPD_SITL_INSTANCE", "6"))
-    out = open(tmp_path / f"{kind}.log", "w")  # noqa: SIM115 (closed below)
-    proc = subprocess.Popen(
-        [str(folder / "start-sitl"), kind, str(instance)],
-        stdout=out,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-        env={**os.environ, "TMPDIR": str(tmp_path)},
-    )
     try:
-        time.sleep(0.5)
-        if proc.poll() == 3:
-            pytest.skip((tmp_path / f"{kind}.log").read_text().strip())
-        if (
-            kind == "px4"
-        ):  # ready about 5 s after start; ArduCopter boots once serial 0 has a client
-            end = time.monotonic() + 60
-            while "Ready for takeoff" not in (tmp_path / f"{kind}.log").read_text():
-                assert proc.poll() is None and time.monotonic() < end, "PX4 SITL did not start"
-                time.sleep(0.2)
+        ap = SitlAutopilot(kind, instance, watch=False).start()
+    except SitlUnavailable as exc:  # no folder, or not this machine (start-sitl exit status 3)
+        pytest.skip(str(exc))
+    try:
+        ap.wait_ready(60.0)  # PX4: ready about 5 s after start; ArduCopter boots on its client
         yield instance
     finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        out.close()
+        ap.stop()
 
 
 def fly(tmp_path: Path, *argv: str) -> dict:
