@@ -63,6 +63,65 @@ async def _yaw_rate(mock, seconds: float) -> float:
     return math.remainder(mock.state.yaw_rad - yaw0, 2 * math.pi) / (time.monotonic() - t0)
 
 
+async def _engage_turn_toggle_and_hand_back(
+    stick: VirtualJoystick,
+    mock,
+    holder: dict,
+    hovering: asyncio.Event,
+    stop: asyncio.Event,
+    marks: dict[str, float],
+    yaw_rates: dict[str, float],
+) -> None:
+    """The pilot's script: engage once hovering, turn right then left (the yaw rates measured
+    on the mock), toggle the assistance off and on again, centre, disengage, end the flight.
+    ``marks`` gets the times (monotonic s) of engaging and disengaging and the ticks of each
+    toggle."""
+    await asyncio.wait_for(hovering.wait(), 60)
+    await _hold(stick, ENGAGE)
+    svc = holder["svc"]
+    await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES and svc._offboard_started)
+    marks["engaged"] = time.monotonic()
+    stick.set_axes({SPEED_AXIS: -0.4, YAW_AXIS: 0.7})  # forward (SDL: negative) and right
+    await asyncio.sleep(1.0)
+    yaw_rates["right"] = await _yaw_rate(mock, 1.5)
+    stick.set_axis(YAW_AXIS, -0.7)
+    await asyncio.sleep(1.0)
+    yaw_rates["left"] = await _yaw_rate(mock, 1.5)
+    stick.set_axis(YAW_AXIS, 0.3)
+    await _hold(stick, ASSIST, 0.1)
+    await _until(lambda: svc.sm.mode.state is State.OFFBOARD_RAW, 2)
+    marks["raw"] = svc.stats.ticks
+    await asyncio.sleep(2.0)
+    await _hold(stick, ASSIST, 0.1)
+    await _until(lambda: svc.sm.mode.state is State.OFFBOARD_ASSIST, 2)
+    marks["assist_again"] = svc.stats.ticks
+    await asyncio.sleep(2.0)
+    stick.set_axes({SPEED_AXIS: 0.0, YAW_AXIS: 0.0})
+    await asyncio.sleep(0.2)
+    await _hold(stick, ENGAGE)
+    await _until(lambda: not svc.sm.mode.offboard, 5)
+    marks["disengaged"] = time.monotonic()
+    await asyncio.sleep(0.5)
+    stop.set()  # end the flight early: the pilot has handed back
+
+
+def _assert_every_tick_logged(rows: list[dict], n_ticks: int, assist_again_tick: int) -> None:
+    """The flight log holds every tick, in order, with the stick columns in [-1, 1], both
+    offboard states, raw ticks unassisted and assisted ticks after the second toggle."""
+    assert [int(r["tick"]) for r in rows] == list(range(n_ticks))
+    assert all(
+        -1.0 <= float(r[c]) <= 1.0
+        for r in rows
+        for c in ("stick_speed", "stick_yaw", "stick_climb")
+    )
+    states = [r["state"] for r in rows]
+    assert "OFFBOARD_ASSIST" in states and "OFFBOARD_RAW" in states
+    raw_rows = [r for r in rows if r["state"] == "OFFBOARD_RAW"]
+    assert raw_rows and all(r["assisted"] == "0" for r in raw_rows)
+    assisted_after = [r for r in rows[assist_again_tick:] if r["state"] == "OFFBOARD_ASSIST"]
+    assert any(r["assisted"] == "1" for r in assisted_after)
+
+
 async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick(tmp_path):
     cfg = _cfg(tmp_path, duration_s=30.0)  # the script disengages by button well before the end
     marks: dict[str, float] = {}
@@ -71,41 +130,13 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
         async with connected_link(mock, healthy=False, **LENIENT_LINK) as link:
             holder: dict = {}
             hovering = asyncio.Event()
-            reader = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
-
-            async def pilot_script():
-                await asyncio.wait_for(hovering.wait(), 60)
-                await _hold(stick, ENGAGE)
-                svc = holder["svc"]
-                await _until(lambda: svc.sm.mode.state in OFFBOARD_STATES and svc._offboard_started)
-                marks["engaged"] = time.monotonic()
-                stick.set_axes(
-                    {SPEED_AXIS: -0.4, YAW_AXIS: 0.7}
-                )  # forward (SDL: negative) and right
-                await asyncio.sleep(1.0)
-                yaw_rates["right"] = await _yaw_rate(mock, 1.5)
-                stick.set_axis(YAW_AXIS, -0.7)
-                await asyncio.sleep(1.0)
-                yaw_rates["left"] = await _yaw_rate(mock, 1.5)
-                stick.set_axis(YAW_AXIS, 0.3)
-                await _hold(stick, ASSIST, 0.1)
-                await _until(lambda: svc.sm.mode.state is State.OFFBOARD_RAW, 2)
-                marks["raw"] = svc.stats.ticks
-                await asyncio.sleep(2.0)
-                await _hold(stick, ASSIST, 0.1)
-                await _until(lambda: svc.sm.mode.state is State.OFFBOARD_ASSIST, 2)
-                marks["assist_again"] = svc.stats.ticks
-                await asyncio.sleep(2.0)
-                stick.set_axes({SPEED_AXIS: 0.0, YAW_AXIS: 0.0})
-                await asyncio.sleep(0.2)
-                await _hold(stick, ENGAGE)
-                await _until(lambda: not svc.sm.mode.offboard, 5)
-                marks["disengaged"] = time.monotonic()
-                await asyncio.sleep(0.5)
-                stop.set()  # end the flight early: the pilot has handed back
-
             stop = asyncio.Event()
-            script = asyncio.create_task(pilot_script())
+            reader = JoystickReader(cfg.joystick, cfg.control.centre_tolerance)
+            script = asyncio.create_task(
+                _engage_turn_toggle_and_hand_back(
+                    stick, mock, holder, hovering, stop, marks, yaw_rates
+                )
+            )
             service = await fly(
                 cfg,
                 link,
@@ -131,20 +162,8 @@ async def test_fly_by_virtual_stick_engage_turn_assist_toggle_and_log_every_tick
     assert len(received) >= 0.95 * len(offboard_sent)
     assert all(s.honoured for s in received[5:-5])
     assert all(np.isfinite(s.roll_rate_rad_s) and np.isfinite(s.thrust) for s in received)
-    # the flight log holds every tick, in order, with the stick columns in [-1, 1]
     rows = _rows(tmp_path)
-    assert [int(r["tick"]) for r in rows] == list(range(stats.ticks))
-    assert all(
-        -1.0 <= float(r[c]) <= 1.0
-        for r in rows
-        for c in ("stick_speed", "stick_yaw", "stick_climb")
-    )
-    states = [r["state"] for r in rows]
-    assert "OFFBOARD_ASSIST" in states and "OFFBOARD_RAW" in states
-    raw_rows = [r for r in rows if r["state"] == "OFFBOARD_RAW"]
-    assert raw_rows and all(r["assisted"] == "0" for r in raw_rows)
-    assisted_after = [r for r in rows[marks["assist_again"] :] if r["state"] == "OFFBOARD_ASSIST"]
-    assert any(r["assisted"] == "1" for r in assisted_after)
+    _assert_every_tick_logged(rows, stats.ticks, int(marks["assist_again"]))
     pilot_rows = [r for r in rows if r["sp_kind"] == "pilot"]
     assert len(pilot_rows) >= len(offboard_sent)
 

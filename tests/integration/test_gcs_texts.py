@@ -167,23 +167,22 @@ async def _fly_script(tmp_path, autopilot: str):
     return cfg, service, rows, received, heartbeats, marks
 
 
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two_ticks(
-    tmp_path, autopilot
-):
-    cfg, service, rows, received, heartbeats, marks = await _fly_script(tmp_path, autopilot)
-    period_s = cfg.control.period_s
-    # the daemon introduced itself as an onboard computer, and every text came from it
+def _assert_every_text_from_the_onboard_computer(received: list, heartbeats: dict) -> None:
+    """The daemon introduced itself as an onboard computer, and every text came from it, in
+    teleopd's prefix and within STATUSTEXT's 50 characters."""
     assert heartbeats.get((1, MAV_COMP_ID_ONBOARD_COMPUTER)) == MAV_TYPE_ONBOARD_CONTROLLER
     assert received and all(
         (r.system_id, r.component_id) == (1, MAV_COMP_ID_ONBOARD_COMPUTER) for r in received
     )
     assert all(r.text.startswith("teleopd: ") and len(r.text) <= 50 for r in received)
 
-    # the log names the tick that sent each condition's text; per condition, the mock received
-    # them in that order (the watchdog thread's text may overtake one of the loop's)
+
+def _text_delays_s(cfg, service, rows: list[dict], sent: list, received: list) -> list[float]:
+    """Per condition, the mock received the texts in the order of the ticks that sent them
+    (the watchdog thread's text may overtake one of the loop's); each loop text's arrival after
+    its tick's start, in s (the watchdog's, sent while the loop was stuck, checked here)."""
+    period_s = cfg.control.period_s
     by_tick = {int(r["tick"]): r for r in rows}
-    sent = [(r, ev[4:]) for r in rows for ev in r["events"].split("|") if ev.startswith("gcs:")]
     delays_s = []
     for condition in {c for _, c in sent}:
         rows_sent = [r for r, c in sent if c == condition]
@@ -199,6 +198,19 @@ async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two
             if "watchdog_tripped" in row["events"]:  # the loop acts again after the stall
                 tick_start_s += float(row["tick_compute_ms"]) / 1000
             delays_s.append(text.recv_time_s - tick_start_s)
+    return delays_s
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+async def test_every_state_change_reaches_the_autopilot_as_statustext_within_two_ticks(
+    tmp_path, autopilot
+):
+    cfg, service, rows, received, heartbeats, marks = await _fly_script(tmp_path, autopilot)
+    period_s = cfg.control.period_s
+    _assert_every_text_from_the_onboard_computer(received, heartbeats)
+    # the log names the tick that sent each condition's text
+    sent = [(r, ev[4:]) for r in rows for ev in r["events"].split("|") if ev.startswith("gcs:")]
+    delays_s = _text_delays_s(cfg, service, rows, sent, received)
     assert received[-1].text.startswith("teleopd: shutting down")
     assert service.stats.gcs_texts == len(received)
     # handed to MAVSDK in the tick of the change (below: the row of the change names it); at the

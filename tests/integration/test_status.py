@@ -33,6 +33,66 @@ def _timed(cmd: list[str], env: dict) -> tuple[float, subprocess.CompletedProces
     return time.perf_counter() - t0, proc
 
 
+def _wait_until_offboard(sim: subprocess.Popen, run_dir: Path, env: dict[str, str]) -> None:
+    """Wait (90 s at most) for the sim's status to say it flies offboard; fail if the sim ends
+    first."""
+    end = time.monotonic() + 90
+    while True:
+        assert sim.poll() is None, sim.stderr.read()
+        assert time.monotonic() < end, "the sim never engaged"
+        snap, _ = find_status(str(run_dir), env)
+        if snap is not None and snap["state"].startswith("OFFBOARD"):
+            return
+        time.sleep(0.2)
+
+
+def _assert_the_human_and_watch_views(env: dict[str, str]) -> None:
+    """``teleopd status`` names the state and the flight log; ``--watch`` redraws until SIGINT
+    and exits 0."""
+    human = subprocess.run(
+        [*TELEOPD, "status"], env=env, cwd=REPO, capture_output=True, text=True, timeout=30
+    )
+    assert human.returncode == 0 and "OFFBOARD" in human.stdout and "flight log" in human.stdout
+    watch = subprocess.Popen(
+        [*TELEOPD, "status", "--watch"], env=env, cwd=REPO, stdout=subprocess.PIPE, text=True
+    )
+    time.sleep(2.5)
+    watch.send_signal(signal.SIGINT)
+    frames = watch.communicate(timeout=10)[0]
+    assert watch.returncode == 0
+    assert frames.count("teleopd  OFFBOARD") >= 2  # redrawn (not a tty: one frame a block)
+
+
+def _assert_the_snapshot_is_the_log(
+    snap: dict, rows: list[dict], by_tick: dict[int, dict], path: Path
+) -> None:
+    """One status snapshot's numbers are the flight log's at its tick (and over the minute's
+    window before it)."""
+    row = by_tick[snap["tick"]]
+    assert snap["log_file"] == str(path)
+    assert snap["state"] == row["state"] and float(row["t_s"]) == snap["t_s"]
+    assert snap["assist_on"] == (row["assist_on"] == "1")
+    assert snap["flight_mode"] == row["flight_mode"] and snap["armed"] == (row["armed"] == "1")
+    assert snap["link_ok"] == (row["link_ok"] == "1")
+    assert snap["stick_connected"] == (row["stick_connected"] == "1")
+    window = [
+        r for r in rows if snap["t_s"] - WINDOW_S < float(r["t_s"]) <= snap["t_s"] and "lag_ms" in r
+    ]
+    upto = [r for r in rows if int(r["tick"]) <= snap["tick"]]
+    assert snap["deadline_misses_1min"] == sum(r["deadline_miss"] == "1" for r in window)
+    assert snap["deadline_misses_total"] == sum(r["deadline_miss"] == "1" for r in upto)
+    restarts = [int(r["worker_restarts"]) for r in window]
+    assert snap["worker_restarts_1min"] == restarts[-1] - restarts[0]
+    lag = np.array([float(r["lag_ms"]) for r in window])
+    assert snap["lag_ms_p99_1min"] == pytest.approx(np.percentile(lag, 99), rel=1e-6)
+    assert snap["lag_ms_max_1min"] == pytest.approx(lag.max(), rel=1e-6)
+    infer = np.array([float(r["infer_us"]) for r in window])
+    assert snap["infer_us_p50_1min"] == pytest.approx(np.median(infer), rel=1e-6, abs=1e-3)
+    span_s = float(window[-1]["t_s"]) - float(window[0]["t_s"])
+    assert snap["tick_rate_hz"] == pytest.approx((len(window) - 1) / span_s, rel=1e-6)
+    assert 40.0 < snap["tick_rate_hz"] <= 50.5
+
+
 def test_status_of_a_flying_sim_answers_fast_and_matches_the_flight_log(tmp_path):
     run_dir = tmp_path / "run"
     cfg = yaml.safe_load(SIM_CONFIG_PATH.read_text())
@@ -53,14 +113,7 @@ def test_status_of_a_flying_sim_answers_fast_and_matches_the_flight_log(tmp_path
     )
     snapshots, status_s, bare_s = [], [], []
     try:
-        end = time.monotonic() + 90
-        while True:  # wait for the flight (offboard) to start
-            assert sim.poll() is None, sim.stderr.read()
-            assert time.monotonic() < end, "the sim never engaged"
-            snap, _ = find_status(str(run_dir), env)
-            if snap is not None and snap["state"].startswith("OFFBOARD"):
-                break
-            time.sleep(0.2)
+        _wait_until_offboard(sim, run_dir, env)
         assert (run_dir.stat().st_mode & 0o777) == 0o750
         assert ((run_dir / STATUS_FILE).stat().st_mode & 0o777) == 0o640
         for _ in range(5):  # alternate: the interpreter's own start, then the status command
@@ -75,18 +128,7 @@ def test_status_of_a_flying_sim_answers_fast_and_matches_the_flight_log(tmp_path
             read_ms = (time.perf_counter() - t0) * 1e3
             assert snap is not None and where == str(run_dir)
             time.sleep(0.5)
-        human = subprocess.run(
-            [*TELEOPD, "status"], env=env, cwd=REPO, capture_output=True, text=True, timeout=30
-        )
-        assert human.returncode == 0 and "OFFBOARD" in human.stdout and "flight log" in human.stdout
-        watch = subprocess.Popen(
-            [*TELEOPD, "status", "--watch"], env=env, cwd=REPO, stdout=subprocess.PIPE, text=True
-        )
-        time.sleep(2.5)
-        watch.send_signal(signal.SIGINT)
-        frames = watch.communicate(timeout=10)[0]
-        assert watch.returncode == 0
-        assert frames.count("teleopd  OFFBOARD") >= 2  # redrawn (not a tty: one frame a block)
+        _assert_the_human_and_watch_views(env)
         _, err = sim.communicate(timeout=120)
         assert sim.returncode == 0, err
     finally:
@@ -121,28 +163,4 @@ def test_status_of_a_flying_sim_answers_fast_and_matches_the_flight_log(tmp_path
     _, rows = read_flight_log(path)
     by_tick = {int(r["tick"]): r for r in rows}
     for snap in snapshots:
-        row = by_tick[snap["tick"]]
-        assert snap["log_file"] == str(path)
-        assert snap["state"] == row["state"] and float(row["t_s"]) == snap["t_s"]
-        assert snap["assist_on"] == (row["assist_on"] == "1")
-        assert snap["flight_mode"] == row["flight_mode"] and snap["armed"] == (row["armed"] == "1")
-        assert snap["link_ok"] == (row["link_ok"] == "1")
-        assert snap["stick_connected"] == (row["stick_connected"] == "1")
-        window = [
-            r
-            for r in rows
-            if snap["t_s"] - WINDOW_S < float(r["t_s"]) <= snap["t_s"] and "lag_ms" in r
-        ]
-        upto = [r for r in rows if int(r["tick"]) <= snap["tick"]]
-        assert snap["deadline_misses_1min"] == sum(r["deadline_miss"] == "1" for r in window)
-        assert snap["deadline_misses_total"] == sum(r["deadline_miss"] == "1" for r in upto)
-        restarts = [int(r["worker_restarts"]) for r in window]
-        assert snap["worker_restarts_1min"] == restarts[-1] - restarts[0]
-        lag = np.array([float(r["lag_ms"]) for r in window])
-        assert snap["lag_ms_p99_1min"] == pytest.approx(np.percentile(lag, 99), rel=1e-6)
-        assert snap["lag_ms_max_1min"] == pytest.approx(lag.max(), rel=1e-6)
-        infer = np.array([float(r["infer_us"]) for r in window])
-        assert snap["infer_us_p50_1min"] == pytest.approx(np.median(infer), rel=1e-6, abs=1e-3)
-        span_s = float(window[-1]["t_s"]) - float(window[0]["t_s"])
-        assert snap["tick_rate_hz"] == pytest.approx((len(window) - 1) / span_s, rel=1e-6)
-        assert 40.0 < snap["tick_rate_hz"] <= 50.5
+        _assert_the_snapshot_is_the_log(snap, rows, by_tick, path)
