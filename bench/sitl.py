@@ -39,6 +39,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,8 @@ NOT_THIS_MACHINE_STATUS = 3
 KINDS = ("px4", "ardupilot")
 #: how long a started autopilot may take to speak on its watch port
 FIRST_HEARTBEAT_S = 30.0
+#: what PX4 prints once it can take off
+PX4_READY = "Ready for takeoff"
 STOP_GRACE_S = 10.0  # start-sitl stops its autopilot on SIGTERM in well under this
 #: the watcher's own MAVLink system id (a ground station's; the daemon's MAVSDK is an onboard
 #: computer of the autopilot's system)
@@ -106,11 +109,15 @@ def ports(kind: str, instance: int) -> dict[str, Any]:
 class SitlAutopilot:
     """One running SITL autopilot, watched over MAVLink; ``stop()`` leaves nothing behind."""
 
-    def __init__(self, kind: str, instance: int, folder: Path | None = None) -> None:
+    def __init__(
+        self, kind: str, instance: int, folder: Path | None = None, watch: bool = True
+    ) -> None:
         endpoints = ports(kind, instance)
         self.kind = kind
         self.instance = int(instance)
         self.folder = folder or find_sitl_dir()
+        #: False: no watcher on the ground-station port (a test's own ground station holds it)
+        self.watch = bool(watch)
         self.client_url: str = endpoints["client_url"]
         self.system_id: int = endpoints["system_id"]
         self._watch_url: str = endpoints["watch"]
@@ -138,7 +145,8 @@ class SitlAutopilot:
         with contextlib.suppress(subprocess.TimeoutExpired):
             self.proc.wait(0.3)  # the machine check comes before anything starts
         self._check_running()
-        self.watcher = MavlinkWatcher(self.kind, self._watch_url).start()
+        if self.watch:
+            self.watcher = MavlinkWatcher(self.kind, self._watch_url).start()
         return self
 
     def _check_running(self) -> None:
@@ -171,6 +179,25 @@ class SitlAutopilot:
             f"{self.kind} SITL {self.instance} sent no heartbeat on {self._watch_url} within "
             f"{timeout_s:g} s; its output ends: {self.output()[-600:]!r}"
         )
+
+    def wait_ready(self, timeout_s: float = FIRST_HEARTBEAT_S) -> None:
+        """Block until the autopilot is heard from (with the watcher) and, PX4, its output says
+        it is ready for take-off (about 5 s after start; its first heartbeat comes sooner);
+        SitlError if not. ArduCopter without the watcher is not waited for: it boots once its
+        serial 0 has a client."""
+        if self.watch:
+            self.wait_heartbeat(timeout_s)
+        if self.kind != "px4":
+            return
+        end = time.monotonic() + timeout_s
+        while PX4_READY not in self.output():
+            self._check_running()
+            if time.monotonic() > end:
+                raise SitlError(
+                    f"px4 SITL {self.instance} did not say {PX4_READY!r} within {timeout_s:g} s; "
+                    f"its output ends: {self.output()[-600:]!r}"
+                )
+            time.sleep(0.2)
 
     @property
     def running(self) -> bool:
@@ -405,22 +432,37 @@ def arc_targets_met(arcs: list[dict[str, Any]]) -> bool:
     return bool(arcs) and all(ok(a) for a in arcs)
 
 
+@contextlib.contextmanager
+def booted(
+    kinds: list[str],
+    instance: int,
+    folder: Path | None = None,
+    heartbeat_timeout_s: float = FIRST_HEARTBEAT_S,
+) -> Iterator[list[SitlAutopilot]]:
+    """The SITL of each kind started at once (so ArduCopter's EKF settles while another flies)
+    and heard from; every one started is stopped on the way out, whatever happened."""
+    started: list[SitlAutopilot] = []
+    try:
+        for kind in kinds:
+            started.append(SitlAutopilot(kind, instance, folder).start())
+        for ap in started:
+            ap.wait_heartbeat(heartbeat_timeout_s)
+        yield started
+    finally:
+        for ap in started:
+            ap.stop()
+
+
 def compare_arcs(kinds: list[str], instance: int) -> dict[str, Any]:
     """The arc test against the mock and the SITL of each kind, side by side (SITLs boot first,
     all at once, as ``compare``)."""
     flights: dict[str, Any] = {}
-    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
-    try:
-        for ap in started:
-            ap.wait_heartbeat()
+    with booted(kinds, instance) as started:
         for ap in started:
             flights[f"mock-{ap.kind}"] = _arcs(["--autopilot", ap.kind], 400.0)
             flights[f"sitl-{ap.kind}"] = _arcs(
                 ["--autopilot", ap.kind, "--external", ap.client_url], 500.0
             )
-    finally:
-        for ap in started:
-            ap.stop()
     return flights
 
 
@@ -432,17 +474,11 @@ def compare(kinds: list[str], duration_s: float, instance: int) -> dict[str, Any
     """
     timeout_s = duration_s + 240.0
     flights: dict[str, Any] = {}
-    started = [SitlAutopilot(kind, instance).start() for kind in kinds]
-    try:
-        for ap in started:
-            ap.wait_heartbeat()
+    with booted(kinds, instance) as started:
         for ap in started:
             common = ["--autopilot", ap.kind, "--duration", str(duration_s)]
             flights[f"mock-{ap.kind}"] = _sim(common, timeout_s)
             flights[f"sitl-{ap.kind}"] = _sim([*common, "--external", ap.client_url], timeout_s)
-    finally:
-        for ap in started:
-            ap.stop()
     return flights
 
 

@@ -291,6 +291,19 @@ class IntentEngine:
         Raises ValueError, with no state changed, for a non-finite or misshaped
         raw action or selection, or a context that is not a ``VehicleContext``.
         """
+        u, sel = self._checked_tick(raw_action, selection, context)
+        window = self._remember_selection(sel)
+        if self.config.belief_model == "predictive":
+            return self._observe_predictive(u, sel, selection, context)
+        return self._observe_reward(u, sel, selection, window)
+
+    @staticmethod
+    def _checked_tick(
+        raw_action: np.ndarray, selection: Selection, context: VehicleContext | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The tick's raw stick and its selection's stick clipped to [-1, 1], both (3,) stick
+        units; ValueError for bad input, before any state changes (so a rejected tick is as if
+        it never came)."""
         u = checked_raw(raw_action)
         if not isinstance(selection, Selection):
             raise ValueError(f"selection must be a Selection, got {type(selection).__name__}")
@@ -304,72 +317,94 @@ class IntentEngine:
                 f"selection.stick={sel.tolist()!r} is not allowed: expected 3 finite values"
             )
         np.clip(sel, -1.0, 1.0, out=sel)
+        return u, sel
 
+    def _remember_selection(self, sel: np.ndarray) -> np.ndarray:
+        """Push this tick's selection into the history; the filled part of the window,
+        (n, 3) stick units oldest first (the reward bases read it)."""
         cfg = self.config
         hist = self._history
         hist[:-1] = hist[1:]
         hist[-1] = sel
         self._n_hist = min(self._n_hist + 1, cfg.window)
-        window = hist[cfg.window - self._n_hist :]
-        speeds = window[:, 0]
+        return hist[cfg.window - self._n_hist :]
 
-        mean3 = sel.copy()
-        lower3 = sel.copy()
-        upper3 = sel.copy()
+    def _observe_predictive(
+        self,
+        u: np.ndarray,
+        sel: np.ndarray,
+        selection: Selection,
+        context: VehicleContext | None,
+    ) -> TickRecord:
+        """The predictive belief's tick: the route memory's suggestion from the context, the
+        belief of every adapted dimension and the draw of the set for t+1, the record."""
+        if self._memory is not None:
+            self._suggestion = self._memory.observe(u, context, self._tick / self.config.rate_hz)
+        moments = (sel.copy(), sel.copy(), sel.copy())
+        values: list[np.ndarray] = []
+        logbs: list[np.ndarray] = []
+        self._prepare_predictive(u, sel, bool(selection.authority), values, logbs, moments)
+        coverage = self._predictive_coverage(values)
+        return self._finish(
+            u, sel, selection, values, logbs, moments, coverage, self._noise.n_labelled
+        )
+
+    def _observe_reward(
+        self, u: np.ndarray, sel: np.ndarray, selection: Selection, window: np.ndarray
+    ) -> TickRecord:
+        """The paper's Eq. 2 belief's tick: the reward model learns this tick's sample and
+        predicts over the dense set; per adapted dimension its training draw, the belief
+        (likelihood times the motion prior) and the draw of the set for t+1; the record.
+        The generator's draws come in this order: training, then resampling, per dimension."""
+        cfg = self.config
+        speeds = window[:, 0]
+        summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
+        preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
+        moments = (sel.copy(), sel.copy(), sel.copy())
         n_rfs3 = np.zeros(3, dtype=np.int64)
         trusted3 = np.zeros(3)
         conf3 = np.zeros(3)
         n_avail3 = np.ones(3, dtype=np.int64)
         values: list[np.ndarray] = []
         logbs: list[np.ndarray] = []
-        if cfg.belief_model == "predictive":
-            if self._memory is not None:
-                self._suggestion = self._memory.observe(u, context, self._tick / cfg.rate_hz)
-            self._prepare_predictive(
-                u, sel, bool(selection.authority), values, logbs, (mean3, lower3, upper3)
-            )
-            n_rfs3, trusted3, conf3, n_avail3 = self._predictive_coverage(values)
-            return self._finish(
-                u,
-                sel,
-                selection,
-                values,
-                logbs,
-                (mean3, lower3, upper3),
-                (n_rfs3, trusted3, conf3, n_avail3),
-                self._noise.n_labelled,
-            )
-        summaries = [summarize_window(window[:, d], speeds) for d in self._dims]
-        preds = self._reward.learn_and_predict([float(u[d]) for d in self._dims], summaries)
         for i, d in enumerate(self._dims):
-            dense = self._dense[i]
             pred = preds[i]
             self._reward.draw_training(i, summaries[i], self._rng)
             log_w = log_likelihood(pred.mean, pred.conf, pred.trusted, cfg.beta, cfg.conf_cap)
-            log_w += log_prior(dense, float(sel[d]), cfg.prior, cfg.prior_std)
-            weights, log_weights = normalize_log(log_w)
-            counts = systematic_counts(
-                weights, cfg.available_count, cfg.eps, float(self._rng.random())
-            )
-            idx = available_indices(counts, self._always[i])
-            values.append(dense[idx])
-            logbs.append(log_weights[idx])
-            m, s = belief_moments(dense, weights)
-            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * s, m + 2.0 * s
+            log_w += log_prior(self._dense[i], float(sel[d]), cfg.prior, cfg.prior_std)
+            self._draw_set(i, d, log_w, values, logbs, moments)
             n_rfs3[d] = pred.coverage.n_rfs
             trusted3[d] = pred.coverage.trusted_fraction
             conf3[d] = pred.coverage.conf_median
-            n_avail3[d] = idx.size
+            n_avail3[d] = values[i].size
+        coverage = (n_rfs3, trusted3, conf3, n_avail3)
         return self._finish(
-            u,
-            sel,
-            selection,
-            values,
-            logbs,
-            (mean3, lower3, upper3),
-            (n_rfs3, trusted3, conf3, n_avail3),
-            self._reward.n_labelled,
+            u, sel, selection, values, logbs, moments, coverage, self._reward.n_labelled
         )
+
+    def _draw_set(
+        self,
+        i: int,
+        d: int,
+        log_w: np.ndarray,
+        values: list[np.ndarray],
+        logbs: list[np.ndarray],
+        moments: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        """Normalize the unnormalized log belief ``log_w`` over the ``i``-th adapted dense set
+        (dimension ``d``), draw the available set for t+1 from it (one draw of the generator:
+        the systematic resampling's offset; the extremes and zero always in), append its values
+        and log beliefs, and write the belief's mean and its two-std bounds into ``moments``."""
+        cfg = self.config
+        dense = self._dense[i]
+        weights, log_weights = normalize_log(log_w)
+        counts = systematic_counts(weights, cfg.available_count, cfg.eps, float(self._rng.random()))
+        idx = available_indices(counts, self._always[i])
+        values.append(dense[idx])
+        logbs.append(log_weights[idx])
+        m, sd = belief_moments(dense, weights)
+        mean3, lower3, upper3 = moments
+        mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
 
     def _finish(
         self,
@@ -421,97 +456,138 @@ class IntentEngine:
         update the intention's rate from this tick's residual, extrapolate at constant
         velocity, centre the prior on the learned correction of that extrapolation
         (``intent.centre``; the extrapolation itself with learning off), size it by the
-        learned error (or noise), draw the available set."""
-        cfg = self.config
-        dt_s = 1.0 / cfg.rate_hz
-        learned = self._learned_centre
-        # the noise queue only learns when it sizes the prior (not under the error width)
-        noise_used = (
-            cfg.beta > 0.0
-            and not cfg.strength_knob
-            and not (learned and cfg.centre_width == "error")
-        )
-
+        learned error (or noise), move it towards the route memory's suggestion, draw the
+        available set."""
+        noise_used = self._noise_sizes_prior
         if noise_used:
             self._noise.learn(tuple(float(u[d]) for d in self._dims))
         self._noise_now = []
-        mean3, lower3, upper3 = moments
         for i, d in enumerate(self._dims):
-            dense = self._dense[i]
-            centre = self._centre[i]
-            knob_w = self._knob_width(i, float(u[d])) if cfg.strength_knob else 0.0
-            base_w2 = knob_w * knob_w  # the rate gain follows the knob, not the centre ramp
-            if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
-                knob_w = centre_ramp_width(
-                    knob_w, float(u[d]), cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
-                )
+            stick = float(u[d])
+            knob_w, knob_base_w2 = self._knob_widths(i, stick)
             # the authority rule decided this dimension (not merely another one: with adapt all a
             # centred climb stick must not reset the yaw belief to the selection every tick)
-            forced = authority and self.selector.authority_value(d, float(u[d])) is not None
-            if centre is None or forced:
-                estimate = float(sel[d])  # no prior yet, or the authority rule decided
-            else:
-                # the posterior mean of the intention given this tick's prior and stick (the
-                # selection is this value on the available grid); its residual drives the rate.
-                # Under a learned centre this recurrence runs with the fixed gain and its
-                # extrapolation is the base that the learned correction moves
-                residual = float(u[d]) - centre
-                if cfg.strength_knob:
-                    w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
-                else:
-                    w2 = (cfg.predict_std if learned else self._width[i]) ** 2
-                estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
-                if cfg.strength_knob:
-                    alpha = base_w2 / (base_w2 + cfg.sigma_sel**2)
-                    rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
-                    self._rate[i] += rate_gain * residual / dt_s
-                else:
-                    self._rate[i] += cfg.predict_rate_gain * residual / dt_s
-            nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
-            self._centre[i] = nxt
-            if learned:
-                # the learned correction of the extrapolation (the extrapolation while cold)
-                model = self._centre_models[i]
-                learned_nxt = model.observe(float(u[d]), nxt)
-                if cfg.strength_knob:
-                    # the heavy end fades the learned correction out: it is trained to undo lag,
-                    # so under heavy smoothing it would make the command rougher again
-                    learned_nxt = nxt + knob_correction_weight(self._strength[i]) * (
-                        learned_nxt - nxt
-                    )
-                nxt = min(1.0, max(-1.0, learned_nxt))
-            noise, n_rfs = self._noise.noise_std(i, nxt) if noise_used else (None, 0)
-            if cfg.strength_knob:
-                self._noise_now.append((None, 0))
-                width = knob_w
-            elif learned and cfg.centre_width != "noise" and model.n_labelled > 0:
-                error = model.error_std
-                self._noise_now.append((error, 0))
-                width = cfg.centre_width_scale * error
-                if cfg.centre_width == "ratio" and noise is not None:
-                    width *= cfg.noise_ref / noise
-                width = min(max(width, cfg.predict_std_min), cfg.predict_std_max)
-            else:
-                self._noise_now.append((noise, n_rfs))
-                width = prior_width(cfg, noise)
-            self._width[i] = width
-            if self._suggestion is not None:
-                nxt, width = self._remembered(d, nxt, width)
-            if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
-                log_w = np.zeros(dense.shape[0])
-            else:
-                log_w = log_predictive_belief(dense, nxt, width, cfg.predict_tail)
-            weights, log_weights = normalize_log(log_w)
-            counts = systematic_counts(
-                weights, cfg.available_count, cfg.eps, float(self._rng.random())
+            forced = authority and self.selector.authority_value(d, stick) is not None
+            centre = self._extrapolated_centre(
+                i, stick, float(sel[d]), forced, knob_w, knob_base_w2
             )
-            idx = available_indices(counts, self._always[i])
-            values.append(dense[idx])
-            logbs.append(log_weights[idx])
-            m, sd = belief_moments(dense, weights)
-            mean3[d], lower3[d], upper3[d] = m, m - 2.0 * sd, m + 2.0 * sd
+            if self._learned_centre:
+                centre = self._corrected_centre(i, stick, centre)
+            width = self._predictive_width(i, centre, knob_w, noise_used)
+            if self._suggestion is not None:
+                centre, width = self._remembered(d, centre, width)
+            self._draw_set(i, d, self._predictive_log_w(i, centre, width), values, logbs, moments)
         if noise_used:
             self._noise.rotate()
+
+    @property
+    def _noise_sizes_prior(self) -> bool:
+        """Whether the noise queue sizes the prior this tick, and so learns: not under the
+        strength knob, nor under the learned centre's error width."""
+        cfg = self.config
+        return (
+            cfg.beta > 0.0
+            and not cfg.strength_knob
+            and not (self._learned_centre and cfg.centre_width == "error")
+        )
+
+    def _knob_widths(self, i: int, stick: float) -> tuple[float, float]:
+        """Under the strength knob, the prior width of the ``i``-th adapted dimension in stick
+        units (narrowed towards the centred stick by the centre ramp) and the square of the
+        knob's own width (the rate gain follows the knob, not the ramp); (0, 0) without it."""
+        cfg = self.config
+        knob_w = self._knob_width(i, stick) if cfg.strength_knob else 0.0
+        base_w2 = knob_w * knob_w
+        if cfg.strength_knob and cfg.knob_centre_ramp > 0.0:
+            knob_w = centre_ramp_width(
+                knob_w, stick, cfg.knob_centre_ramp, cfg.sigma_sel, cfg.predict_std_max
+            )
+        return knob_w, base_w2
+
+    def _extrapolated_centre(
+        self,
+        i: int,
+        stick: float,
+        selected: float,
+        forced: bool,
+        knob_w: float,
+        knob_base_w2: float,
+    ) -> float:
+        """The constant-velocity recurrence of the ``i``-th adapted dimension: the intention's
+        estimate at this tick (the selection while there is no prior yet or the authority rule
+        decided, else the posterior mean given the prior and the stick), its rate updated from
+        the residual, and the estimate extrapolated to t+1 in [-1, 1] stick units (stored as
+        the next tick's prior centre and returned)."""
+        cfg = self.config
+        dt_s = 1.0 / cfg.rate_hz
+        centre = self._centre[i]
+        if centre is None or forced:
+            estimate = selected  # no prior yet, or the authority rule decided
+        else:
+            # the posterior mean of the intention given this tick's prior and stick (the
+            # selection is this value on the available grid); its residual drives the rate.
+            # Under a learned centre this recurrence runs with the fixed gain and its
+            # extrapolation is the base that the learned correction moves
+            residual = stick - centre
+            if cfg.strength_knob:
+                w2 = knob_w * knob_w  # the knob sets the extrapolation's gain too
+            else:
+                w2 = (cfg.predict_std if self._learned_centre else self._width[i]) ** 2
+            estimate = centre + w2 / (w2 + cfg.sigma_sel**2) * residual
+            if cfg.strength_knob:
+                alpha = knob_base_w2 / (knob_base_w2 + cfg.sigma_sel**2)
+                rate_gain = min(cfg.knob_rate_gain, knob_rate_gain(alpha))
+                self._rate[i] += rate_gain * residual / dt_s
+            else:
+                self._rate[i] += cfg.predict_rate_gain * residual / dt_s
+        nxt = min(1.0, max(-1.0, estimate + self._rate[i] * dt_s))
+        self._centre[i] = nxt
+        return nxt
+
+    def _corrected_centre(self, i: int, stick: float, extrapolated: float) -> float:
+        """The learned correction of the extrapolation (the extrapolation while cold), in
+        [-1, 1] stick units; the centre model learns this tick's stick."""
+        learned = self._centre_models[i].observe(stick, extrapolated)
+        if self.config.strength_knob:
+            # the heavy end fades the learned correction out: it is trained to undo lag,
+            # so under heavy smoothing it would make the command rougher again
+            learned = extrapolated + knob_correction_weight(self._strength[i]) * (
+                learned - extrapolated
+            )
+        return min(1.0, max(-1.0, learned))
+
+    def _predictive_width(self, i: int, centre: float, knob_w: float, noise_used: bool) -> float:
+        """The prior's width in stick units for the ``i``-th adapted dimension: the knob's, the
+        learned centre's error std (scaled, against the noise under ``centre_width`` ratio,
+        clamped), or the width of the learned noise; it also records what sized it for the
+        tick's record and keeps it for the next tick's gain."""
+        cfg = self.config
+        noise, n_rfs = self._noise.noise_std(i, centre) if noise_used else (None, 0)
+        model = self._centre_models[i]
+        if cfg.strength_knob:
+            self._noise_now.append((None, 0))
+            width = knob_w
+        elif self._learned_centre and cfg.centre_width != "noise" and model.n_labelled > 0:
+            error = model.error_std
+            self._noise_now.append((error, 0))
+            width = cfg.centre_width_scale * error
+            if cfg.centre_width == "ratio" and noise is not None:
+                width *= cfg.noise_ref / noise
+            width = min(max(width, cfg.predict_std_min), cfg.predict_std_max)
+        else:
+            self._noise_now.append((noise, n_rfs))
+            width = prior_width(cfg, noise)
+        self._width[i] = width
+        return width
+
+    def _predictive_log_w(self, i: int, centre: float, width: float) -> np.ndarray:
+        """The unnormalized log belief over the ``i``-th adapted dense set: the predictive prior
+        at ``centre`` of ``width`` (stick units); flat with the uniform prior or the knob at 0."""
+        cfg = self.config
+        dense = self._dense[i]
+        if cfg.prior == "uniform" or (cfg.strength_knob and cfg.assist_strength == 0.0):
+            return np.zeros(dense.shape[0])
+        return log_predictive_belief(dense, centre, width, cfg.predict_tail)
 
     def _remembered(self, d: int, centre: float, width: float) -> tuple[float, float]:
         """The prior's centre moved towards the route memory's suggestion on dimension ``d``
