@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from collections.abc import Mapping
@@ -129,6 +130,11 @@ def render(snap: Mapping[str, Any]) -> list[str]:
 
 
 def _watch(args: argparse.Namespace, environ: Mapping[str, str]) -> int:
+    """Redraw the status every ``WATCH_PERIOD_S`` until Ctrl-C (exit 0).
+
+    Ctrl-C ends it even when the shell that started it ignores SIGINT (a background job of a
+    script hands its children SIGINT ignored, and Python then installs no handler)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     tty = sys.stdout.isatty()
     try:
         while True:

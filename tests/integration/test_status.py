@@ -56,9 +56,14 @@ def _assert_the_human_and_watch_views(env: dict[str, str]) -> None:
     watch = subprocess.Popen(
         [*TELEOPD, "status", "--watch"], env=env, cwd=REPO, stdout=subprocess.PIPE, text=True
     )
-    time.sleep(2.5)
-    watch.send_signal(signal.SIGINT)
-    frames = watch.communicate(timeout=10)[0]
+    try:
+        time.sleep(2.5)
+        watch.send_signal(signal.SIGINT)
+        frames = watch.communicate(timeout=10)[0]
+    finally:  # a watch that did not end is not left running into the next test
+        if watch.poll() is None:
+            watch.kill()
+            watch.wait()
     assert watch.returncode == 0
     assert frames.count("teleopd  OFFBOARD") >= 2  # redrawn (not a tty: one frame a block)
 
