@@ -42,6 +42,23 @@ def missing_tools() -> list[str]:
     return [t for t in TOOLS if shutil.which(t) is None]
 
 
+def _read_line(fd: int, timeout_s: float) -> str:
+    """One line from ``fd`` (without its newline; what came, at EOF or after ``timeout_s``).
+
+    Xvfb writes its display number and the newline in two writes, and a write to a pipe whose
+    reader has closed it is fatal to it ("Cannot write display number"): the reader closes the
+    pipe only after the whole line."""
+    data = b""
+    end = time.monotonic() + timeout_s
+    while not data.endswith(b"\n") and (left := end - time.monotonic()) > 0:
+        ready, _, _ = select.select([fd], [], [], left)
+        chunk = os.read(fd, 32) if ready else b""
+        if not chunk:
+            break
+        data += chunk
+    return data.decode(errors="replace").strip()
+
+
 class XServer:
     """An Xvfb on a free display number (``-displayfd``)."""
 
@@ -53,12 +70,13 @@ class XServer:
             pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         os.close(write_fd)
-        ready, _, _ = select.select([read_fd], [], [], 30.0)
-        number = os.read(read_fd, 32).decode().strip() if ready else ""
-        os.close(read_fd)
-        if not number:
+        try:
+            number = _read_line(read_fd, 30.0)
+        finally:
+            os.close(read_fd)
+        if not number.isdigit():
             self.close()
-            pytest.fail("Xvfb did not start within 30 s")
+            pytest.fail(f"Xvfb did not start within 30 s (it said {number!r})")
         self.display = f":{number}"
 
     def env(self) -> dict[str, str]:
