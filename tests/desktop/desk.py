@@ -1,6 +1,12 @@
 """A desk for the study's window: a real X server (Xvfb), key events through the X server
-(xdotool, as a keyboard's), and screenshots of the window (ImageMagick's ``import``) read back
-as pixels. Without the tools the tests skip, saying which are missing."""
+(xdotool, as a keyboard's), and screenshots of the window read back as pixels. Without the
+tools the tests skip, saying which are missing.
+
+A screenshot is ImageMagick's ``import`` of the X server's root window cut to the study
+window's rectangle (from ``xwininfo``): the root always exists, while ``import -window ID`` of a
+window that has just closed (the study ends after its last rating) says "no window with
+specified ID exists" and then waits for a mouse click to choose another, for ever. Xvfb has no
+window manager and no compositor, so the root's pixels in that rectangle are the window's."""
 
 from __future__ import annotations
 
@@ -111,6 +117,8 @@ class Study:
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
         self.window = ""
+        #: the window's rectangle on the screen, as ImageMagick's -crop takes it (WxH+X+Y)
+        self.rect = ""
 
     def _read(self) -> None:
         for line in self.proc.stderr:
@@ -143,10 +151,25 @@ class Study:
             found = re.search(r"(0x[0-9a-f]+) \"teleopd study", tree)
             if found:
                 self.window = str(int(found.group(1), 16))
+                self.rect = self._rect()
                 self.xdotool("windowfocus", self.window)
                 return self.window
+            if self.x.proc.poll() is not None:
+                pytest.fail(f"Xvfb exited ({self.x.proc.returncode}) before the study's window")
             time.sleep(0.2)
         pytest.fail(f"no study window in {timeout_s} s:\n{self.terminal[-2000:]}")
+
+    def _rect(self) -> str:
+        """The window's rectangle on the screen (it never moves: Xvfb has no window manager)."""
+        info = subprocess.run(
+            ["xwininfo", "-id", self.window], env=self.x.env(), capture_output=True, text=True,
+            check=True, timeout=10,
+        ).stdout  # fmt: skip
+        field = {
+            k.strip(): v.strip() for k, _, v in (ln.partition(":") for ln in info.splitlines())
+        }
+        x, y = field["Absolute upper-left X"], field["Absolute upper-left Y"]
+        return f"{field['Width']}x{field['Height']}+{x}+{y}"
 
     # ------------------------------------------------------------ keys
     def xdotool(self, *args: str) -> None:
@@ -168,12 +191,18 @@ class Study:
 
     # ------------------------------------------------------------ pixels
     def shot(self) -> np.ndarray:
-        """The window as pixels, indexed [x, y] -> (r, g, b)."""
+        """The window as pixels, indexed [x, y] -> (r, g, b) (the screen's pixels in the
+        window's rectangle: see the module docstring); fails once the study has ended."""
         import pygame
 
+        if self.proc.poll() is not None:
+            pytest.fail(
+                f"the study ended ({self.proc.returncode}) and its window with it:\n"
+                f"{self.terminal[-2000:]}"
+            )
         png = subprocess.run(
-            ["import", "-window", self.window, "png:-"], env=self.x.env(), capture_output=True,
-            check=True, timeout=20,
+            ["import", "-silent", "-window", "root", "-crop", self.rect, "+repage", "png:-"],
+            env=self.x.env(), capture_output=True, check=True, timeout=10,
         ).stdout  # fmt: skip
         return pygame.surfarray.array3d(pygame.image.load(io.BytesIO(png), "shot.png"))
 
@@ -184,12 +213,13 @@ class Study:
         ``timeout_s``, saying ``what`` was not drawn)."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
+            if self.proc.poll() is not None:
+                pytest.fail(f"the study ended ({self.proc.returncode}) before {what} was drawn:"
+                            f"\n{self.terminal[-2000:]}")  # fmt: skip
             img = self.shot()
             t = time.monotonic()
             if seen(img):
                 return t, img
-            if self.proc.poll() is not None:
-                break
             time.sleep(0.1)
         pytest.fail(f"{what} was not drawn in {timeout_s} s:\n{self.terminal[-2000:]}")
 

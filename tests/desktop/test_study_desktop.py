@@ -18,11 +18,9 @@ import pytest
 
 from tests.desktop.desk import (
     Study,
-    XServer,
     banner_drawn,
     course_width_px,
     engaged,
-    missing_tools,
     rating_up,
     ready_prompt,
     resting,
@@ -41,16 +39,6 @@ vehicle: {takeoff_alt_m: 1.0}
 """
 #: the answers typed after every trial: smooth, in control
 ANSWERS = ("5", "3")
-
-
-@pytest.fixture(scope="module")
-def xserver():
-    missing = missing_tools()
-    if missing:
-        pytest.skip(f"no {', '.join(missing)} here (Debian: xvfb xdotool imagemagick x11-utils)")
-    x = XServer()
-    yield x
-    x.close()
 
 
 @pytest.fixture
@@ -80,8 +68,11 @@ def _engage(study: Study) -> float:
     pytest.fail(f"holding space never engaged:\n{study.terminal[-2000:]}")
 
 
-def _fly_trial(study: Study, number: int, overshoot: bool, kill: bool = False) -> None:
-    """One trial flown by keys; checks what the window draws on the way."""
+def _fly_trial(
+    study: Study, number: int, overshoot: bool, kill: bool = False, last: bool = False
+) -> None:
+    """One trial flown by keys; checks what the window draws on the way. After the ``last``
+    trial's answers the study ends and closes its window: the caller waits for its exit."""
     since = len(study.lines)
     study.wait_line(f"trial {number} of 4: taking off", 120, since)
     _, ready = study.until(ready_prompt, 90, f"trial {number}'s ready prompt")
@@ -112,7 +103,8 @@ def _fly_trial(study: Study, number: int, overshoot: bool, kill: bool = False) -
     for key in ANSWERS:
         study.press(key, "Return")
         time.sleep(0.3)
-    study.until(lambda img: not rating_up(img), 5, "the end of the rating screen")
+    if not last:
+        study.until(lambda img: not rating_up(img), 5, "the end of the rating screen")
 
 
 def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start) -> None:
@@ -136,7 +128,7 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start
 
     resumed = start("--resume", str(folder))
     resumed.find_window()
-    _fly_trial(resumed, 4, overshoot=False)
+    _fly_trial(resumed, 4, overshoot=False, last=True)
     assert resumed.finish(120) == 0, resumed.terminal[-3000:]
     manifest = json.loads((folder / "manifest.json").read_text())
     assert [t["status"] for t in manifest["trials"]] == ["complete"] * 4
