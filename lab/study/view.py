@@ -526,7 +526,8 @@ class ViewProcess:
         self.process.start()
 
     def screenshot(self, path: str, timeout_s: float = 10.0) -> bool:
-        """Save the window as a PNG (True once written)."""
+        """Save the window as a PNG (True once written; False at once if the window's process
+        has ended, e.g. closed at the end of the sitting, or after ``timeout_s``)."""
         target = Path(path)
         target.unlink(missing_ok=True)
         self.channel.send("screenshot", path=str(target))
@@ -534,6 +535,8 @@ class ViewProcess:
         while time.monotonic() < end:
             if target.exists():  # (the presses' queue belongs to the prompts: not used here)
                 return True
+            if not self.process.is_alive():
+                return target.exists()
             time.sleep(0.02)
         return False
 

@@ -2,13 +2,15 @@
 reader in person mode (no simulated pilot, no simulated rater). The test is the person: it holds
 the engage button to start, moves the stick, answers the ratings by the stick (yaw pulses move
 the cursor, the held engage button answers), and reads the window back by pixels (the window's
-own screenshot). Two trials of one engine condition: the second continues the first's engine
-(``trials.carry_state``)."""
+own screenshot). The window opens on the desk's X server (SDL's x11 driver in the window's
+process; this process keeps the dummy driver for the virtual stick). Two trials of one engine
+condition: the second continues the first's engine (``trials.carry_state``)."""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import subprocess
 import time
 from pathlib import Path
 
@@ -22,7 +24,7 @@ from lab.study.runner import Options, StudySession
 from lab.study.sticks import inverse_shaping
 from lab.study.studyfile import load_study
 from lab.virtualstick import VirtualJoystick
-from tests.desktop.desk import engaged, rating_up, ready_prompt
+from tests.desktop.desk import XServer, engaged, rating_up, ready_prompt
 
 pytestmark = [pytest.mark.desktop]
 STICK = "teleopd desk stick"
@@ -72,8 +74,16 @@ class Person:
             await asyncio.sleep(0.25)
 
     async def fly(self, trials: int) -> None:
-        for _ in range(trials):
+        """Fly and rate ``trials`` trials. After the last one's answers the sitting ends and
+        closes its window: the test then waits for the sitting."""
+        for number in range(1, trials + 1):
             await self.until(ready_prompt, 120, "the ready prompt")
+            if number == 1:  # the window drawing it is a real one, on the X server
+                tree = await asyncio.to_thread(
+                    subprocess.run, ["xwininfo", "-root", "-tree"], capture_output=True,
+                    text=True, timeout=10,
+                )  # fmt: skip
+                assert '"teleopd study: stick"' in tree.stdout, tree.stdout + tree.stderr
             for _ in range(5):
                 await self.hold_engage()
                 try:
@@ -92,10 +102,13 @@ class Person:
             await asyncio.sleep(0.4)
             await self.pulse_yaw(-1.0, 2)  # 4 -> 2
             await self.hold_engage()
-            await self.until(lambda img: not rating_up(img), 5, "the rating screen's end")
+            if number < trials:
+                await self.until(lambda img: not rating_up(img), 5, "the rating screen's end")
 
 
-async def test_a_person_at_a_stick_holds_engage_and_rates_by_the_stick(tmp_path: Path) -> None:
+async def test_a_person_at_a_stick_holds_engage_and_rates_by_the_stick(
+    tmp_path: Path, xserver: XServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
     config = tmp_path / "daemon.yaml"
     config.write_text(
         Path(SIM_CONFIG_PATH)
@@ -116,7 +129,10 @@ daemon: {{config: {config}}}
               "conditions": ["adaptive"], "blind": True, "carry_state": True}  # fmt: skip
     folder = StudyFolder.create(tmp_path / "S01", text, trial_plan(study, 0), header)
     session = StudySession(study, folder, Options(pilot="person", quiet=True))
-    person = Person(session, tmp_path)
+    person = Person(session, tmp_path)  # (its virtual stick starts SDL here on the dummy driver)
+    # the window's process is spawned with this environment: its window on the X server
+    monkeypatch.setenv("DISPLAY", xserver.display)
+    monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
     try:
         sitting = asyncio.create_task(session.run())
         hands = asyncio.create_task(person.fly(2))
