@@ -1,12 +1,13 @@
 """The study as a person flies it, on a real X server: Xvfb, the window drawn by SDL's x11
 driver, the keys pressed through the X server by xdotool, the window read back by pixels.
 
-A 2-condition x 2-trial study: hold space to engage, fly with the arrows (the first trial
-overshoots the course, and the view must zoom out and keep the vehicle in the picture),
-answer the ratings with keys; the rating screen is up within 10 s of each trial's end and the
-rest countdown is drawn between trials. The run is killed in its last trial and resumed; the
-resumed study exits 0 with every file of the folder written. A third run is stopped with
-Escape. `make test-desktop` (left out of `make test`; .ci/run runs it as its own tier)."""
+A study of two conditions, one trial each: hold space to engage, fly with the arrows (the
+first trial overshoots the course, and the view must zoom out and keep the vehicle in the
+picture), answer the ratings with keys; the rating screen is up within 10 s of each trial's end
+and the rest countdown is drawn between trials. The run is killed in its last trial and resumed;
+the resumed study exits 0 with every file of the folder written. A third run is stopped with
+Escape. (A condition's engine carried from trial to trial is the stick test's.)
+`make test-desktop` (left out of `make test`; .ci/run runs it as its own tier)."""
 
 from __future__ import annotations
 
@@ -33,10 +34,11 @@ STUDY = """\
 study: {name: desk, seed: 11}
 course: {path: lemniscate, params: {a_m: 0.95}, laps: 1, time_limit_s: 8.0, gates: 4}
 conditions: [raw, adaptive]
-trials: {per_condition: 2, practice: 0, rest_s: 3.0}
+trials: {per_condition: 1, practice: 0, rest_s: 3.0}
 ratings: {enabled: true}
 vehicle: {takeoff_alt_m: 1.0}
 """
+TRIALS = 2
 #: the answers typed after every trial: smooth, in control
 ANSWERS = ("5", "3")
 
@@ -74,7 +76,7 @@ def _fly_trial(
     """One trial flown by keys; checks what the window draws on the way. After the ``last``
     trial's answers the study ends and closes its window: the caller waits for its exit."""
     since = len(study.lines)
-    study.wait_line(f"trial {number} of 4: taking off", 120, since)
+    study.wait_line(f"trial {number} of {TRIALS}: taking off", 120, since)
     _, ready = study.until(ready_prompt, 90, f"trial {number}'s ready prompt")
     home_width = course_width_px(ready)
     _engage(study)
@@ -114,7 +116,7 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start
     first = start(str(study_file), "--participant", "P01", "--index", "0",
                   "--out", str(tmp_path / "studies"))  # fmt: skip
     first.find_window()
-    for number in (1, 2, 3):
+    for number in range(1, TRIALS):
         _fly_trial(first, number, overshoot=number == 1)
         # the rest: its countdown drawn, counting down
         _, rest = first.until(resting, 10, f"the rest after trial {number}")
@@ -123,20 +125,20 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start
         x0, y0, x1, y1 = (100, rest.shape[1] - 112, rest.shape[0] - 100, rest.shape[1] - 76)
         assert banner_drawn(later)
         assert (rest[x0:x1, y0:y1] != later[x0:x1, y0:y1]).any(), "the countdown did not move"
-    _fly_trial(first, 4, overshoot=False, kill=True)  # a crash in the last trial
-    assert json.loads((folder / "manifest.json").read_text())["trials"][3]["status"] == "running"
+    _fly_trial(first, TRIALS, overshoot=False, kill=True)  # a crash in the last trial
+    assert json.loads((folder / "manifest.json").read_text())["trials"][-1]["status"] == "running"
 
     resumed = start("--resume", str(folder))
     resumed.find_window()
-    _fly_trial(resumed, 4, overshoot=False, last=True)
+    _fly_trial(resumed, TRIALS, overshoot=False, last=True)
     assert resumed.finish(120) == 0, resumed.terminal[-3000:]
     manifest = json.loads((folder / "manifest.json").read_text())
-    assert [t["status"] for t in manifest["trials"]] == ["complete"] * 4
-    assert [t["attempts"] for t in manifest["trials"]] == [1, 1, 1, 2]
+    assert [t["status"] for t in manifest["trials"]] == ["complete"] * TRIALS
+    assert [t["attempts"] for t in manifest["trials"]] == [1] * (TRIALS - 1) + [2]
     assert manifest["pilot"] == "person" and manifest["carry_state"] is True
     for name in ("study.yaml", "order.json", "manifest.json", "ratings.csv"):
         assert (folder / name).stat().st_size > 0, name
-    assert (folder / "trial-004.attempt-1").is_dir()
+    assert (folder / f"trial-{TRIALS:03d}.attempt-1").is_dir()
     adaptive_dirs = []
     for entry in manifest["trials"]:
         trial_dir = folder / entry["dir"]
@@ -151,7 +153,7 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start
             assert info["engine_state_from"] == (adaptive_dirs[-1] if adaptive_dirs else None)
             adaptive_dirs.append(entry["dir"])
     ratings = (folder / "ratings.csv").read_text().splitlines()
-    assert len(ratings) == 1 + 4 * 2
+    assert len(ratings) == 1 + TRIALS * len(ANSWERS)
     # the terminal said what the landing waited for, never a condition's name (blind)
     assert "landing: waiting for" in first.terminal + resumed.terminal
     assert "adaptive" not in first.terminal and " raw" not in first.terminal
@@ -160,11 +162,11 @@ def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start
     third = start(str(study_file), "--participant", "P02", "--index", "1",
                   "--out", str(tmp_path / "studies"))  # fmt: skip
     third.find_window()
-    third.wait_line("trial 1 of 4: taking off", 120)
+    third.wait_line(f"trial 1 of {TRIALS}: taking off", 120)
     third.until(ready_prompt, 90, "the third run's ready prompt")
     _engage(third)
     third.press("Escape")
     assert third.finish(60) == 1
-    assert "stopped with 4 trial(s) to fly" in third.terminal
+    assert f"stopped with {TRIALS} trial(s) to fly" in third.terminal
     stopped = json.loads((tmp_path / "studies" / "P02" / "manifest.json").read_text())
     assert stopped["trials"][0]["status"] == "incomplete"
