@@ -45,9 +45,9 @@ test-install: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -n 0 -m field_install tests/test_field_install.py
 
 # the study as a person flies it: a real X server (Xvfb), key events from xdotool, the window
-# read back by pixels (ImageMagick's import), and an SDL virtual joystick as the person's stick
-# (tests/desktop; skips with one line without Xvfb, xdotool, import or xwininfo). One worker:
-# the flights run on the wall clock.
+# read back by pixels (ImageMagick's import of the screen, cut to the window), and an SDL
+# virtual joystick as the person's stick (tests/desktop; skips saying so without Xvfb, xdotool,
+# import or xwininfo; .ci/run installs them). One worker: the flights run on the wall clock.
 test-desktop: $(STAMP)
 	$(PY) -m pytest -q -n 0 -m desktop tests/desktop $(PYTEST_ARGS)
 
