@@ -295,8 +295,9 @@ def _draw_hud(surface: Any, frame: Frame) -> None:
     pygame.draw.rect(surface, DIM_COLOUR, bar, 1)
     cy = bar.centery - int(frame.stick[2] * 25)
     pygame.draw.line(surface, TEXT_COLOUR, (bar.left, cy), (bar.right, cy), 3)
-    if frame.fps:
-        surface.blit(fonts.text(f"{frame.fps:.0f} fps", False, DIM_COLOUR), (w - 40, h - 22))
+    if frame.fps:  # right-aligned: "61 fps" is wider than a fixed 40 px from the edge
+        fps = fonts.text(f"{frame.fps:.0f} fps", False, DIM_COLOUR)
+        surface.blit(fps, (w - fps.get_width() - 8, h - 22))
     if frame.banner:
         text = fonts.text(frame.banner, True, TEXT_COLOUR)
         surface.blit(text, (w // 2 - text.get_width() // 2, h - 110))

@@ -215,3 +215,14 @@ def test_the_rating_screen_says_which_question_the_cursor_and_how_to_answer(
     keys.on_key("right")
     keys.on_stick(dataclasses.replace(held, events=("engage",)))
     assert keys.answers == {"smooth": 5}
+
+
+def test_the_frame_rate_is_drawn_whole_inside_the_window(surface: pygame.Surface) -> None:
+    scene = Scene.for_path(make_path("circle", radius_m=0.5), SIZE, n_gates=3)
+    draw_frame(surface, scene, Frame(fps=61.0))
+    w, h = SIZE
+    corner = pygame.surfarray.array3d(surface)[w - 100 :, h - 24 :]
+    drawn = np.any(corner != np.array(BACKGROUND), axis=-1)
+    columns = np.flatnonzero(drawn.any(axis=1))
+    assert columns.size > 10  # the label is there
+    assert columns.max() < 100 - 4  # and ends before the window's edge, not cut by it
