@@ -2,7 +2,10 @@
 TaskGroup.
 
 ``Service(cfg, link, stick).run(stop)`` owns one flight: it starts the inference
-worker, the flight log and the stall watchdog, then ticks at ``control.rate_hz``:
+worker, the flight log and the stall watchdog (``start``), then ticks (``tick_once``) at
+``control.rate_hz`` on its clock until ``stop``, then shuts down (``shutdown``); a caller that
+keeps its own schedule runs those three phases itself (`teleopd bench soak`, on a simulated
+clock). One tick:
 
     stick.poll -> state-machine events -> worker answers -> control_step (select over the
     prepared set or raw) -> link.send -> worker.submit -> flight-log row -> watchdog kick
@@ -19,7 +22,9 @@ summary and the benchmark read.
 
 The stick source is anything with ``poll(now_s) -> StickSample`` and ``close()``
 (``daemon.joystick.JoystickReader``, or the simulated pilot of ``teleopd sim``); the link
-is a ``vehicle.link.VehicleLink`` (connected by the caller or by ``run``).
+is a ``vehicle.link.VehicleLink`` (connected by the caller or by ``run``), or anything with the
+calls of it the service makes (the soak's, over the mock autopilot's core on a simulated
+clock).
 """
 
 from __future__ import annotations
@@ -474,10 +479,13 @@ class Service:
             if ev == "worker_fault":
                 self.tracker.reset()
 
-    async def _tick(self, tick: int, start_s: float, lag_s: float) -> None:
-        """One tick, with a safety net: an unexpected error sends hover (in offboard) and is logged.
+    async def tick_once(self, tick: int, start_s: float, lag_s: float) -> None:
+        """Tick number ``tick``, started at ``start_s`` on the service's clock, ``lag_s`` behind
+        its schedule: what the control loop runs each period, and what a caller that keeps its
+        own schedule (the soak, on a simulated clock) runs between ``start`` and ``shutdown``.
 
-        A failing tick neither kicks the stall watchdog nor feeds systemd, so errors that persist
+        With a safety net: an unexpected error sends hover (in offboard) and is logged. A
+        failing tick neither kicks the stall watchdog nor feeds systemd, so errors that persist
         end in the stall watchdog's hover-and-stop, as a stalled loop would.
         """
         try:
@@ -700,11 +708,17 @@ class Service:
         self.notifier.ready(self._status_line(f"{self.sm.mode.state.value}"))
         while not stop.is_set():
             lag_s = await rk.wait()
-            await self._tick(rk.tick, rk.scheduled_s + lag_s, lag_s)
+            await self.tick_once(rk.tick, rk.scheduled_s + lag_s, lag_s)
         self.stats.lagging_ticks = rk.lagging_ticks
 
-    async def run(self, stop: asyncio.Event) -> Stats:
-        """Run until ``stop`` is set, then shut down cleanly; returns the counters."""
+    def start(self) -> None:
+        """Startup: the real-time priority, the flight log, the inference worker (kept if it
+        runs already), the stall watchdog (call from the loop's thread) and the live status.
+
+        ``run`` calls it before its loop; a caller that ticks the service itself
+        (``tick_once``) calls it, then ``shutdown``. A tick before it is flown and told to
+        the listeners but not logged, and nothing watches it: the soak engages so, and
+        logs exactly the flight it measures."""
         self._set_realtime()
         if self.cfg.log.enabled:
             self.flightlog = FlightLog(
@@ -716,6 +730,10 @@ class Service:
         self.watchdog.start()
         if self.live_status is not None:
             self.live_status.start()
+
+    async def run(self, stop: asyncio.Event) -> Stats:
+        """Run until ``stop`` is set, then shut down cleanly; returns the counters."""
+        self.start()
         try:
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(self._control_loop(stop), name="control-loop")

@@ -10,7 +10,10 @@ nor a crash there touches the loop), ``thread``, or ``inline`` (computed inside
   returning False, while an earlier job is still in flight or the worker is starting).
 
 An answer is *on time* when it was computed within ``deadline_s`` of its submission
-(``CLOCK_MONOTONIC`` is system-wide, so the worker stamps completion itself). A worker
+(``CLOCK_MONOTONIC`` is system-wide, so the worker stamps completion itself). In inline mode
+the worker stamps the submission too, on the same wall clock, as it computes: the answer is
+ready when ``submit`` returns, so its lateness is its compute time, whatever clock the caller
+runs on (the soak's is simulated; the supervision in ``poll`` stays on the caller's). A worker
 that raises, dies, or leaves a job unanswered for ``restart_after_misses`` tick periods
 is replaced (after ``restart_backoff_s``) by a fresh engine; ``events`` then reports
 ``"worker_fault"`` and, at its first on-time answer, ``"worker_healthy"``.
@@ -361,6 +364,8 @@ class _InlineBackend:
         if job == STATE_REQUEST:
             self.pending.append(("state", self.engine.state_dict()))
             return
+        if len(job) >= 4:  # judged on the wall clock it computes on (the module docstring)
+            job = (*job[:3], time.monotonic(), *job[4:])
         self.pending.append(_compute(self.engine, self.faults, job, in_process=False))
 
     def receive(self) -> list[tuple]:
