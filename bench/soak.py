@@ -1,28 +1,54 @@
-"""`teleopd bench soak --sim-seconds S --json`: simulated hours through the ticks and the mock.
+"""`teleopd bench soak --sim-seconds S --json`: simulated hours of the service's own ticks.
 
-The clock is simulated, so an hour takes minutes. Each tick runs the daemon's real parts in
-the daemon's order, through the same public pieces the service's tick calls (the state
-machine, ``InferenceWorker`` inline with its deadline judgement, ``daemon.control``'s
-``prepared_for_tick``, ``control_step`` and ``submit_flown_tick``, ``FlightLog`` with rotation
-and the service's engine columns) against the PX4 mock's
-``Px4Autopilot`` core, with every message encoded to MAVLink bytes and parsed on the other
-side (setpoints and commands one way, telemetry the other), and physics at the mock's rate.
-A simulated pilot flies a wandering path and holds altitude. MAVSDK and sockets are left
-out: they cannot run on a simulated clock (the fault scenarios cover them in real time).
+The soak flies ``daemon.app.Service`` itself, tick by tick (``start``, ``tick_once``,
+``shutdown``; the service's ``run`` does the same on its rate keeper), against the PX4 mock's
+``Px4Autopilot`` core with every message encoded to MAVLink bytes and parsed on the other side
+(setpoints, commands and texts one way, telemetry the other) and physics at the mock's rate
+(``bench.soak_parts``: the link and stick the service is handed). A ground station arms and
+takes off; then the simulated pilot holds the stick centred, presses engage, and the service
+waits for the vehicle to settle and starts offboard as it would in the field; the service's
+flight log opens and the measured flight begins once the autopilot reports offboard. The pilot
+then wanders and holds altitude. MAVSDK and sockets are left out: they cannot run on a
+simulated clock (the fault scenarios cover them in real time).
+
+Two clocks, and what runs on each:
+
+- the simulated clock (``SimulatedClock``, advanced one control period per tick, so an hour
+  takes minutes): the vehicle, the pilot, and the service itself (its ticks' times, the state
+  machine and the engage settle, the link's ages, the worker's supervision, the
+  ground-station texts). A tick takes no simulated time, so the log's ``tick_compute_ms``
+  and ``lag_ms`` read 0;
+- the wall clock: what the soak measures. The inference worker runs inline and stamps each
+  job's submission and answer on ``CLOCK_MONOTONIC`` itself (``daemon.worker``), so the
+  service's deadline judgement is the job's real compute time: a learner that slows down
+  shows up as misses. Each tick's compute time is the real time of ``tick_once`` (the whole
+  tick: stick, events, selection, setpoint, inference, log row); the inference's CPU time is
+  thread time. The stall watchdog's thread watches real time too, but only the time spent
+  inside the service's ticks (``TickClock``): the ticks come faster than real time and each
+  one kicks it, so it stays quiet unless one tick holds the loop for ``control.stall_ms``;
+  the soak's own work between ticks (the vehicle's physics, the reference probe, a bucket's
+  census of live objects) is not the service's and does not count. A trip is said on stderr
+  and shows in the figures (the state leaves ASSIST).
+
+The soak reads none of the service's per-tick traces (``Stats.tick_start_s``, ``lag_ms`` and
+``sent``: bounded buffers, up to ``Stats.trace_limit`` entries, that the latency benchmarks
+read), so it keeps none: at about 320 bytes a tick in offboard they would be most of the RSS
+slope, and that slope is here to find what is not bounded.
 
 Measured: RSS over time (growth, and its slope per simulated hour after warm-up), deadline
-misses per 10 000 ticks in consecutive buckets (the inference compute time is real, so a
-learner that slows down shows up) and their trend, the flight log's size on disk against
-its rotation bound, and whether every tick's record was written (none lost). Per bucket
-(``buckets``, see ``bench.soak_buckets``) also the learner's workload (front-model
+misses per 10 000 ticks in consecutive buckets and their trend, the flight log's size on
+disk against its rotation bound, and whether every tick's record was written (none lost).
+Per bucket (``buckets``, see ``bench.soak_buckets``) also the learner's workload (front-model
 receptive fields), the ASSIST share, and the box's load measured by a fixed reference workload,
-so that a trend can be told apart as the soak's own or the machine's. Prints one JSON object
-on stdout; progress on stderr. ``soak(...)`` is the same run as a function.
+so that a trend can be told apart as the soak's own or the machine's. Every figure comes from
+the service's own flight-log rows (``Service.listeners``) and its worker. Prints one JSON
+object on stdout; progress on stderr. ``soak(...)`` is the same run as a function.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import dataclasses
 import json
 import math
@@ -45,8 +71,9 @@ WARMUP_S = 60.0
 #: The soak's own cost (inference CPU over the reference probe's) counts as flat while its late
 #: half stays within 25 % of its early half.
 OWN_COST_SLACK = 1.25
-GCS_SYSTEM, GCS_COMPONENT = 245, 190
-IGNORE_ATTITUDE = 128
+#: simulated seconds the pilot's engage may take, from the first tick (the settle wait, the
+#: offboard start and the autopilot's 1 Hz heartbeat saying so)
+ENGAGE_LIMIT_S = 30.0
 
 
 #: `teleopd bench soak` in one line, for the command line's help (this module joins the command
@@ -144,376 +171,189 @@ def _trends(buckets: list[dict[str, Any]]) -> dict[str, float]:
     return {name: round(_slope(xs, ys), 4) for name, ys in series.items()}
 
 
-class SimulatedVehicle:
-    """The PX4 mock core on a simulated clock, reached only through encoded MAVLink bytes."""
+class SoakMeters:
+    """What the soak measures, in fixed-size histograms and a ``BucketMeter`` (the soak must not
+    measure its own bookkeeping): each tick from its flight-log row and its wall compute time,
+    each inference job's CPU time and each answer (told by ``MeteredWorker``), and the flight's
+    extremes."""
 
-    def __init__(self, seed: int) -> None:
-        from pymavlink.dialects.v20 import ardupilotmega as mavlink
+    def __init__(self, deadline_s: float, probe: ReferenceProbe | None) -> None:
+        self.bucket = BucketMeter(deadline_s * 1e6, probe)
+        self.infer_hist, self.tick_hist, self.cpu_hist = Histogram(), Histogram(), Histogram()
+        self.misses = self.offboard_ticks = 0
+        self.alt_min_m, self.alt_max_m = math.inf, -math.inf
 
-        from vehicle.mock.config import MockConfig
-        from vehicle.mock.faults import FaultState
-        from vehicle.mock.px4 import Px4Autopilot
-        from vehicle.mock.record import SetpointRecord
+    def job_cpu(self, cpu_us: float) -> None:
+        """The thread-CPU time of one inline inference job."""
+        self.cpu_hist.add(cpu_us)
+        self.bucket.inference(cpu_us)
 
-        self.mavlink = mavlink
-        self.config = MockConfig(
-            autopilot="px4", url="udpout://127.0.0.1:9", ekf_ready_s=0.5, seed=seed
-        )
-        self.record = SetpointRecord(max_len=1000)
-        self.now_s = 0.0
-        self.core = Px4Autopilot(
-            self.config, FaultState(self.config.faults, seed=seed), self.record, 0.0
-        )
-        self.gcs = mavlink.MAVLink(None, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)
-        self.to_vehicle = mavlink.MAVLink(None, 0, 0)
-        self.to_gcs = mavlink.MAVLink(None, 0, 0)
-        self.to_vehicle.robust_parsing = self.to_gcs.robust_parsing = True
-        self.physics_dt_s = 1.0 / self.config.physics_hz
-        self._next_physics_s = 0.0
-        self._next_heartbeat_s = 0.0
-        self.attitude = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self.position = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self.flight_mode = "HOLD"
-        self.setpoints_received = 0
-        self.last_receipt_s: float | None = None
-        self.max_receipt_gap_s = 0.0
-        self.messages_in = 0
+    def answer(self, answer: Any) -> None:
+        """One worker answer: its wall compute time and its record's model figures."""
+        self.infer_hist.add(answer.compute_us)
+        self.bucket.answer(answer.compute_us, answer.record)
 
-    def _deliver(self, msg: Any) -> None:
-        for parsed in self.to_vehicle.parse_buffer(msg.pack(self.gcs)) or ():
-            if parsed.get_type() == "BAD_DATA":
-                continue
-            if parsed.get_type() == "SET_ATTITUDE_TARGET":
-                self.setpoints_received += 1
-                if self.last_receipt_s is not None:
-                    self.max_receipt_gap_s = max(
-                        self.max_receipt_gap_s, self.now_s - self.last_receipt_s
-                    )
-                self.last_receipt_s = self.now_s
-            self.core.handle(parsed, self.now_s)
+    def tick(self, row: dict[str, Any], compute_us: float, submitted: bool, held: bool) -> None:
+        """One tick: the service's flight-log row, the tick's wall time, whether the worker took
+        it and whether the selector's hold kept its selection."""
+        from daemon.statemachine import State
 
-    def command(self, command: int, *params: float) -> None:
-        """COMMAND_LONG to the autopilot (seven params, missing ones 0)."""
-        p = [float(v) for v in params] + [0.0] * (7 - len(params))
-        self._deliver(self.gcs.command_long_encode(1, 1, command, 0, *p))
-
-    def send_setpoint(self, sp: Any) -> None:
-        """SET_ATTITUDE_TARGET with body rates and thrust, as MAVSDK's set_attitude_rate does."""
-        boot_ms = int(self.now_s * 1000) & 0xFFFFFFFF
-        self._deliver(
-            self.gcs.set_attitude_target_encode(
-                boot_ms,
-                1,
-                1,
-                IGNORE_ATTITUDE,
-                [1.0, 0.0, 0.0, 0.0],
-                sp.roll_rate_rad_s,
-                sp.pitch_rate_rad_s,
-                sp.yaw_rate_rad_s,
-                sp.thrust,
-            )
-        )
-
-    def set_mode(self, mode: str) -> None:
-        """DO_SET_MODE with PX4's custom main/sub mode."""
-        from vehicle.mock.px4 import PX4_MODES
-
-        main, sub = PX4_MODES[mode]
-        self.command(
-            self.mavlink.MAV_CMD_DO_SET_MODE,
-            self.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            main,
-            sub,
-        )
-
-    def advance(self, to_s: float) -> None:
-        """Run physics, streams and the GCS heartbeat up to ``to_s``; parse what came back."""
-        while self._next_physics_s + self.physics_dt_s <= to_s + 1e-12:
-            self._next_physics_s += self.physics_dt_s
-            self.now_s = self._next_physics_s
-            self.core.step(self.physics_dt_s, self.now_s)
-        self.now_s = to_s
-        if to_s >= self._next_heartbeat_s:
-            self._next_heartbeat_s = to_s + 1.0
-            self._deliver(self.gcs.heartbeat_encode(6, 8, 0, 0, 4))
-        self.core.emit_due(to_s)
-        from vehicle.mock.px4 import _MODE_BY_NUMBERS
-
-        for packet in self.core.outbox:
-            for msg in self.to_gcs.parse_buffer(packet) or ():
-                self.messages_in += 1
-                kind = msg.get_type()
-                if kind == "ATTITUDE":
-                    self.attitude = (
-                        msg.roll,
-                        msg.pitch,
-                        msg.yaw,
-                        msg.rollspeed,
-                        msg.pitchspeed,
-                        msg.yawspeed,
-                    )
-                elif kind == "LOCAL_POSITION_NED":
-                    self.position = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
-                elif kind == "HEARTBEAT":
-                    main, sub = (msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF
-                    self.flight_mode = _MODE_BY_NUMBERS.get(
-                        (main, sub if main == 4 else 0), "UNKNOWN"
-                    )
-        self.core.outbox.clear()
-
-    def state(self) -> Any:
-        """The latest telemetry as a VehicleState (what the link would report)."""
-        from vehicle.state import VehicleState
-
-        r, p, y, pr, qr, yr = self.attitude
-        n, e, d, vn, ve, vd = self.position
-        return VehicleState.from_ned(
-            roll_rad=r,
-            pitch_rad=p,
-            yaw_rad=y,
-            roll_rate_rad_s=pr,
-            pitch_rate_rad_s=qr,
-            yaw_rate_rad_s=yr,
-            vel_ned_m_s=(vn, ve, vd),
-            pos_ned_m=(n, e, d),
-            timestamp_s=self.now_s,
-        )
-
-    @property
-    def altitude_m(self) -> float:
-        """Height above home from telemetry (metres up)."""
-        return -self.position[2]
-
-
-class SimulatedPilot:
-    """A pilot who wanders (smooth yaw and speed) and holds ``altitude_m`` with the climb axis."""
-
-    def __init__(self, seed: int, altitude_m: float = 5.0) -> None:
-        import numpy as np
-
-        self.rng = np.random.default_rng(seed)
-        self.altitude_m = altitude_m
-        self.phases = self.rng.uniform(0, 2 * math.pi, size=4)
-        self.tremor = 0.0
-
-    def stick(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
-        """(speed, yaw, climb) in stick units."""
-        ph = self.phases
-        self.tremor = 0.9 * self.tremor + 0.1 * float(self.rng.normal(0.0, 0.05))
-        yaw = 0.6 * math.sin(0.21 * t_s + ph[0]) + 0.3 * math.sin(0.67 * t_s + ph[1]) + self.tremor
-        speed = 0.5 + 0.4 * math.sin(0.05 * t_s + ph[2])
-        climb = max(-1.0, min(1.0, 0.8 * (self.altitude_m - altitude_m)))
-        return (speed, max(-1.0, min(1.0, yaw)), climb)
-
-
-def _in_envelope(sp: Any, cfg: Any) -> bool:
-    lo, hi = cfg.thrust_bounds
-    return (
-        sp.is_finite()
-        and abs(sp.roll_rate_rad_s) <= cfg.max_roll_rate_rad_s
-        and abs(sp.pitch_rate_rad_s) <= cfg.max_pitch_rate_rad_s
-        and abs(sp.yaw_rate_rad_s) <= cfg.max_yaw_rate_rad_s
-        and lo <= sp.thrust <= hi
-    )
-
-
-def _take_off(vehicle: SimulatedVehicle, period_s: float, altitude_m: float) -> float:
-    """Arm, take off to ``altitude_m`` and wait for Hold; returns the simulated time."""
-    mav = vehicle.mavlink
-    t = 0.0
-    while t < 1.0:  # estimator ready
-        t += period_s
-        vehicle.advance(t)
-    vehicle.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-    vehicle.command(
-        mav.MAV_CMD_NAV_TAKEOFF,
-        0,
-        0,
-        0,
-        math.nan,
-        math.nan,
-        math.nan,
-        altitude_m + vehicle.config.home_alt_m,
-    )
-    while not (
-        vehicle.flight_mode == "HOLD" and abs(vehicle.altitude_m - altitude_m) < 0.3 and t > 3.0
-    ):
-        t += period_s
-        vehicle.advance(t)
-        if t > 60.0:
-            raise RuntimeError(
-                f"take-off did not reach {altitude_m} m (mode {vehicle.flight_mode})"
-            )
-    return t
+        miss = bool(row["deadline_miss"])
+        self.misses += miss
+        self.tick_hist.add(compute_us)
+        assisting = row["state"] == State.OFFBOARD_ASSIST.value
+        self.bucket.tick(miss, assisting, submitted, compute_us, held)
+        self.offboard_ticks += row["flight_mode"] == "OFFBOARD"
+        altitude_m = -row["veh_d_m"]
+        self.alt_min_m = min(self.alt_min_m, altitude_m)
+        self.alt_max_m = max(self.alt_max_m, altitude_m)
 
 
 class SoakFlight:
-    """The daemon's tick parts, flown tick by tick against the simulated vehicle.
+    """``daemon.app.Service`` flown tick by tick against the simulated vehicle and pilot.
 
-    Each tick is the service's own sequence of public pieces (``daemon.control``: the prepared
-    set through ``prepared_for_tick``, ``control_step``, the hand-over through
-    ``submit_flown_tick``; the state machine; the inline ``InferenceWorker``; ``FlightLog``),
-    on the simulated clock for the vehicle and the wall clock for the worker's deadline, so
-    the compute time judged is real. What it measures goes to a ``BucketMeter`` and histograms.
+    ``take_off_and_engage`` has a ground station take off and the pilot engage; ``tick`` flies
+    one measured tick of the service's own ``tick_once``; ``finish`` shuts the service down
+    (hover, stop offboard, stop the worker, close the log) and returns what the flight did up
+    to then. The clocks: the module docstring.
     """
 
-    def __init__(self, cfg: Any, log_cfg: Any, seed: int, probe: bool) -> None:
-        from daemon.app import engine_columns
-        from daemon.control import PreparedTracker
-        from daemon.flightlog import FlightLog
-        from daemon.statemachine import StateMachine
-        from daemon.worker import InferenceWorker
-        from intent.selector import Selector
+    def __init__(self, cfg: Any, seed: int, probe: bool) -> None:
+        from bench.soak_parts import (
+            MeteredWorker,
+            SimulatedClock,
+            SimulatedLink,
+            SimulatedPilot,
+            SimulatedVehicle,
+            TickClock,
+        )
+        from lab.simpilot import SimulatedPilotStick
 
-        self.cfg = cfg
+        # the pilot engages (the engage button, through the stick), not the service on its own
+        self.cfg = dataclasses.replace(
+            cfg, control=dataclasses.replace(cfg.control, auto_engage=False)
+        )
         self.period_s = cfg.control.period_s
-        self.deadline_s = cfg.control.deadline_ms / 1000.0
+        self.clock = SimulatedClock()
+        self.tick_clock = TickClock()
         self.vehicle = SimulatedVehicle(seed)
+        self.link = SimulatedLink(self.vehicle, cfg.setpoints)
         self.pilot = SimulatedPilot(seed)
-        self.selector = Selector(cfg.engine)
+        self.stick = SimulatedPilotStick(self.pilot, lambda: self.link.telemetry)
         worker_cfg = dataclasses.replace(cfg.worker, mode="inline", seed=seed)
-        self.worker = InferenceWorker(cfg.engine, worker_cfg, self.period_s)
-        self.tracker = PreparedTracker(self.deadline_s)
-        self.machine = StateMachine()
-        self.flightlog = FlightLog(log_cfg, extra_columns=engine_columns(cfg.engine), stamp="soak")
+        self.worker = MeteredWorker(cfg.engine, worker_cfg, self.period_s)
         reference = ReferenceProbe(cfg.engine, seed) if probe else None
-        self.meter = BucketMeter(self.deadline_s * 1e6, reference)
-        self.infer_hist, self.tick_hist, self.cpu_hist = Histogram(), Histogram(), Histogram()
-        self.misses = self.bad_setpoints = self.sent = self.offboard_ticks = 0
-        self.alt_min, self.alt_max = math.inf, -math.inf
-        self.submitted_previous = False
-        self.last_infer_us = 0.0
-        self.loop_memory: Any = None  # the setpoint loops' state, kept from tick to tick
-        self.t0_s = 0.0
+        self.meters = SoakMeters(cfg.control.deadline_ms / 1000.0, reference)
+        self.service: Any = None
+        self.row: dict[str, Any] = {}
+        self.tick_number = 0  # the service's next tick
+        self.first_tick = 0  # ... the measured flight's first
+        self.t0_s = 0.0  # simulated time the service's first tick is scheduled from
+        self.start_s = 0.0  # ... and the measured flight's start
 
-    def take_off_and_engage(self) -> None:
-        """Start the worker, take off, and engage as the pilot's button would."""
-        from daemon.statemachine import Event
+    async def take_off_and_engage(self) -> None:
+        """Start the worker (as `teleopd run` does, before the link), take off, engage as the
+        pilot would; then start the service (its flight log opens) and the measurements."""
+        from bench.soak_parts import take_off
+        from daemon.app import Service
 
         self.worker.start()
-        self.t0_s = _take_off(self.vehicle, self.period_s, self.pilot.altitude_m)
-        for event in (Event.LINK_UP, Event.READY, Event.ENGAGE):
-            self.machine.fire(event)
+        take_off(self.vehicle, self.clock, self.period_s, self.pilot.altitude_m)
+        self.t0_s = self.clock.now_s
+        self.service = Service(
+            self.cfg, self.link, self.stick, clock=self.clock, worker=self.worker
+        )
+        self.service.listeners.append(self._keep_row)
+        self.service.watchdog.clock = self.tick_clock  # (before its start)
+        self.service.stats.trace_limit = 0  # the per-tick traces: the module docstring
+        await self._engage()
+        self.stick.fly_from(self.link.telemetry.state.pos_ned_m)
+        self.link.start_counting()
+        self.vehicle.start_counting()
+        self.worker.meter = self.meters
+        self.first_tick, self.start_s = self.tick_number, self.clock.now_s
+        self.service.start()
 
-    def _worker_answers(self) -> None:
-        """The worker's events to the state machine, its answers to the tracker (the service's
-        worker step; a fault forgets the prepared sets, as the restarted engine starts cold)."""
-        from daemon.statemachine import Event
+    def _keep_row(self, row: dict[str, Any]) -> None:
+        """The service's listener: its tick's flight-log row, read once the tick returns."""
+        self.row = row
 
-        for ev in self.worker.take_events():
-            self.machine.fire(Event.WORKER_FAULT if ev == "worker_fault" else Event.WORKER_HEALTHY)
-            if ev == "worker_fault":
-                self.tracker.reset()
-        for answer in self.worker.poll(time.monotonic(), self.deadline_s):
-            self.tracker.offer(answer)
-            self.last_infer_us = answer.compute_us
-            self.infer_hist.add(answer.compute_us)
-            self.meter.answer(answer.compute_us, answer.record)
-
-    def tick(self, tick: int) -> float:
-        """Fly one tick; returns its simulated time."""
-        from daemon.control import control_step, prepared_for_tick, submit_flown_tick
+    async def _engage(self) -> None:
+        """Tick the service with the stick centred; press engage once it is READY; on until the
+        autopilot reports offboard (the service waits for the vehicle to settle first)."""
         from daemon.statemachine import State
 
-        t = self.t0_s + (tick + 1) * self.period_s
-        self.vehicle.advance(t)
-        start = time.perf_counter()
-        self._worker_answers()
-        state = self.vehicle.state()
-        stick = self.pilot.stick(t, self.vehicle.altitude_m)
-        mode = self.machine.mode
-        prepared, miss = prepared_for_tick(
-            mode, self.tracker, tick, self.submitted_previous, self.worker.busy
-        )
-        self.misses += miss
-        out = control_step(
-            mode, stick, prepared, state, self.selector, self.cfg.setpoints, self.loop_memory,
-            self.period_s,
-        )  # fmt: skip
-        self.loop_memory = out.memory
-        if out.setpoint is not None:
-            self._send(tick, out.setpoint)
-        cpu0 = time.thread_time()  # the inline worker computes inside submit
-        self.submitted_previous = submit_flown_tick(
-            self.worker, tick, mode, out, state, time.monotonic()
-        )
-        if self.submitted_previous:
-            cpu_us = (time.thread_time() - cpu0) * 1e6
-            self.cpu_hist.add(cpu_us)
-            self.meter.inference(cpu_us)
-        compute_us = (time.perf_counter() - start) * 1e6
-        self.tick_hist.add(compute_us)
-        held = out.selection is not None and out.selection.held
-        assisting = mode.state == State.OFFBOARD_ASSIST
-        self.meter.tick(miss, assisting, self.submitted_previous, compute_us, held)
-        self._log(t, tick, compute_us, mode, miss, stick, out, state)
-        return t
+        service, pressed = self.service, False
+        limit = int(ENGAGE_LIMIT_S / self.period_s)
+        while not service.offboard_confirmed:
+            await self._step()
+            if not pressed and service.sm.mode.state is State.READY:
+                self.stick.press("engage")
+                pressed = True
+            if self.tick_number >= limit:
+                raise RuntimeError(
+                    f"the service did not engage in {ENGAGE_LIMIT_S:.0f} s (state "
+                    f"{service.sm.mode.state.value}, autopilot {self.vehicle.flight_mode})"
+                )
 
-    def _send(self, tick: int, setpoint: Any) -> None:
-        """The setpoint to the vehicle, judged against the envelope; the first one goes before
-        the mode switch (MAVSDK's start(): a setpoint first, then OFFBOARD)."""
-        self.bad_setpoints += not _in_envelope(setpoint, self.cfg.setpoints)
-        self.vehicle.send_setpoint(setpoint)
-        self.sent += 1
-        if tick == 0:
-            self.vehicle.set_mode("OFFBOARD")
+    async def _step(self) -> float:
+        """One tick of the service one period on; returns its wall time (µs)."""
+        tick = self.tick_number
+        self.clock.now_s = self.t0_s + (tick + 1) * self.period_s
+        self.link.flush()
+        self.vehicle.advance(self.clock.now_s)
+        with self.tick_clock.running():
+            start = time.perf_counter()
+            await self.service.tick_once(tick, self.clock.now_s, 0.0)
+            compute_us = (time.perf_counter() - start) * 1e6
+            await asyncio.sleep(0)  # its edge actions (start/stop offboard) run, as between slots
+        self.tick_number += 1
+        return compute_us
 
-    def _log(
-        self, t: float, tick: int, compute_us: float, mode: Any, miss: bool, stick: Any,
-        out: Any, state: Any,
-    ) -> None:  # fmt: skip
-        """The tick's flight-log row (the service's columns), and the flight's extremes."""
-        from daemon.flightlog import selection_columns, setpoint_columns
+    async def tick(self) -> float:
+        """Fly one measured tick; returns the simulated seconds since the measured start."""
+        tick = self.tick_number
+        compute_us = await self._step()
+        worker = self.worker
+        held = worker.handed_tick == tick and worker.handed_held
+        self.meters.tick(self.row, compute_us, worker.taken_tick == tick, held)
+        return self.clock.now_s - self.start_s
 
-        vehicle = self.vehicle
-        row = {
-            "t_s": t, "tick": tick, "wall_time_s": time.time(), "lag_ms": 0.0,
-            "tick_compute_ms": compute_us / 1000.0, "state": mode.state.value,
-            "assist_on": mode.assist, "assisted": out.assisted, "deadline_miss": miss,
-            "worker_restarts": self.worker.restarts, "stick_connected": True,
-            "stick_usable": True, "stick_speed": stick[0], "stick_yaw": stick[1],
-            "stick_climb": stick[2], "sp_kind": out.kind, "infer_us": self.last_infer_us,
-            "flight_mode": vehicle.flight_mode, "armed": vehicle.core.armed, "link_ok": True,
-            "log_degraded": self.flightlog.degraded, "sp_events": "|".join(out.events),
-            "veh_roll_rad": state.roll_rad, "veh_pitch_rad": state.pitch_rad,
-            "veh_yaw_rad": state.yaw_rad, "veh_n_m": state.pos_ned_m[0],
-            "veh_e_m": state.pos_ned_m[1], "veh_d_m": state.pos_ned_m[2],
-        }  # fmt: skip
-        if out.selection is not None:
-            row.update(selection_columns(out.selection))
-        if out.setpoint is not None:
-            row.update(setpoint_columns(out.setpoint))
-        self.flightlog.append(row)
-        self.offboard_ticks += vehicle.flight_mode == "OFFBOARD"
-        self.alt_min = min(self.alt_min, vehicle.altitude_m)
-        self.alt_max = max(self.alt_max, vehicle.altitude_m)
-
-    def finish(self) -> None:
-        """Stop the worker and close the flight log."""
-        self.worker.stop()
-        self.flightlog.close()
+    async def finish(self, n_ticks: int) -> dict[str, Any]:
+        """The flight's setpoint and vehicle figures up to now; then the service's shutdown."""
+        figures = _flight_reports(self, n_ticks)
+        await self.service.shutdown()
+        trips = self.service.watchdog.trips
+        if trips:
+            print(
+                f"soak: the stall watchdog tripped {trips} time(s): a tick or the soak's own "
+                f"bookkeeping held the loop for {self.cfg.control.stall_ms:.0f} ms",
+                file=sys.stderr,
+            )
+        return figures
 
 
-def _fly(
+async def _fly(
     flight: SoakFlight, n_ticks: int, bucket: int, progress: bool
 ) -> tuple[list[float], list[float], float]:
     """Fly ``n_ticks``, sampling RSS every 500 ticks and closing a bucket every ``bucket``
     ticks; returns the RSS samples' simulated times and values, and the wall time."""
     rss_t, rss_mb = [], []
+    meters = flight.meters
     wall0 = time.perf_counter()
     for tick in range(n_ticks):
-        t = flight.tick(tick) - flight.t0_s
+        t = await flight.tick()
         if tick % 500 == 0:
             rss_t.append(t)
             rss_mb.append(_rss_mb())
         if (tick + 1) % bucket == 0:
-            row = flight.meter.close(t, _rss_mb(), flight.flightlog.part)
+            row = meters.bucket.close(t, _rss_mb(), flight.service.flightlog.part)
             if progress:
                 print(f"soak bucket: {json.dumps(row)}", file=sys.stderr)
         if progress and tick % 5000 == 0 and tick:
             print(
                 f"soak: {t:7.0f} s simulated, {time.perf_counter() - wall0:6.0f} s wall, "
-                f"rss {rss_mb[-1]:.1f} MB, misses {flight.misses}",
+                f"rss {rss_mb[-1]:.1f} MB, misses {meters.misses}",
                 file=sys.stderr,
             )
     wall_s = time.perf_counter() - wall0
@@ -526,10 +366,12 @@ def _log_report(
     flight: SoakFlight, log_dir: str, n_ticks: int, max_file_mb: float, max_files: int
 ) -> dict[str, Any]:
     """What the log holds: every kept part readable, tick numbers contiguous up to the last
-    tick, the bytes on disk within the rotation bound, and no record lost."""
+    tick, the bytes on disk within the rotation bound, and no record lost (the service's log
+    opens with the measured flight: its ticks are ``first_tick`` on)."""
     from daemon.flightlog import read_flight_log
 
-    log = flight.flightlog
+    log = flight.service.flightlog
+    last_tick = flight.first_tick + n_ticks - 1
     kept = sorted(Path(log_dir).glob("flight-*.csv.gz"))
     ticks_seen: list[int] = []
     for path in kept:
@@ -548,7 +390,7 @@ def _log_report(
         "parts_created": log.part,
         "parts_kept": len(kept),
         "rows_in_kept_parts": len(ticks_seen),
-        "kept_contiguous_to_last_tick": bool(contiguous and ticks_seen[-1] == n_ticks - 1),
+        "kept_contiguous_to_last_tick": bool(contiguous and ticks_seen[-1] == last_tick),
         "bytes_on_disk": bytes_on_disk,
         "bound_bytes": int(max_files * block_bound),
         "bounded": bytes_on_disk <= max_files * block_bound and len(kept) <= max_files,
@@ -573,7 +415,8 @@ def _rss_report(rss_t: list[float], rss_mb: list[float], sim_seconds: float) -> 
 def _rate_reports(flight: SoakFlight, bucket: int) -> dict[str, Any]:
     """Deadline misses, inference wall and CPU time, and their load-free view, per bucket and
     early half against late half (a flat late half: the soak's cost does not grow)."""
-    buckets = flight.meter.buckets
+    meters = flight.meters
+    buckets = meters.bucket.buckets
     rates = [b["misses_per_10k"] for b in buckets]
     misses = _halves(rates)
     early, late = misses["early"], misses["late"]
@@ -587,10 +430,10 @@ def _rate_reports(flight: SoakFlight, bucket: int) -> dict[str, Any]:
     own = _halves([b["infer_cpu_p50_over_probe"] for b in buckets])
     box = _halves([b["probe_cpu_us"] for b in buckets])
     own_flat = own["late_over_early"] <= OWN_COST_SLACK
-    infer, cpu_hist = flight.infer_hist, flight.cpu_hist
+    infer, cpu_hist = meters.infer_hist, meters.cpu_hist
     return {
         "deadline_misses": {
-            "total": flight.misses,
+            "total": meters.misses,
             "bucket_ticks": bucket,
             "per_10k_ticks": [round(r, 1) for r in rates],
             "early_half_per_10k": round(early, 1),
@@ -615,20 +458,22 @@ def _rate_reports(flight: SoakFlight, bucket: int) -> dict[str, Any]:
 
 
 def _flight_reports(flight: SoakFlight, n_ticks: int) -> dict[str, Any]:
-    """The setpoints sent and received, and how the vehicle flew."""
-    vehicle = flight.vehicle
+    """The setpoints the service sent (every one it handed the link, judged against the
+    envelope) and the mock received in the measured flight, and how the vehicle flew (its
+    mode and arming as its telemetry says)."""
+    vehicle, link, meters = flight.vehicle, flight.link, flight.meters
     return {
         "setpoints": {
-            "sent": flight.sent,
+            "sent": link.sent,
             "received_by_mock": vehicle.setpoints_received,
-            "bad_setpoints": flight.bad_setpoints,
+            "bad_setpoints": link.bad_setpoints,
             "max_gap_ms": round(1000.0 * vehicle.max_receipt_gap_s, 2),
         },
         "vehicle": {
-            "offboard_fraction": round(flight.offboard_ticks / max(1, n_ticks), 4),
+            "offboard_fraction": round(meters.offboard_ticks / max(1, n_ticks), 4),
             "final_mode": vehicle.flight_mode,
-            "armed": bool(vehicle.core.armed),
-            "altitude_m": {"min": round(flight.alt_min, 2), "max": round(flight.alt_max, 2)},
+            "armed": vehicle.armed,
+            "altitude_m": {"min": round(meters.alt_min_m, 2), "max": round(meters.alt_max_m, 2)},
         },
     }
 
@@ -647,6 +492,20 @@ def _targets(result: dict[str, Any], sim_seconds: float) -> dict[str, Any]:
         "log_bounded": log["bounded"],
         "zero_bad_setpoints": result["setpoints"]["bad_setpoints"] == 0,
     }
+
+
+async def _soak_flight(
+    cfg: Any, n_ticks: int, bucket: int, seed: int, probe: bool, progress: bool
+) -> tuple[SoakFlight, list[float], list[float], float, dict[str, Any]]:
+    """Take off, engage, fly ``n_ticks`` measured ticks and shut the service down; returns
+    the flight, the RSS samples, the wall time and the flight's setpoint and vehicle figures."""
+    flight = SoakFlight(cfg, seed, probe)
+    try:
+        await flight.take_off_and_engage()
+        rss_t, rss_mb, wall_s = await _fly(flight, n_ticks, bucket, progress)
+    finally:
+        figures = await flight.finish(n_ticks) if flight.service is not None else {}
+    return flight, rss_t, rss_mb, wall_s, figures
 
 
 def soak(
@@ -673,12 +532,12 @@ def soak(
         )
         n_ticks = int(round(sim_seconds / cfg.control.period_s))
         bucket = max(1, min(10_000, n_ticks // 6))
-        flight = SoakFlight(cfg, log_cfg, seed, probe)
-        flight.take_off_and_engage()
-        rss_t, rss_mb, wall_s = _fly(flight, n_ticks, bucket, progress)
-        flight.finish()
+        flight, rss_t, rss_mb, wall_s, figures = asyncio.run(
+            _soak_flight(dataclasses.replace(cfg, log=log_cfg), n_ticks, bucket, seed, probe,
+                         progress)
+        )  # fmt: skip
         log = _log_report(flight, log_cfg.dir, n_ticks, log_max_file_mb, log_max_files)
-        buckets = flight.meter.buckets
+        buckets = flight.meters.bucket.buckets
         result = {
             "benchmark": "soak",
             "sim_seconds": sim_seconds,
@@ -691,11 +550,11 @@ def soak(
             "buckets": buckets,
             "trends_per_bucket": _trends(buckets),
             "tick_us": {
-                "p50": flight.tick_hist.percentile(0.5),
-                "p99": flight.tick_hist.percentile(0.99),
+                "p50": flight.meters.tick_hist.percentile(0.5),
+                "p99": flight.meters.tick_hist.percentile(0.99),
             },
             "log": log,
-            **_flight_reports(flight, n_ticks),
+            **figures,
         }
         result["targets"] = _targets(result, sim_seconds)
         result["machine"] = {
