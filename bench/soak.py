@@ -58,10 +58,14 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bench import print_result
 from bench.soak_buckets import BucketMeter, ReferenceProbe
+
+if TYPE_CHECKING:
+    from daemon.app import Service
+    from daemon.config import DaemonConfig
 
 TARGET_RSS_GROWTH_MB_PER_HOUR = 5.0
 #: A "flat" miss rate: the late half may exceed the early half by at most this (per 10 000 ticks)
@@ -218,7 +222,7 @@ class SoakFlight:
     to then. The clocks: the module docstring.
     """
 
-    def __init__(self, cfg: Any, seed: int, probe: bool) -> None:
+    def __init__(self, cfg: DaemonConfig, seed: int, probe: bool) -> None:
         from bench.soak_parts import (
             MeteredWorker,
             SimulatedClock,
@@ -244,7 +248,7 @@ class SoakFlight:
         self.worker = MeteredWorker(cfg.engine, worker_cfg, self.period_s)
         reference = ReferenceProbe(cfg.engine, seed) if probe else None
         self.meters = SoakMeters(cfg.control.deadline_ms / 1000.0, reference)
-        self.service: Any = None
+        self.service: Service | None = None
         self.row: dict[str, Any] = {}
         self.tick_number = 0  # the service's next tick
         self.first_tick = 0  # ... the measured flight's first
@@ -326,8 +330,8 @@ class SoakFlight:
         trips = self.service.watchdog.trips
         if trips:
             print(
-                f"soak: the stall watchdog tripped {trips} time(s): a tick or the soak's own "
-                f"bookkeeping held the loop for {self.cfg.control.stall_ms:.0f} ms",
+                f"soak: the stall watchdog tripped {trips} time(s): a tick held the loop for "
+                f"{self.cfg.control.stall_ms:.0f} ms of real time",
                 file=sys.stderr,
             )
         return figures
@@ -495,7 +499,7 @@ def _targets(result: dict[str, Any], sim_seconds: float) -> dict[str, Any]:
 
 
 async def _soak_flight(
-    cfg: Any, n_ticks: int, bucket: int, seed: int, probe: bool, progress: bool
+    cfg: DaemonConfig, n_ticks: int, bucket: int, seed: int, probe: bool, progress: bool
 ) -> tuple[SoakFlight, list[float], list[float], float, dict[str, Any]]:
     """Take off, engage, fly ``n_ticks`` measured ticks and shut the service down; returns
     the flight, the RSS samples, the wall time and the flight's setpoint and vehicle figures."""
