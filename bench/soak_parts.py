@@ -1,5 +1,6 @@
-"""The parts the soak hands ``daemon.app.Service``: a vehicle, its link, a pilot, a clock and a
-metered worker, all on the soak's simulated clock but the worker's measurements.
+"""The parts the soak hands ``daemon.app.Service``: a vehicle and its link, a pilot, the clocks,
+and a metered worker. The vehicle, the link, the pilot and the service run on the simulated
+clock; the worker's judgement and measurements, and the stall watchdog, on real time.
 
 ``SimulatedVehicle`` is the PX4 mock's ``Px4Autopilot`` core reached only through encoded
 MAVLink bytes (setpoints and commands one way, telemetry the other), its physics stepped at
@@ -9,9 +10,10 @@ offboard, the stall watchdog's emergency stop, ground-station texts) over that v
 MAVSDK would put them on the wire; MAVSDK itself and sockets are left out: they cannot run on
 a simulated clock (the fault scenarios cover them in real time). ``SimulatedPilot`` wanders
 (smooth yaw and speed) and holds an altitude; ``lab.simpilot.SimulatedPilotStick`` makes it a
-stick source. ``SimulatedClock`` is the one clock of the vehicle, the pilot and the service.
-``MeteredWorker`` is the service's inference worker in inline mode, telling the soak what it
-measures of each job on the wall clock.
+stick source. ``SimulatedClock`` is the one clock of the vehicle, the pilot and the service;
+``TickClock`` the stall watchdog's (real time inside the service's ticks). ``MeteredWorker``
+is the service's inference worker in inline mode, telling the soak what it measures of each
+job on the wall clock.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import numpy as np
 
 from daemon.worker import Answer, InferenceWorker
 from intent.context import VehicleContext
+from lab.faultrig import in_envelope
 from vehicle.flight_modes import (
     IN_AIR_STATES,
     heartbeat_armed,
@@ -241,35 +244,24 @@ class SimulatedVehicle:
         return -self.position[2]
 
 
-def in_envelope(sp: RateSetpoint, cfg: SetpointConfig) -> bool:
-    """Whether ``sp`` is finite and within the configured rate and thrust limits."""
-    lo, hi = cfg.thrust_bounds
-    return (
-        sp.is_finite()
-        and abs(sp.roll_rate_rad_s) <= cfg.max_roll_rate_rad_s
-        and abs(sp.pitch_rate_rad_s) <= cfg.max_pitch_rate_rad_s
-        and abs(sp.yaw_rate_rad_s) <= cfg.max_yaw_rate_rad_s
-        and lo <= sp.thrust <= hi
-    )
-
-
 class SimulatedLink:
     """The calls of ``vehicle.link.VehicleLink`` that ``daemon.app.Service`` makes, over a
     ``SimulatedVehicle``: what MAVSDK would put on the wire, encoded to MAVLink bytes.
 
     Every setpoint handed over is judged against the envelope (``bad_setpoints``). The stall
-    watchdog's ``emergency_stop`` comes from its own thread: it is queued (as MAVSDK's
-    thread-safe calls queue) and goes out on the soak's thread at the next ``flush``.
+    watchdog calls ``emergency_stop`` and ``send_status_text`` from its own thread: those are
+    queued (as MAVSDK's thread-safe calls queue) and go out on the soak's thread, the one that
+    made the link, at the next ``flush``.
     """
 
     def __init__(self, vehicle: SimulatedVehicle, setpoint_cfg: SetpointConfig) -> None:
         self.vehicle = vehicle
         self.setpoint_cfg = setpoint_cfg
         self.emergency_stops = 0
-        self.texts_sent = 0
         self._telemetry: tuple[tuple[int, float], LinkTelemetry] | None = None
-        self._queued: list[RateSetpoint] = []
+        self._queued: list[RateSetpoint | tuple[str, str]] = []
         self._queue_lock = threading.Lock()
+        self._owner_thread = threading.get_ident()
         self.start_counting()
 
     def start_counting(self) -> None:
@@ -333,17 +325,24 @@ class SimulatedLink:
         return self.vehicle.now_s
 
     def flush(self) -> None:
-        """Put what another thread queued (an emergency stop) on the wire, on this thread."""
+        """Put what another thread queued (an emergency stop, a text) on the wire, on the
+        soak's thread."""
         with self._queue_lock:
             queued, self._queued = self._queued, []
-        for hover in queued:
-            self._put(hover)
-            self.vehicle.set_mode("HOLD")
+        for item in queued:
+            if isinstance(item, tuple):
+                self.vehicle.send_text(*item)
+            else:
+                self._put(item)
+                self.vehicle.set_mode("HOLD")
 
     def send_status_text(self, severity: str, text: str) -> None:
         """A STATUSTEXT for the ground station (the mock records the texts it gets)."""
-        self.vehicle.send_text(severity, text)
-        self.texts_sent += 1
+        if threading.get_ident() == self._owner_thread:
+            self.vehicle.send_text(severity, text)
+            return
+        with self._queue_lock:
+            self._queued.append((severity, text))
 
 
 class SimulatedPilot:

@@ -1,17 +1,25 @@
-"""The CI soak: two simulated minutes through the tick pipeline and the PX4 mock core.
+"""The CI soak: two simulated minutes of the service's own ticks against the PX4 mock core.
 
 Asserts behaviour only (no timing): every record reaches the log, rotation keeps the log
 bounded and the kept parts are contiguous up to the last tick, every setpoint is sane and
-received, the vehicle stays in Offboard, and memory does not grow. ``make soak`` runs the
+received, the vehicle stays in Offboard, and memory does not grow; and that it is the
+service that flies (the pilot's engage through its settle wait, its texts on the wire, its
+stall watchdog judging its ticks and not the soak's bookkeeping). ``make soak`` runs the
 simulated hour and reports the deadline-miss trend (``teleopd bench soak``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import time
+
 import pytest
 
-from bench.soak import soak
+from bench.soak import SoakFlight, soak
 from daemon.cli import main as teleopd
+from daemon.config import SIM_CONFIG_PATH, load_config
+from daemon.statemachine import State
+from lab.faultplan import FaultPlan
 
 pytestmark = [pytest.mark.faults, pytest.mark.slow]
 
@@ -62,3 +70,40 @@ def test_bench_soak_rejects_a_bad_duration(capsys: pytest.CaptureFixture) -> Non
     assert teleopd(["bench", "soak", "--sim-seconds", "-5", "--json"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and "--sim-seconds" in err
+
+
+async def test_the_soak_flies_the_service_whose_watchdog_judges_its_ticks_only(tmp_path) -> None:
+    """The pilot's engage goes through the service (the settle wait, offboard started and seen
+    in the autopilot's heartbeat, the ground-station text on the wire); real time the soak
+    spends between ticks is not a stall, a tick that blocks the loop for twice
+    ``control.stall_ms`` is: the watchdog trips, hover and Hold reach the autopilot, the
+    service goes to FAILSAFE."""
+    cfg = load_config(SIM_CONFIG_PATH)
+    log_cfg = dataclasses.replace(cfg.log, enabled=True, dir=str(tmp_path / "logs"))
+    flight = SoakFlight(dataclasses.replace(cfg, log=log_cfg), seed=1, probe=False)
+    await flight.take_off_and_engage()
+    service = flight.service
+    try:
+        assert service.sm.mode.state is State.OFFBOARD_ASSIST and service.offboard_confirmed
+        assert service.stats.engage_waits == 1 and service.stats.engage_refusals == 0
+        assert flight.vehicle.core.flight_mode == "OFFBOARD"
+        assert any("engaged" in t.text for t in flight.vehicle.core.received_texts)
+        stall_s = cfg.control.stall_ms / 1000.0
+        for _ in range(10):
+            await flight.tick()
+        time.sleep(2 * stall_s)  # the soak's own work between two ticks
+        for _ in range(10):
+            await flight.tick()
+        assert service.watchdog.trips == 0 and service.sm.mode.state is State.OFFBOARD_ASSIST
+        service.faults = FaultPlan(
+            loop_stall_at_tick=flight.tick_number, loop_stall_ms=2000.0 * stall_s
+        )
+        events = []
+        for _ in range(2):  # the first blocks the loop (then hears of the trip)
+            await flight.tick()
+            events += flight.row["events"].split("|")
+        assert "watchdog_tripped" in events and "OFFBOARD_ASSIST->FAILSAFE" in events
+        assert service.watchdog.trips == 1 and flight.link.emergency_stops == 1
+        assert not service.sm.mode.offboard and flight.vehicle.core.flight_mode == "HOLD"
+    finally:
+        await flight.finish(flight.tick_number - flight.first_tick)
