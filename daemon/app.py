@@ -716,9 +716,10 @@ class Service:
         runs already), the stall watchdog (call from the loop's thread) and the live status.
 
         ``run`` calls it before its loop; a caller that ticks the service itself
-        (``tick_once``) calls it, then ``shutdown``. A tick before it is flown and told to
-        the listeners but not logged, and nothing watches it: the soak engages so, and
-        logs exactly the flight it measures."""
+        (``tick_once``) calls it, then ``shutdown``. A tick before it is flown (with the
+        worker, if the caller started it) and told to the listeners, but it is not logged and
+        the stall watchdog does not watch it yet: the soak engages so, to log exactly the
+        flight it measures."""
         self._set_realtime()
         if self.cfg.log.enabled:
             self.flightlog = FlightLog(
