@@ -66,7 +66,7 @@ soak-short: $(STAMP)
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(VENV)/bin/teleopd bench soak --sim-seconds 120 --json
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check intent vehicle daemon sim bench tests
+	$(VENV)/bin/ruff check spec intent vehicle daemon sim lab bench tests
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -308,7 +308,6 @@ def _result(
     """The benchmark's JSON: the workload, the per-tick figures, the coverage, the targets."""
     import numpy as np
 
-
     n = args.ticks
     dims = cfg.adapted_dims
     select_ns, observe_ns = timed["select_ns"], timed["observe_ns"]

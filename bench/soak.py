@@ -269,7 +269,6 @@ class SoakFlight:
         )
         self.service.listeners.append(self._keep_row)
         self.service.watchdog.clock = self.tick_clock  # (before its start)
-        self.service.stats.trace_limit = 0  # the per-tick traces: the module docstring
         await self._engage()
         self.stick.fly_from(self.link.telemetry.state.pos_ned_m)
         self.link.start_counting()

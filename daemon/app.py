@@ -109,13 +109,17 @@ class Stats:
     log_degraded: bool = False
     realtime: str = "off"  # what the kernel granted for control.realtime_priority
     state: str = State.DISCONNECTED.value
+    #: per-tick timing traces (tick starts, lags, the setpoints sent with their times) for the
+    #: latency and jitter benchmarks, up to ``trace_limit`` entries each. Off (0) unless a caller
+    #: that reads them raises it: a service in the field reads none, and at about 270 bytes a
+    #: tick they would hold some 136 MB after a few hours at 50 Hz.
     tick_start_s: list[float] = field(default_factory=list)
     lag_ms: list[float] = field(default_factory=list)
     sent: list[tuple[float, tuple[float, float, float, float]]] = field(default_factory=list)
-    trace_limit: int = 500_000
+    trace_limit: int = 0
 
     def trace(self, start_s: float, lag_s: float) -> None:
-        """Keep bounded per-tick timing traces."""
+        """Keep the bounded per-tick timing traces (none while ``trace_limit`` is 0)."""
         if len(self.tick_start_s) < self.trace_limit:
             self.tick_start_s.append(start_s)
             self.lag_ms.append(lag_s * 1e3)

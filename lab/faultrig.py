@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from lab.faultplan import FaultPlan
+from lab.flight import TIMING_TRACE_TICKS
 
 RATE_HZ = 50.0
 TICK_MS = 1000.0 / RATE_HZ
@@ -292,6 +293,7 @@ class Rig:
             self.stick = self.stick_factory(self)
         kwargs = {"notifier": self.notifier} if self.notifier is not None else {}
         self.service = Service(self.cfg, self.link, self.stick, faults=self.faults, **kwargs)
+        self.service.stats.trace_limit = TIMING_TRACE_TICKS  # the fault benchmarks read them
         self.service.listeners.append(self._on_row)
         self.stop = asyncio.Event()
         self.task = asyncio.create_task(self.service.run(self.stop))

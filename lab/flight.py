@@ -39,6 +39,11 @@ if TYPE_CHECKING:
     from vehicle.setpoints import SetpointConfig
 
 
+#: how many ticks of the service's timing traces a lab flight keeps (``daemon.app.Stats``: off in
+#: the field; the latency, jitter and fault benchmarks read them): about 2.8 h at 50 Hz
+TIMING_TRACE_TICKS = 500_000
+
+
 class SimulatedHand(Protocol):
     """What ``fly`` asks of a simulated pilot's hand (``lab.simpilot.SimulatedPilotStick``, the
     study's virtual pilot): press engage, centre the stick, fly the course from an origin."""
@@ -204,7 +209,6 @@ def _free_mock_url(autopilot: str) -> str:
             s.bind(("127.0.0.1", 0))
             return f"udpout://127.0.0.1:{s.getsockname()[1]}"
     return "tcpin://127.0.0.1:0"
-
 
 
 def make_pilot(cfg: DaemonConfig, path: Path) -> PilotModel:
@@ -475,6 +479,7 @@ async def fly(
 
     stop = stop or asyncio.Event()
     service = Service(cfg, link, stick, status_dir=status_dir, worker=worker, faults=faults)
+    service.stats.trace_limit = TIMING_TRACE_TICKS  # the lab's benchmarks read the traces
     if trace is not None:
         service.listeners.append(trace.listener)
     if service_hook is not None:

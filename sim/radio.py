@@ -51,8 +51,10 @@ class RadioModel:
         }
         for name, (lo, hi) in checks.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                lo <= value <= hi
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (lo <= value <= hi)
             ):
                 raise ValueError(
                     f"radio {self.name}: {name} {value!r} is not allowed; expected a number in "

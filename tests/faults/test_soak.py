@@ -95,6 +95,10 @@ async def test_the_soak_flies_the_service_whose_watchdog_judges_its_ticks_only(t
         for _ in range(10):
             await flight.tick()
         assert service.watchdog.trips == 0 and service.sm.mode.state is State.OFFBOARD_ASSIST
+        # a service built as the field builds it keeps no per-tick timing traces (they are the
+        # lab's, for its latency benchmarks): its memory does not grow with the flight's length
+        assert service.stats.setpoints_sent >= 20 and service.stats.ticks >= 20
+        assert service.stats.tick_start_s == service.stats.lag_ms == service.stats.sent == []
         service.faults = FaultPlan(
             loop_stall_at_tick=flight.tick_number, loop_stall_ms=2000.0 * stall_s
         )
