@@ -38,6 +38,8 @@ LAND_TIMEOUT_S = 60.0
 LANDING_SAY_EVERY_S = 5.0
 RELAND_EVERY_S = 5.0
 #: a trial's engine at its end (``trials.carry_state``): the next trial of its condition
+#: how long the window shows that the study is done before it closes (a key closes it sooner)
+DONE_SCREEN_S = 4.0
 ENGINE_STATE_FILE = "engine-state.pkl.gz"
 ENGINE_STATE_TIMEOUT_S = 5.0
 
@@ -250,7 +252,10 @@ class StudySession:
                     if self.interrupt.is_set():
                         break
                     await self.fly_trial(trial)
-            return "interrupted" if self.interrupt.is_set() else "done"
+            if self.interrupt.is_set():
+                return "interrupted"
+            await self.show_done()
+            return "done"
         finally:
             watcher.cancel()
             if self.stick is not None:
@@ -258,6 +263,21 @@ class StudySession:
             mock.stop()
             if self.view is not None:
                 self.view.stop()
+
+    async def show_done(self) -> None:
+        """The last rating answered: the window says the study is done, so that the person
+        sees the end rather than a window that vanishes, and closes after ``DONE_SCREEN_S``
+        (Escape or closing it ends the wait sooner)."""
+        if self.view is None:
+            return
+        self.hud(
+            phase="done",
+            banner="the study is done: thank you",
+            sub_banner="this window closes by itself",
+            rating=None,
+        )
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self.interrupt.wait(), DONE_SCREEN_S)
 
     async def _watch_window(self) -> None:
         """Closing the window or Escape interrupts (keys during a trial mean nothing else)."""

@@ -294,6 +294,12 @@ def resting(img: np.ndarray) -> bool:
     return header_is(img, DIM_COLOUR) and banner_drawn(img) and not rating_up(img)
 
 
+def study_done(img: np.ndarray) -> bool:
+    """ "DONE" in the header (dim, as the rest's) and its thank-you banner, no rating: after the
+    last rating, before the window closes (nothing else follows a sitting's last trial)."""
+    return resting(img)
+
+
 def vehicle_drawn(img: np.ndarray) -> bool:
     """The vehicle's arrowhead is in the picture."""
     return count(img, VEHICLE_COLOUR, (0, HUD_HEIGHT_PX, img.shape[0], img.shape[1])) > 30

@@ -25,6 +25,7 @@ from tests.desktop.desk import (
     rating_up,
     ready_prompt,
     resting,
+    study_done,
     vehicle_drawn,
 )
 
@@ -74,7 +75,7 @@ def _fly_trial(
     study: Study, number: int, overshoot: bool, kill: bool = False, last: bool = False
 ) -> None:
     """One trial flown by keys; checks what the window draws on the way. After the ``last``
-    trial's answers the study ends and closes its window: the caller waits for its exit."""
+    trial's answers the window says the study is done and closes: the caller waits for its exit."""
     since = len(study.lines)
     study.wait_line(f"trial {number} of {TRIALS}: taking off", 120, since)
     _, ready = study.until(ready_prompt, 90, f"trial {number}'s ready prompt")
@@ -107,6 +108,8 @@ def _fly_trial(
         time.sleep(0.3)
     if not last:
         study.until(lambda img: not rating_up(img), 5, "the end of the rating screen")
+    else:  # the window says the study is done, then closes by itself
+        study.until(study_done, 5, "the study's done screen")
 
 
 def test_a_person_flies_a_study_by_keys_on_a_real_x_server(tmp_path: Path, start) -> None:

@@ -24,7 +24,7 @@ from lab.study.runner import Options, StudySession
 from lab.study.sticks import inverse_shaping
 from lab.study.studyfile import load_study
 from lab.virtualstick import VirtualJoystick
-from tests.desktop.desk import XServer, engaged, rating_up, ready_prompt
+from tests.desktop.desk import XServer, engaged, rating_up, ready_prompt, study_done
 
 pytestmark = [pytest.mark.desktop]
 STICK = "teleopd desk stick"
@@ -74,8 +74,8 @@ class Person:
             await asyncio.sleep(0.25)
 
     async def fly(self, trials: int) -> None:
-        """Fly and rate ``trials`` trials. After the last one's answers the sitting ends and
-        closes its window: the test then waits for the sitting."""
+        """Fly and rate ``trials`` trials. After the last one's answers the window says the study
+        is done and closes: the test then waits for the sitting."""
         for number in range(1, trials + 1):
             await self.until(ready_prompt, 120, "the ready prompt")
             if number == 1:  # the window drawing it is a real one, on the X server
@@ -104,6 +104,8 @@ class Person:
             await self.hold_engage()
             if number < trials:
                 await self.until(lambda img: not rating_up(img), 5, "the rating screen's end")
+            else:  # the window says the study is done, then closes by itself
+                await self.until(study_done, 5, "the study's done screen")
 
 
 async def test_a_person_at_a_stick_holds_engage_and_rates_by_the_stick(
