@@ -281,7 +281,12 @@ async def test_stick_loss_in_offboard_hovers_then_the_autopilot_holds(
         hovering = [r for r in rows if r["state"] == "FAILSAFE" and r["sp_kind"] == "hover"]
         hover_s = hovering[-1]["t_s"] - hovering[0]["t_s"]  # (a loaded box may skip ticks)
         assert 0.7 <= hover_s <= 1.6, hover_s  # control.input_loss_s of hover, then stopped
-        assert "offboard_stopped" in events_of(rows)
+        # the autopilot's heartbeat may show its hold before MAVSDK hands back the stop's answer
+        await rig.until(
+            lambda: "offboard_stopped" in events_of(rig.rows_between(t_unplug)),
+            3.0,
+            "the service's offboard stop to return",
+        )
         assert autopilot.armed and rig.link.telemetry.in_air
         # back in, off-centre, and a press: nothing resumes
         ctl.set(0.5, -0.4, 0.0)
