@@ -186,8 +186,10 @@ class StudySession:
         return f"trial {counted.index(trial) + 1} of {len(counted)}"
 
     def stop_by(self, why: str) -> None:
-        """Interrupt the sitting (the operator closed the window or pressed Escape)."""
-        self.say(f"stopping: {why}")
+        """Interrupt the sitting (the operator closed the window or pressed Escape); on the done
+        screen it only closes the window sooner, since every trial is already saved."""
+        if not self._done_showing:
+            self.say(f"stopping: {why}")
         self.interrupt.set()
 
     # ------------------------------------------------------------ set-up
@@ -270,6 +272,7 @@ class StudySession:
         (Escape or closing it ends the wait sooner)."""
         if self.view is None:
             return
+        self._done_showing = True
         self.hud(
             phase="done",
             banner="the study is done: thank you",
@@ -290,6 +293,7 @@ class StudySession:
                 self.stop_by(f"the window said {presses!r}")
 
     _rating_active = False
+    _done_showing = False
 
     async def rest(self) -> None:
         """The rest between trials (none before the first of a sitting)."""

@@ -87,12 +87,12 @@ def fly(tmp_path: Path, *argv: str) -> dict:
 
 def assert_flown_from_the_ground_stick(out: dict) -> None:
     ground = out["ground_stick"]
-    assert ground["accepted"] > 0.8 * FLIGHT_S * 25 and ground["dropped_total"] == 0
-    assert ground["input_loss_exits"] == 0
+    assert ground["accepted"] > 0.8 * FLIGHT_S * 25 and ground["dropped_total"] == 0, ground
+    assert ground["input_loss_exits"] == 0, ground
     # the stream flowed through the flight: its rate keeper skips the slots of a loop that fell
     # behind, and this tier runs two autopilots at once (on a busy CI box: 438 of 500 sent)
-    assert out["setpoints_sent"] >= 0.7 * FLIGHT_S * 50
-    assert 0.0 < out["path_rms_m"] < 3.0
+    assert out["setpoints_sent"] >= 0.7 * FLIGHT_S * 50, out
+    assert 0.0 < out["path_rms_m"] < 3.0, out
 
 
 @pytest.mark.parametrize("sitl", ["px4"], indirect=True)
