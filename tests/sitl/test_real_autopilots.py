@@ -242,7 +242,8 @@ async def test_loop_stall_in_offboard_the_autopilot_holds_and_re_engage_works(
         t_stall = next(r for r in rig.rows if r["tick"] == stall_tick)["mono_s"]
         alt_before = rig.link.telemetry.relative_altitude_m
         assert rig.service.stats.watchdog_trips >= 1
-        assert rig.service.stall_stopped_s is not None  # the watchdog thread's stop went through
+        # the watchdog thread's stop went through (its answer may come after the loop resumed)
+        await rig.until(lambda: rig.service.stall_stopped_s is not None, 5.0, "the stall's stop")
         await wait_holding(autopilot, kind)
         await rig.until(lambda: rig.state == "READY", 10.0, "READY after the stall")
         after = rig.rows_between(t_stall)
