@@ -37,9 +37,9 @@ LAND_TIMEOUT_S = 60.0
 #: the terminal's landing line, and a repeated land command, at most this often
 LANDING_SAY_EVERY_S = 5.0
 RELAND_EVERY_S = 5.0
-#: a trial's engine at its end (``trials.carry_state``): the next trial of its condition
-#: how long the window shows that the study is done before it closes (a key closes it sooner)
+#: how long the window shows that the study is done before it closes (Escape closes it sooner)
 DONE_SCREEN_S = 4.0
+#: a trial's engine at its end (``trials.carry_state``): the next trial of its condition
 ENGINE_STATE_FILE = "engine-state.pkl.gz"
 ENGINE_STATE_TIMEOUT_S = 5.0
 
