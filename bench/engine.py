@@ -20,12 +20,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from typing import Any
 
-from bench import print_result
+from bench import current_rss_mb, machine_info, print_result
 
 TARGET_SELECT_P99_US = 50.0
 TARGET_OBSERVE_P99_US = {1: 1000.0, 3: 1500.0}  # the compiled LWPR kernel's target
@@ -84,16 +83,6 @@ def _parse_overrides(items: list[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             out[key] = text
     return out
-
-
-def _rss_mb() -> float:
-    """Current resident set size in MB (Linux /proc; 0 where unavailable)."""
-    try:
-        with open("/proc/self/statm") as f:
-            pages = int(f.read().split()[1])
-        return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
-    except (OSError, ValueError, IndexError):
-        return 0.0
 
 
 def pilot_signal(n_ticks: int, rate_hz: float, seed: int, dims: int) -> Any:
@@ -161,14 +150,14 @@ def _fill_memory(engine: Any, seconds: float, seed: int) -> tuple[dict[str, Any]
     observe_ns = np.full(n, 0.0)
     weights = np.full(n, 0.0)
     perf = time.perf_counter_ns
-    rss_start = _rss_mb()
+    rss_start = current_rss_mb()
     for k in range(n):
         t0 = perf()
         # the memory's clock ends at 0, where the engine's timed ticks begin
         suggestion = memory.observe(sticks[k], contexts[k], (k - n) / cfg.rate_hz)
         observe_ns[k] = perf() - t0
         weights[k] = 0.0 if suggestion is None else suggestion.weight[1]
-    rss_end = _rss_mb()
+    rss_end = current_rss_mb()
     tail_s = min(seconds, 600.0)  # the cost at the end of the flight, the memory full
     tail = observe_ns[-int(round(tail_s * cfg.rate_hz)) :] / 1e3
     figures = {
@@ -240,7 +229,7 @@ def _timed_ticks(engine: Any, raws: Any, contexts: list[Any], n: int, dims: Any)
     memory_weights = np.full(n, 0.0)
     perf = time.perf_counter_ns
     cpu = time.thread_time_ns
-    rss_start = _rss_mb()
+    rss_start = current_rss_mb()
     for i, u in enumerate(raws):
         c0, t0 = cpu(), perf()
         sel = engine.select(u)  # first call on the set just prepared, caches cold
@@ -260,8 +249,8 @@ def _timed_ticks(engine: Any, raws: Any, contexts: list[Any], n: int, dims: Any)
         conf[i] = rec.conf_median[list(dims)]
         n_rfs[i] = rec.front_n_rfs[list(dims)]
         if (i + 1) % 5000 == 0:
-            print(f"  {i + 1} ticks, rss {_rss_mb():.1f} MB", file=sys.stderr)
-    rss_end = _rss_mb()
+            print(f"  {i + 1} ticks, rss {current_rss_mb():.1f} MB", file=sys.stderr)
+    rss_end = current_rss_mb()
 
     return {
         "select_ns": select_ns,
@@ -364,13 +353,7 @@ def _result(
             "observe_and_prepare_met": observe_us["p99"] <= observe_target,
             "rss_met": rss_growth <= TARGET_RSS_GROWTH_MB,
         },
-        "machine": {
-            "platform": platform.platform(),
-            "machine": platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-        },
+        "machine": machine_info(numpy=np.__version__),
     }
 
 

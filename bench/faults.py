@@ -26,7 +26,6 @@ import json
 import logging
 import math
 import os
-import platform
 import re
 import signal
 import socket
@@ -38,6 +37,7 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
+from bench import machine_info
 from lab import faultrig
 
 REPO = Path(__file__).resolve().parents[1]  # bench/ sits at the top of the repository
@@ -1021,12 +1021,7 @@ def run(args: argparse.Namespace) -> int:
         "scenarios": scenarios,
         "passed": sum(s["passed"] for s in scenarios.values()),
         "total": len(scenarios),
-        "machine": {
-            "platform": platform.platform(),
-            "machine": platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-        },
+        "machine": machine_info(),
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0

@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from bench import current_rss_mb
+
 TARGET_P99_US = 250.0  # at or below the reference C library's median through ctypes
 REFERENCE_C_US = {"p50": 261.0, "p99": 480.0}  # C library called per sample via ctypes, here
 TARGET_RSS_GROWTH_KB = 1024.0
@@ -95,13 +97,8 @@ class Workload:
 
 
 def _rss_kb() -> float:
-    try:
-        with open("/proc/self/statm") as f:
-            import os
-
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
-    except (OSError, ValueError, IndexError):
-        return 0.0
+    """This process's resident set size in kB (``bench.current_rss_mb``)."""
+    return current_rss_mb() * 1e6 / 1024.0
 
 
 def _load_average() -> list[float]:

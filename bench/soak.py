@@ -52,15 +52,13 @@ import asyncio
 import dataclasses
 import json
 import math
-import os
-import platform
 import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from bench import print_result
+from bench import current_rss_mb, machine_info, print_result
 from bench.soak_buckets import BucketMeter, ReferenceProbe
 
 if TYPE_CHECKING:
@@ -102,14 +100,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="pilot and engine seed")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
-
-
-def _rss_mb() -> float:
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
-    except (OSError, ValueError):
-        return 0.0
 
 
 def _slope(xs: list[float], ys: list[float]) -> float:
@@ -348,9 +338,9 @@ async def _fly(
         t = await flight.tick()
         if tick % 500 == 0:
             rss_t.append(t)
-            rss_mb.append(_rss_mb())
+            rss_mb.append(current_rss_mb())
         if (tick + 1) % bucket == 0:
-            row = meters.bucket.close(t, _rss_mb(), flight.service.flightlog.part)
+            row = meters.bucket.close(t, current_rss_mb(), flight.service.flightlog.part)
             if progress:
                 print(f"soak bucket: {json.dumps(row)}", file=sys.stderr)
         if progress and tick % 5000 == 0 and tick:
@@ -361,7 +351,7 @@ async def _fly(
             )
     wall_s = time.perf_counter() - wall0
     rss_t.append(n_ticks * flight.period_s)
-    rss_mb.append(_rss_mb())
+    rss_mb.append(current_rss_mb())
     return rss_t, rss_mb, wall_s
 
 
@@ -560,12 +550,7 @@ def soak(
             **figures,
         }
         result["targets"] = _targets(result, sim_seconds)
-        result["machine"] = {
-            "platform": platform.platform(),
-            "machine": platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-        }
+        result["machine"] = machine_info()
     return result
 
 
