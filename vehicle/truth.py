@@ -31,8 +31,12 @@ the interval for 115 and streams it at 19.9 Hz, with ``time_usec`` 0 (its ground
 carries no timestamp: the arrival time stands in there too), and refuses 108 and 164 (FAILED);
 ArduCopter acks 108 (19.6 Hz of each of SIM_STATE and SIMSTATE) and denies 115 ("No ap_message
 for mavlink id (115)"). Both answer MAV_CMD_REQUEST_MESSAGE for GPS_GLOBAL_ORIGIN. The truth and
-the estimate agreed on the ground to 2 cm (PX4: -0.200 / -0.219 m north, 0.045 / 0.063 m east,
--0.41 / -0.42 m down) and to 1.5 degrees of yaw (ArduCopter's compass heading).
+the estimate agreed on the ground to 2 cm in one run (PX4: -0.200 / -0.219 m north, 0.045 /
+0.063 m east, -0.41 / -0.42 m down) and to 1.5 degrees of yaw (ArduCopter's compass heading); in
+another PX4's estimate stood 0.39 m higher on the ground (EKF2 takes its origin's height from a
+GPS fix), and in the hover after take-off EKF2 was 0.45 m, 0.5 m/s and up to 13 degrees of
+heading off the truth (``tests/sitl/test_truth_stream.py`` gives the figures); ArduCopter 3 cm,
+0.03 m/s and 2 degrees.
 
 The frame: the estimate's ``LOCAL_POSITION_NED`` is relative to the estimator's origin, which
 both autopilots report in ``GPS_GLOBAL_ORIGIN`` (id 49: degE7, mm above mean sea level). The true
