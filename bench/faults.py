@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import json
 import logging
 import math
 import os
@@ -37,7 +36,7 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
-from bench import machine_info
+from bench import machine_info, print_result
 from lab import faultrig
 
 REPO = Path(__file__).resolve().parents[1]  # bench/ sits at the top of the repository
@@ -1023,7 +1022,7 @@ def run(args: argparse.Namespace) -> int:
         "total": len(scenarios),
         "machine": machine_info(),
     }
-    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    print_result(result, args.json)
     return 0
 
 

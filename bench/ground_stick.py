@@ -23,11 +23,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import dataclasses
-import json
 import os
 import sys
 import time
 from typing import Any
+
+from bench import print_result
 
 #: `teleopd bench ground_stick` in one line, for the command line's help (this module joins
 #: the command line through the plugin table: pyproject's entry points)
@@ -214,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
         "loadavg_before": [round(x, 2) for x in load_before],
         "loadavg_after": [round(x, 2) for x in os.getloadavg()],
     }
-    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    print_result(result, args.json)
     if not args.json:
         print("bench ground_stick: done", file=sys.stderr)
     return 0

@@ -43,6 +43,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from bench import print_result
+
 REPO = Path(__file__).resolve().parents[1]
 SITL_DIR_ENV = "TELEOPD_SITL_DIR"
 #: ``start-sitl``'s exit status for "these builds cannot run on this machine"
@@ -502,5 +504,5 @@ def run(args: argparse.Namespace) -> int:
         "load_average_before": load_before,
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }
-    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    print_result(result, args.json)
     return 0
