@@ -20,6 +20,8 @@ import sys
 import threading
 import time
 
+from daemon.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
+
 _FAULT_FLAGS = ("drop_to_vehicle", "drop_from_vehicle", "latency_s", "jitter_s", "refuse_offboard")
 _FAULT_EVENTS = ("freeze_at", "reboot_at", "rc_switch_at")
 
@@ -114,13 +116,13 @@ def run(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         print(f"teleopd mock-vehicle: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     mock = MockAutopilot(config)
     try:
         mock.start()
     except OSError as exc:
         print(f"teleopd mock-vehicle: cannot open {config.url}: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILURE
     stop = threading.Event()
     previous = {
         sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
@@ -147,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
                     mock.rc_switch()
             if not mock.running:
                 print(f"teleopd mock-vehicle: simulation stopped: {mock.error!r}", file=sys.stderr)
-                return 1
+                return EXIT_FAILURE
             if now >= next_status:
                 s = mock.state
                 cpu = mock.cpu_time_s / max(elapsed, 1e-9)
@@ -165,4 +167,4 @@ def run(args: argparse.Namespace) -> int:
         mock.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return 0
+    return EXIT_OK

@@ -47,6 +47,7 @@ import os
 import sys
 from typing import TYPE_CHECKING, Any
 
+from daemon.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from lab.commands import run_flight
 
 if TYPE_CHECKING:
@@ -276,18 +277,18 @@ def run(args: argparse.Namespace) -> int:
         cfg = resolve_config(args)
     except ConfigError as exc:
         print(f"teleopd: invalid config: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     logging.basicConfig(
         level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
     logging.getLogger("teleopd").setLevel(args.log_level)
     result = run_flight("sim", _main(cfg, args))
     if result is None:
-        return 1
+        return EXIT_FAILURE
     width = max(len(k) for k in result)
     print("teleopd sim summary", file=sys.stderr)
     for key, value in result.items():
         print(f"  {key:<{width}}  {value}", file=sys.stderr)
     if args.json:
         print(json.dumps(result))
-    return 0
+    return EXIT_OK

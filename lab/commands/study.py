@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from daemon.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from lab.commands import run_flight
 
 #: `teleopd study` in one line, for the command line's help (this module joins the command
@@ -75,7 +76,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _usage(text: str) -> int:
     print(f"teleopd study: {text}", file=sys.stderr)
-    return 2
+    return EXIT_USAGE
 
 
 def run(args: argparse.Namespace) -> int:
@@ -105,7 +106,7 @@ def _prepare(args: argparse.Namespace) -> tuple[Any, Any] | int:
             return _usage(str(exc))
         if not folder.remaining():
             print(f"teleopd study: {args.resume}: every trial is complete", file=sys.stderr)
-            return 0
+            return EXIT_OK
         return study, folder
     if len(args.target) != 1:
         return _usage("expected one study file (or `report DIR...`, or --resume DIR)")
@@ -163,7 +164,7 @@ def _run_study(args: argparse.Namespace) -> int:
         return _usage(f"invalid daemon config: {exc}")
     outcome = run_flight("study", _sitting(session, args.screenshot))
     if outcome is None:
-        return 1
+        return EXIT_FAILURE
     left = len(folder.remaining())
     if outcome == "interrupted" or left:
         print(
@@ -171,12 +172,12 @@ def _run_study(args: argparse.Namespace) -> int:
             f"`teleopd study --resume {folder.root}`",
             file=sys.stderr,
         )
-        return 1
+        return EXIT_FAILURE
     print(
         f"teleopd study: {folder.root}: all {len(folder.trials)} trials complete", file=sys.stderr
     )
     print(json.dumps({"folder": str(folder.root), "trials": len(folder.trials)}))
-    return 0
+    return EXIT_OK
 
 
 async def _sitting(session: Any, screenshot: str | None) -> str:
