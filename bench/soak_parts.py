@@ -22,7 +22,7 @@ import contextlib
 import math
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, Protocol
 
 import numpy as np
@@ -259,7 +259,8 @@ class SimulatedLink:
         self.setpoint_cfg = setpoint_cfg
         self.emergency_stops = 0
         self._telemetry: tuple[tuple[int, float], LinkTelemetry] | None = None
-        self._queued: list[RateSetpoint | tuple[str, str]] = []
+        #: what another thread handed over, each to be done on the soak's thread at ``flush``
+        self._queued: list[Callable[[], None]] = []
         self._queue_lock = threading.Lock()
         self._owner_thread = threading.get_ident()
         self.start_counting()
@@ -320,21 +321,22 @@ class SimulatedLink:
     def emergency_stop(self, hover: RateSetpoint) -> float:
         """From the stall watchdog's thread: hover, then Hold, queued for the soak's thread."""
         with self._queue_lock:
-            self._queued.append(hover)
+            self._queued.append(lambda: self._hover_then_hold(hover))
             self.emergency_stops += 1
         return self.vehicle.now_s
+
+    def _hover_then_hold(self, hover: RateSetpoint) -> None:
+        """The emergency stop on the wire: the hover setpoint, then Hold."""
+        self._put(hover)
+        self.vehicle.set_mode("HOLD")
 
     def flush(self) -> None:
         """Put what another thread queued (an emergency stop, a text) on the wire, on the
         soak's thread."""
         with self._queue_lock:
             queued, self._queued = self._queued, []
-        for item in queued:
-            if isinstance(item, tuple):
-                self.vehicle.send_text(*item)
-            else:
-                self._put(item)
-                self.vehicle.set_mode("HOLD")
+        for action in queued:
+            action()
 
     def send_status_text(self, severity: str, text: str) -> None:
         """A STATUSTEXT for the ground station (the mock records the texts it gets)."""
@@ -342,7 +344,7 @@ class SimulatedLink:
             self.vehicle.send_text(severity, text)
             return
         with self._queue_lock:
-            self._queued.append((severity, text))
+            self._queued.append(lambda: self.vehicle.send_text(severity, text))
 
 
 class SimulatedPilot:
