@@ -295,8 +295,9 @@ def resting(img: np.ndarray) -> bool:
 
 
 def study_done(img: np.ndarray) -> bool:
-    """ "DONE" in the header (dim, as the rest's) and its thank-you banner, no rating: after the
-    last rating, before the window closes (nothing else follows a sitting's last trial)."""
+    """The done screen, after the last rating and before the window closes: the rest's pixels
+    (a dim header, a banner, no rating), since the header's word and the banner's text are not
+    read; after a sitting's last trial nothing but the done screen draws them."""
     return resting(img)
 
 
