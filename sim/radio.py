@@ -25,6 +25,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from spec import Spec, validate_fields
+
+#: the allowed value of each of a radio's numbers (the error names the radio and the field)
+_RANGES: dict[str, Spec] = {
+    "rate_hz": Spec("float", 1.0, 200.0),
+    "latency_s": Spec("float", 0.0, 5.0),
+    "jitter_s": Spec("float", 0.0, 5.0),
+    "loss": Spec("float", 0.0, 0.95),
+    "burst_len": Spec("float", 1.0, 1000.0),
+    "duplicate": Spec("float", 0.0, 1.0),
+    "reorder": Spec("float", 0.0, 1.0),
+}
+
 
 @dataclass(frozen=True)
 class RadioModel:
@@ -40,26 +53,7 @@ class RadioModel:
     reorder: float = 0.0
 
     def __post_init__(self) -> None:
-        checks = {
-            "rate_hz": (1.0, 200.0),
-            "latency_s": (0.0, 5.0),
-            "jitter_s": (0.0, 5.0),
-            "loss": (0.0, 0.95),
-            "burst_len": (1.0, 1000.0),
-            "duplicate": (0.0, 1.0),
-            "reorder": (0.0, 1.0),
-        }
-        for name, (lo, hi) in checks.items():
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not (lo <= value <= hi)
-            ):
-                raise ValueError(
-                    f"radio {self.name}: {name} {value!r} is not allowed; expected a number in "
-                    f"[{lo:g}, {hi:g}]"
-                )
+        validate_fields(self, _RANGES, f"radio {self.name}.")
 
     @property
     def period_s(self) -> float:
